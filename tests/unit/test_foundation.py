@@ -1,0 +1,62 @@
+"""Foundation: the error hierarchy, validation helpers, ports, state layout, the CLI."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import phmassage
+from phmassage import errors
+from phmassage._validation import as_pose, as_vector, require_choice, require_positive, require_spd
+from phmassage.ports import EFFORT_OUT, PortKind, PowerPort, split_full_name
+from phmassage.system import StateLayout
+
+
+def test_hierarchy():
+    assert issubclass(errors.ParameterError, ValueError)
+    assert issubclass(errors.PortError, errors.PHMassageError)
+    assert issubclass(errors.DiracError, ValueError)
+    assert issubclass(errors.SimulationError, RuntimeError)
+    assert issubclass(errors.EnergyBalanceError, errors.PHMassageError)
+    e = errors.SimulationError("boom", t=1.5, mode=0, hint="lower max_step")
+    assert e.t == 1.5 and e.hint == "lower max_step"
+
+
+def test_validation_messages_name_the_argument():
+    with pytest.raises(errors.ParameterError, match="`stiffness` must be positive"):
+        require_positive("stiffness", -300.0)
+    with pytest.raises(errors.ParameterError, match=r"`x0` must have shape \(3,\); got \(2,\)"):
+        as_vector("x0", [1.0, 2.0], 3)
+    with pytest.raises(errors.ParameterError, match="`T`"):
+        as_pose("T", np.diag([1.0, 1.0, 2.0, 1.0]))
+    with pytest.raises(errors.ParameterError, match="positive definite"):
+        require_spd("inertia", np.diag([1.0, -1.0]))
+    with pytest.raises(errors.ParameterError, match="Did you mean 'lying'"):
+        require_choice("scenario", "lyin", ["lying", "sitting"])
+
+
+def test_ports_and_layout():
+    p = PowerPort("tool", 6, EFFORT_OUT, PortKind.SPATIAL, "world")
+    assert p.input_name == "twist" and p.output_name == "wrench"
+    assert split_full_name("arm.tool") == ("arm", "tool")
+    with pytest.raises(errors.PortError):
+        split_full_name("armtool")
+    with pytest.raises(errors.PortError):
+        PowerPort("bad", 0)
+    lay = StateLayout([("q", 2), ("p", 2)])
+    assert lay.slice("p") == slice(2, 4)
+    assert lay.entry_names() == ["q[0]", "q[1]", "p[0]", "p[1]"]
+    with pytest.raises(errors.ParameterError, match="unknown state `pp`"):
+        lay.slice("pp")
+
+
+def test_cli_version_and_help():
+    out = subprocess.run(
+        [sys.executable, "-m", "phmassage.cli", "--version"], capture_output=True, text=True, check=True
+    )
+    assert phmassage.__version__ in out.stdout
+    out = subprocess.run([sys.executable, "-m", "phmassage.cli", "--help"], capture_output=True, text=True)
+    assert out.returncode == 0 and "usage: phmassage" in out.stdout

@@ -1,0 +1,1 @@
+"""phmassage.components (see docs/developer.md)."""

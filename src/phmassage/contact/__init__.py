@@ -1,0 +1,1 @@
+"""phmassage.contact (see docs/developer.md)."""

@@ -1,0 +1,1 @@
+"""phmassage.dirac (see docs/developer.md)."""

@@ -1,0 +1,1 @@
+"""phmassage.lie (see docs/developer.md)."""

@@ -1,0 +1,1 @@
+"""phmassage.simulate (see docs/developer.md)."""

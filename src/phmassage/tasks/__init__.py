@@ -1,0 +1,1 @@
+"""phmassage.tasks (see docs/developer.md)."""

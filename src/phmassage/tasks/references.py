@@ -1,0 +1,181 @@
+"""Massage reference motions on the body surface (PHYSICS.md §9.5).
+
+Each motion is a head-centre trajectory in the *tangent frame* S of the body surface at the
+massage site: origin at the surface point, z along the outward normal, x, y tangent. Depths are
+measured along −z: a commanded preload ``d0`` puts the sphere's lowest point ``d0`` below the
+undeformed surface, so the head centre is commanded at ``z = r_head − depth``. All three motions
+keep a downward (into-the-body) command, which is what keeps the normal force positive.
+
+A smooth ramp (quintic smoothstep, C² continuous) blends from the start position (the head at
+rest above the surface) into the motion, so the reference starts with zero velocity and
+acceleration.
+
+Motions (defaults of PHYSICS.md §9.5):
+
+* pressing (an fa): ``z = −d0 − A (1 − cos 2πft)/2``; d0 = 10 mm, A = 10 mm, f = 0.5 Hz.
+* kneading (rou fa): a circle of radius r in the tangent plane at constant preload; r = 15 mm,
+  f = 1 Hz, d0 = 12 mm.
+* plucking (bo fa): ``x = (S/2) sin 2πft`` across the fibres at preload d0; S = 30 mm, f = 0.5 Hz,
+  d0 = 15 mm.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._validation import as_pose, as_vector, require_choice, require_nonnegative, require_positive
+
+__all__ = [
+    "PressingParams",
+    "KneadingParams",
+    "PluckingParams",
+    "MassageMotion",
+    "TASKS",
+    "default_motion_params",
+    "smoothstep",
+]
+
+TASKS = ("pressing", "kneading", "plucking")
+
+
+@dataclass(frozen=True)
+class PressingParams:
+    """Pressing: cyclic motion normal to the surface with a preload."""
+
+    preload: float = 0.010  # d0, m: commanded depth at the top of the cycle
+    amplitude: float = 0.010  # A, m: extra depth at the bottom of the cycle
+    frequency: float = 0.5  # f, Hz
+
+    def __post_init__(self):
+        require_nonnegative("preload", self.preload)
+        require_nonnegative("amplitude", self.amplitude)
+        require_positive("frequency", self.frequency)
+
+
+@dataclass(frozen=True)
+class KneadingParams:
+    """Kneading: a circle in the tangent plane at constant preload."""
+
+    preload: float = 0.012  # d0, m
+    radius: float = 0.015  # r, m
+    frequency: float = 1.0  # f, Hz
+
+    def __post_init__(self):
+        require_nonnegative("preload", self.preload)
+        require_nonnegative("radius", self.radius)
+        require_positive("frequency", self.frequency)
+
+
+@dataclass(frozen=True)
+class PluckingParams:
+    """Plucking: a rectilinear stroke across the fibres (tangent x) at constant preload."""
+
+    preload: float = 0.015  # d0, m
+    stroke: float = 0.030  # S, m, peak to peak
+    frequency: float = 0.5  # f, Hz
+
+    def __post_init__(self):
+        require_nonnegative("preload", self.preload)
+        require_nonnegative("stroke", self.stroke)
+        require_positive("frequency", self.frequency)
+
+
+def default_motion_params(task: str):
+    """The PHYSICS.md §9.5 defaults for `task`."""
+    require_choice("task", task, TASKS)
+    return {"pressing": PressingParams, "kneading": KneadingParams, "plucking": PluckingParams}[task]()
+
+
+def smoothstep(tau: float) -> tuple[float, float, float]:
+    """Quintic smoothstep s(τ) = 10τ³ − 15τ⁴ + 6τ⁵ on [0, 1] and its first two derivatives.
+
+    >>> smoothstep(0.5)
+    (0.5, 1.875, 0.0)
+    """
+    if tau <= 0.0:
+        return 0.0, 0.0, 0.0
+    if tau >= 1.0:
+        return 1.0, 0.0, 0.0
+    t2 = tau * tau
+    s = t2 * tau * (10.0 - 15.0 * tau + 6.0 * t2)
+    ds = 30.0 * t2 * (1.0 - tau) ** 2
+    dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau)
+    return s, ds, dds
+
+
+class MassageMotion:
+    """A massage head-centre reference x_d(t) in world coordinates, with its velocity.
+
+    Parameters
+    ----------
+    task : {"pressing", "kneading", "plucking"}
+    params : PressingParams | KneadingParams | PluckingParams
+    T_ws : (4, 4) array
+        Pose of the tangent frame S at the massage site in world (z = outward normal).
+    head_radius : float
+        Radius of the spherical head, m.
+    start : (3,) array
+        World position of the head centre at t = 0 (the arm at rest); the ramp starts there.
+    ramp_time : float
+        Duration of the smooth blend from `start` into the motion, s.
+
+    Notes
+    -----
+    ``x_d(t) = (1 − s) start + s · x_m(t)`` with the smoothstep ``s(t/ramp_time)`` and the motion
+    ``x_m`` of PHYSICS.md §9.5 mapped to world by ``T_ws``; the motion's phase starts at 0 at
+    t = 0, so the blend meets a motion already running, at zero reference velocity at t = 0.
+    """
+
+    def __init__(self, task, params=None, *, T_ws, head_radius, start, ramp_time=1.0):
+        self.task = require_choice("task", task, TASKS)
+        self.params = default_motion_params(task) if params is None else params
+        expected = type(default_motion_params(task))
+        if not isinstance(self.params, expected):
+            from ..errors import ParameterError
+
+            raise ParameterError(f"`params` for task {task!r} must be {expected.__name__}; got {params!r}.")
+        self.T_ws = as_pose("T_ws", T_ws)
+        self.head_radius = float(require_positive("head_radius", head_radius))
+        self.start = as_vector("start", start, 3)
+        self.ramp_time = float(require_positive("ramp_time", ramp_time))
+        self._R = self.T_ws[:3, :3].copy()
+        self._p = self.T_ws[:3, 3].copy()
+
+    # motion in the tangent frame ------------------------------------------------
+    def local(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Head-centre position and velocity of the motion in the tangent frame S."""
+        p = self.params
+        w = 2.0 * math.pi * p.frequency
+        r = self.head_radius
+        if self.task == "pressing":
+            depth = p.preload + p.amplitude * (1.0 - math.cos(w * t)) / 2.0
+            ddepth = p.amplitude * w * math.sin(w * t) / 2.0
+            return np.array([0.0, 0.0, r - depth]), np.array([0.0, 0.0, -ddepth])
+        if self.task == "kneading":
+            c, s = math.cos(w * t), math.sin(w * t)
+            pos = np.array([p.radius * (c - 1.0), p.radius * s, r - p.preload])
+            vel = np.array([-p.radius * w * s, p.radius * w * c, 0.0])
+            return pos, vel
+        half = p.stroke / 2.0
+        pos = np.array([half * math.sin(w * t), 0.0, r - p.preload])
+        vel = np.array([half * w * math.cos(w * t), 0.0, 0.0])
+        return pos, vel
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """World position x_d(t) and velocity ẋ_d(t) of the head centre, m and m/s."""
+        pl, vl = self.local(t)
+        xm = self._p + self._R @ pl
+        vm = self._R @ vl
+        s, ds, _ = smoothstep(t / self.ramp_time)
+        pos = (1.0 - s) * self.start + s * xm
+        vel = (1.0 - s) * np.zeros(3) + s * vm + (ds / self.ramp_time) * (xm - self.start)
+        return pos, vel
+
+    def position(self, t: float) -> np.ndarray:
+        return self(t)[0]
+
+    def velocity(self, t: float) -> np.ndarray:
+        return self(t)[1]

@@ -1,1 +1,38 @@
-"""phmassage.lie (see docs/developer.md)."""
+"""phmassage.lie: SO(3), SE(3) and the contact splitting se(3) = R_xy ⊕ (se(2) × ℝ_z).
+
+Twists linear first, V = (v, ω); wrenches W = (f, τ) (docs/conventions.md, PHYSICS.md §1).
+"""
+
+from .split import (
+    CONTACT_PROJECTION,
+    ROLLING_PROJECTION,
+    contact_frame,
+    lift,
+    se2r_adjoint,
+    se2r_body_velocity,
+    se2r_coordinates,
+    se2r_hat,
+    se2r_left_fields,
+    se2r_left_rate,
+    se2r_matrix,
+    se2r_right_fields,
+    se2r_right_rate,
+    split,
+)
+
+__all__ = [
+    "CONTACT_PROJECTION",
+    "ROLLING_PROJECTION",
+    "split",
+    "lift",
+    "contact_frame",
+    "se2r_matrix",
+    "se2r_coordinates",
+    "se2r_hat",
+    "se2r_adjoint",
+    "se2r_right_rate",
+    "se2r_left_rate",
+    "se2r_body_velocity",
+    "se2r_left_fields",
+    "se2r_right_fields",
+]

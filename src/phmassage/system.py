@@ -162,7 +162,7 @@ class AbstractPHSystem(ABC):
                 return slice(i, i + p.dim)
             i += p.dim
         self.port(name)  # raises PortError for an unknown name
-        raise AssertionError('unreachable')
+        raise AssertionError("unreachable")
 
     def default_state(self) -> np.ndarray:
         """A state to start from (zeros unless overridden)."""

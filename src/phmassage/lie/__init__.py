@@ -3,6 +3,8 @@
 Twists linear first, V = (v, ω); wrenches W = (f, τ) (docs/conventions.md, PHYSICS.md §1).
 """
 
+from .se3 import ad, adjoint, coad, coadjoint, exp6, hat6, inverse, log6, vee6
+from .so3 import exp3, hat3, left_jacobian3, log3, right_jacobian3, right_jacobian3_inverse, vee3
 from .split import (
     CONTACT_PROJECTION,
     ROLLING_PROJECTION,
@@ -21,6 +23,22 @@ from .split import (
 )
 
 __all__ = [
+    "hat3",
+    "vee3",
+    "exp3",
+    "log3",
+    "left_jacobian3",
+    "right_jacobian3",
+    "right_jacobian3_inverse",
+    "hat6",
+    "vee6",
+    "exp6",
+    "log6",
+    "inverse",
+    "adjoint",
+    "coadjoint",
+    "ad",
+    "coad",
     "CONTACT_PROJECTION",
     "ROLLING_PROJECTION",
     "split",

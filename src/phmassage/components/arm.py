@@ -1,0 +1,618 @@
+"""Flexible-joint robot arm in port-Hamiltonian form (PHYSICS.md §2, Spong's reduced model).
+
+State ``x = (q, θ, p, p_θ) ∈ ℝ⁴ⁿ`` with ``p = M(q)q̇`` and ``p_θ = Bθ̇``; storage
+
+    H = ½ pᵀM(q)⁻¹p + ½ p_θᵀB⁻¹p_θ + ½(θ − q)ᵀK(θ − q) + U_g(q),
+
+explicit form ``ẋ = (J − R)∂H/∂x + G_m τ_m + G_e(q) W`` with ports ``motor`` (τ_m in, θ̇ out) and
+``tool`` (the wrench W on the head, at the head-frame origin with world axes, in; the head twist
+``V_head = J_R(q)q̇`` out).  Spong's assumption (erratum 11): each rotor is symmetric about its axis,
+its mass is lumped into the preceding link and its kinetic energy comes only from its own spin.
+
+The Pinocchio ``Model`` is a parameter (constant, shared); the ``pinocchio.Data`` is private scratch
+workspace, one per arm object (not thread-safe: use one arm object per thread).
+Pinocchio is imported here only (docs/developer.md, import order).
+"""
+
+from __future__ import annotations
+
+import difflib
+from dataclasses import dataclass, replace
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .._validation import as_diagonal, require_nonnegative, require_positive
+from ..errors import ParameterError
+from ..ports import FLOW_OUT, PortKind, PowerPort, SignalPort
+from ..system import AbstractPHSystem, Context
+
+__all__ = ["ArmParams", "FlexibleJointArm", "BUNDLED_URDF"]
+
+#: Name of the bundled 4-DOF arm's URDF inside the package data (PHYSICS.md §9.1).
+BUNDLED_URDF = "arm4.urdf"
+
+_REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
+
+# Defaults for robots of example-robot-data: head frame, and the joints kept (None = all).
+_ROBOT_DEFAULTS = {
+    "ur5": ("tool0", None),
+    "ur5_limited": ("tool0", None),
+    "ur3": ("tool0", None),
+    "ur10": ("tool0", None),
+    "panda": ("panda_hand_tcp", tuple(f"panda_joint{i}" for i in range(1, 8))),
+    "panda_collision": ("panda_hand_tcp", tuple(f"panda_joint{i}" for i in range(1, 8))),
+}
+
+
+def _vector_field(name: str, value, size: int | None) -> np.ndarray:
+    """A diagonal given as a vector (or a diagonal matrix; a scalar only if `size` is known)."""
+    arr = np.asarray(value, dtype=float) if not isinstance(value, np.ndarray) else value
+    if size is None:
+        if arr.ndim == 0:
+            raise ParameterError(
+                f"`{name}` must be a vector (n,) of the joint values (or a diagonal (n, n) matrix); "
+                f"got a scalar. Hint: FlexibleJointArm.from_example_robot_data accepts scalars."
+            )
+        size = arr.shape[0]
+    out = as_diagonal(name, arr, size).copy()
+    out.setflags(write=False)
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class ArmParams:
+    """Elasticity, rotor and damping parameters of a flexible-joint arm (PHYSICS.md §2, §9.1).
+
+    Diagonal matrices are given as vectors of length n (the number of joints); a diagonal (n, n)
+    matrix is accepted too.  `motor_friction` may be a scalar (the same for every joint).
+
+    Parameters
+    ----------
+    stiffness : array_like, shape (n,)
+        K, joint stiffness, N·m/rad, > 0.
+    rotor_inertia : array_like, shape (n,)
+        B = diag(N²J_rotor), reflected rotor inertia (link side), kg·m², > 0.
+    joint_damping : array_like, shape (n,)
+        D_j, physical joint damping parallel to the spring, N·m·s/rad, ≥ 0.
+    motor_friction : array_like or float, shape (n,)
+        D_m, viscous motor friction, N·m·s/rad, ≥ 0 (default 0).
+    head_frame : str
+        Name of the Pinocchio frame of the massage head: the centre of its sphere.
+    head_radius : float
+        Radius of the spherical head, m, > 0.
+
+    Examples
+    --------
+    >>> p = ArmParams.default()
+    >>> p.n_joints, float(p.stiffness[0]), p.head_frame
+    (4, 400.0, 'massage_head')
+    """
+
+    stiffness: np.ndarray  # K, N·m/rad, (n,)
+    rotor_inertia: np.ndarray  # B, kg·m², (n,)
+    joint_damping: np.ndarray  # D_j, N·m·s/rad, (n,)
+    motor_friction: np.ndarray | float = 0.0  # D_m, N·m·s/rad, (n,) or scalar
+    head_frame: str = "massage_head"  # frame at the centre of the spherical head
+    head_radius: float = 0.02  # R, m
+
+    def __post_init__(self):
+        K = _vector_field("stiffness", self.stiffness, None)
+        n = K.shape[0]
+        if n == 0:
+            raise ParameterError("`stiffness` must have at least one entry; got shape (0,).")
+        require_positive("stiffness", K)
+        B = _vector_field("rotor_inertia", self.rotor_inertia, n)
+        require_positive("rotor_inertia", B)
+        Dj = _vector_field("joint_damping", self.joint_damping, n)
+        require_nonnegative("joint_damping", Dj)
+        Dm = _vector_field("motor_friction", self.motor_friction, n)
+        require_nonnegative("motor_friction", Dm)
+        if not isinstance(self.head_frame, str) or not self.head_frame:
+            raise ParameterError(f"`head_frame` must be a non-empty frame name; got {self.head_frame!r}.")
+        r = require_positive("head_radius", self.head_radius)
+        object.__setattr__(self, "stiffness", K)
+        object.__setattr__(self, "rotor_inertia", B)
+        object.__setattr__(self, "joint_damping", Dj)
+        object.__setattr__(self, "motor_friction", Dm)
+        object.__setattr__(self, "head_radius", float(r))
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints n."""
+        return int(self.stiffness.shape[0])
+
+    @classmethod
+    def default(cls) -> ArmParams:
+        """The defaults of the bundled 4-DOF arm (PHYSICS.md §9.1)."""
+        return cls(
+            stiffness=np.array([400.0, 400.0, 200.0, 200.0]),
+            rotor_inertia=np.array([0.30, 0.30, 0.10, 0.10]),
+            joint_damping=np.array([1.0, 1.0, 0.5, 0.5]),
+            motor_friction=0.0,
+            head_frame="massage_head",
+            head_radius=0.02,
+        )
+
+    def without_damping(self) -> ArmParams:
+        """The same parameters with D_j = D_m = 0 (a conservative arm, for tests)."""
+        return replace(self, joint_damping=np.zeros(self.n_joints), motor_friction=0.0)
+
+    def __eq__(self, other):
+        if not isinstance(other, ArmParams):
+            return NotImplemented
+        return (
+            self.head_frame == other.head_frame
+            and self.head_radius == other.head_radius
+            and all(
+                np.array_equal(getattr(self, f), getattr(other, f))
+                for f in ("stiffness", "rotor_inertia", "joint_damping", "motor_friction")
+            )
+        )
+
+    def __hash__(self):
+        return hash(
+            (
+                self.head_frame,
+                self.head_radius,
+                *(tuple(getattr(self, f)) for f in ("stiffness", "rotor_inertia", "joint_damping")),
+                tuple(self.motor_friction),
+            )
+        )
+
+
+class FlexibleJointArm(AbstractPHSystem):
+    """A flexible-joint serial arm as a PH system (PHYSICS.md §2).
+
+    Build it with :meth:`bundled`, :meth:`from_urdf`, :meth:`from_model` or
+    :meth:`from_example_robot_data`.
+
+    Parameters
+    ----------
+    model : pinocchio.Model
+        Rigid-link model with fixed base, revolute joints only (nq = nv = n); gravity from the model.
+    params : ArmParams
+        Elasticity and damping; ``params.n_joints`` must equal n and ``params.head_frame`` must name
+        a frame of `model`.
+
+    Notes
+    -----
+    State ``(q, θ, p, p_θ)`` (4n).  Input ``u = (τ_m, W)`` (n + 6): motor torque (link side, N·m) and
+    the wrench on the head ``(f, τ)`` at the head-frame origin in world axes.  Output ``y = (θ̇, V_head)``
+    with ``V_head = J_R(q)q̇`` the head twist ``(v, ω)`` at the same point and axes
+    (LOCAL_WORLD_ALIGNED).  Power balance (PHYSICS.md §2):
+    ``Ḣ = −(θ̇ − q̇)ᵀD_j(θ̇ − q̇) − θ̇ᵀD_mθ̇ + θ̇ᵀτ_m + V_headᵀW``.
+
+    Examples
+    --------
+    >>> arm = FlexibleJointArm.bundled()
+    >>> x = arm.rest_state(np.zeros(4))
+    >>> round(float(arm.gravity(np.zeros(4))[1]), 2)  # shoulder pitch, arm horizontal, N·m
+    -13.24
+    >>> u = np.concatenate([arm.gravity(np.zeros(4)), np.zeros(6)])  # motor holds τ_m = g(q)
+    >>> bool(np.allclose(arm.state_derivative(x, u), 0.0, atol=1e-12))
+    True
+    """
+
+    def __init__(self, model, params: ArmParams):
+        if not isinstance(params, ArmParams):
+            raise ParameterError(f"`params` must be an ArmParams; got {type(params).__name__}.")
+        _check_model(model)
+        n = int(model.nv)
+        if params.n_joints != n:
+            raise ParameterError(
+                f"`params` has {params.n_joints} joints (length of `stiffness`) but the model has {n}."
+            )
+        names = [f.name for f in model.frames]
+        if not model.existFrame(params.head_frame):
+            close = difflib.get_close_matches(params.head_frame, names, n=3)
+            hint = f" Close matches: {', '.join(repr(c) for c in close)}." if close else ""
+            raise ParameterError(f"`head_frame` {params.head_frame!r} is not a frame of the model.{hint}")
+        # ---- parameters (constant)
+        self._model = model
+        self._params = params
+        self._n = n
+        self._fid = int(model.getFrameId(params.head_frame))
+        self._K = params.stiffness
+        self._Binv = 1.0 / params.rotor_inertia
+        self._Dj = params.joint_damping
+        self._Dm = params.motor_friction
+        self._layout = (("q", n), ("theta", n), ("p", n), ("p_theta", n))
+        self._ports = (
+            PowerPort("motor", n, FLOW_OUT, PortKind.JOINT, "joint"),
+            PowerPort("tool", 6, FLOW_OUT, PortKind.SPATIAL, "world"),
+        )
+        self.signal_outputs = (
+            SignalPort("joint_state", 4 * n, "q (rad), θ (rad), q̇ (rad/s), θ̇ (rad/s), n each"),
+            SignalPort("head_pose", 16, "T_w,head: pose of the head-sphere centre in world, 4x4 row-major"),
+        )
+        # ---- workspace (scratch, private)
+        self._data = model.createData()
+        self._LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+    # ------------------------------------------------------------------ constructors
+    @classmethod
+    def from_model(cls, model, params: ArmParams) -> FlexibleJointArm:
+        """Arm from a Pinocchio model (copied, so later changes to `model` do not leak in)."""
+        if not isinstance(model, pin.Model):
+            raise ParameterError(f"`model` must be a pinocchio.Model; got {type(model).__name__}.")
+        return cls(pin.Model(model), params)
+
+    @classmethod
+    def from_urdf(cls, path, params: ArmParams, *, head_frame: str | None = None) -> FlexibleJointArm:
+        """Arm from a URDF file (fixed base); `head_frame` overrides ``params.head_frame``."""
+        p = Path(path)
+        if not p.is_file():
+            raise ParameterError(f"`path` must be an existing URDF file; got {str(path)!r}.")
+        try:
+            model = pin.buildModelFromUrdf(str(p))
+        except (RuntimeError, ValueError) as exc:
+            raise ParameterError(f"`path` {str(path)!r} could not be parsed as URDF: {exc}") from exc
+        if head_frame is not None:
+            params = replace(params, head_frame=head_frame)
+        return cls(model, params)
+
+    @classmethod
+    def bundled(cls, params: ArmParams | None = None) -> FlexibleJointArm:
+        """Our 4-DOF anthropomorphic compliant arm (PHYSICS.md §9.1; ``data/arm4.urdf``).
+
+        `params` defaults to :meth:`ArmParams.default`.  The head frame ``massage_head`` is the centre
+        of the R = 0.02 m head sphere, 0.36 m from the elbow.
+        """
+        params = ArmParams.default() if params is None else params
+        with resources.as_file(resources.files("phmassage") / "data" / BUNDLED_URDF) as path:
+            return cls.from_urdf(path, params)
+
+    @classmethod
+    def from_example_robot_data(
+        cls,
+        name: str,
+        params: ArmParams | None = None,
+        *,
+        joints=None,
+        head_frame: str | None = None,
+        stiffness=1000.0,
+        rotor_inertia=0.3,
+        joint_damping=1.0,
+        motor_friction=0.0,
+        head_radius: float = 0.02,
+    ) -> FlexibleJointArm:
+        """Arm from a robot of ``example-robot-data`` (the ``robots`` extra).
+
+        Parameters
+        ----------
+        name : str
+            Robot name (``"ur5"``, ``"panda"``, ...).
+        params : ArmParams, optional
+            Full parameters; if None they are built from the scalar-or-vector keywords below.
+        joints : sequence of str, optional
+            Joints to keep; the others are locked at the neutral configuration
+            (``pin.buildReducedModel``).  Default: all, except for ``panda`` (its 7 arm joints).
+        head_frame : str, optional
+            Overrides ``params.head_frame``; default ``tool0`` (UR), ``panda_hand_tcp`` (panda),
+            else the last frame of the model.
+        stiffness, rotor_inertia, joint_damping, motor_friction : float or array_like
+            K (N·m/rad), B (kg·m²), D_j, D_m (N·m·s/rad), used when `params` is None.
+        head_radius : float
+            R, m, used when `params` is None.
+
+        Raises
+        ------
+        ParameterError
+            Unknown robot `name` (with close matches), a joint that is not revolute or nq ≠ nv.
+        ModuleNotFoundError
+            ``example_robot_data`` is not installed.
+        """
+        try:
+            import example_robot_data as erd
+            from example_robot_data.robots_loader import ROBOTS
+        except ImportError as exc:  # pragma: no cover - depends on the environment
+            raise ModuleNotFoundError(
+                "FlexibleJointArm.from_example_robot_data needs `example_robot_data`: install the "
+                "`robots` extra, `pip install 'phmassage[robots]'` (example-robot-data-loaders)."
+            ) from exc
+        if not isinstance(name, str) or name not in ROBOTS:
+            close = difflib.get_close_matches(str(name), list(ROBOTS), n=4)
+            hint = f" Close matches: {', '.join(repr(c) for c in close)}." if close else ""
+            raise ParameterError(f"`name` {name!r} is not a robot of example-robot-data.{hint}")
+        default_frame, default_joints = _ROBOT_DEFAULTS.get(name, (None, None))
+        model = erd.load(name).model
+        keep = default_joints if joints is None else tuple(joints)
+        if keep is not None:
+            unknown = [j for j in keep if not model.existJointName(j)]
+            if unknown:
+                known = [model.names[i] for i in range(1, model.njoints)]
+                raise ParameterError(f"`joints` {unknown} are not joints of {name!r}; it has {known}.")
+            lock = [i for i in range(1, model.njoints) if model.names[i] not in keep]
+            if lock:
+                model = pin.buildReducedModel(model, lock, pin.neutral(model))
+        _check_model(model, what=f"robot {name!r}")
+        if params is None:
+            n = int(model.nv)
+            params = ArmParams(
+                stiffness=_broadcast(stiffness, n),
+                rotor_inertia=_broadcast(rotor_inertia, n),
+                joint_damping=_broadcast(joint_damping, n),
+                motor_friction=_broadcast(motor_friction, n),
+                head_frame=head_frame or default_frame or model.frames[len(model.frames) - 1].name,
+                head_radius=head_radius,
+            )
+        elif head_frame is not None:
+            params = replace(params, head_frame=head_frame)
+        return cls(model, params)
+
+    # ------------------------------------------------------------------ declaration
+    @property
+    def state_layout(self):
+        return self._layout
+
+    @property
+    def ports(self):
+        return self._ports
+
+    @property
+    def params(self) -> ArmParams:
+        return self._params
+
+    @property
+    def model(self):
+        """The Pinocchio model (a parameter: do not modify)."""
+        return self._model
+
+    @property
+    def n_joints(self) -> int:
+        return self._n
+
+    @property
+    def head_frame_id(self) -> int:
+        return self._fid
+
+    @property
+    def head_radius(self) -> float:
+        """Radius of the spherical head, m; the head frame is the sphere centre."""
+        return self._params.head_radius
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return tuple(self._model.names[i] for i in range(1, self._model.njoints))
+
+    @property
+    def lower_limits(self) -> np.ndarray:
+        """Lower joint position limits, rad."""
+        return np.array(self._model.lowerPositionLimit, dtype=float)
+
+    @property
+    def upper_limits(self) -> np.ndarray:
+        """Upper joint position limits, rad."""
+        return np.array(self._model.upperPositionLimit, dtype=float)
+
+    @property
+    def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(lower, upper)`` joint position limits, rad."""
+        return self.lower_limits, self.upper_limits
+
+    @property
+    def effort_limits(self) -> np.ndarray:
+        """Joint effort limits, N·m."""
+        return np.array(self._model.effortLimit, dtype=float)
+
+    @property
+    def velocity_limits(self) -> np.ndarray:
+        """Joint velocity limits, rad/s."""
+        return np.array(self._model.velocityLimit, dtype=float)
+
+    def __repr__(self) -> str:
+        return f"FlexibleJointArm({self._model.name!r}, n={self._n}, head_frame={self._params.head_frame!r})"
+
+    # ------------------------------------------------------------------ rigid-body quantities
+    def mass_matrix(self, q) -> np.ndarray:
+        """M(q), link inertia matrix (n, n), kg·m², symmetric (from ``pin.crba``, upper triangle)."""
+        M = pin.crba(self._model, self._data, np.asarray(q, dtype=float))
+        return np.triu(M) + np.triu(M, 1).T
+
+    def gravity(self, q) -> np.ndarray:
+        """g(q) = ∂U_g/∂q, N·m (sign of ``Mq̈ + Cq̇ + g = τ``)."""
+        return pin.computeGeneralizedGravity(self._model, self._data, np.asarray(q, dtype=float)).copy()
+
+    def gravity_derivative(self, q) -> np.ndarray:
+        """∂g/∂q (n, n), N·m/rad, symmetric (the Hessian of U_g)."""
+        dg = pin.computeGeneralizedGravityDerivatives(self._model, self._data, np.asarray(q, dtype=float))
+        return np.array(dg, dtype=float)
+
+    def potential_energy(self, q) -> float:
+        """U_g(q), gravitational potential energy, J (Pinocchio's zero)."""
+        return float(pin.computePotentialEnergy(self._model, self._data, np.asarray(q, dtype=float)))
+
+    def kinetic_energy(self, q, dq) -> float:
+        """½q̇ᵀM(q)q̇, link kinetic energy, J (the rotors' ½θ̇ᵀBθ̇ is not included)."""
+        dq = np.asarray(dq, dtype=float)
+        return float(0.5 * dq @ self.mass_matrix(q) @ dq)
+
+    def coriolis_matrix(self, q, v) -> np.ndarray:
+        """C(q, v) (n, n) with ``Ṁ = C + Cᵀ`` (``pin.computeCoriolisMatrix``)."""
+        q = np.asarray(q, dtype=float)
+        v = np.asarray(v, dtype=float)
+        return pin.computeCoriolisMatrix(self._model, self._data, q, v).copy()
+
+    def head_pose(self, q) -> np.ndarray:
+        """T_w,head (4, 4): pose of the head frame (sphere centre) in world."""
+        m, d = self._model, self._data
+        pin.forwardKinematics(m, d, np.asarray(q, dtype=float))
+        return pin.updateFramePlacement(m, d, self._fid).homogeneous.copy()
+
+    def head_jacobian(self, q) -> np.ndarray:
+        """J_R(q) (6, n): head twist ``(v, ω)`` at the head-frame origin, world axes (LOCAL_WORLD_ALIGNED)."""
+        q = np.asarray(q, dtype=float)
+        return pin.computeFrameJacobian(self._model, self._data, q, self._fid, self._LWA).copy()
+
+    # ------------------------------------------------------------------ state helpers
+    def velocities(self, x) -> tuple[np.ndarray, np.ndarray]:
+        """``(q̇, θ̇)`` = ``(M⁻¹p, B⁻¹p_θ)``, rad/s."""
+        n = self._n
+        x = np.asarray(x, dtype=float)
+        pin.crba(self._model, self._data, x[:n])
+        pin.cholesky.decompose(self._model, self._data)
+        dq = pin.cholesky.solve(self._model, self._data, x[2 * n : 3 * n])
+        return np.array(dq), self._Binv * x[3 * n :]
+
+    def joint_torque(self, x) -> np.ndarray:
+        """τ_J = K(θ − q) + D_j(θ̇ − q̇), the torque transmitted by the joints, N·m."""
+        n = self._n
+        x = np.asarray(x, dtype=float)
+        dq, dth = self.velocities(x)
+        return self._K * (x[n : 2 * n] - x[:n]) + self._Dj * (dth - dq)
+
+    def spring_torque(self, x) -> np.ndarray:
+        """τ = K(θ − q), N·m."""
+        n = self._n
+        x = np.asarray(x, dtype=float)
+        return self._K * (x[n : 2 * n] - x[:n])
+
+    def state_from(self, q, theta, dq, dtheta) -> np.ndarray:
+        """The state ``(q, θ, M(q)q̇, Bθ̇)`` from angles (rad) and velocities (rad/s)."""
+        n = self._n
+        q = np.asarray(q, dtype=float).reshape(n)
+        dq = np.asarray(dq, dtype=float).reshape(n)
+        theta = np.asarray(theta, dtype=float).reshape(n)
+        dtheta = np.asarray(dtheta, dtype=float).reshape(n)
+        return np.concatenate([q, theta, self.mass_matrix(q) @ dq, dtheta / self._Binv])
+
+    def rest_state(self, q) -> np.ndarray:
+        """Static equilibrium at link angles q: θ = q + K⁻¹g(q), zero velocities.
+
+        It is an equilibrium of the arm with the motor torque ``τ_m = K(θ − q) = g(q)`` and ``W = 0``
+        (with ``τ_m = 0`` the rotors start to accelerate: ``ṗ_θ = −g(q)``).
+        """
+        q = np.asarray(q, dtype=float).reshape(self._n)
+        z = np.zeros(self._n)
+        return np.concatenate([q, q + self.gravity(q) / self._K, z, z])
+
+    def default_state(self) -> np.ndarray:
+        """:meth:`rest_state` at q = 0 (the bundled arm: horizontal along +x)."""
+        return self.rest_state(np.zeros(self._n))
+
+    # ------------------------------------------------------------------ PH structure
+    def hamiltonian(self, x, ctx: Context | None = None) -> float:
+        """H = ½pᵀM⁻¹p + ½p_θᵀB⁻¹p_θ + ½(θ − q)ᵀK(θ − q) + U_g(q), J (PHYSICS.md §2)."""
+        n = self._n
+        x = np.asarray(x, dtype=float)
+        q, p, pth = x[:n], x[2 * n : 3 * n], x[3 * n :]
+        dq, _ = self.velocities(x)
+        delta = x[n : 2 * n] - q
+        return float(
+            0.5 * p @ dq
+            + 0.5 * pth @ (self._Binv * pth)
+            + 0.5 * delta @ (self._K * delta)
+            + self.potential_energy(q)
+        )
+
+    def grad_hamiltonian(self, x, ctx: Context | None = None) -> np.ndarray:
+        """∂H/∂x = (−C(q,q̇)ᵀq̇ − τ + g(q), τ, q̇, θ̇), τ = K(θ − q) (PHYSICS.md §2)."""
+        n = self._n
+        m, d = self._model, self._data
+        x = np.asarray(x, dtype=float)
+        q = x[:n]
+        dq, dth = self.velocities(x)
+        C = pin.computeCoriolisMatrix(m, d, q, dq)
+        g = pin.computeGeneralizedGravity(m, d, q)
+        tau = self._K * (x[n : 2 * n] - q)
+        return np.concatenate([-(C.T @ dq) - tau + g, tau, dq, dth])
+
+    def structure(self, x, ctx: Context | None = None):
+        """``(J, R, g)`` of PHYSICS.md §2: J = [[0, I₂ₙ], [−I₂ₙ, 0]],
+        R = blkdiag(0₂ₙ, [[D_j, −D_j], [−D_j, D_j + D_m]]), g = [G_m | G_e(q)]."""
+        n = self._n
+        N = 4 * n
+        J = np.zeros((N, N))
+        J[: 2 * n, 2 * n :] = np.eye(2 * n)
+        J[2 * n :, : 2 * n] = -np.eye(2 * n)
+        R = np.zeros((N, N))
+        Dj = np.diag(self._Dj)
+        R[2 * n : 3 * n, 2 * n : 3 * n] = Dj
+        R[2 * n : 3 * n, 3 * n :] = -Dj
+        R[3 * n :, 2 * n : 3 * n] = -Dj
+        R[3 * n :, 3 * n :] = Dj + np.diag(self._Dm)
+        g = np.zeros((N, n + 6))
+        g[3 * n :, :n] = np.eye(n)
+        g[2 * n : 3 * n, n:] = self.head_jacobian(np.asarray(x, dtype=float)[:n]).T
+        return J, R, g
+
+    # ------------------------------------------------------------------ evaluation
+    def outputs(self, x, u=None, ctx: Context | None = None) -> np.ndarray:
+        """y = (θ̇, V_head), V_head = J_R(q)q̇ (LOCAL_WORLD_ALIGNED, linear first)."""
+        m, d, n = self._model, self._data, self._n
+        x = np.asarray(x, dtype=float)
+        q = x[:n]
+        dq, dth = self.velocities(x)
+        pin.computeJointJacobians(m, d, q)
+        Jr = pin.getFrameJacobian(m, d, self._fid, self._LWA)
+        return np.concatenate([dth, Jr @ dq])
+
+    def state_derivative(self, x, u, ctx: Context | None = None) -> np.ndarray:
+        """ẋ = (J − R)∂H/∂x + G_m τ_m + G_e(q)W, evaluated in component form (PHYSICS.md §2).
+
+        ``q̇ = M⁻¹p``, ``θ̇ = B⁻¹p_θ``, ``ṗ = C(q,q̇)ᵀq̇ + τ_J − g(q) + J_RᵀW``,
+        ``ṗ_θ = τ_m − τ_J − D_mθ̇``.  Pinocchio calls on the private Data: ``crba``, the sparse
+        Cholesky of M (decompose, solve), ``computeCoriolisMatrix``, ``computeGeneralizedGravity``,
+        ``getFrameJacobian`` (joint Jacobians from the Coriolis pass).
+        """
+        m, d, n = self._model, self._data, self._n
+        n2 = 2 * n
+        n3 = 3 * n
+        q = x[:n]
+        pin.crba(m, d, q)
+        pin.cholesky.decompose(m, d)
+        dq = pin.cholesky.solve(m, d, x[n2:n3])
+        dth = self._Binv * x[n3:]
+        C = pin.computeCoriolisMatrix(m, d, q, dq)
+        g = pin.computeGeneralizedGravity(m, d, q)
+        Jr = pin.getFrameJacobian(m, d, self._fid, self._LWA)
+        tau_j = self._K * (x[n:n2] - q) + self._Dj * (dth - dq)
+        out = np.empty(4 * n)
+        out[:n] = dq
+        out[n:n2] = dth
+        out[n2:n3] = dq @ C + tau_j - g + u[n:] @ Jr
+        out[n3:] = u[:n] - tau_j - self._Dm * dth
+        return out
+
+    def dissipated_power(self, x, u=None, ctx: Context | None = None) -> float:
+        """(θ̇ − q̇)ᵀD_j(θ̇ − q̇) + θ̇ᵀD_mθ̇, W (≥ 0)."""
+        dq, dth = self.velocities(x)
+        r = dth - dq
+        return float(r @ (self._Dj * r) + dth @ (self._Dm * dth))
+
+    def signals(self, x, ctx: Context | None = None) -> dict[str, np.ndarray]:
+        """``joint_state`` (q, θ, q̇, θ̇) and ``head_pose`` (T_w,head, 16, row-major)."""
+        n = self._n
+        x = np.asarray(x, dtype=float)
+        dq, dth = self.velocities(x)
+        return {
+            "joint_state": np.concatenate([x[:n], x[n : 2 * n], dq, dth]),
+            "head_pose": self.head_pose(x[:n]).reshape(16),
+        }
+
+
+def _broadcast(value, n: int):
+    arr = np.asarray(value, dtype=float)
+    return np.full(n, float(arr)) if arr.ndim == 0 else arr
+
+
+def _check_model(model, what: str = "`model`") -> None:
+    """Fixed-base, revolute joints only, nq = nv (PHYSICS.md §2)."""
+    if not isinstance(model, pin.Model):
+        raise ParameterError(f"`model` must be a pinocchio.Model; got {type(model).__name__}.")
+    if model.nv == 0:
+        raise ParameterError(f"{what} has no joints.")
+    bad = [
+        f"{model.names[i]} ({model.joints[i].shortname()})"
+        for i in range(1, model.njoints)
+        if model.joints[i].shortname() not in _REVOLUTE
+    ]
+    if model.nq != model.nv or bad:
+        raise ParameterError(
+            f"{what} must have revolute joints only with nq = nv (a flexible-joint arm); got nq = "
+            f"{model.nq}, nv = {model.nv}, non-revolute joints: {', '.join(bad) or 'none'}. Hint: lock "
+            f"them with `joints=` (from_example_robot_data) or pin.buildReducedModel."
+        )

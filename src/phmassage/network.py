@@ -70,8 +70,8 @@ class NetworkBuilder:
         self._wired_inputs: dict[str, str] = {}
 
     # ------------------------------------------------------------------ declaration
-    def add(self, name: str, component: AbstractPHSystem) -> NetworkBuilder:
-        """Add `component` under `name` (no '.'); returns the builder."""
+    def add(self, name: str, component: AbstractPHSystem) -> None:
+        """Add `component` under `name` (no '.')."""
         if not isinstance(name, str) or not name or "." in name:
             raise ParameterError(f"`name` must be a non-empty string without '.'; got {name!r}.")
         if name in self._components:
@@ -81,7 +81,7 @@ class NetworkBuilder:
                 f"`component` must be an AbstractPHSystem; got {type(component).__name__} for `{name}`."
             )
         self._components[name] = component
-        return self
+        return None
 
     def _lookup(self, full_name: str):
         comp_name, port_name = split_full_name(full_name)
@@ -109,8 +109,8 @@ class NetworkBuilder:
             return f"power port, dim {port.dim}"
         return f"{what}, size {port.size}"
 
-    def connect(self, a: str, b: str) -> NetworkBuilder:
-        """Connect two ports given as ``"component.port"``; returns the builder.
+    def connect(self, a: str, b: str) -> None:
+        """Connect two ports given as ``"component.port"``.
 
         Power ports must have complementary causality (``flow_out`` ↔ ``effort_out``), equal
         dimension and the same kind (GENERIC matches any); the junction is ``f_a = f_b``,
@@ -150,7 +150,7 @@ class NetworkBuilder:
             self._power.append((fo, eo))
             self._used_ports[a] = f"connected to `{b}`"
             self._used_ports[b] = f"connected to `{a}`"
-            return self
+            return None
         if {wa, wb} == {"signal output", "signal input"}:
             (out, po), (inp, pi) = ((a, pa), (b, pb)) if wa == "signal output" else ((b, pb), (a, pa))
             if po.size != pi.size:
@@ -162,13 +162,13 @@ class NetworkBuilder:
                 raise PortError(f"signal input `{inp}` is already wired to `{self._wired_inputs[inp]}`.")
             self._signals.append((out, inp))
             self._wired_inputs[inp] = out
-            return self
+            return None
         raise PortError(
             f"cannot connect `{a}` ({self._describe(pa, wa)}) to `{b}` ({self._describe(pb, wb)}): "
             "connect a power port to a power port, or a signal output to a signal input."
         )
 
-    def export(self, port: str, source: Callable | None = None) -> NetworkBuilder:
+    def export(self, port: str, source: Callable | None = None) -> None:
         """Leave power port `port` open to the environment, driven by ``source(t)``.
 
         Parameters
@@ -191,7 +191,7 @@ class NetworkBuilder:
             )
         self._exports[port] = source
         self._used_ports[port] = "exported"
-        return self
+        return None
 
     # ------------------------------------------------------------------ build
     def build(self) -> Network:

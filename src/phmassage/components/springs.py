@@ -1,0 +1,534 @@
+"""Springs, dampers and friction: linear spatial elements and the tangential tissue element (PHYSICS.md §6).
+
+* :class:`SpatialSpring` — linear 6-D spring ``H = ½ δᵀKδ`` on a small deflection δ (state),
+  port twist in / wrench out; :class:`SpatialDamper` — ``W = D V``, dissipation ``VᵀDV``.
+  For the human support (PHYSICS.md §9.3) or generic use.
+* :class:`KineticFriction` — regularized kinetic Coulomb friction in the contact frame
+  (PHYSICS.md §6 "Damper and friction"): ``f_t = μ f_n v_t/√(|v_t|² + ε_v²)``,
+  ``τ_z = μ r_c f_n ω_z/√(ω_z² + ε_ω²)`` (the efforts the element presents; the wrench on the
+  head is their negative), dissipation ≥ 0.
+* :class:`TangentialSpringSlider` — the recommended tangential tissue element (PHYSICS.md §6):
+  the SE(2)×ℝ spring ``P = ½k_t(x² + y²) + ½k_φφ²`` **in series** with a regularized kinetic
+  Coulomb slider (elasto-plastic, Dahl type), continuous in the state (no clips in the ODE).
+
+Sign convention (docs/conventions.md): every port is effort_out (flow in, effort out) and its
+``eᵀf`` is the power **into** the element.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._validation import as_matrix, require_nonnegative, require_positive, require_psd, require_spd
+from ..errors import ParameterError
+from ..ports import EFFORT_OUT, PortKind, PowerPort, SignalPort
+from ..system import AbstractPHSystem, Context
+
+__all__ = [
+    "SpatialSpring",
+    "SpatialDamper",
+    "KineticFrictionParams",
+    "KineticFriction",
+    "TangentialTissueParams",
+    "TangentialSpringSlider",
+]
+
+
+def _set(obj, name: str, check) -> None:
+    """Replace field `name` of a frozen dataclass by ``float(check(name, value))``."""
+    object.__setattr__(obj, name, float(check(name, getattr(obj, name))))
+
+
+def _as_6x6(name: str, value, *, definite: bool) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.eye(6) * float(arr)
+    elif arr.ndim == 1:
+        if arr.shape != (6,):
+            raise ParameterError(
+                f"`{name}` must be a scalar, a 6-vector or a 6×6 matrix; got shape {arr.shape}."
+            )
+        arr = np.diag(arr)
+    arr = as_matrix(name, arr, (6, 6))
+    return require_spd(name, arr, 6) if definite else require_psd(name, arr, 6)
+
+
+# ----------------------------------------------------------------------------- spatial spring / damper
+
+
+class SpatialSpring(AbstractPHSystem):
+    """Linear spatial spring on a small 6-D deflection (PHYSICS.md §9.3, human support).
+
+    State ``δ = (δp, δθ)`` (m, rad; linear first), ``δ̇ = V``; ``H = ½ δᵀKδ``; port ``port``
+    (6, spatial, effort_out): twist V in, wrench ``W = Kδ`` out (the wrench the body applies on
+    the spring; the body receives ``−W``). Valid for small rotations (δθ is not a rotation
+    vector on SO(3)).
+
+    Parameters
+    ----------
+    stiffness : float, (6,) or (6, 6)
+        K, symmetric positive definite (N/m on the linear, N·m/rad on the angular block).
+    frame : str
+        Frame of the port, for documentation ("world").
+
+    Examples
+    --------
+    >>> s = SpatialSpring([1e3, 1e3, 2e3, 10.0, 10.0, 10.0])
+    >>> x = np.array([0.01, 0, 0, 0, 0, 0.1])
+    >>> s.hamiltonian(x), s.outputs(x)[[0, 5]].tolist()
+    (0.1, [10.0, 1.0])
+    """
+
+    def __init__(self, stiffness, *, frame: str = "world"):
+        self.stiffness = _as_6x6("stiffness", stiffness, definite=True)
+        self._ports = (PowerPort("port", 6, EFFORT_OUT, PortKind.SPATIAL, frame),)
+        self._g = np.eye(6)
+        self._zero = np.zeros((6, 6))
+
+    @property
+    def state_layout(self):
+        return (("deflection", 6),)
+
+    @property
+    def ports(self):
+        return self._ports
+
+    def hamiltonian(self, x, ctx: Context | None = None) -> float:
+        return 0.5 * float(x @ self.stiffness @ x)
+
+    def grad_hamiltonian(self, x, ctx: Context | None = None):
+        return self.stiffness @ x
+
+    def structure(self, x, ctx: Context | None = None):
+        return self._zero, self._zero, self._g
+
+    def outputs(self, x, u=None, ctx: Context | None = None):
+        return self.stiffness @ x
+
+    def state_derivative(self, x, u, ctx: Context | None = None):
+        return np.array(u, dtype=float)
+
+    def dissipated_power(self, x, u, ctx: Context | None = None) -> float:
+        return 0.0
+
+
+class SpatialDamper(AbstractPHSystem):
+    """Linear spatial damper, state-less (PHYSICS.md §6 "Damper"): ``W = D V``, dissipation ``VᵀDV``.
+
+    Port ``port`` (6, spatial, effort_out): twist V in, wrench ``W = D V`` out.
+
+    Parameters
+    ----------
+    damping : float, (6,) or (6, 6)
+        D, symmetric positive semidefinite (N·s/m, N·m·s/rad).
+
+    Examples
+    --------
+    >>> d = SpatialDamper(2.0)
+    >>> V = np.array([1.0, 0, 0, 0, 0, 0.5])
+    >>> d.outputs(np.zeros(0), V).tolist(), d.dissipated_power(np.zeros(0), V)
+    ([2.0, 0.0, 0.0, 0.0, 0.0, 1.0], 2.5)
+    """
+
+    has_feedthrough = True
+
+    def __init__(self, damping, *, frame: str = "world"):
+        self.damping = _as_6x6("damping", damping, definite=False)
+        self._ports = (PowerPort("port", 6, EFFORT_OUT, PortKind.SPATIAL, frame),)
+
+    @property
+    def state_layout(self):
+        return ()
+
+    @property
+    def ports(self):
+        return self._ports
+
+    def hamiltonian(self, x, ctx: Context | None = None) -> float:
+        return 0.0
+
+    def grad_hamiltonian(self, x, ctx: Context | None = None):
+        return np.zeros(0)
+
+    def structure(self, x, ctx: Context | None = None):
+        return np.zeros((0, 0)), np.zeros((0, 0)), np.zeros((0, 6))
+
+    def outputs(self, x, u=None, ctx: Context | None = None):
+        return np.zeros(6) if u is None else self.damping @ u
+
+    def state_derivative(self, x, u, ctx: Context | None = None):
+        return np.zeros(0)
+
+    def dissipated_power(self, x, u, ctx: Context | None = None) -> float:
+        return float(u @ self.damping @ u)
+
+
+# ----------------------------------------------------------------------------- kinetic friction
+
+
+@dataclass(frozen=True)
+class KineticFrictionParams:
+    """Regularized kinetic Coulomb friction (PHYSICS.md §6; defaults §9.4).
+
+    Parameters
+    ----------
+    friction_coefficient : float
+        μ ≥ 0 (0.4 dry skin, 0.1 oiled).
+    contact_radius : float
+        r_c > 0, m (torsional friction arm).
+    velocity_regularization : float
+        ε_v > 0, m/s.
+    angular_regularization : float or None
+        ε_ω > 0, rad/s; ``ε_v / r_c`` if None.
+    """
+
+    friction_coefficient: float = 0.4  # μ
+    contact_radius: float = 0.01  # r_c, m
+    velocity_regularization: float = 1e-3  # ε_v, m/s
+    angular_regularization: float | None = None  # ε_ω, rad/s (default ε_v / r_c)
+
+    def __post_init__(self):
+        s = object.__setattr__
+        _set(self, "friction_coefficient", require_nonnegative)
+        _set(self, "contact_radius", require_positive)
+        _set(self, "velocity_regularization", require_positive)
+        if self.angular_regularization is None:
+            s(self, "angular_regularization", self.velocity_regularization / self.contact_radius)
+        _set(self, "angular_regularization", require_positive)
+
+
+_TANGENT_PORT = PowerPort("contact", 3, EFFORT_OUT, PortKind.GENERIC, "contact")
+_NORMAL_FORCE = SignalPort("normal_force", 1, "normal contact force f_n ≥ 0, N")
+
+
+class KineticFriction(AbstractPHSystem):
+    """Regularized kinetic Coulomb friction in the contact frame (PHYSICS.md §6, erratum 18).
+
+    Law: for the tangential slip ``(v_x, v_y, ω_z)`` of the head relative to the human (contact
+    frame) and the normal force ``f_n ≥ 0``, the element presents the effort
+
+        w = (μ f_n v_t/√(|v_t|² + ε_v²),  μ r_c f_n ω_z/√(ω_z² + ε_ω²)),
+
+    (the friction wrench on the head is ``−w``) and dissipates ``wᵀ(v_t, ω_z) ≥ 0``.
+    As a state-less PH element: port ``contact`` (3, effort_out: slip in, w out), signal input
+    ``normal_force`` (1).
+
+    Examples
+    --------
+    >>> fr = KineticFriction(KineticFrictionParams(friction_coefficient=0.5))
+    >>> w = fr.wrench(np.array([1.0, 0.0, 0.0]), 10.0)
+    >>> round(float(w[0]), 4), fr.dissipated_power_of(np.array([1.0, 0.0, 0.0]), 10.0) > 0
+    (5.0, True)
+    """
+
+    has_feedthrough = True
+    signal_inputs = (_NORMAL_FORCE,)
+
+    def __init__(self, params: KineticFrictionParams | None = None):
+        if params is None:
+            params = KineticFrictionParams()
+        if not isinstance(params, KineticFrictionParams):
+            raise ParameterError(f"`params` must be a KineticFrictionParams; got {type(params).__name__}.")
+        self.params = params
+        self._mu = params.friction_coefficient
+        self._rc = params.contact_radius
+        self._ev2 = params.velocity_regularization**2
+        self._ew2 = params.angular_regularization**2
+
+    def wrench(self, slip, normal_force: float) -> np.ndarray:
+        """Effort ``(f_x, f_y, τ_z)`` for the slip ``(v_x, v_y, ω_z)`` and normal force ``f_n`` (N)."""
+        fn = normal_force if normal_force > 0.0 else 0.0
+        vx, vy, wz = float(slip[0]), float(slip[1]), float(slip[2])
+        a = self._mu * fn / math.sqrt(vx * vx + vy * vy + self._ev2)
+        b = self._mu * self._rc * fn / math.sqrt(wz * wz + self._ew2)
+        return np.array([a * vx, a * vy, b * wz])
+
+    def dissipated_power_of(self, slip, normal_force: float) -> float:
+        """``μ f_n |v_t|²/√(|v_t|² + ε_v²) + μ r_c f_n ω_z²/√(ω_z² + ε_ω²) ≥ 0`` (W)."""
+        return float(self.wrench(slip, normal_force) @ np.asarray(slip, dtype=float))
+
+    @property
+    def state_layout(self):
+        return ()
+
+    @property
+    def ports(self):
+        return (_TANGENT_PORT,)
+
+    def hamiltonian(self, x, ctx: Context | None = None) -> float:
+        return 0.0
+
+    def grad_hamiltonian(self, x, ctx: Context | None = None):
+        return np.zeros(0)
+
+    def structure(self, x, ctx: Context | None = None):
+        return np.zeros((0, 0)), np.zeros((0, 0)), np.zeros((0, 3))
+
+    @staticmethod
+    def _fn(ctx) -> float:
+        return float(ctx.signals["normal_force"][0]) if ctx is not None else 0.0
+
+    def outputs(self, x, u=None, ctx: Context | None = None):
+        return np.zeros(3) if u is None else self.wrench(u, self._fn(ctx))
+
+    def state_derivative(self, x, u, ctx: Context | None = None):
+        return np.zeros(0)
+
+    def dissipated_power(self, x, u, ctx: Context | None = None) -> float:
+        return self.dissipated_power_of(u, self._fn(ctx))
+
+
+# ----------------------------------------------------------------------------- tangential tissue element
+
+
+@dataclass(frozen=True)
+class TangentialTissueParams:
+    """Series spring–slider tangential tissue element on SE(2)×ℝ (PHYSICS.md §6; defaults §9.4).
+
+    Parameters
+    ----------
+    tangential_stiffness : float
+        k_t > 0, N/m (pre-sliding stiffness, 1e3 est.).
+    torsional_stiffness : float or None
+        k_φ > 0, N·m/rad; ``k_t r_c²`` if None.
+    friction_coefficient : float
+        μ ≥ 0.
+    contact_radius : float
+        r_c > 0, m.
+    velocity_regularization : float
+        ε_v > 0, m/s: the slider obeys ``f = μ f_n v_s/√(|v_s|² + ε_v²)`` (PHYSICS.md §6).
+    angular_regularization : float or None
+        ε_ω > 0, rad/s; ``ε_v / r_c`` if None.
+    force_regularization : float
+        ε_f > 0, N: width of the smooth yield surface; it keeps the slip rate finite when the
+        spring force reaches or exceeds μ f_n (also at f_n = 0). Sliding faster than about
+        ``ε_v μ f_n/ε_f`` (0.16 m/s at the defaults and f_n = 20 N) lets the force exceed
+        μ f_n by about ε_f.
+    torque_regularization : float or None
+        ε_τ > 0, N·m; ``ε_f r_c`` if None.
+    """
+
+    tangential_stiffness: float = 1.0e3  # k_t, N/m
+    torsional_stiffness: float | None = None  # k_φ, N·m/rad (default k_t r_c²)
+    friction_coefficient: float = 0.4  # μ
+    contact_radius: float = 0.01  # r_c, m
+    velocity_regularization: float = 1e-3  # ε_v, m/s
+    angular_regularization: float | None = None  # ε_ω, rad/s (default ε_v / r_c)
+    force_regularization: float = 0.05  # ε_f, N
+    torque_regularization: float | None = None  # ε_τ, N·m (default ε_f r_c)
+
+    def __post_init__(self):
+        s = object.__setattr__
+        _set(self, "tangential_stiffness", require_positive)
+        _set(self, "friction_coefficient", require_nonnegative)
+        _set(self, "contact_radius", require_positive)
+        _set(self, "velocity_regularization", require_positive)
+        _set(self, "force_regularization", require_positive)
+        rc = self.contact_radius
+        if self.torsional_stiffness is None:
+            s(self, "torsional_stiffness", self.tangential_stiffness * rc * rc)
+        _set(self, "torsional_stiffness", require_positive)
+        if self.angular_regularization is None:
+            s(self, "angular_regularization", self.velocity_regularization / rc)
+        _set(self, "angular_regularization", require_positive)
+        if self.torque_regularization is None:
+            s(self, "torque_regularization", self.force_regularization * rc)
+        _set(self, "torque_regularization", require_positive)
+
+
+def _smooth_gap(gap: float, eps2: float) -> float:
+    """``D = ½(gap + √(gap² + ε⁴))`` > 0, computed without cancellation (smooth max of gap and 0)."""
+    r = math.sqrt(gap * gap + eps2 * eps2)
+    if gap >= 0.0:
+        return 0.5 * (gap + r)
+    return 0.5 * eps2 * eps2 / (r - gap)
+
+
+class TangentialSpringSlider(AbstractPHSystem):
+    """Tangential tissue element: SE(2)×ℝ spring in series with a Coulomb slider (PHYSICS.md §6).
+
+    **State** ``q = (x, y, φ)``: the spring's deformation ``g ∈ SE(2)×ℝ`` (the z coordinate is
+    not needed: the normal part is the Hunt–Crossley ``U(d)`` of the geometric d). ``g = I`` at
+    contact make.
+
+    **Spring** ``P = ½k_t(x² + y²) + ½k_φφ²``, left-invariant form (PHYSICS.md §6): the wrench
+    in the left basis is ``w_L = (k_t(x cosφ + y sinφ), k_t(−x sinφ + y cosφ), k_φφ)``, in the
+    right basis (paired with ξ resolved in the contact frame C) ``w_R = (k_t x, k_t y, k_φφ)``,
+    ``w_L = Ad_gᵀ w_R``.
+
+    **Series slider.** The relative motion ``ξ = (v_x, v_y, ω_z)`` (head relative to human, in C)
+    is shared by the spring and the slider: ``Ġ = G(ξ̂_b − η̂)`` with ``ξ_b = Ad_g⁻¹ξ`` and the
+    slip ``η`` (left/body basis). The slider carries the spring's force and follows a
+    regularized Coulomb law, ``w_L = μ f_n η/√(|η|² + ε_v²)`` (translation; torsion with
+    ``μ r_c f_n`` and ε_ω), so its slip rate is the inverse law
+
+        η_t = ε_v w_t / √D_t,   D_t = smoothmax(Y² − |w_t|², 0; ε_f²),   Y = μ f_n
+        η_φ = ε_ω τ / √D_φ,     D_φ = smoothmax(Y_φ² − τ², 0; ε_τ²),     Y_φ = μ r_c f_n
+
+    with ``smoothmax(a, 0; ε²) = ½(a + √(a² + ε⁴))``: exactly the inverse of the regularized
+    Coulomb law inside the yield surface (``Y² − |w|² ≫ ε_f²``), finite and smooth everywhere,
+    and a fast (viscoplastic) unloading outside it — in particular when ``f_n → 0`` before
+    contact break (PHYSICS.md §6 "contact break", option 2), with no singularity.
+
+    In coordinates this is a PH system with state-dependent dissipation (no clips, no events):
+
+        q̇ = R_f(q) ξ − L_f(q) C(q, f_n) L_f(q)ᵀ ∂P,     y = R_f(q)ᵀ ∂P = w_R,
+
+    with ``R_f``, ``L_f`` the right/left-invariant fields (``phmassage.lie.split``) and
+    ``C = diag(ε_v/√D_t, ε_v/√D_t, ε_ω/√D_φ) ≻ 0``; hence ``Ṗ = w_Rᵀξ − P_slip`` with the
+    explicit slider dissipation ``P_slip = w_Lᵀη = (ε_v|w_t|²/√D_t + ε_ω τ²/√D_φ) ≥ 0``.
+
+    **Bounds.** While sliding at speed v the force settles at ``|w_t| = Y v/√(v² + ε_v²) < Y``
+    (the Coulomb value), so ``k_t|(x, y)| ≤ μ f_n`` and ``P ≤ (μ f_n)²/(2k_t) + (μ r_c f_n)²/(2k_φ)``
+    (up to ~ε_f when sliding faster than ``ε_v Y/ε_f`` or when f_n drops faster than the slider
+    can unload).
+
+    As a PH element: port ``contact`` (3, effort_out: ξ = (v_x, v_y, ω_z) in, w_R out), signal
+    input ``normal_force`` (1, N). The contact interface uses :meth:`evaluate`.
+
+    Examples
+    --------
+    >>> el = TangentialSpringSlider(TangentialTissueParams(tangential_stiffness=1e3))
+    >>> q = np.array([0.002, 0.0, 0.0])
+    >>> el.stored_energy(q), el.wrench_right(q).tolist()
+    (0.002, [2.0, 0.0, 0.0])
+    """
+
+    signal_inputs = (_NORMAL_FORCE,)
+
+    def __init__(self, params: TangentialTissueParams | None = None):
+        if params is None:
+            params = TangentialTissueParams()
+        if not isinstance(params, TangentialTissueParams):
+            raise ParameterError(f"`params` must be a TangentialTissueParams; got {type(params).__name__}.")
+        self.params = params
+        self._kt = params.tangential_stiffness
+        self._kp = params.torsional_stiffness
+        self._mu = params.friction_coefficient
+        self._rc = params.contact_radius
+        self._ev = params.velocity_regularization
+        self._ew = params.angular_regularization
+        self._ef2 = params.force_regularization**2
+        self._et2 = params.torque_regularization**2
+
+    def __repr__(self) -> str:
+        return f"TangentialSpringSlider({self.params!r})"
+
+    # -- energy and wrenches ----------------------------------------------------------------
+    def stored_energy(self, q) -> float:
+        """``P(g) = ½k_t(x² + y²) + ½k_φφ²`` (J) (PHYSICS.md §6)."""
+        x, y, p = float(q[0]), float(q[1]), float(q[2])
+        return 0.5 * self._kt * (x * x + y * y) + 0.5 * self._kp * p * p
+
+    def wrench_right(self, q) -> np.ndarray:
+        """``w_R = (k_t x, k_t y, k_φφ)``, paired with ξ in the contact frame (PHYSICS.md §6)."""
+        return np.array([self._kt * q[0], self._kt * q[1], self._kp * q[2]], dtype=float)
+
+    def wrench_left(self, q) -> np.ndarray:
+        """``w_L = (k_t(x cosφ + y sinφ), k_t(−x sinφ + y cosφ), k_φφ) = Ad_gᵀ w_R`` (PHYSICS.md §6)."""
+        c, s = math.cos(q[2]), math.sin(q[2])
+        return np.array(
+            [self._kt * (q[0] * c + q[1] * s), self._kt * (-q[0] * s + q[1] * c), self._kp * q[2]],
+            dtype=float,
+        )
+
+    def yield_force(self, normal_force: float) -> tuple[float, float]:
+        """``(μ f_n, μ r_c f_n)``: the slider's force and torque capacities (N, N·m)."""
+        fn = normal_force if normal_force > 0.0 else 0.0
+        return self._mu * fn, self._mu * self._rc * fn
+
+    def slip_rate(self, q, normal_force: float) -> np.ndarray:
+        """Slip ``η`` (left basis; m/s, m/s, rad/s) of the slider under the spring's force."""
+        return self.evaluate(q, (0.0, 0.0, 0.0), normal_force)[2]
+
+    # -- one-pass evaluation (hot path) -----------------------------------------------------
+    def evaluate(self, q, xi, normal_force: float):
+        """Everything the interface needs in one pass, on plain floats.
+
+        Parameters
+        ----------
+        q : array_like, shape (3,)
+            ``(x, y, φ)``.
+        xi : array_like, shape (3,)
+            ``(v_x, v_y, ω_z)`` of the head relative to the human, in C.
+        normal_force : float
+            f_n, N (negative values are treated as 0).
+
+        Returns
+        -------
+        w_R : ndarray (3,)
+            Right wrench (effort paired with ξ).
+        q_dot : ndarray (3,)
+            ``R_f ξ − L_f η``.
+        eta : ndarray (3,)
+            Slip in the left basis.
+        p_slip : float
+            Slider dissipation ``w_Lᵀη ≥ 0``, W.
+        """
+        x, y, p = float(q[0]), float(q[1]), float(q[2])
+        vx, vy, wz = float(xi[0]), float(xi[1]), float(xi[2])
+        kt, kp = self._kt, self._kp
+        c, s = math.cos(p), math.sin(p)
+        wx, wy = kt * x, kt * y
+        lx, ly = wx * c + wy * s, -wx * s + wy * c  # w_L (translation)
+        tau = kp * p
+        fn = normal_force if normal_force > 0.0 else 0.0
+        Y = self._mu * fn
+        Yp = Y * self._rc
+        a2 = lx * lx + ly * ly
+        ct = self._ev / math.sqrt(_smooth_gap(Y * Y - a2, self._ef2))
+        cp = self._ew / math.sqrt(_smooth_gap(Yp * Yp - tau * tau, self._et2))
+        ex, ey, ep = ct * lx, ct * ly, cp * tau  # η (left basis)
+        q_dot = np.array([vx - wz * y - (c * ex - s * ey), vy + wz * x - (s * ex + c * ey), wz - ep])
+        return np.array([wx, wy, tau]), q_dot, np.array([ex, ey, ep]), ct * a2 + cp * tau * tau
+
+    # -- PH element -------------------------------------------------------------------------
+    @property
+    def state_layout(self):
+        return (("deformation", 3),)
+
+    @property
+    def ports(self):
+        return (_TANGENT_PORT,)
+
+    @staticmethod
+    def _fn(ctx) -> float:
+        return float(ctx.signals["normal_force"][0]) if ctx is not None else 0.0
+
+    def hamiltonian(self, x, ctx: Context | None = None) -> float:
+        return self.stored_energy(x)
+
+    def grad_hamiltonian(self, x, ctx: Context | None = None):
+        return self.wrench_right(x)  # ∂P/∂(x, y, φ) = (k_t x, k_t y, k_φ φ)
+
+    def structure(self, x, ctx: Context | None = None):
+        """``(J, R, g) = (0, L_f C L_fᵀ, R_f)`` restricted to (x, y, φ) (see class docstring)."""
+        from ..lie.split import se2r_left_fields, se2r_right_fields
+
+        g4 = np.array([x[0], x[1], 0.0, x[2]], dtype=float)
+        idx = [0, 1, 3]
+        Rf = se2r_right_fields(g4)[np.ix_(idx, idx)]
+        Lf = se2r_left_fields(g4)[np.ix_(idx, idx)]
+        _, _, eta, _ = self.evaluate(x, (0.0, 0.0, 0.0), self._fn(ctx))
+        wl = self.wrench_left(x)
+        C = np.diag([eta[i] / wl[i] if wl[i] != 0.0 else self._slip_coefficient(x, i, ctx) for i in range(3)])
+        return np.zeros((3, 3)), Lf @ C @ Lf.T, Rf
+
+    def _slip_coefficient(self, x, i, ctx) -> float:
+        Y, Yp = self.yield_force(self._fn(ctx))
+        wl = self.wrench_left(x)
+        if i < 2:
+            return self._ev / math.sqrt(_smooth_gap(Y * Y - wl[0] ** 2 - wl[1] ** 2, self._ef2))
+        return self._ew / math.sqrt(_smooth_gap(Yp * Yp - wl[2] ** 2, self._et2))
+
+    def outputs(self, x, u=None, ctx: Context | None = None):
+        return self.wrench_right(x)
+
+    def state_derivative(self, x, u, ctx: Context | None = None):
+        return self.evaluate(x, u, self._fn(ctx))[1]
+
+    def dissipated_power(self, x, u, ctx: Context | None = None) -> float:
+        return float(self.evaluate(x, u, self._fn(ctx))[3])

@@ -268,3 +268,11 @@ def test_example_robot_data_errors():
         )
     with pytest.raises(ParameterError, match="`joints`"):
         FlexibleJointArm.from_example_robot_data("panda", joints=["elbow"])
+
+
+def test_example_robot_data_missing_says_install_robots_extra(monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "example_robot_data", None)  # import now raises ImportError
+    with pytest.raises(ModuleNotFoundError, match=r"`robots` extra"):
+        FlexibleJointArm.from_example_robot_data("ur5")

@@ -34,6 +34,14 @@ __all__ = ["ArmParams", "FlexibleJointArm", "BUNDLED_URDF"]
 #: Name of the bundled 4-DOF arm's URDF inside the package data (PHYSICS.md §9.1).
 BUNDLED_URDF = "arm4.urdf"
 
+# Module-level aliases: one attribute lookup less per call in the hot loop (state_derivative).
+_crba = pin.crba
+_chol_decompose = pin.cholesky.decompose
+_chol_solve = pin.cholesky.solve
+_coriolis = pin.computeCoriolisMatrix
+_gravity = pin.computeGeneralizedGravity
+_frame_jacobian = pin.getFrameJacobian
+
 _REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
 
 # Defaults for robots of example-robot-data: head frame, and the joints kept (None = all).
@@ -219,6 +227,7 @@ class FlexibleJointArm(AbstractPHSystem):
         self._Binv = 1.0 / params.rotor_inertia
         self._Dj = params.joint_damping
         self._Dm = params.motor_friction
+        self._has_motor_friction = bool(np.any(self._Dm != 0))
         self._layout = (("q", n), ("theta", n), ("p", n), ("p_theta", n))
         self._ports = (
             PowerPort("motor", n, FLOW_OUT, PortKind.JOINT, "joint"),
@@ -562,20 +571,23 @@ class FlexibleJointArm(AbstractPHSystem):
         n2 = 2 * n
         n3 = 3 * n
         q = x[:n]
-        pin.crba(m, d, q)
-        pin.cholesky.decompose(m, d)
-        dq = pin.cholesky.solve(m, d, x[n2:n3])
+        _crba(m, d, q)
+        _chol_decompose(m, d)
+        dq = _chol_solve(m, d, x[n2:n3])
         dth = self._Binv * x[n3:]
-        C = pin.computeCoriolisMatrix(m, d, q, dq)
-        g = pin.computeGeneralizedGravity(m, d, q)
-        Jr = pin.getFrameJacobian(m, d, self._fid, self._LWA)
-        tau_j = self._K * (x[n:n2] - q) + self._Dj * (dth - dq)
-        out = np.empty(4 * n)
-        out[:n] = dq
-        out[n:n2] = dth
-        out[n2:n3] = dq @ C + tau_j - g + u[n:] @ Jr
-        out[n3:] = u[:n] - tau_j - self._Dm * dth
-        return out
+        C = _coriolis(m, d, q, dq)
+        g = _gravity(m, d, q)
+        Jr = _frame_jacobian(m, d, self._fid, self._LWA)
+        tau_j = self._K * (x[n:n2] - q)
+        tau_j += self._Dj * (dth - dq)
+        dp = dq @ C  # C(q, q̇)ᵀq̇
+        dp += tau_j
+        dp -= g
+        dp += u[n:] @ Jr  # J_Rᵀ W
+        dpth = u[:n] - tau_j
+        if self._has_motor_friction:
+            dpth -= self._Dm * dth
+        return np.concatenate((dq, dth, dp, dpth))
 
     def dissipated_power(self, x, u=None, ctx: Context | None = None) -> float:
         """(θ̇ − q̇)ᵀD_j(θ̇ − q̇) + θ̇ᵀD_mθ̇, W (≥ 0)."""

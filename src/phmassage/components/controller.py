@@ -1,0 +1,1047 @@
+"""Impedance controller of the flexible-joint arm (PHYSICS.md §3; [1], [2] of its §10).
+
+The controller is a port-Hamiltonian element connected to the arm's ``motor`` port.  It reads
+the arm's joint state ``(q, θ, q̇, θ̇)`` (signal ``joint_state``) and returns the motor torque
+τ_m of
+
+* the **inner torque loop** with motor-inertia shaping (§3.1)::
+
+      τ_m = B B_θ⁻¹ u + (I − B B_θ⁻¹) τ_J − B B_θ⁻¹ D_s τ̇,      τ_J = K(θ − q) + D_j(θ̇ − q̇),
+
+  which turns the motor dynamics into ``B_θθ̈ + τ_J + B_θB⁻¹D_mθ̇ + D_sτ̇ = u``;
+* an **outer loop** ``u`` chosen by `variant` (§3.3): ``"A"`` (combined static equivalent,
+  exactly passive, default), ``"B"`` (joint impedance of [1], gravity-only q̄), ``"C"`` (the
+  paper's eq. (6) literally; not passive) or ``"cartesian"`` (variant A with the head-position
+  potential ``V_d = ½x̃ᵀK_x x̃ + ½(q − q_n)ᵀK_n(q − q_n)`` of [2]).
+
+Energy books
+------------
+The arm books ``H_arm = ½q̇ᵀMq̇ + ½θ̇ᵀBθ̇ + ½(θ − q)ᵀK(θ − q) + U_g(q)``.  The controller books
+``H_ctrl = H_c − H_arm`` so that arm + controller books the closed-loop storage ``H_c`` of
+§3.3 (variant A: ``H_ctrl = ½θ̇ᵀ(B_θ − B)θ̇ − W(θ)``).  Along closed-loop motion (§3.1 with
+``B θ̈ = τ_m − τ_J − D_mθ̇``)::
+
+    d/dt ½θ̇ᵀ(B_θ − B)θ̇ = θ̇ᵀu − θ̇ᵀτ_m − θ̇ᵀ(B_θB⁻¹ − I)D_mθ̇ − θ̇ᵀD_sK(θ̇ − q̇),
+
+so that, with ``∂W/∂θ = K(θ − q̄)`` and the power ``−θ̇ᵀτ_m`` entering through the motor port,
+``dH_ctrl/dt = −θ̇ᵀτ_m − P_diss + ∂H_c/∂t + P_nonpassive`` where
+
+* ``P_diss`` (:meth:`~ImpedanceController.dissipated_power`) is the controller damping:
+  ``θ̇ᵀD_θθ̇`` (A, B), ``θ̇ᵀJ_vᵀD_xJ_vθ̇`` (cartesian), 0 (C);
+* ``∂H_c/∂t`` (:meth:`~ImpedanceController.time_power`) is the setpoint power (§3.3);
+* ``P_nonpassive`` (:meth:`~ImpedanceController.nonpassive_power`) collects what is neither:
+  the motor-friction compensation ``θ̇ᵀ(I − B_θB⁻¹)D_mθ̇ ≥ 0`` (the inner loop cancels that part
+  of the friction the arm books; never booked as negative dissipation), the torque-derivative
+  term ``−θ̇ᵀD_sK(θ̇ − q̇)`` (§3.1 caveat) and, for variant C, ``P_C`` (§3.3).
+
+Port sign
+---------
+The ``motor`` port is ``effort_out``: the flow θ̇ comes in, the effort goes out.  Power ``eᵀf``
+is power *into* the owner and a connection is ``f_a = f_b``, ``e_a = −e_b``
+(docs/conventions.md), so the effort returned by :meth:`~ImpedanceController.outputs` is
+``−τ_m`` (the reaction on the controller) and the arm receives ``+τ_m``; the power into the
+controller is ``−θ̇ᵀτ_m``.  :meth:`~ImpedanceController.motor_torque` returns τ_m itself.
+
+Energy tank
+-----------
+With ``tank=TankParams(...)`` (§3.4, Ferraguti et al.) the state is
+``(("tank", 1), ("reference_time", 1))``: the tank ``x_t`` with ``T = ½x_t²`` and the
+*reference time* ``s`` at which the reference is evaluated.  ``ṡ = h(T)`` with ``h = 1`` while
+``T > T_min`` and ``h = 0`` when the tank is empty: the setpoint is **held** by freezing its
+time, so it resumes where it stopped.  The setpoint power ``Π = ∂H_c/∂s · ṡ`` is drawn from the
+tank, ``ẋ_t = (σP_c − Π)/x_t`` with ``σ = 1`` while ``T < T_max``; the storage then has no
+explicit time dependence (``time_power = 0``), the tank is part of ``H_ctrl``, and the
+dissipation is ``(1 − σ)P_c``.  With ``transition > 0`` the gates σ and h ramp linearly over
+that energy band instead of switching, which keeps the right-hand side continuous.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._validation import (
+    as_diagonal,
+    as_matrix,
+    as_vector,
+    require_choice,
+    require_nonnegative,
+    require_positive,
+    require_psd,
+    require_spd,
+)
+from ..errors import ParameterError, SimulationError
+from ..ports import EFFORT_OUT, PortKind, PowerPort, SignalPort
+from ..system import AbstractPHSystem, Context
+from .references import AbstractReference, as_reference
+
+__all__ = [
+    "VARIANTS",
+    "STATIC_TOLERANCE",
+    "ImpedanceController",
+    "TankParams",
+    "TankEpisode",
+    "StaticEquivalent",
+    "ContractionBound",
+    "gravity_hessian_bound",
+]
+
+#: Outer-loop variants (PHYSICS.md §3.3).
+VARIANTS = ("A", "B", "C", "cartesian")
+#: Default stopping tolerance of the static equivalent, rad: ‖q̄ + K⁻¹l(q̄) − θ‖₂ ≤ tol (§3.2).
+STATIC_TOLERANCE = 1e-13
+
+_MAX_ITER = {"newton": 60, "fixed_point": 5000}
+
+
+# ---------------------------------------------------------------------------------- records
+@dataclass(frozen=True)
+class TankParams:
+    """Energy tank of the controller (PHYSICS.md §3.4; Ferraguti et al. 2013, 2015).
+
+    Parameters
+    ----------
+    initial_energy : float
+        T(0), J; ``min_energy ≤ initial_energy ≤ max_energy``.
+    min_energy : float
+        T_min > 0, J: below it the setpoint motion is held (the tank never empties, so
+        ``x_t = √(2T)`` stays away from 0).
+    max_energy : float
+        T_max, J: above it the damping power is dissipated instead of stored (σ = 0).
+    transition : float
+        Width of the linear ramps of the gates σ(T) and h(T), J; 0 gives the hard switches of
+        Ferraguti et al.  Must be below ``(max_energy − min_energy)/2``.
+
+    Examples
+    --------
+    >>> TankParams(initial_energy=1.0, min_energy=0.05, max_energy=2.0).transition
+    0.01
+    """
+
+    initial_energy: float = 1.0  # T(0), J
+    min_energy: float = 0.05  # T_min, J
+    max_energy: float = 2.0  # T_max, J
+    transition: float = 0.01  # ramp width of σ and h, J
+
+    def __post_init__(self):
+        require_positive("min_energy", self.min_energy)
+        require_positive("max_energy", self.max_energy)
+        require_nonnegative("transition", self.transition)
+        if not self.min_energy < self.max_energy:
+            raise ParameterError(
+                f"`min_energy` must be below `max_energy`; got {self.min_energy!r} and {self.max_energy!r}."
+            )
+        if not self.min_energy <= self.initial_energy <= self.max_energy:
+            raise ParameterError(
+                f"`initial_energy` must lie in [min_energy, max_energy] = [{self.min_energy}, "
+                f"{self.max_energy}]; got {self.initial_energy!r}."
+            )
+        if not self.transition < 0.5 * (self.max_energy - self.min_energy):
+            raise ParameterError(
+                f"`transition` must be below (max_energy − min_energy)/2 = "
+                f"{0.5 * (self.max_energy - self.min_energy):g}; got {self.transition!r}."
+            )
+
+    def storage_gate(self, T: float) -> float:
+        """σ(T) ∈ [0, 1]: share of the damping power stored in the tank (1 while T < T_max)."""
+        if self.transition == 0.0:
+            return 1.0 if T < self.max_energy else 0.0
+        return min(1.0, max(0.0, (self.max_energy - T) / self.transition))
+
+    def motion_gate(self, T: float) -> float:
+        """h(T) ∈ [0, 1]: rate of the reference time (1 while T > T_min, 0 = setpoint held)."""
+        if self.transition == 0.0:
+            return 1.0 if T > self.min_energy else 0.0
+        return min(1.0, max(0.0, (T - self.min_energy) / self.transition))
+
+
+@dataclass(frozen=True)
+class TankEpisode:
+    """An interval during which the tank was full (σ < 1) or empty (setpoint held).
+
+    Attributes
+    ----------
+    kind : {"full", "empty"}
+        ``"full"``: T ≥ T_max − transition (damping power partly dissipated); ``"empty"``:
+        T ≤ T_min + transition (setpoint motion slowed or held).
+    t_start, t_end : float
+        First and last sample time of the episode, s.
+    """
+
+    kind: str
+    t_start: float
+    t_end: float
+
+
+@dataclass(frozen=True)
+class StaticEquivalent:
+    """Result of the static-equivalent solve (PHYSICS.md §3.2).
+
+    Attributes
+    ----------
+    q_bar : ndarray, shape (n,)
+        q̄(θ), rad.
+    residual : float
+        ‖q̄ + K⁻¹l(q̄) − θ‖₂ at return, rad.
+    iterations : int
+        Iterations taken (0 if the start already met the tolerance).
+    method : str
+        ``"newton"`` or ``"fixed_point"``.
+    """
+
+    q_bar: np.ndarray
+    residual: float
+    iterations: int
+    method: str
+
+
+@dataclass(frozen=True)
+class ContractionBound:
+    """Bounds behind the convergence guarantee of the static equivalent (PHYSICS.md §3.2).
+
+    Attributes
+    ----------
+    alpha_sampled : float
+        max ‖∂g/∂q‖₂ over the sampled joint range, N·m/rad (a lower estimate of the sup).
+    alpha_bound : float or None
+        Closed-form upper bound of ``sup_q ‖∂g/∂q‖₂`` for revolute chains, N·m/rad; None if the
+        arm's potential is not a multilinear trigonometric polynomial (not a revolute chain).
+    alpha : float
+        The value used: `alpha_bound`, or ``1.1 × alpha_sampled`` when no bound is available.
+    rho : float
+        Contraction factor of the fixed point: ``α/λ_min(K)`` (gravity-only q̄) or
+        ``max_i k_{q,i}/k_i + α/λ_min(K)`` (combined q̄); for the cartesian variant the sampled
+        ``max ‖K⁻¹∂l/∂q‖₂`` (quasi-Newton Jacobian).
+    convexity_margin : float
+        Sampled ``min λ_min(K + ∂g/∂q − ∂²V/∂q²)`` of the potential whose stationary point is
+        q̄ (∂J_v/∂q dropped for the cartesian variant), N·m/rad.
+    n_samples : int
+        Number of sampled configurations.
+    """
+
+    alpha_sampled: float
+    alpha_bound: float | None
+    alpha: float
+    rho: float
+    convexity_margin: float
+    n_samples: int
+
+
+# ---------------------------------------------------------------------------------- helpers
+def _param_diagonal(value, n: int | None = None) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 2:
+        arr = np.diag(arr).copy()
+    elif arr.ndim == 0:
+        arr = np.full(n if n is not None else 1, float(arr))
+    return arr
+
+
+def _as_cartesian_matrix(name: str, value, *, definite: bool) -> np.ndarray:
+    arr = np.asarray(value, dtype=float) if not isinstance(value, np.ndarray) else value.astype(float)
+    if arr.ndim == 0:
+        arr = np.eye(3) * float(arr)
+    elif arr.ndim == 1:
+        arr = np.diag(as_vector(name, arr, 3))
+    arr = as_matrix(name, arr, (3, 3))
+    return require_spd(name, arr) if definite else require_psd(name, arr)
+
+
+def _basis(q: np.ndarray, order: int) -> np.ndarray:
+    """Per joint, the basis (1, cos q, sin q) (order 0) or its derivatives (order 1, 2); shape (n, 3)."""
+    c, s = np.cos(q), np.sin(q)
+    z, o = np.zeros_like(q), np.ones_like(q)
+    if order == 0:
+        return np.stack([o, c, s], axis=1)
+    if order == 1:
+        return np.stack([z, -s, c], axis=1)
+    return np.stack([z, -c, -s], axis=1)
+
+
+def _revolute_hessian_bound(potential, n: int, rng: np.random.Generator) -> float | None:
+    """Closed-form bound of sup_q ‖∂²U_g/∂q²‖₂ for a chain of revolute joints.
+
+    For revolute joints every rotation is linear in (1, cos q_l, sin q_l), so U_g(q) is a
+    multilinear trigonometric polynomial ``U = Σ_a c_a ∏_l b_{a_l}(q_l)`` with 3ⁿ coefficients,
+    recovered exactly from the 3ⁿ grid samples q_l ∈ {0, 2π/3, 4π/3}.  Each Hessian entry is
+    the same sum with differentiated factors, each of modulus ≤ 1, so
+    ``|H_ij(q)| ≤ Σ_{a: a_i, a_j ≠ 0} |c_a| =: β_ij`` for every q, and ``‖H‖₂ ≤ ‖β‖₂`` (β ≥ 0
+    entrywise).  Returns None if the fit does not reproduce U at random configurations
+    (prismatic or non-1-DOF joints) or n > 8.
+    """
+    if n > 8:
+        return None
+    nodes = np.array([0.0, 2.0 * np.pi / 3.0, 4.0 * np.pi / 3.0])
+    grid = np.stack(np.meshgrid(*([nodes] * n), indexing="ij"), axis=-1).reshape(-1, n)
+    U = np.array([potential(q) for q in grid]).reshape((3,) * n)
+    Vinv = np.linalg.inv(_basis(nodes, 0))  # rows: nodes, columns: basis functions
+    coeff = U
+    for axis in range(n):
+        coeff = np.moveaxis(np.tensordot(Vinv, coeff, axes=([1], [axis])), 0, axis)
+    scale = 1.0 + float(np.max(np.abs(U)))
+    for q in rng.uniform(-np.pi, np.pi, size=(8, n)):
+        b = _basis(q, 0)
+        val = coeff
+        for axis in range(n):
+            val = np.tensordot(val, b[axis], axes=([0], [0]))
+        if abs(float(val) - potential(q)) > 1e-9 * scale:
+            return None
+    absc = np.abs(coeff)
+    beta = np.zeros((n, n))
+    for i in range(n):
+        for j in range(n):
+            sel = [slice(None)] * n
+            sel[i] = slice(1, 3)
+            sel[j] = slice(1, 3)
+            beta[i, j] = float(np.sum(absc[tuple(sel)]))
+    return float(np.linalg.norm(beta, 2))
+
+
+def gravity_hessian_bound(arm, *, joint_range=None, n_samples: int = 256, seed: int = 0):
+    """Estimate and bound ``α = sup_q ‖∂g/∂q‖₂`` of an arm (PHYSICS.md §3.2, §9.1).
+
+    Parameters
+    ----------
+    arm : FlexibleJointArm
+        Provides ``gravity_derivative(q)`` and ``potential_energy(q)``.
+    joint_range : (array_like, array_like) or None
+        Lower and upper joint angles sampled, rad; default the arm's ``joint_limits`` clipped
+        to ``[−π, π]``.
+    n_samples : int
+        Number of uniformly sampled configurations (seeded, reproducible).
+    seed : int
+        Seed of the sampler.
+
+    Returns
+    -------
+    alpha_sampled : float
+        Largest ‖∂g/∂q(q)‖₂ over the samples, N·m/rad.
+    alpha_bound : float or None
+        Closed-form global upper bound for revolute chains (see ``_revolute_hessian_bound``),
+        or None when it does not apply.
+    """
+    n = _param_diagonal(arm.params.stiffness).size
+    lo, hi = _joint_range(_arm_joint_range(arm, n) if joint_range is None else joint_range, n)
+    rng = np.random.default_rng(seed)
+    samples = np.vstack([rng.uniform(lo, hi, size=(n_samples, n)), np.zeros((1, n))])
+    alpha_sampled = max(float(np.linalg.norm(arm.gravity_derivative(q), 2)) for q in samples)
+    alpha_bound = _revolute_hessian_bound(arm.potential_energy, n, rng)
+    return alpha_sampled, alpha_bound
+
+
+def _arm_joint_range(arm, n):
+    """The arm's joint limits clipped to [−π, π], or [−π, π] if it has none."""
+    limits = getattr(arm, "joint_limits", None)
+    if limits is None:
+        return None
+    lo = np.clip(np.asarray(limits[0], dtype=float).reshape(n), -np.pi, np.pi)
+    hi = np.clip(np.asarray(limits[1], dtype=float).reshape(n), -np.pi, np.pi)
+    return (lo, hi) if np.all(lo < hi) else None
+
+
+def _joint_range(joint_range, n):
+    if joint_range is None:
+        return np.full(n, -np.pi), np.full(n, np.pi)
+    try:
+        lo_raw, hi_raw = joint_range
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"`joint_range` must be a pair (lower, upper); got {joint_range!r}.") from exc
+    lo = as_vector("joint_range[0]", np.broadcast_to(np.asarray(lo_raw, dtype=float), (n,)), n)
+    hi = as_vector("joint_range[1]", np.broadcast_to(np.asarray(hi_raw, dtype=float), (n,)), n)
+    if not np.all(lo < hi):
+        raise ParameterError(f"`joint_range` must have lower < upper in every joint; got {lo} and {hi}.")
+    return lo, hi
+
+
+# ---------------------------------------------------------------------------------- controller
+class ImpedanceController(AbstractPHSystem):
+    """Flexible-joint impedance controller with motor-inertia shaping (PHYSICS.md §3).
+
+    Parameters
+    ----------
+    arm : FlexibleJointArm
+        The arm whose ``motor`` port this controller drives; gravity, kinematics and the
+        parameters K, B, D_j, D_m are read from it (``arm.params.stiffness``,
+        ``rotor_inertia``, ``joint_damping``, ``motor_friction``).
+    variant : {"A", "B", "C", "cartesian"}
+        Outer loop (PHYSICS.md §3.3); see the module docstring.
+    stiffness : array_like
+        Joint variants: link stiffness K_q, diagonal (scalar, (n,) or diagonal (n, n)),
+        N·m/rad.  Cartesian: head stiffness K_x (scalar, (3,) or SPD (3, 3)), N/m.
+    damping : array_like
+        A, B: motor damping D_θ (diagonal, N·m·s/rad); C: D_q on q̄̇ (diagonal, N·m·s/rad);
+        cartesian: head damping D_x (PSD (3, 3), N·s/m).
+    reference : array_like, AbstractReference or (callable, callable)
+        Setpoint q_d(t) (n, rad) for the joint variants, head position x_d(t) (3, m, world
+        axes) for the cartesian one; see :mod:`phmassage.components.references`.
+    shaped_inertia : array_like or None
+        B_θ, diagonal, ``0 < B_θ < B`` elementwise, kg·m²; None gives B/5 (PHYSICS.md §9.1).
+    motor_stiffness : array_like or None
+        Variant B only: K_θ (diagonal, N·m/rad); None gives ``(K_q⁻¹ − K⁻¹)⁻¹``.
+    posture : array_like or None
+        Cartesian only: q_n (n, rad) of the posture potential; None gives zeros.
+    posture_stiffness : array_like
+        Cartesian only: K_n (diagonal, ≥ 0, N·m/rad) of ``½(q − q_n)ᵀK_n(q − q_n)``.
+    torque_derivative_damping : array_like
+        D_s (diagonal, ≥ 0, s): the optional ``−BB_θ⁻¹D_sτ̇`` term of §3.1; its power is
+        booked as non-passive.
+    tank : TankParams or None
+        Energy tank (§3.4); not available for variant C (no dissipation to fill it).
+    joint_range : (array_like, array_like) or None
+        Configurations sampled for the contraction and convexity checks, rad; default the arm's
+        ``joint_limits`` clipped to [−π, π] (the closed-form bound on α is global anyway).
+    method : {"newton", "fixed_point"}
+        Solver of the static equivalent used at run time (§3.2).
+    tol : float
+        Residual tolerance of the static equivalent, rad (default :data:`STATIC_TOLERANCE`).
+    n_samples : int
+        Number of sampled configurations for the checks.
+
+    Raises
+    ------
+    ParameterError
+        For a bad value or shape; ``shaped_inertia`` outside ``0 < B_θ < B``; gains whose
+        contraction bound ρ ≥ 1 (message quotes ρ and α); a cartesian potential that is not
+        convex on the sampled range; a tank with variant C.
+
+    Notes
+    -----
+    State: ``()``, or ``(("tank", 1), ("reference_time", 1))`` with a tank.  Port ``motor``
+    (n, joint, effort_out: θ̇ in, −τ_m out); signal input ``joint_state`` (4n: q, θ, q̇, θ̇).
+    The last static equivalent is kept in a private workspace as the warm start of the next
+    solve; results do not depend on it beyond the tolerance (``‖δq̄‖ ≤ tol/(1 − ρ)``).
+
+    Examples
+    --------
+    >>> from phmassage.components.arm import FlexibleJointArm  # doctest: +SKIP
+    >>> arm = FlexibleJointArm.bundled()  # doctest: +SKIP
+    >>> ctrl = ImpedanceController(arm, "A", stiffness=[150, 150, 80, 80],
+    ...                            damping=[8, 8, 3, 3], reference=[0, 0.3, 0, 0.6])  # doctest: +SKIP
+    >>> ctrl.contraction.rho < 1  # doctest: +SKIP
+    True
+    """
+
+    has_feedthrough = False
+
+    def __init__(
+        self,
+        arm,
+        variant: str = "A",
+        *,
+        stiffness,
+        damping,
+        reference,
+        shaped_inertia=None,
+        motor_stiffness=None,
+        posture=None,
+        posture_stiffness=0.0,
+        torque_derivative_damping=0.0,
+        tank: TankParams | None = None,
+        joint_range=None,
+        method: str = "newton",
+        tol: float = STATIC_TOLERANCE,
+        n_samples: int = 256,
+    ):
+        require_choice("variant", variant, VARIANTS)
+        require_choice("method", method, ("newton", "fixed_point"))
+        require_positive("tol", tol)
+        if tank is not None and not isinstance(tank, TankParams):
+            raise ParameterError(f"`tank` must be a TankParams or None; got {tank!r}.")
+        if tank is not None and variant == "C":
+            raise ParameterError(
+                "`tank` requires an exactly passive variant ('A', 'B' or 'cartesian'); variant 'C' "
+                "has no damping power to fill it (its power P_C is non-passive, PHYSICS.md §3.3)."
+            )
+        P = arm.params
+        k = _param_diagonal(P.stiffness)
+        n = k.size
+        b = _param_diagonal(P.rotor_inertia, n)
+        self.arm = arm
+        self.variant = variant
+        self.n = n
+        self.method = method
+        self.tol = float(tol)
+        self.tank = tank
+        self._k = k
+        self._b = b
+        self._dj = _param_diagonal(P.joint_damping, n)
+        self._dm = _param_diagonal(getattr(P, "motor_friction", 0.0), n)
+
+        # inner loop (§3.1)
+        if shaped_inertia is None:
+            b_theta = b / 5.0
+        else:
+            b_theta = as_diagonal("shaped_inertia", shaped_inertia, n)
+            if not (np.all(b_theta > 0) and np.all(b_theta < b)):
+                raise ParameterError(
+                    f"`shaped_inertia` B_θ must satisfy 0 < B_θ < B elementwise (B = rotor_inertia = "
+                    f"{b.tolist()} kg·m²); got {b_theta.tolist()}."
+                )
+        self._b_theta = b_theta
+        self._ratio = b / b_theta  # B B_θ⁻¹ (diagonal)
+        self._ds = require_nonnegative(
+            "torque_derivative_damping",
+            as_diagonal("torque_derivative_damping", torque_derivative_damping, n),
+        )
+
+        # outer loop (§3.3)
+        if variant == "cartesian":
+            self._kx = _as_cartesian_matrix("stiffness", stiffness, definite=True)
+            self._dx = _as_cartesian_matrix("damping", damping, definite=False)
+            self._qn = np.zeros(n) if posture is None else as_vector("posture", posture, n)
+            self._kn = require_nonnegative(
+                "posture_stiffness", as_diagonal("posture_stiffness", posture_stiffness, n)
+            )
+            self.reference: AbstractReference = as_reference("reference", reference, 3)
+        else:
+            kq = require_positive("stiffness", as_diagonal("stiffness", stiffness, n))
+            self._kq = kq
+            self._d = require_nonnegative("damping", as_diagonal("damping", damping, n))
+            self.reference = as_reference("reference", reference, n)
+            if variant == "B":
+                if motor_stiffness is None:
+                    if not np.all(kq < k):
+                        raise ParameterError(
+                            f"`stiffness` K_q must be below the joint stiffness K = {k.tolist()} "
+                            f"elementwise for variant B's default K_θ = (K_q⁻¹ − K⁻¹)⁻¹; got "
+                            f"{kq.tolist()}. Hint: pass `motor_stiffness` K_θ explicitly."
+                        )
+                    self._ktheta = 1.0 / (1.0 / kq - 1.0 / k)
+                else:
+                    self._ktheta = require_positive(
+                        "motor_stiffness", as_diagonal("motor_stiffness", motor_stiffness, n)
+                    )
+        # warm starts and the last solve (workspace, not state)
+        self._warm: dict[str, np.ndarray] = {}
+        self._last: dict[str, tuple[bytes, np.ndarray]] = {}
+
+        self.contraction = self._check_convergence(joint_range, int(n_samples))
+
+        self.signal_inputs = (
+            SignalPort("joint_state", 4 * n, "arm joint state (q, θ, q̇, θ̇): rad, rad, rad/s, rad/s"),
+        )
+        self._ports = (PowerPort("motor", n, EFFORT_OUT, PortKind.JOINT, "joint"),)
+
+    # ------------------------------------------------------------------ declaration
+    @property
+    def state_layout(self) -> tuple[tuple[str, int], ...]:
+        return (("tank", 1), ("reference_time", 1)) if self.tank is not None else ()
+
+    @property
+    def ports(self) -> tuple[PowerPort, ...]:
+        return self._ports
+
+    @property
+    def shaped_inertia(self) -> np.ndarray:
+        """B_θ (diagonal), kg·m²."""
+        return self._b_theta.copy()
+
+    def default_state(self, t0: float = 0.0) -> np.ndarray:
+        """``(x_t, s) = (√(2 T(0)), t0)`` with a tank, else an empty vector."""
+        if self.tank is None:
+            return np.zeros(0)
+        return np.array([math.sqrt(2.0 * self.tank.initial_energy), float(t0)])
+
+    def __repr__(self) -> str:
+        tank = ", tank" if self.tank is not None else ""
+        return f"ImpedanceController(variant={self.variant!r}, n={self.n}{tank})"
+
+    # ------------------------------------------------------------------ convergence checks (§3.2)
+    def _check_convergence(self, joint_range, n_samples: int) -> ContractionBound:
+        k, n = self._k, self.n
+        if joint_range is None:
+            joint_range = _arm_joint_range(self.arm, n)
+        lo, hi = _joint_range(joint_range, n)
+        rng = np.random.default_rng(0)
+        samples = np.vstack([rng.uniform(lo, hi, size=(n_samples, n)), np.zeros((1, n))])
+        G = [self.arm.gravity_derivative(q) for q in samples]
+        alpha_sampled = max(float(np.linalg.norm(Gi, 2)) for Gi in G)
+        alpha_bound = _revolute_hessian_bound(self.arm.potential_energy, n, rng)
+        alpha = alpha_bound if alpha_bound is not None else 1.1 * alpha_sampled
+        kmin = float(np.min(k))
+        kind = "a closed-form bound" if alpha_bound is not None else "1.1 × the sampled sup"
+        if self.variant == "cartesian":
+            kx, kn = self._kx, self._kn
+            rho, margin = 0.0, np.inf
+            for q, Gi in zip(samples, G):
+                Jv = self.arm.head_jacobian(q)[:3]
+                dl = Gi - Jv.T @ kx @ Jv - np.diag(kn)
+                rho = max(rho, float(np.linalg.norm(dl / k[:, None], 2)))
+                margin = min(margin, float(np.linalg.eigvalsh(np.diag(k) + dl)[0]))
+            if margin <= 0:
+                raise ParameterError(
+                    f"`stiffness` K_x = {np.diag(kx).tolist()} N/m (with `posture_stiffness`) is too stiff "
+                    f"for the joint stiffness K = {k.tolist()}: K + ∂g/∂q − J_vᵀK_xJ_v − K_n has "
+                    f"eigenvalue {margin:.3g} N·m/rad ≤ 0 on the sampled joint range, so q̄(θ) is not "
+                    f"unique (PHYSICS.md §3.3). Hint: lower K_x below about λ_min(K)/reach²."
+                )
+            if self.method == "fixed_point" and rho >= 1:
+                raise ParameterError(
+                    f"`method` 'fixed_point' does not contract for these gains: sampled "
+                    f"ρ = max ‖K⁻¹∂l/∂q‖₂ = {rho:.3f} ≥ 1 (PHYSICS.md §3.2). Hint: use 'newton'."
+                )
+            return ContractionBound(alpha_sampled, alpha_bound, alpha, rho, margin, len(samples))
+        if self.variant == "A":
+            kq = self._kq
+            rho = float(np.max(kq / k)) + alpha / kmin
+            margin = min(float(np.linalg.eigvalsh(np.diag(k - kq) + Gi)[0]) for Gi in G)
+            if rho >= 1:
+                raise ParameterError(
+                    f"`stiffness` K_q = {kq.tolist()} N·m/rad cannot guarantee convergence of the combined "
+                    f"static equivalent: ρ = max_i k_q,i/k_i + α/λ_min(K) = {np.max(kq / k):.3f} + "
+                    f"{alpha:.3g}/{kmin:.3g} = {rho:.3f} ≥ 1 (α = sup‖∂g/∂q‖₂ by {kind}; sampled "
+                    f"{alpha_sampled:.3g} N·m/rad; PHYSICS.md §3.2). Hint: keep K_q well below K."
+                )
+        else:
+            rho = alpha / kmin
+            margin = min(float(np.linalg.eigvalsh(np.diag(k) + Gi)[0]) for Gi in G)
+            if rho >= 1:
+                raise ParameterError(
+                    f"joint stiffness K = {k.tolist()} N·m/rad is too soft for gravity-only compensation: "
+                    f"ρ = α/λ_min(K) = {alpha:.3g}/{kmin:.3g} = {rho:.3f} ≥ 1 (α by {kind}; PHYSICS.md §3.2)."
+                )
+        return ContractionBound(alpha_sampled, alpha_bound, alpha, rho, margin, len(samples))
+
+    # ------------------------------------------------------------------ static equivalent (§3.2)
+    def _load(self, kind: str, setpoint: np.ndarray):
+        """``l(q)`` and its (quasi-)Jacobian ``∂l/∂q`` for the q̄ of `kind`."""
+        arm = self.arm
+        if kind == "gravity":
+
+            def load(q, jac):
+                return arm.gravity(q), (arm.gravity_derivative(q) if jac else None)
+
+        elif kind == "combined":
+            kq = self._kq
+
+            def load(q, jac):
+                val = arm.gravity(q) - kq * (q - setpoint)
+                return val, (arm.gravity_derivative(q) - np.diag(kq) if jac else None)
+
+        else:  # cartesian: l = g − J_vᵀK_x x̃ − K_n(q − q_n) (PHYSICS.md §3.3)
+            kx, kn, qn = self._kx, self._kn, self._qn
+            n = self.n
+
+            def load(q, jac):
+                Jv = arm.head_jacobian(q)[:3]
+                f = kx @ (arm.head_pose(q)[:3, 3] - setpoint)
+                val = arm.gravity(q) - Jv.T @ f - kn * (q - qn)
+                if not jac:
+                    return val, None
+                dl = arm.gravity_derivative(q) - Jv.T @ kx @ Jv - np.diag(kn)
+                # the ∂J_v/∂q part, by central differences (h = 1e-6 rad): the quasi-Newton step
+                # without it has the same fixed point but contracts only linearly when x̃ is large
+                h = 1e-6
+                for i in range(n):
+                    dq = np.zeros(n)
+                    dq[i] = h
+                    dJ = (arm.head_jacobian(q + dq)[:3] - arm.head_jacobian(q - dq)[:3]) / (2.0 * h)
+                    dl[:, i] -= dJ.T @ f
+                return val, dl
+
+        return load
+
+    def _kind(self) -> str:
+        return {"A": "combined", "B": "gravity", "C": "gravity", "cartesian": "cartesian"}[self.variant]
+
+    def _solve(self, kind, theta, setpoint, *, method=None, tol=None, initial_guess=None) -> StaticEquivalent:
+        method = self.method if method is None else method
+        tol = self.tol if tol is None else tol
+        k = self._k
+        key = theta.tobytes() + (b"" if kind == "gravity" else setpoint.tobytes())
+        if initial_guess is None and method == self.method and tol == self.tol:
+            last = self._last.get(kind)
+            if last is not None and last[0] == key:
+                return last[1]
+        l = self._load(kind, setpoint)
+        if initial_guess is not None:
+            q = as_vector("initial_guess", initial_guess, self.n).copy()
+        else:
+            q = self._warm.get(kind, theta).copy()
+        use_jac = method == "newton"
+        lq, dl = l(q, use_jac)
+        r = q + lq / k - theta
+        nr = float(np.linalg.norm(r))
+        it = 0
+        while nr > tol:
+            if it >= _MAX_ITER[method]:
+                raise SimulationError(
+                    f"static equivalent q̄(θ) did not converge: residual ‖q̄ + K⁻¹l(q̄) − θ‖ = {nr:.2e} rad "
+                    f"after {it} {method} iterations (tolerance {tol:.0e} rad, PHYSICS.md §3.2).",
+                    x=theta.copy(),
+                    hint="lower the controller stiffness, or use method='newton'.",
+                )
+            it += 1
+            if use_jac:
+                try:
+                    step = np.linalg.solve(np.diag(k) + dl, k * r)
+                except np.linalg.LinAlgError as exc:
+                    raise SimulationError(
+                        "static equivalent: singular Newton matrix K + ∂l/∂q (PHYSICS.md §3.2).",
+                        x=theta.copy(),
+                        hint="the potential is not convex here; lower the controller stiffness.",
+                    ) from exc
+                lam = 1.0
+                for _ in range(30):  # backtracking on the residual norm
+                    q_new = q - lam * step
+                    lq_new, dl_new = l(q_new, True)
+                    r_new = q_new + lq_new / k - theta
+                    nr_new = float(np.linalg.norm(r_new))
+                    if nr_new < nr or nr_new <= tol:
+                        break
+                    lam *= 0.5
+                q, lq, dl, r, nr = q_new, lq_new, dl_new, r_new, nr_new
+            else:
+                q = theta - lq / k
+                lq, _ = l(q, False)
+                r = q + lq / k - theta
+                nr = float(np.linalg.norm(r))
+        q.setflags(write=False)
+        result = StaticEquivalent(q, nr, it, method)
+        self._warm[kind] = q.copy()
+        if initial_guess is None and method == self.method and tol == self.tol:
+            self._last[kind] = (key, result)
+        return result
+
+    def _setpoint_arg(self, setpoint) -> np.ndarray:
+        size = 3 if self.variant == "cartesian" else self.n
+        if setpoint is None:
+            return self.reference.value(0.0)
+        return as_vector("setpoint", setpoint, size)
+
+    def solve_static_equivalent(
+        self, theta, setpoint=None, *, method: str | None = None, tol: float | None = None, initial_guess=None
+    ) -> StaticEquivalent:
+        """Solve ``θ = q̄ + K⁻¹l(q̄)`` for q̄ (PHYSICS.md §3.2), with diagnostics.
+
+        Parameters
+        ----------
+        theta : array_like, shape (n,)
+            Motor angles (link side), rad.
+        setpoint : array_like or None
+            q_d (n, rad) for variant A, x_d (3, m) for the cartesian variant; ignored by B and C
+            (gravity-only q̄_g).  None: the reference at t = 0.
+        method : {"newton", "fixed_point"} or None
+            Newton ``q̄ ← q̄ − (K + ∂l/∂q)⁻¹K r`` with backtracking, or the fixed point
+            ``q̄ ← θ − K⁻¹l(q̄)``; None: the controller's `method`.
+        tol : float or None
+            Stop when ``‖q̄ + K⁻¹l(q̄) − θ‖₂ ≤ tol`` (rad); None: the controller's `tol`.
+        initial_guess : array_like or None
+            Start; None: the previous solution (warm start) or θ.
+
+        Returns
+        -------
+        StaticEquivalent
+            q̄, the residual reached, the iteration count and the method.
+
+        Raises
+        ------
+        SimulationError
+            If the iteration does not reach `tol`.
+        """
+        th = as_vector("theta", theta, self.n)
+        sp = self._setpoint_arg(setpoint)
+        if method is not None:
+            require_choice("method", method, ("newton", "fixed_point"))
+        return self._solve(self._kind(), th, sp, method=method, tol=tol, initial_guess=initial_guess)
+
+    def static_equivalent(self, theta, setpoint=None, *, method: str | None = None, tol: float | None = None):
+        """q̄(θ) of the variant (PHYSICS.md §3.2): combined (A), gravity-only (B, C), cartesian.
+
+        See :meth:`solve_static_equivalent` for the parameters; returns q̄, shape (n,), rad.
+        """
+        return self.solve_static_equivalent(theta, setpoint, method=method, tol=tol).q_bar.copy()
+
+    def _full_load_jacobian(self, q, setpoint) -> np.ndarray:
+        """∂l/∂q; the cartesian one includes the ∂J_v/∂q term by central differences."""
+        return self._load(self._kind(), setpoint)(q, True)[1]
+
+    def static_equivalent_jacobian(self, theta, setpoint=None) -> np.ndarray:
+        """Sensitivity ``∂q̄/∂θ = (K + ∂l/∂q)⁻¹K`` at q̄(θ) (PHYSICS.md §3.2), shape (n, n).
+
+        For the cartesian variant the ``∂J_v/∂q`` part of ∂l/∂q is taken by central differences
+        (relative accuracy ~1e-9).
+        """
+        th = as_vector("theta", theta, self.n)
+        sp = self._setpoint_arg(setpoint)
+        q = self._solve(self._kind(), th, sp).q_bar
+        return np.linalg.solve(np.diag(self._k) + self._full_load_jacobian(q, sp), np.diag(self._k))
+
+    def shaped_potential(self, theta, setpoint=None) -> float:
+        """The shaped potential of θ, J (PHYSICS.md §3.3).
+
+        A: ``W(θ) = U_g(q̄) + ½(θ − q̄)ᵀK(θ − q̄) − ½(q̄ − q_d)ᵀK_q(q̄ − q_d)``;
+        cartesian: ``W(θ) = U_g(q̄) + ½(θ − q̄)ᵀK(θ − q̄) − V_d(q̄)``;
+        B, C: ``V_ḡ(θ) = U_g(q̄_g) + ½(θ − q̄_g)ᵀK(θ − q̄_g)``.  In all cases
+        ``∂/∂θ = K(θ − q̄(θ))`` (envelope identity).
+        """
+        th = as_vector("theta", theta, self.n)
+        sp = self._setpoint_arg(setpoint)
+        q = self._solve(self._kind(), th, sp).q_bar
+        return self._potential_of(th, q, sp)
+
+    def _potential_of(self, th, q, sp) -> float:
+        d = th - q
+        val = self.arm.potential_energy(q) + 0.5 * d @ (self._k * d)
+        if self.variant == "A":
+            e = q - sp
+            val -= 0.5 * e @ (self._kq * e)
+        elif self.variant == "cartesian":
+            xt = self.arm.head_pose(q)[:3, 3] - sp
+            e = q - self._qn
+            val -= 0.5 * xt @ self._kx @ xt + 0.5 * e @ (self._kn * e)
+        return float(val)
+
+    # ------------------------------------------------------------------ evaluation
+    def _joint_state(self, ctx: Context | None):
+        if ctx is None or "joint_state" not in ctx.signals:
+            raise ParameterError(
+                "the controller needs the signal `joint_state` (q, θ, q̇, θ̇) in `ctx.signals`; "
+                "connect `arm.joint_state` to `controller.joint_state`."
+            )
+        js = np.asarray(ctx.signals["joint_state"], dtype=float)
+        n = self.n
+        return js[:n], js[n : 2 * n], js[2 * n : 3 * n], js[3 * n : 4 * n]
+
+    def _terms(self, x, ctx) -> dict:
+        """Every quantity of one evaluation (PHYSICS.md §3.1, §3.3, §3.4)."""
+        q, th, dq, dth = self._joint_state(ctx)
+        k, b = self._k, self._b
+        tank = self.tank
+        if tank is None:
+            s, gate_h, sigma, T = (ctx.t if ctx is not None else 0.0), 1.0, 1.0, 0.0
+        else:
+            xt_, s = float(x[0]), float(x[1])
+            T = 0.5 * xt_ * xt_
+            gate_h, sigma = tank.motion_gate(T), tank.storage_gate(T)
+        r = self.reference.value(s)
+        r_s = self.reference.derivative(s)  # d r / d s
+        out: dict = {"T": T, "sigma": sigma, "h": gate_h, "setpoint": r, "setpoint_rate": gate_h * r_s}
+        v = self.variant
+        P_c, P_C = 0.0, 0.0
+        if v == "A":
+            qb = self._solve("combined", th, r).q_bar
+            e = qb - r
+            u = k * (th - qb) - self._d * dth
+            potential = -self._potential_of(th, qb, r)
+            dH_ds = -float(e @ (self._kq * r_s))
+            P_c = float(dth @ (self._d * dth))
+        elif v == "B":
+            qb = self._solve("gravity", th, r).q_bar
+            th_d = r + self.arm.gravity(r) / k
+            dth_d_ds = r_s + (self.arm.gravity_derivative(r) @ r_s) / k
+            et = th - th_d
+            u = -self._ktheta * et - self._d * dth + self.arm.gravity(qb)
+            potential = -self._potential_of(th, qb, r) + 0.5 * et @ (self._ktheta * et)
+            dH_ds = -float(et @ (self._ktheta * dth_d_ds))
+            P_c = float(dth @ (self._d * dth))
+            out["theta_d"] = th_d
+        elif v == "C":
+            qb = self._solve("gravity", th, r).q_bar
+            G = self.arm.gravity_derivative(qb)
+            S = np.linalg.solve(np.diag(k) + G, np.diag(k))  # ∂q̄_g/∂θ
+            e = qb - r
+            dqb = S @ dth
+            u = -self._kq * e - self._d * dqb + self.arm.gravity(qb)
+            potential = -self._potential_of(th, qb, r) + 0.5 * e @ (self._kq * e)
+            dH_ds = -float(e @ (self._kq * r_s))
+            P_C = float(dth @ (S.T @ (self._kq * e)) - dth @ (self._kq * e) - dth @ (self._d * dqb))
+        else:
+            qb = self._solve("cartesian", th, r).q_bar
+            Jv = self.arm.head_jacobian(qb)[:3]
+            xt = self.arm.head_pose(qb)[:3, 3] - r
+            vJ = Jv @ dth
+            u = k * (th - qb) - Jv.T @ (self._dx @ vJ)
+            potential = -self._potential_of(th, qb, r)
+            dH_ds = -float(xt @ (self._kx @ r_s))
+            P_c = float(vJ @ self._dx @ vJ)
+            out["head_error"] = xt
+        tau_J = k * (th - q) + self._dj * (dth - dq)
+        tau_dot = k * (dth - dq)
+        ratio = self._ratio
+        tau_m = ratio * u + (1.0 - ratio) * tau_J - ratio * self._ds * tau_dot
+        out.update(
+            q_bar=qb,
+            u=u,
+            tau_m=tau_m,
+            potential=float(potential),
+            kinetic=0.5 * float(dth @ ((self._b_theta - b) * dth)),
+            dH_ds=dH_ds,
+            damping=P_c,
+            variant_c=P_C,
+            friction_compensation=float(dth @ ((1.0 - self._b_theta / b) * self._dm * dth)),
+            torque_derivative=-float(dth @ (self._ds * tau_dot)),
+        )
+        return out
+
+    def motor_torque(self, x, ctx: Context) -> np.ndarray:
+        """τ_m = BB_θ⁻¹u + (I − BB_θ⁻¹)τ_J − BB_θ⁻¹D_sτ̇ (PHYSICS.md §3.1), N·m (link side)."""
+        return self._terms(x, ctx)["tau_m"].copy()
+
+    def control_input(self, x, ctx: Context) -> np.ndarray:
+        """The outer-loop input u of the variant (PHYSICS.md §3.3), N·m."""
+        return self._terms(x, ctx)["u"].copy()
+
+    def hamiltonian(self, x, ctx: Context | None = None) -> float:
+        """H_ctrl = H_c − H_arm (+ T with a tank), J; e.g. ``½θ̇ᵀ(B_θ − B)θ̇ − W(θ)`` for A."""
+        t = self._terms(x, ctx)
+        return t["kinetic"] + t["potential"] + t["T"]
+
+    def grad_hamiltonian(self, x, ctx: Context | None = None) -> np.ndarray:
+        """∂H_ctrl/∂(x_t, s) = (x_t, ∂H_c/∂s) with a tank; empty without."""
+        if self.tank is None:
+            return np.zeros(0)
+        return np.array([float(x[0]), self._terms(x, ctx)["dH_ds"]])
+
+    def structure(self, x, ctx: Context | None = None):
+        """Zero (J, R, g) of the controller's own state.
+
+        The controller is a modulated element whose storage depends on the arm's joint state
+        (docs/developer.md): its dynamics and outputs are given by :meth:`state_derivative` and
+        :meth:`outputs`, and its balance holds along network trajectories.
+        """
+        m = self.n_states
+        return np.zeros((m, m)), np.zeros((m, m)), np.zeros((m, self.n))
+
+    def outputs(self, x, u=None, ctx: Context | None = None) -> np.ndarray:
+        """Effort of the ``motor`` port: ``−τ_m`` (the arm receives +τ_m; see "Port sign")."""
+        return -self._terms(x, ctx)["tau_m"]
+
+    def state_derivative(self, x, u=None, ctx: Context | None = None) -> np.ndarray:
+        """``(ẋ_t, ṡ) = ((σP_c − h ∂H_c/∂s)/x_t, h)`` with a tank (PHYSICS.md §3.4); empty without."""
+        if self.tank is None:
+            return np.zeros(0)
+        t = self._terms(x, ctx)
+        xt_ = float(x[0])
+        return np.array([(t["sigma"] * t["damping"] - t["h"] * t["dH_ds"]) / xt_, t["h"]])
+
+    def dissipated_power(self, x, u=None, ctx: Context | None = None) -> float:
+        """Controller damping power, W (≥ 0): ``θ̇ᵀD_θθ̇`` (A, B), ``θ̇ᵀJ_vᵀD_xJ_vθ̇`` (cartesian), 0 (C).
+
+        With a tank only ``(1 − σ)P_c`` is dissipated; ``σP_c`` is stored in the tank.
+        """
+        t = self._terms(x, ctx)
+        return (1.0 - t["sigma"]) * t["damping"] if self.tank is not None else t["damping"]
+
+    def time_power(self, x, ctx: Context | None = None) -> float:
+        """∂H_c/∂t, W: the setpoint power of PHYSICS.md §3.3.
+
+        A: ``−(q̄ − q_d)ᵀK_q q̇_d``; B: ``−(θ − θ_d)ᵀK_θ θ̇_d``; C: ``−(q̄_g − q_d)ᵀK_q q̇_d``;
+        cartesian: ``∂V_d/∂t = −x̃ᵀK_x ẋ_d``.  Zero with a tank: the reference time is then a
+        state and this power is drawn from the tank (PHYSICS.md §3.4).
+        """
+        if self.tank is not None or self.reference.is_constant:
+            return 0.0
+        return self._terms(x, ctx)["dH_ds"]
+
+    def nonpassive_power(self, x, u=None, ctx: Context | None = None) -> float:
+        """Power that is neither stored, dissipated nor port power, W (PHYSICS.md §3.1, §3.3).
+
+        Sum of the motor-friction compensation ``θ̇ᵀ(I − B_θB⁻¹)D_mθ̇`` (≥ 0), the
+        torque-derivative term ``−θ̇ᵀD_sK(θ̇ − q̇)`` and, for variant C,
+        ``P_C = θ̇ᵀ[(∂q̄_g/∂θ)ᵀ − I]K_q(q̄_g − q_d) − θ̇ᵀD_q(∂q̄_g/∂θ)θ̇``.
+        """
+        t = self._terms(x, ctx)
+        return t["friction_compensation"] + t["torque_derivative"] + t["variant_c"]
+
+    def power_terms(self, x, ctx: Context) -> dict[str, float]:
+        """Every ledger line of the controller, W, by name.
+
+        ``port`` (−θ̇ᵀτ_m, into the controller), ``damping`` (P_c), ``dissipated``,
+        ``tank_transfer`` (σP_c, with a tank), ``setpoint`` (``∂H_c/∂s · ṡ``),
+        ``time`` (:meth:`time_power`), ``friction_compensation``, ``torque_derivative``,
+        ``variant_c`` and ``nonpassive`` (their sum).
+        """
+        t = self._terms(x, ctx)
+        dth = self._joint_state(ctx)[3]
+        has_tank = self.tank is not None
+        nonpassive = t["friction_compensation"] + t["torque_derivative"] + t["variant_c"]
+        setpoint = t["h"] * t["dH_ds"] if has_tank else (0.0 if self.reference.is_constant else t["dH_ds"])
+        return {
+            "port": -float(dth @ t["tau_m"]),
+            "damping": t["damping"],
+            "dissipated": (1.0 - t["sigma"]) * t["damping"] if has_tank else t["damping"],
+            "tank_transfer": t["sigma"] * t["damping"] if has_tank else 0.0,
+            "setpoint": setpoint,
+            "time": 0.0 if has_tank else setpoint,
+            "friction_compensation": t["friction_compensation"],
+            "torque_derivative": t["torque_derivative"],
+            "variant_c": t["variant_c"],
+            "nonpassive": nonpassive,
+        }
+
+    # ------------------------------------------------------------------ closed loop helpers
+    def joint_state_of(self, x_arm) -> np.ndarray:
+        """The arm's joint state (q, θ, q̇, θ̇) of an arm state ``x_arm`` (the signal's value)."""
+        x_arm = np.asarray(x_arm, dtype=float)
+        n = self.n
+        vel = self.arm.velocities(x_arm)
+        vel = np.concatenate([np.ravel(v) for v in vel]) if isinstance(vel, tuple) else np.ravel(vel)
+        return np.concatenate([x_arm[:n], x_arm[n : 2 * n], vel[:n], vel[n : 2 * n]])
+
+    def closed_loop_storage(self, x_arm, x=None, t: float = 0.0) -> float:
+        """``H_c = H_arm + H_ctrl`` of PHYSICS.md §3.3 (+ T with a tank), J.
+
+        Parameters
+        ----------
+        x_arm : array_like, shape (4n,)
+            Arm state (q, θ, p, p_θ).
+        x : array_like or None
+            Controller state (tank, reference time); None for :meth:`default_state` (at `t`).
+        t : float
+            Time, s.
+        """
+        x_arm = np.asarray(x_arm, dtype=float)
+        xc = self.default_state(t) if x is None else np.asarray(x, dtype=float)
+        ctx = Context(t=t, signals={"joint_state": self.joint_state_of(x_arm)})
+        return float(self.arm.hamiltonian(x_arm)) + self.hamiltonian(xc, ctx)
+
+    def tank_energy(self, x) -> np.ndarray | float:
+        """T = ½x_t², J, of a controller state (n_states,) or time-first states (N, n_states)."""
+        if self.tank is None:
+            raise ParameterError("this controller has no `tank`.")
+        arr = np.asarray(x, dtype=float)
+        xt_ = arr[..., 0]
+        return 0.5 * xt_ * xt_
+
+    def tank_episodes(self, t, x) -> tuple[TankEpisode, ...]:
+        """Intervals of a trajectory during which the tank was full or empty (PHYSICS.md §3.4).
+
+        Parameters
+        ----------
+        t : array_like, shape (N,)
+            Sample times, s.
+        x : array_like, shape (N, 2)
+            Controller states (x_t, s), time-first.
+
+        Returns
+        -------
+        tuple of TankEpisode
+            In time order; ``"full"`` where T ≥ T_max − max(transition, 1e-9·T_max) (σ < 1),
+            ``"empty"`` where T ≤ T_min + max(transition, 1e-9·T_min) (setpoint slowed or held).
+        """
+        if self.tank is None:
+            raise ParameterError("this controller has no `tank`.")
+        tt = as_vector("t", t)
+        arr = np.asarray(x, dtype=float)
+        if arr.ndim != 2 or arr.shape != (tt.size, 2):
+            raise ParameterError(f"`x` must have shape ({tt.size}, 2) (time-first); got {arr.shape}.")
+        T = self.tank_energy(arr)
+        p = self.tank
+        full = T >= p.max_energy - max(p.transition, 1e-9 * p.max_energy)
+        empty = T <= p.min_energy + max(p.transition, 1e-9 * p.min_energy)
+        episodes = []
+        for kind, mask in (("full", full), ("empty", empty)):
+            i = 0
+            while i < tt.size:
+                if mask[i]:
+                    j = i
+                    while j + 1 < tt.size and mask[j + 1]:
+                        j += 1
+                    episodes.append(TankEpisode(kind, float(tt[i]), float(tt[j])))
+                    i = j + 1
+                else:
+                    i += 1
+        return tuple(sorted(episodes, key=lambda e: e.t_start))

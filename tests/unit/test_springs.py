@@ -1,0 +1,271 @@
+"""Unit tests: spatial spring/damper, kinetic friction, tangential spring–slider (PHYSICS.md §6)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from tests.helpers import assert_close, finite_difference_gradient
+
+from phmassage.components.springs import (
+    KineticFriction,
+    KineticFrictionParams,
+    SpatialDamper,
+    SpatialSpring,
+    TangentialSpringSlider,
+    TangentialTissueParams,
+)
+from phmassage.errors import ParameterError
+from phmassage.lie.split import se2r_adjoint, se2r_left_fields, se2r_right_fields, se2r_right_rate
+from phmassage.system import Context
+
+
+def _ctx(fn):
+    return Context(signals={"normal_force": np.array([fn])})
+
+
+def _g4(q):
+    return np.array([q[0], q[1], 0.0, q[2]])
+
+
+# ----------------------------------------------------------------------------- spatial spring / damper
+
+
+def test_spatial_spring_power_balance_and_gradient(rng):
+    """Oracle: H = ½δᵀKδ, dH/dt = Wᵀ V exactly; ∂H/∂δ against finite differences."""
+    A = rng.normal(size=(6, 6))
+    K = A @ A.T + 6 * np.eye(6)
+    s = SpatialSpring(K)
+    for _ in range(20):
+        x, u = rng.normal(size=6), rng.normal(size=6)
+        b = s.power_balance(x, u)
+        assert abs(b["residual"]) < 1e-10 * max(1, abs(b["port"]))
+        assert_close(
+            s.grad_hamiltonian(x), finite_difference_gradient(s.hamiltonian, x), rtol=1e-7, atol=1e-7
+        )
+
+
+def test_spatial_damper_dissipates(rng):
+    d = SpatialDamper([1.0, 2.0, 3.0, 0.1, 0.2, 0.3])
+    for _ in range(20):
+        u = rng.normal(size=6)
+        b = d.power_balance(np.zeros(0), u)
+        assert abs(b["residual"]) < 1e-12 and b["dissipated"] >= 0
+
+
+def test_spatial_errors():
+    with pytest.raises(ParameterError, match="`stiffness`"):
+        SpatialSpring(-1.0)
+    with pytest.raises(ParameterError, match="`stiffness`"):
+        SpatialSpring([1.0, 2.0])
+    with pytest.raises(ParameterError, match="`damping`"):
+        SpatialDamper(np.diag([1.0, 1, 1, 1, 1, -1]))
+
+
+# ----------------------------------------------------------------------------- kinetic friction
+
+
+def test_kinetic_friction_law(rng):
+    """Oracle: PHYSICS.md §6, |f_t| ≤ μ f_n, |τ| ≤ μ r_c f_n, dissipation = wᵀ slip ≥ 0."""
+    p = KineticFrictionParams(friction_coefficient=0.4, contact_radius=0.01)
+    fr = KineticFriction(p)
+    assert_close(p.angular_regularization, 0.1, rtol=1e-15)
+    for _ in range(100):
+        slip = rng.normal(size=3) * 0.05
+        fn = rng.uniform(0, 30)
+        w = fr.wrench(slip, fn)
+        assert math.hypot(w[0], w[1]) <= 0.4 * fn * (1 + 1e-15)
+        assert abs(w[2]) <= 0.4 * 0.01 * fn * (1 + 1e-15)
+        vt2 = slip[0] ** 2 + slip[1] ** 2
+        ref = 0.4 * fn * vt2 / math.sqrt(vt2 + 1e-6) + 0.004 * fn * slip[2] ** 2 / math.sqrt(
+            slip[2] ** 2 + 0.01
+        )
+        assert_close(fr.dissipated_power_of(slip, fn), ref, rtol=1e-12)
+        b = fr.power_balance(np.zeros(0), slip, _ctx(fn))
+        assert abs(b["residual"]) < 1e-12 and b["dissipated"] >= 0
+    assert np.all(fr.wrench([1.0, 0.0, 0.0], -5.0) == 0.0)  # tensile f_n treated as 0
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"friction_coefficient": -0.1}, "friction_coefficient"),
+        ({"contact_radius": 0.0}, "contact_radius"),
+        ({"velocity_regularization": 0.0}, "velocity_regularization"),
+        ({"angular_regularization": -1.0}, "angular_regularization"),
+    ],
+)
+def test_kinetic_friction_errors(kwargs, name):
+    with pytest.raises(ParameterError, match=f"`{name}`"):
+        KineticFrictionParams(**kwargs)
+
+
+# ----------------------------------------------------------------------------- tangential element
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"tangential_stiffness": -1e3}, "tangential_stiffness"),
+        ({"torsional_stiffness": 0.0}, "torsional_stiffness"),
+        ({"friction_coefficient": -0.4}, "friction_coefficient"),
+        ({"contact_radius": -0.01}, "contact_radius"),
+        ({"velocity_regularization": 0.0}, "velocity_regularization"),
+        ({"force_regularization": 0.0}, "force_regularization"),
+        ({"torque_regularization": -1.0}, "torque_regularization"),
+    ],
+)
+def test_tangential_params_errors(kwargs, name):
+    with pytest.raises(ParameterError, match=f"`{name}`"):
+        TangentialTissueParams(**kwargs)
+
+
+def test_tangential_defaults():
+    p = TangentialTissueParams()
+    assert_close(p.torsional_stiffness, 1e3 * 0.01**2, rtol=1e-15)  # §9.4: k_φ = k_t r_c²
+    assert_close(p.angular_regularization, 0.1, rtol=1e-15)
+    assert_close(p.torque_regularization, 0.05 * 0.01, rtol=1e-15)
+
+
+def _random_state(rng, el, fn):
+    """States inside and outside the yield surface."""
+    Y = el.params.friction_coefficient * max(fn, 0.0)
+    scale = rng.choice([0.3, 0.99, 1.5, 5.0]) * max(Y, 1.0) / el.params.tangential_stiffness
+    ang = rng.uniform(-np.pi, np.pi)
+    r = scale * rng.uniform(0, 1)
+    phi = (
+        rng.uniform(-1, 1) * rng.choice([0.1, 1.0, 3.0]) * max(Y, 1.0) * 0.01 / el.params.torsional_stiffness
+    )
+    return np.array([r * math.cos(ang), r * math.sin(ang), phi])
+
+
+def test_tangential_pointwise_power_balance(rng):
+    """Oracle: Ṗ = w_Rᵀξ − P_slip (PHYSICS.md §6) to 1e-10 at random states, inputs, f_n (incl. 0)."""
+    el = TangentialSpringSlider()
+    for _ in range(300):
+        fn = float(rng.choice([0.0, rng.uniform(0, 40)]))
+        q = _random_state(rng, el, fn)
+        xi = rng.normal(size=3) * np.array([0.05, 0.05, 0.5])
+        ctx = _ctx(fn)
+        b = el.power_balance(q, xi, ctx)
+        scale = max(1e-3, abs(b["port"]), abs(b["dissipated"]))
+        assert abs(b["residual"]) <= 1e-10 * scale, b
+        assert b["dissipated"] >= 0.0
+        # dP/dt by the chain rule on the coordinates, independent of the element's bookkeeping
+        dP = finite_difference_gradient(el.stored_energy, q, h=1e-9)
+        q_dot = el.state_derivative(q, xi, ctx)
+        assert abs(dP @ q_dot - (el.outputs(q) @ xi - el.dissipated_power(q, xi, ctx))) <= 1e-6 * scale
+
+
+def test_tangential_structure_and_lie_fields(rng):
+    """Oracle: PHYSICS.md §6, w_R = R_fᵀ dP, w_L = L_fᵀ dP = Ad_gᵀ w_R; ẋ = (J − R)∂H + g u, R ⪰ 0."""
+    el = TangentialSpringSlider()
+    idx = [0, 1, 3]
+    for _ in range(50):
+        fn = rng.uniform(0, 30)
+        q = _random_state(rng, el, fn)
+        g4 = _g4(q)
+        dP4 = np.array([el.params.tangential_stiffness * q[0], el.params.tangential_stiffness * q[1], 0.0,
+                        el.params.torsional_stiffness * q[2]])  # fmt: skip
+        assert_close(el.wrench_right(q), (se2r_right_fields(g4).T @ dP4)[idx], rtol=1e-14, atol=1e-15)
+        wl = (se2r_left_fields(g4).T @ dP4)[idx]
+        assert_close(el.wrench_left(q), wl, rtol=1e-12, atol=1e-15)
+        wr4 = np.array([*el.wrench_right(q)[:2], 0.0, el.wrench_right(q)[2]])
+        assert_close(el.wrench_left(q), (se2r_adjoint(g4).T @ wr4)[idx], rtol=1e-12, atol=1e-15)
+        xi = rng.normal(size=3) * 0.05
+        ctx = _ctx(fn)
+        J, R, g = el.structure(q, ctx)
+        assert np.min(np.linalg.eigvalsh(0.5 * (R + R.T))) >= -1e-12 * max(1.0, np.max(np.abs(R)))
+        assert_close((J - R) @ el.grad_hamiltonian(q) + g @ xi, el.state_derivative(q, xi, ctx), rtol=1e-9,
+                     atol=1e-12)  # fmt: skip
+        # kinematics: without the slip the rate is the right-invariant one, ġ = ξ̂ g
+        _, q_dot, eta, _ = el.evaluate(q, xi, fn)
+        slip_coords = (se2r_left_fields(g4) @ np.array([eta[0], eta[1], 0.0, eta[2]]))[idx]
+        xi4 = np.array([xi[0], xi[1], 0.0, xi[2]])
+        atol = 1e-14 * (1.0 + np.max(np.abs(slip_coords)))  # cancellation against large slips
+        assert_close(q_dot + slip_coords, se2r_right_rate(g4, xi4)[idx], rtol=1e-12, atol=atol)
+
+
+def _integrate_ledger(el, q0, xi_of_t, fn_of_t, t_end, rtol=1e-10):
+    """Integrate q with the element and the two quadratures ∫w_Rᵀξ dt, ∫P_slip dt."""
+
+    def rhs(t, s):
+        q = s[:3]
+        fn = fn_of_t(t)
+        xi = xi_of_t(t)
+        w, q_dot, _, p = el.evaluate(q, xi, fn)
+        return [*q_dot, float(w @ xi), p]
+
+    def jac(t, s):  # central differences in q; the quadratures do not feed back
+        J = np.zeros((5, 5))
+        for i in range(3):
+            h = 1e-7 * max(1e-4, abs(s[i]))
+            sp, sm = s.copy(), s.copy()
+            sp[i] += h
+            sm[i] -= h
+            J[:, i] = (np.asarray(rhs(t, sp)) - np.asarray(rhs(t, sm))) / (2 * h)
+        return J
+
+    sol = solve_ivp(
+        rhs, (0.0, t_end), [*q0, 0.0, 0.0], method="Radau", rtol=rtol, atol=1e-13, jac=jac, dense_output=True
+    )
+    assert sol.success
+    return sol
+
+
+def test_tangential_sustained_sliding_bounded():
+    """Oracle: PHYSICS.md §6, series slider: k_t|(x, y)| ≤ μ f_n, P bounded, Ṗ = supplied − slip (ledger).
+
+    Kneading-like circular slip at 0.05 m/s for 3 s (≈ 150 mm of sliding) with spin 0.5 rad/s under
+    f_n = 20 N: a parallel spring would store ½k_t(0.15)² ≈ 11 J; the series element stays below
+    (μf_n)²/(2k_t) + (μr_c f_n)²/(2k_φ) = 0.064 J.
+    """
+    el = TangentialSpringSlider()
+    fn, r, w = 20.0, 0.015, 0.05 / 0.015
+    xi_of_t = lambda t: np.array([-r * w * math.sin(w * t), r * w * math.cos(w * t), 0.5])
+    sol = _integrate_ledger(el, np.zeros(3), xi_of_t, lambda t: fn, 3.0)
+    ts = np.linspace(0, 3, 3001)
+    Y = el.params.friction_coefficient * fn
+    bound = Y**2 / (2 * el.params.tangential_stiffness) + (Y * 0.01) ** 2 / (
+        2 * el.params.torsional_stiffness
+    )
+    worst_force = worst_torque = worst_P = 0.0
+    for t in ts:
+        s = sol.sol(t)
+        q = s[:3]
+        wR = el.wrench_right(q)
+        worst_force = max(worst_force, math.hypot(wR[0], wR[1]))
+        worst_torque = max(worst_torque, abs(wR[2]))
+        worst_P = max(worst_P, el.stored_energy(q))
+    assert worst_force <= Y * (1 + 1e-6), worst_force
+    assert worst_torque <= Y * 0.01 * (1 + 1e-6), worst_torque
+    assert worst_P <= bound
+    assert worst_force > 0.99 * Y  # it does slide at the Coulomb force
+    s_end = sol.y[:, -1]
+    ledger = el.stored_energy(s_end[:3]) + s_end[4] - s_end[3]
+    assert abs(ledger) < 1e-8 * s_end[3], (ledger, s_end[3])
+    assert s_end[4] > 0.85 * Y * 0.15  # ≈ μ f_n × (sliding distance − pre-sliding) dissipated
+
+
+def test_tangential_unloads_as_normal_force_vanishes():
+    """Oracle: PHYSICS.md §6 contact break option 2: μf_n → 0 unloads the spring, booked as slip.
+
+    A spring loaded at the yield surface (f_n = 20 N), no relative motion, f_n ramped to 0 in
+    0.05 s and held at 0: P drops to (almost) zero, nothing is singular, the ledger closes.
+    """
+    el = TangentialSpringSlider()
+    Y = el.params.friction_coefficient * 20.0
+    q0 = np.array(
+        [0.999 * Y / el.params.tangential_stiffness, 0.0, 0.99 * Y * 0.01 / el.params.torsional_stiffness]
+    )
+    fn_of_t = lambda t: 20.0 * max(0.0, 1.0 - t / 0.05)
+    sol = _integrate_ledger(el, q0, lambda t: np.zeros(3), fn_of_t, 0.3)
+    s_end = sol.y[:, -1]
+    P0 = el.stored_energy(q0)
+    P_end = el.stored_energy(s_end[:3])
+    assert np.all(np.isfinite(sol.y))
+    assert P_end < 1e-3 * P0, (P_end, P0)
+    assert abs(P_end + s_end[4] - P0) < 1e-8 * P0
+    assert s_end[3] == 0.0

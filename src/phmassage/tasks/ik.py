@@ -33,7 +33,7 @@ def solve_head_position(
     q_init=None,
     *,
     posture=None,
-    posture_weight: float = 1e-3,
+    posture_weight: float = 0.1,
     damping: float = 1e-4,
     tol: float = 1e-10,
     max_iterations: int = 200,
@@ -41,11 +41,11 @@ def solve_head_position(
 ) -> IKResult:
     """Joint angles q with the head centre at `target` (world, m).
 
-    Damped least squares (Levenberg–Marquardt) on the position rows ``J_v`` of the head
-    Jacobian, with a weak pull towards `posture` in the null space for the redundant joints:
-    ``Δq = (J_vᵀJ_v + λ²I + w I)⁻¹ (J_vᵀ e + w (q_n − q))``, where ``w`` is `posture_weight`
-    (it vanishes when the posture is reached, so the fixed point has ``e = 0`` whenever the
-    target is reachable).
+    Damped least squares on the position rows ``J_v`` of the head Jacobian, with a pull towards
+    `posture` projected onto the null space of ``J_v`` for the redundant joints:
+    ``Δq = J⁺ e + (I − J⁺J_v) w (q_n − q)``, ``J⁺ = J_vᵀ(J_vJ_vᵀ + λ²I)⁻¹`` (λ = `damping`,
+    w = `posture_weight`). The posture term lies in the null space, so it does not bias the
+    position at the fixed point.
 
     Raises
     ------
@@ -66,9 +66,9 @@ def solve_head_position(
         if err < tol:
             return IKResult(q, err, k - 1, True)
         Jv = arm.head_jacobian(q)[:3]
-        w = posture_weight if err > 1e-6 else posture_weight * 1e-3
-        A = Jv.T @ Jv + (lam2 + w) * np.eye(n)
-        dq = np.linalg.solve(A, Jv.T @ e + w * (q_n - q))
+        Jpinv = Jv.T @ np.linalg.inv(Jv @ Jv.T + lam2 * np.eye(3))
+        w = posture_weight if err > 1e-5 else 0.0  # final Gauss–Newton steps converge quadratically
+        dq = Jpinv @ e + (np.eye(n) - Jpinv @ Jv) @ (w * (q_n - q))
         # limit the step to keep the linearization honest
         step = float(np.max(np.abs(dq)))
         if step > 0.3:

@@ -1,1 +1,23 @@
-"""phmassage.simulate (see docs/developer.md)."""
+"""phmassage.simulate: the event/restart loop, its result and the energy ledger (docs/developer.md).
+
+>>> from phmassage.simulate import simulate, Guard, SimulationResult, EnergyLedger
+"""
+
+from __future__ import annotations
+
+from .guards import Guard, network_guards
+from .ledger import EnergyLedger
+from .result import Event, SimulationResult, SimulationStats
+from .solve import METHODS, check_jacobian, simulate
+
+__all__ = [
+    "simulate",
+    "Guard",
+    "SimulationResult",
+    "EnergyLedger",
+    "Event",
+    "SimulationStats",
+    "METHODS",
+    "check_jacobian",
+    "network_guards",
+]

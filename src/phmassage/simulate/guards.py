@@ -1,0 +1,194 @@
+"""Guards: the zero crossings that switch the discrete mode (STYLE.md §4, PHYSICS.md §1, §6).
+
+A :class:`Guard` is a scalar function of ``(t, x, mode)`` whose zero crossing, in its
+``direction``, stops the integration; ``reset`` then names the next mode (or ``None``: the run
+stops there).  :func:`network_guards` builds, for the current mode, one make/break guard per
+switched component of a network (on its switching function, Δ for a contact) and, optionally,
+one penetration-limit guard per contact.
+
+Trigger rule
+------------
+The direction of a make/break guard is chosen from the *current* mode, so that only the
+crossing that leaves the mode's region counts: separated (Δ > 0) fires on Δ decreasing through
+zero, contact (Δ ≤ 0) on Δ increasing through zero.  At the restart instant after a switch the
+guard value is (nearly) zero and moves *into* the new mode's region, which is not a crossing in
+the guard's direction, so the guard does not fire again (scipy's rule: ``up = g <= 0 <= g_new``,
+``down = g >= 0 >= g_new``, restricted by direction).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ParameterError
+
+__all__ = ["Guard", "network_guards", "mode_region_sign", "mode_label"]
+
+
+@dataclass(frozen=True)
+class Guard:
+    """A zero-crossing condition that stops the integration and resets the mode.
+
+    Parameters
+    ----------
+    name : str
+        Name used in events and messages, e.g. ``"contact.make"``.
+    fn : callable
+        ``fn(t, x, mode) -> float``; ``x`` is the network state (without ledger quadratures).
+    direction : {-1, 0, 1}
+        ``-1`` fires on a positive → negative crossing, ``+1`` on negative → positive, ``0`` on both
+        (scipy's convention).
+    reset : callable or None
+        ``reset(t, x, mode) -> new_mode``; ``None`` makes the guard a stop condition.
+    component : str or None
+        The switched component this guard belongs to (for the dwell rule and the ledger).
+    kind : {"switch", "limit", "stop"}
+        ``"switch"`` changes mode, ``"limit"`` reports an error (penetration limit), ``"stop"``
+        ends the run successfully.
+
+    Examples
+    --------
+    >>> g = Guard("floor", lambda t, x, mode: x[0], -1)
+    >>> g.kind, g(0.0, [0.5], (0,))
+    ('stop', 0.5)
+    """
+
+    name: str
+    fn: Callable
+    direction: int = 0
+    reset: Callable | None = None
+    component: str | None = None
+    kind: str | None = None
+
+    def __post_init__(self):
+        if not isinstance(self.name, str) or not self.name:
+            raise ParameterError(f"`name` must be a non-empty string; got {self.name!r}.")
+        if not callable(self.fn):
+            raise ParameterError(f"`fn` of guard `{self.name}` must be callable; got {self.fn!r}.")
+        if self.direction not in (-1, 0, 1):
+            raise ParameterError(
+                f"`direction` of guard `{self.name}` must be -1, 0 or 1; got {self.direction!r}."
+            )
+        if self.reset is not None and not callable(self.reset):
+            raise ParameterError(f"`reset` of guard `{self.name}` must be callable or None.")
+        kind = self.kind or ("stop" if self.reset is None else "switch")
+        if kind not in ("switch", "limit", "stop"):
+            raise ParameterError(f"`kind` must be 'switch', 'limit' or 'stop'; got {kind!r}.")
+        object.__setattr__(self, "kind", kind)
+
+    def __call__(self, t, x, mode) -> float:
+        return float(self.fn(t, np.asarray(x), mode))
+
+
+def _modes_of(network, name):
+    comp = network.components[name] if hasattr(network, "components") else None
+    return tuple(getattr(comp, "modes", ()) or ("separated", "contact"))
+
+
+def mode_label(network, mode) -> str:
+    """Human-readable mode: ``'contact'`` for one switched component, ``'a=contact, b=separated'``.
+
+    Examples
+    --------
+    >>> class N:
+    ...     switched_components = ("contact",)
+    ...     components = {}
+    >>> mode_label(N(), (1,))
+    'contact'
+    """
+    names = tuple(getattr(network, "switched_components", ()))
+    mode = tuple(mode) if mode is not None else ()
+    if not names or not mode:
+        return "unswitched" if not mode else str(mode)
+    labels = []
+    for name, m in zip(names, mode):
+        comp = network.components.get(name) if hasattr(network.components, "get") else None
+        modes = tuple(getattr(comp, "modes", ()) or ("separated", "contact"))
+        labels.append(modes[m] if 0 <= m < len(modes) else str(m))
+    if len(labels) == 1:
+        return labels[0]
+    return ", ".join(f"{n}={lab}" for n, lab in zip(names, labels))
+
+
+def mode_region_sign(network, name: str, mode_index: int) -> int:
+    """The sign of the switching function inside mode ``mode_index`` of component ``name``.
+
+    Uses the component's ``mode_for(value)`` when it has one; otherwise the contact convention of
+    PHYSICS.md §1 (mode 0 = separated ⇔ Δ > 0, mode 1 = contact ⇔ Δ ≤ 0).
+    """
+    comp = network.components.get(name) if hasattr(network.components, "get") else None
+    mode_for = getattr(comp, "mode_for", None)
+    if mode_for is not None:
+        try:
+            if mode_for(1.0) == mode_index and mode_for(-1.0) != mode_index:
+                return 1
+            if mode_for(-1.0) == mode_index and mode_for(1.0) != mode_index:
+                return -1
+        except NotImplementedError:
+            pass
+    return 1 if mode_index == 0 else -1
+
+
+def _mode_for(network, name: str, value: float, current: int) -> int:
+    comp = network.components.get(name) if hasattr(network.components, "get") else None
+    mode_for = getattr(comp, "mode_for", None)
+    if mode_for is not None:
+        try:
+            return int(mode_for(value))
+        except NotImplementedError:
+            pass
+    return 0 if value > 0 else 1
+
+
+def network_guards(network, mode, *, max_penetration: float | None = None) -> list[Guard]:
+    """Make/break guards for ``mode`` (one per switched component) and penetration limits.
+
+    Parameters
+    ----------
+    network : Network
+        Anything with ``switched_components``, ``components`` and
+        ``switching_functions(t, x, mode) -> (k,)``.
+    mode : tuple of int
+        Current discrete mode, one entry per switched component.
+    max_penetration : float or None
+        Depth ``−Δ`` (m) beyond which the run is stopped with an error; ``None``: no limit.
+
+    Returns
+    -------
+    list of Guard
+        For component ``c`` in mode ``m``: ``"c.make"`` or ``"c.break"`` (direction leaving the
+        region of ``m``) and, if a limit is given, ``"c.penetration"`` (``Δ + max_penetration``,
+        direction −1; only meaningful for contacts, whose switching function is Δ).
+    """
+    names = tuple(getattr(network, "switched_components", ()))
+    guards = []
+    for i, name in enumerate(names):
+        sign = mode_region_sign(network, name, mode[i])
+
+        def fn(t, x, mode, _i=i):
+            return network.switching_functions(t, x, mode)[_i]
+
+        def reset(t, x, mode, _i=i, _name=name, _sign=sign):
+            value = network.switching_functions(t, x, mode)[_i]
+            new = _mode_for(network, _name, value, mode[_i])
+            if new == mode[_i]:
+                # located root on the old side by round-off: go to the other region anyway
+                new = _mode_for(network, _name, -float(_sign), mode[_i])
+            out = list(mode)
+            out[_i] = new
+            return tuple(out)
+
+        modes = _modes_of(network, name)
+        label = modes[mode[i]] if 0 <= mode[i] < len(modes) else str(mode[i])
+        action = "make" if label == "separated" else ("break" if label == "contact" else f"leave_{label}")
+        guards.append(Guard(f"{name}.{action}", fn, -sign, reset, component=name, kind="switch"))
+        if max_penetration is not None:
+
+            def limit(t, x, mode, _i=i):
+                return network.switching_functions(t, x, mode)[_i] + max_penetration
+
+            guards.append(Guard(f"{name}.penetration", limit, -1, None, component=name, kind="limit"))
+    return guards

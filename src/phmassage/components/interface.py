@@ -1,0 +1,315 @@
+"""The switched contact interface between the massage head and the human (PHYSICS.md §6, §7).
+
+:class:`ContactInterface` joins the head (a sphere of radius r centred at the head frame) and the
+human surface through the corrected contact Dirac structure of PHYSICS.md §7
+(:class:`phmassage.dirac.switched.ContactJunction`) and the tissue elements of §4 and §6:
+
+* normal: Hunt–Crossley ``f = max(0, k dⁿ + λ dⁿ ḋ)`` with the *geometric* ``d = max(0, −Δ)``
+  (Δ from :func:`phmassage.contact.kinematics.signed_distance`) and ``ḋ = −v_z``, ``w_z = −f``;
+* tangential: the series spring–slider on SE(2)×ℝ
+  (:class:`phmassage.components.springs.TangentialSpringSlider`, state ``(x, y, φ)``).
+
+**Ports and reference points.** ``head`` and ``hum`` (6, spatial, effort_out, world axes): twist
+in, wrench out. The head twist is at the head-frame origin with world axes (the arm's
+LOCAL_WORLD_ALIGNED tool port); the human twist at its surface-frame origin with world axes.
+Inside, both are shifted to the world origin A (``v_A = v_p + p × ω``), ``ξ = G(V_head − V_hum)``
+with ``G = P Ad_{T_CA}``, and the junction's wrenches (``W_hum = Gᵀw_c``, ``W_head = −Gᵀw_c``, on
+the bodies, in A) are shifted back to the same points (``τ_p = τ_A − p × f``). The port *outputs*
+are the efforts of the interface's ports, ``y = −W`` (power into the interface; the connection
+``e_a = −e_b`` hands ``W`` to the arm and to the human), so that exactly
+
+    u_headᵀ y_head + u_humᵀ y_hum = w_cᵀ ξ = f ḋ + w_Rᵀ ξ_t = dU/dt + Ṗ + P_HC + P_slip.
+
+**Modes** ``("separated", "contact")``: switching function Δ, ``mode_for(Δ) = 0 if Δ > 0 else 1``
+(Δ = 0 is contact, erratum 9). Separated: no force, the tangential deformation is frozen and keeps
+P(g) (PHYSICS.md §6 "contact break", option 1); at make ``g ← I`` and ``E_reset = P(g_before)`` is
+booked by :meth:`reset`. In contact, as ``f → 0`` before a break the slider unloads the spring
+continuously (option 2), so E_reset is usually tiny.
+
+**Storage** ``H = U(d) + P(g)`` (U only in the contact mode). Because U depends on the poses
+(signals), the balance ``dH/dt = Σuᵀy − P_diss`` holds along network trajectories; the tests
+check it with finite differences of U along rigid motions.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from .._validation import require_positive
+from ..contact.kinematics import _signed_distance
+from ..contact.surfaces import AbstractSurface, Sphere
+from ..dirac.switched import ContactJunction
+from ..errors import ParameterError
+from ..ports import EFFORT_OUT, PortKind, PowerPort, SignalPort
+from ..system import AbstractPHSystem, Context
+from .springs import TangentialSpringSlider, TangentialTissueParams
+from .tissue import HuntCrossleyContact, HuntCrossleyParams, KelvinVoigtContact, KelvinVoigtParams
+
+__all__ = ["ContactInterface", "ContactState"]
+
+SEPARATED, CONTACT = 0, 1
+
+
+class ContactState(NamedTuple):
+    """Everything the interface computed at one instant (for reports and tests)."""
+
+    delta: float  # Δ, m
+    d: float  # max(0, −Δ), m
+    d_dot: float  # ḋ = −v_z, m/s
+    normal_force: float  # f ≥ 0, N
+    xi: np.ndarray  # (v_x, v_y, v_z, ω_z) of the head relative to the human, in C
+    w_c: np.ndarray  # (w_x, w_y, −f, τ_z): effort of the tissue elements, in C
+    q_dot: np.ndarray  # rate of the tangential deformation (x, y, φ)
+    p_normal: float  # Hunt–Crossley dissipation, W
+    p_slip: float  # slider dissipation, W
+    y: np.ndarray  # port outputs (head 6, hum 6)
+    frame: np.ndarray  # T_wc
+
+
+class ContactInterface(AbstractPHSystem):
+    """Switched contact element: head sphere against the human surface (PHYSICS.md §6, §7).
+
+    Parameters
+    ----------
+    surface : AbstractSurface
+        The human body surface, in the human's surface frame (``surface_pose``).
+    head_radius : float
+        r, m (0.02, §9.1).
+    normal : HuntCrossleyParams, KelvinVoigtParams, HuntCrossleyContact or KelvinVoigtContact
+        The normal tissue law (default: the §9.2 Hunt–Crossley defaults).
+    tangential : TangentialTissueParams, TangentialSpringSlider or None
+        The tangential element (default §9.4); None for a frictionless contact (no state).
+
+    Notes
+    -----
+    Signals in: ``head_pose`` (16, row-major T_w,head), ``surface_pose`` (16, T_w,surface).
+    State: ``tangential`` (3) = ``(x, y, φ)`` of the deformation g ∈ SE(2)×ℝ (PHYSICS.md §6).
+    The instance keeps a one-entry cache of its last evaluation (workspace, one per thread).
+
+    Examples
+    --------
+    >>> from phmassage.contact.surfaces import Plane
+    >>> ci = ContactInterface(Plane(), head_radius=0.02)
+    >>> T_h = np.eye(4); T_h[2, 3] = 0.01      # head centre 10 mm above the plane: d = 10 mm
+    >>> ctx = Context(mode=1, signals={"head_pose": T_h.ravel(), "surface_pose": np.eye(4).ravel()})
+    >>> y = ci.outputs(np.zeros(3), np.zeros(12), ctx)
+    >>> round(float(ci.switching_function(np.zeros(3), ctx)), 6), round(float(-y[2]), 6)
+    (-0.01, 5.0)
+    """
+
+    has_feedthrough = True
+    modes = ("separated", "contact")
+    signal_inputs = (
+        SignalPort("head_pose", 16, "T_w,head: pose of the head frame (sphere centre), row-major"),
+        SignalPort("surface_pose", 16, "T_w,surface: pose of the human surface frame, row-major"),
+    )
+
+    def __init__(self, surface, *, head_radius: float = 0.02, normal=None, tangential="default"):
+        if not isinstance(surface, AbstractSurface):
+            raise ParameterError(f"`surface` must be an AbstractSurface; got {type(surface).__name__}.")
+        self.surface = surface
+        self.head_radius = float(require_positive("head_radius", head_radius))
+        self.head = Sphere(self.head_radius)
+        if normal is None:
+            normal = HuntCrossleyParams()
+        if isinstance(normal, HuntCrossleyParams):
+            normal = HuntCrossleyContact(normal)
+        elif isinstance(normal, KelvinVoigtParams):
+            normal = KelvinVoigtContact(normal)
+        if not isinstance(normal, HuntCrossleyContact | KelvinVoigtContact):
+            raise ParameterError(
+                "`normal` must be HuntCrossleyParams, KelvinVoigtParams or a contact law; "
+                f"got {type(normal).__name__}."
+            )
+        self.normal = normal
+        if isinstance(tangential, str) and tangential == "default":
+            tangential = TangentialTissueParams()
+        if isinstance(tangential, TangentialTissueParams):
+            tangential = TangentialSpringSlider(tangential)
+        if tangential is not None and not isinstance(tangential, TangentialSpringSlider):
+            raise ParameterError(
+                "`tangential` must be TangentialTissueParams, a TangentialSpringSlider or None; "
+                f"got {type(tangential).__name__}."
+            )
+        self.tangential = tangential
+        self.junction = ContactJunction(self.modes, (1.0, 0.0))
+        self._ports = (
+            PowerPort("head", 6, EFFORT_OUT, PortKind.SPATIAL, "world"),
+            PowerPort("hum", 6, EFFORT_OUT, PortKind.SPATIAL, "world"),
+        )
+        self._layout = (("tangential", 3),) if tangential is not None else ()
+        self._zero4 = np.zeros(4)
+        self._cache_key = None
+        self._cache_val = None
+
+    def __repr__(self) -> str:
+        return (
+            f"ContactInterface({self.surface!r}, head_radius={self.head_radius}, normal={self.normal!r}, "
+            f"tangential={self.tangential!r})"
+        )
+
+    # ------------------------------------------------------------------ declaration
+    @property
+    def state_layout(self):
+        return self._layout
+
+    @property
+    def ports(self):
+        return self._ports
+
+    # ------------------------------------------------------------------ geometry
+    @staticmethod
+    def _poses(ctx):
+        s = ctx.signals
+        return np.reshape(s["head_pose"], (4, 4)), np.reshape(s["surface_pose"], (4, 4))
+
+    def geometry(self, ctx: Context):
+        """:class:`~phmassage.contact.kinematics.ContactGeometry` of the head and the surface."""
+        T_wh, T_ws = self._poses(ctx)
+        return _signed_distance(self.head, T_wh, self.surface, T_ws)
+
+    @staticmethod
+    def _G(T_wc):
+        """``G = P Ad_{T_CW}`` (4×6), written out: rows (v_x, v_y, v_z, ω_z) of Ad of T_cw."""
+        R = T_wc[:3, :3].T  # R_cw
+        p = -(R @ T_wc[:3, 3])  # p_cw
+        G = np.zeros((4, 6))
+        G[:3, :3] = R
+        # p̂ R, row by row: (p × R[:, j])
+        G[0, 3:] = p[1] * R[2] - p[2] * R[1]
+        G[1, 3:] = p[2] * R[0] - p[0] * R[2]
+        G[2, 3:] = p[0] * R[1] - p[1] * R[0]
+        G[3, 3:] = R[2]
+        return G
+
+    # ------------------------------------------------------------------ evaluation (hot path)
+    def evaluate(self, x, u, ctx: Context) -> ContactState:
+        """One pass over geometry, junction and tissue laws (cached for the same arguments)."""
+        T_wh, T_ws = self._poses(ctx)
+        mode = ctx.mode
+        key = (mode, x.tobytes(), u.tobytes(), T_wh.tobytes(), T_ws.tobytes())
+        if key == self._cache_key:
+            return self._cache_val
+        geom = _signed_distance(self.head, T_wh, self.surface, T_ws)
+        delta = geom.delta
+        if mode == SEPARATED:
+            z3 = np.zeros(3)
+            val = ContactState(
+                delta, 0.0, 0.0, 0.0, np.zeros(4), np.zeros(4), z3, 0.0, 0.0, np.zeros(12), geom.frame
+            )
+        else:
+            ph = T_wh[:3, 3]
+            ps = T_ws[:3, 3]
+            V_head = u[0:6]
+            V_hum = u[6:12]
+            # twists at the world origin A (world axes): v_A = v_p + p × ω
+            Vh = np.concatenate((V_head[:3] + np.cross(ph, V_head[3:]), V_head[3:]))
+            Vu = np.concatenate((V_hum[:3] + np.cross(ps, V_hum[3:]), V_hum[3:]))
+            G = self._G(geom.frame)
+            _, _, xi = self.junction.apply(mode, G, Vu, Vh, self._zero4)
+            d = -delta if delta < 0.0 else 0.0
+            d_dot = -float(xi[2])
+            f = float(self.normal.force(d, d_dot))
+            p_n = float(self.normal.dissipated_power(d, d_dot))
+            if self.tangential is not None:
+                w_t, q_dot, _, p_s = self.tangential.evaluate(x, (xi[0], xi[1], xi[3]), f)
+                w_c = np.array([w_t[0], w_t[1], -f, w_t[2]])
+            else:
+                q_dot, p_s = np.zeros(0), 0.0
+                w_c = np.array([0.0, 0.0, -f, 0.0])
+            W_hum, W_head, _ = self.junction.apply(mode, G, Vu, Vh, w_c)
+            # back to the port points (τ_p = τ_A − p × f); outputs are −W (power into the interface)
+            y = np.empty(12)
+            y[0:3] = -W_head[:3]
+            y[3:6] = -(W_head[3:] - np.cross(ph, W_head[:3]))
+            y[6:9] = -W_hum[:3]
+            y[9:12] = -(W_hum[3:] - np.cross(ps, W_hum[:3]))
+            val = ContactState(delta, d, d_dot, f, xi, w_c, q_dot, p_n, float(p_s), y, geom.frame)
+        self._cache_key, self._cache_val = key, val
+        return val
+
+    def outputs(self, x, u=None, ctx: Context | None = None):
+        if u is None:
+            u = np.zeros(12)
+        return self.evaluate(x, u, ctx).y.copy()
+
+    def state_derivative(self, x, u, ctx: Context | None = None):
+        if self.tangential is None:
+            return np.zeros(0)
+        return self.evaluate(x, u, ctx).q_dot.copy()
+
+    def dissipated_power(self, x, u, ctx: Context | None = None) -> float:
+        st = self.evaluate(x, u, ctx)
+        return st.p_normal + st.p_slip
+
+    # ------------------------------------------------------------------ storage
+    def normal_energy(self, ctx: Context) -> float:
+        """``U(d)`` of the geometric penetration (J), 0 in the separated mode (PHYSICS.md §4, §6)."""
+        if ctx.mode == SEPARATED:
+            return 0.0
+        delta = self.geometry(ctx).delta
+        return float(self.normal.stored_energy(-delta)) if delta < 0.0 else 0.0
+
+    def tangential_energy(self, x) -> float:
+        """``P(g)`` (J) (PHYSICS.md §6)."""
+        return 0.0 if self.tangential is None else self.tangential.stored_energy(x)
+
+    def hamiltonian(self, x, ctx: Context | None = None) -> float:
+        """``H = U(d) + P(g)`` (J)."""
+        return self.normal_energy(ctx) + self.tangential_energy(x)
+
+    def grad_hamiltonian(self, x, ctx: Context | None = None):
+        """``∂H/∂(x, y, φ) = (k_t x, k_t y, k_φφ)`` (U does not depend on the own state)."""
+        return np.zeros(0) if self.tangential is None else self.tangential.wrench_right(x)
+
+    def structure(self, x, ctx: Context | None = None):
+        """``(J, R, g)`` of the tangential part in the contact mode (the normal law is a feedthrough).
+
+        ``q̇ = −R ∂P + g u`` with ``g = R_f [G_t Ad_h, −G_t Ad_u]`` (3×12), G_t the rows
+        (v_x, v_y, ω_z) of G and Ad_h, Ad_u the shifts of the port twists to the world origin;
+        ``R = L_f C L_fᵀ`` of the slider at the current normal force. Zero in the separated mode.
+        """
+        n = self.n_states
+        if ctx is None or ctx.mode == SEPARATED or self.tangential is None:
+            return np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, 12))
+        T_wh, T_ws = self._poses(ctx)
+        geom = self.geometry(ctx)
+        G = self._G(geom.frame)[[0, 1, 3]]
+
+        def shift(p):
+            A = np.eye(6)
+            A[0:3, 3:6] = np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
+            return A
+
+        from ..lie.split import se2r_right_fields
+
+        Rf = se2r_right_fields(np.array([x[0], x[1], 0.0, x[2]]))[np.ix_([0, 1, 3], [0, 1, 3])]
+        g = Rf @ np.hstack((G @ shift(T_wh[:3, 3]), -G @ shift(T_ws[:3, 3])))
+        # slider R at the elastic normal force (the damping part depends on the input)
+        delta = geom.delta
+        fn = float(self.normal.elastic_force(-delta)) if delta < 0.0 else 0.0
+        _, R, _ = self.tangential.structure(x, Context(signals={"normal_force": np.array([fn])}))
+        return np.zeros((3, 3)), R, g
+
+    # ------------------------------------------------------------------ switching
+    def switching_function(self, x, ctx: Context) -> float:
+        """Δ (m), the signed distance head–surface (PHYSICS.md §5)."""
+        return float(self.geometry(ctx).delta)
+
+    def mode_for(self, value: float) -> int:
+        """0 (separated) if Δ > 0, else 1 (contact): Δ = 0 is contact (erratum 9)."""
+        return SEPARATED if value > 0.0 else CONTACT
+
+    def reset(self, x, new_mode: int, ctx: Context):
+        """At make: ``g ← I`` and ``E_reset = P(g_before)`` (PHYSICS.md §6, option 1); at break: frozen."""
+        x = np.array(x, dtype=float)
+        if new_mode == CONTACT and self.tangential is not None:
+            e = self.tangential.stored_energy(x)
+            return np.zeros_like(x), float(e)
+        return x, 0.0
+
+    def contact_state(self, x, u, ctx: Context) -> ContactState:
+        """The full :class:`ContactState` (copy-safe) for reports."""
+        return self.evaluate(np.asarray(x, dtype=float), np.asarray(u, dtype=float), ctx)

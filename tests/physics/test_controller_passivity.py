@@ -241,3 +241,44 @@ def test_tank_holds_setpoint_and_stays_above_minimum(arm):
     episodes = ctrl.tank_episodes(sol.t, xc)
     assert any(e.kind == "empty" for e in episodes)
     assert xc[-1, 1] < sol.t[-1]  # the reference time lagged behind t: the setpoint was held
+
+
+def test_network_run_books_closed_loop_storage(arm_friction):
+    """Arm + controller in a network: H_c(t) − H_c(0) = ∫(supplied − dissipated + time + nonpassive).
+
+    A moving setpoint, a time-varying wrench on the exported tool port and motor friction; the
+    powers are integrated as quadrature states beside the network state (DOP853, rtol 1e-10).
+    """
+    from phmassage.network import NetworkBuilder
+
+    arm = arm_friction
+    ctrl = make_controller(arm, "A")
+    builder = NetworkBuilder()
+    builder.add("arm", arm)
+    builder.add("controller", ctrl)
+    builder.connect("arm.motor", "controller.motor")
+    builder.connect("arm.joint_state", "controller.joint_state")
+    builder.export("arm.tool", lambda t: np.array([5.0 * np.sin(3 * t), 0.0, -8.0, 0.0, 0.3, 0.0]))
+    net = builder.build()
+    n_x = net.n_states
+    x0 = arm.rest_state(Q_D)
+    x0[4:8] += 0.05  # start away from equilibrium
+
+    # the wiring reproduces the closed loop of the pointwise tests (sign of the motor junction)
+    _, _, xdot, _ = closed_loop_flow(
+        arm, ctrl, x0, np.zeros(0), 0.3, np.array([5 * np.sin(0.9), 0, -8, 0, 0.3, 0])
+    )
+    assert_close(net.rhs(0.3, x0), xdot, rtol=1e-13, atol=1e-13, what="network rhs")
+
+    def rhs(t, z):
+        xd, p = net.rhs_and_powers(t, z[:n_x])
+        nc = len(net.components)
+        net_power = p[3 * nc :].sum() - p[:nc].sum() + p[nc : 2 * nc].sum() + p[2 * nc : 3 * nc].sum()
+        return np.concatenate([xd, [net_power]])
+
+    sol = solve_ivp(rhs, (0.0, 1.0), np.concatenate([x0, [0.0]]), method="DOP853", rtol=1e-10, atol=1e-12)
+    assert sol.status == 0
+    H = [ctrl.closed_loop_storage(z[:n_x], t=t) for t, z in zip(sol.t[[0, -1]], sol.y.T[[0, -1]])]
+    booked = sol.y[-1, -1]
+    assert abs(H[1] - H[0]) > 0.1
+    assert abs((H[1] - H[0]) - booked) < 1e-7, f"ledger residual {(H[1] - H[0]) - booked:.2e} J"

@@ -52,7 +52,18 @@ time, so it resumes where it stopped.  The setpoint power ``Π = ∂H_c/∂s · 
 tank, ``ẋ_t = (σP_c − Π)/x_t`` with ``σ = 1`` while ``T < T_max``; the storage then has no
 explicit time dependence (``time_power = 0``), the tank is part of ``H_ctrl``, and the
 dissipation is ``(1 − σ)P_c``.  With ``transition > 0`` the gates σ and h ramp linearly over
-that energy band instead of switching, which keeps the right-hand side continuous.
+that energy band instead of switching, which keeps the right-hand side continuous.  The tank
+never falls below T_min (at T_min, ``h = 0`` and ``ẋ_t = σP_c/x_t ≥ 0``); a setpoint motion that
+returns energy (``Π < 0``) is always stored, so T may exceed T_max by that amount.
+
+Static equivalent
+-----------------
+q̄(θ) is solved by Newton (default) or the fixed point of §3.2, warm-started from the previous
+solution kept in a private workspace, and stopped on ``‖q̄ + K⁻¹l(q̄) − θ‖₂ ≤ tol``
+(:data:`STATIC_TOLERANCE` = 1e-13 rad).  The contraction bound ρ is checked at construction
+(:class:`ContractionBound`).  For the cartesian variant Newton uses the full ∂l/∂q, its
+``∂J_v/∂q`` part by central differences of the head Jacobian: dropping it (quasi-Newton) has the
+same fixed point but converges only linearly when the head error x̃ is large.
 """
 
 from __future__ import annotations
@@ -415,12 +426,15 @@ class ImpedanceController(AbstractPHSystem):
 
     Examples
     --------
-    >>> from phmassage.components.arm import FlexibleJointArm  # doctest: +SKIP
-    >>> arm = FlexibleJointArm.bundled()  # doctest: +SKIP
+    >>> from phmassage.components.arm import FlexibleJointArm
+    >>> arm = FlexibleJointArm.bundled()
     >>> ctrl = ImpedanceController(arm, "A", stiffness=[150, 150, 80, 80],
-    ...                            damping=[8, 8, 3, 3], reference=[0, 0.3, 0, 0.6])  # doctest: +SKIP
-    >>> ctrl.contraction.rho < 1  # doctest: +SKIP
-    True
+    ...                            damping=[8, 8, 3, 3], reference=[0.0, 0.3, 0.0, 0.6])
+    >>> round(ctrl.contraction.rho, 3)  # 0.4 + α/λ_min(K), α by the closed-form bound
+    0.511
+    >>> theta_d = np.array([0.0, 0.3, 0.0, 0.6]) + arm.gravity([0.0, 0.3, 0.0, 0.6]) / arm.params.stiffness
+    >>> np.round(ctrl.static_equivalent(theta_d), 12)  # q̄(θ_d) = q_d
+    array([0. , 0.3, 0. , 0.6])
     """
 
     has_feedthrough = False

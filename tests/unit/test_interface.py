@@ -239,3 +239,93 @@ def test_declaration():
     assert [s.name for s in ci.signal_inputs] == ["head_pose", "surface_pose"]
     assert ci.modes == ("separated", "contact") and ci.has_feedthrough
     assert ci.state_layout == (("tangential", 3),)
+
+
+# ----------------------------------------------------------------------------- on a network
+
+
+def _anchored_head_class():
+    """Test double of the arm's head: a 3-DOF point mass on a spring to an anchor (no rotation).
+
+    State (q, p); H = |p|²/(2m) + ½k|q − q_a|²; port ``tool`` (6, flow_out, world, at the head
+    centre): W in, V = (p/m, 0) out; signal ``head_pose``.
+    """
+    from phmassage.ports import FLOW_OUT, PortKind, PowerPort, SignalPort
+    from phmassage.system import AbstractPHSystem
+
+    class AnchoredHead(AbstractPHSystem):
+        signal_outputs = (SignalPort("head_pose", 16),)
+
+        def __init__(self, mass, stiffness, anchor):
+            self.m, self.k, self.a = mass, stiffness, np.asarray(anchor, float)
+
+        state_layout = (("q", 3), ("p", 3))
+        ports = (PowerPort("tool", 6, FLOW_OUT, PortKind.SPATIAL, "world"),)
+
+        def hamiltonian(self, x, ctx=None):
+            dq = x[:3] - self.a
+            return float(x[3:] @ x[3:] / (2 * self.m) + 0.5 * self.k * dq @ dq)
+
+        def grad_hamiltonian(self, x, ctx=None):
+            return np.concatenate((self.k * (x[:3] - self.a), x[3:] / self.m))
+
+        def structure(self, x, ctx=None):
+            J = np.zeros((6, 6))
+            J[:3, 3:] = np.eye(3)
+            J[3:, :3] = -np.eye(3)
+            g = np.zeros((6, 6))
+            g[3:, :3] = np.eye(3)
+            return J, np.zeros((6, 6)), g
+
+        def signals(self, x, ctx=None):
+            T = np.eye(4)
+            T[:3, 3] = x[:3]
+            return {"head_pose": T.reshape(16)}
+
+    return AnchoredHead
+
+
+@pytest.mark.slow
+def test_network_ledger_closes_with_make_and_sliding():
+    """Oracle: PHYSICS.md §6 ledger identity on a network (head double + interface + lying human).
+
+    The head starts 5 mm above the back, moving down at 0.1 m/s and sideways at 0.05 m/s, pulled
+    by a spring towards an anchor below the surface: contact make (with a pre-loaded frozen
+    tangential deformation, so E_reset > 0 is booked), pressing and sliding. The books close to
+    integrator tolerance.
+    """
+    from phmassage.components.human import HumanBody, HumanParams
+    from phmassage.network import NetworkBuilder
+    from phmassage.simulate import simulate
+
+    human = HumanBody(HumanParams.lying())
+    T_s = human.surface_pose(human.default_state())
+    p_s, n_s = T_s[:3, 3], T_s[:3, 2]
+    head = _anchored_head_class()(0.5, 300.0, p_s - 0.05 * n_s)
+    ci = ContactInterface(human.surface, head_radius=0.02)
+    b = NetworkBuilder()
+    b.add("head", head)
+    b.add("contact", ci)
+    b.add("human", human)
+    b.connect("head.tool", "contact.head")
+    b.connect("human.surface", "contact.hum")
+    b.connect("head.head_pose", "contact.head_pose")
+    b.connect("human.surface_pose", "contact.surface_pose")
+    net = b.build()
+    x0 = net.initial_state()
+    lay = net.layout
+    x0[lay.slice("head.q")] = p_s + 0.025 * n_s
+    t_dir = T_s[:3, 0]
+    x0[lay.slice("head.p")] = 0.5 * (-0.1 * n_s + 0.05 * t_dir)
+    x0[lay.slice("contact.tangential")] = [0.002, -0.001, 0.05]  # frozen, booked at make
+    res = simulate(net, (0.0, 0.6), x0, method="Radau", rtol=1e-9, atol=1e-12)
+    modes = np.asarray(res.mode)
+    assert np.any(modes == 1), "contact must be made"
+    worst = res.ledger.check(rel=1e-6)
+    names, arr = res.ledger.to_arrays()
+    reset_lines = [i for i, n in enumerate(names) if "reset" in n and "contact" in n]
+    assert reset_lines, names
+    e_reset = max(float(np.max(np.abs(arr[:, i]))) for i in reset_lines)
+    P0 = ci.tangential.stored_energy(np.array([0.002, -0.001, 0.05]))
+    assert e_reset == pytest.approx(P0, rel=1e-12)
+    print(f"ledger residual {worst:.3e} J, dissipated {res.ledger.energy_dissipated:.4e} J")

@@ -130,6 +130,7 @@ class KernelDirac:
             if not tol >= 0:
                 raise ParameterError(f"`tol` must be non-negative; got {tol!r}.")
         self.tol = default_tolerance(E, F) if tol is None else tol
+        self._norm_FE = float(np.linalg.norm(np.hstack([F, E]), 2)) if E.size else 0.0
         self.check()
 
     # ------------------------------------------------------------------ checks
@@ -171,12 +172,12 @@ class KernelDirac:
         return float(e @ f)
 
     def contains(self, e, f, *, rtol: float = 1e-10) -> bool:
-        """Whether ``‖F f + E e‖ ≤ rtol · (‖F‖‖f‖ + ‖E‖‖e‖)`` (membership up to rounding)."""
+        """Whether ``‖F f + E e‖ ≤ rtol · ‖[F|E]‖₂ · ‖(f, e)‖`` (membership up to rounding)."""
         e = as_vector("e", e, self.n)
         f = as_vector("f", f, self.n)
         r = float(np.linalg.norm(self.F @ f + self.E @ e))
-        scale = np.linalg.norm(self.F, 2) * np.linalg.norm(f) + np.linalg.norm(self.E, 2) * np.linalg.norm(e)
-        return bool(r <= rtol * scale + 1e-300)
+        scale = self._norm_FE * float(np.hypot(np.linalg.norm(f), np.linalg.norm(e)))
+        return bool(r <= rtol * scale)
 
     def image_basis(self) -> tuple[np.ndarray, np.ndarray]:
         """A basis of D in image representation: columns of ``(f_basis, e_basis)``, each (n, n).

@@ -68,6 +68,25 @@ class ContactState(NamedTuple):
     frame: np.ndarray  # T_wc
 
 
+def _shift_twist(u, i, p):
+    """``(v + p × ω, ω)`` of the twist ``u[i:i+6]`` given at the point p (world axes)."""
+    vx, vy, vz, wx, wy, wz = (float(c) for c in u[i : i + 6])
+    px, py, pz = float(p[0]), float(p[1]), float(p[2])
+    return np.array([vx + py * wz - pz * wy, vy + pz * wx - px * wz, vz + px * wy - py * wx, wx, wy, wz])
+
+
+def _wrench_output(W, p, y, i):
+    """Write ``−(f, τ − p × f)`` (the wrench W at the world origin moved to p, negated) into y[i:i+6]."""
+    fx, fy, fz = float(W[0]), float(W[1]), float(W[2])
+    px, py, pz = float(p[0]), float(p[1]), float(p[2])
+    y[i] = -fx
+    y[i + 1] = -fy
+    y[i + 2] = -fz
+    y[i + 3] = -(float(W[3]) - (py * fz - pz * fy))
+    y[i + 4] = -(float(W[4]) - (pz * fx - px * fz))
+    y[i + 5] = -(float(W[5]) - (px * fy - py * fx))
+
+
 class ContactInterface(AbstractPHSystem):
     """Switched contact element: head sphere against the human surface (PHYSICS.md §6, §7).
 
@@ -189,6 +208,8 @@ class ContactInterface(AbstractPHSystem):
         """One pass over geometry, junction and tissue laws (cached for the same arguments)."""
         T_wh, T_ws = self._poses(ctx)
         mode = ctx.mode
+        x = np.asarray(x, dtype=float)
+        u = np.asarray(u, dtype=float)
         key = (mode, x.tobytes(), u.tobytes(), T_wh.tobytes(), T_ws.tobytes())
         if key == self._cache_key:
             return self._cache_val
@@ -202,11 +223,9 @@ class ContactInterface(AbstractPHSystem):
         else:
             ph = T_wh[:3, 3]
             ps = T_ws[:3, 3]
-            V_head = u[0:6]
-            V_hum = u[6:12]
-            # twists at the world origin A (world axes): v_A = v_p + p × ω
-            Vh = np.concatenate((V_head[:3] + np.cross(ph, V_head[3:]), V_head[3:]))
-            Vu = np.concatenate((V_hum[:3] + np.cross(ps, V_hum[3:]), V_hum[3:]))
+            # twists at the world origin A (world axes): v_A = v_p + p × ω  (np.cross is slow)
+            Vh = _shift_twist(u, 0, ph)
+            Vu = _shift_twist(u, 6, ps)
             G = self._G(geom.frame)
             _, _, xi = self.junction.apply(mode, G, Vu, Vh, self._zero4)
             d = -delta if delta < 0.0 else 0.0
@@ -222,10 +241,8 @@ class ContactInterface(AbstractPHSystem):
             W_hum, W_head, _ = self.junction.apply(mode, G, Vu, Vh, w_c)
             # back to the port points (τ_p = τ_A − p × f); outputs are −W (power into the interface)
             y = np.empty(12)
-            y[0:3] = -W_head[:3]
-            y[3:6] = -(W_head[3:] - np.cross(ph, W_head[:3]))
-            y[6:9] = -W_hum[:3]
-            y[9:12] = -(W_hum[3:] - np.cross(ps, W_hum[:3]))
+            _wrench_output(W_head, ph, y, 0)
+            _wrench_output(W_hum, ps, y, 6)
             val = ContactState(delta, d, d_dot, f, xi, w_c, q_dot, p_n, float(p_s), y, geom.frame)
         self._cache_key, self._cache_val = key, val
         return val

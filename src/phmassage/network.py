@@ -385,8 +385,8 @@ class Network:
                 self._port_index[f"{name}.{p.name}"] = (slice(base + j, base + j + p.dim), p)
                 j += p.dim
 
-        # U = sign * Yext[src]; Yext has one trailing always-zero entry for exported ports.
-        src = np.full(i_u, i_u, dtype=np.intp)
+        # Y = [port outputs (n_inputs) | source values of exported ports | 0]; U = sign · Y[src].
+        src = np.empty(i_u, dtype=np.intp)
         sign = np.ones(i_u)
         for fo, eo in power:
             sf, _ = self._port_index[fo]
@@ -394,10 +394,21 @@ class Network:
             src[se] = np.arange(sf.start, sf.stop)  # effort_out input = flow of flow_out port
             src[sf] = np.arange(se.start, se.stop)  # flow_out input = − effort of effort_out port
             sign[sf] = -1.0
+        sources = []
+        j = i_u
+        for p, fn in exports.items():
+            sl, port = self._port_index[p]
+            if fn is None:
+                src[sl] = -1  # the trailing zero
+            else:
+                src[sl] = np.arange(j, j + port.dim)
+                sources.append((slice(j, j + port.dim), fn))
+                j += port.dim
+        self._ny = j + 1
+        src[src < 0] = j
         self._src = src
         self._sign = sign
-        self._has_negative = bool(np.any(sign < 0))
-        self._sources = tuple((self._port_index[p][0], fn) for p, fn in exports.items() if fn is not None)
+        self._sources = tuple(sources)
 
         # signals: which components publish wired outputs, and where each input comes from.
         published: dict[str, set] = {}
@@ -425,10 +436,22 @@ class Network:
             s.publishes = name in published
             slots.append(s)
         self._slots = tuple(slots)
-        self._plain = tuple(s for s in slots if not s.feedthrough)
-        self._through = tuple(s for s in slots if s.feedthrough)
-        self._publishers = tuple(i for i, s in enumerate(slots) if s.publishes)
-        self._any_signals = bool(self._publishers)
+        # Hot-path call tables (bound methods and slices, resolved once).
+        self._plain_calls = tuple(
+            (s.comp.outputs, s.xs, s.ys, s._i) for s in slots if not s.feedthrough and s.n_u
+        )
+        self._ft_calls = tuple(
+            (s.comp.outputs, s.xs, s.ys, s._i, src[s.us].copy(), sign[s.us].copy())
+            for s in slots
+            if s.feedthrough and s.n_u
+        )
+        self._sd_calls = tuple(
+            (s.comp.state_derivative, s.xs, s.us, s._i) for s in slots if s.xs.stop > s.xs.start
+        )
+        # Components that need their own Context (switched or reading signals); the rest share one.
+        self._own_ctx = tuple((s._i, s.mode_pos, s.sig_in) for s in slots if s.mode_pos >= 0 or s.sig_in)
+        self._publishers = tuple((s._i, s.comp.signals, s.xs, s.mode_pos) for s in slots if s.publishes)
+        self._n_slots = len(slots)
 
         data = {}
         for name in self.switched_components:
@@ -501,43 +524,30 @@ class Network:
 
     # ------------------------------------------------------------------ hot path
     def _contexts(self, t, x, mode):
-        slots = self._slots
-        if self._any_signals:
-            published = [None] * len(slots)
-            for i in self._publishers:
-                s = slots[i]
-                m = mode[s.mode_pos] if s.mode_pos >= 0 else 0
-                published[i] = s.comp.signals(x[s.xs], Context(t, m, _EMPTY_SIGNALS))
-            ctxs = []
-            for s in slots:
-                m = mode[s.mode_pos] if s.mode_pos >= 0 else 0
-                if s.sig_in:
-                    sig = {iname: published[j][on] for iname, j, on in s.sig_in}
-                    ctxs.append(Context(t, m, sig))
-                else:
-                    ctxs.append(Context(t, m, _EMPTY_SIGNALS))
-            return ctxs, published
-        return [Context(t, mode[s.mode_pos] if s.mode_pos >= 0 else 0, _EMPTY_SIGNALS) for s in slots], None
+        ctx0 = Context(t, 0, _EMPTY_SIGNALS)
+        ctxs = [ctx0] * self._n_slots
+        published = None
+        if self._publishers:
+            published = [None] * self._n_slots
+            for i, signals, xs, mpos in self._publishers:
+                ctx = ctx0 if mpos < 0 else Context(t, mode[mpos], _EMPTY_SIGNALS)
+                published[i] = signals(x[xs], ctx)
+        for i, mpos, sig_in in self._own_ctx:
+            sig = {iname: published[j][on] for iname, j, on in sig_in} if sig_in else _EMPTY_SIGNALS
+            ctxs[i] = Context(t, mode[mpos] if mpos >= 0 else 0, sig)
+        return ctxs, published
 
     def _inputs(self, t, x, ctxs):
-        Y = np.zeros(self.n_inputs + 1)
-        for s in self._plain:
-            if s.n_u:
-                Y[s.ys] = s.comp.outputs(x[s.xs], None, ctxs[s._i])
-        U = Y[self._src]
-        if self._has_negative:
-            U *= self._sign
+        Y = np.empty(self._ny)
+        Y[-1] = 0.0
         for sl, fn in self._sources:
-            U[sl] = fn(t)
-        if self._through:
-            for s in self._through:
-                if s.n_u:
-                    Y[s.ys] = s.comp.outputs(x[s.xs], U[s.us], ctxs[s._i])
-            U = Y[self._src]
-            if self._has_negative:
-                U *= self._sign
-            for sl, fn in self._sources:
-                U[sl] = fn(t)
+            Y[sl] = fn(t)
+        for out, xs, ys, i in self._plain_calls:
+            Y[ys] = out(x[xs], None, ctxs[i])
+        for out, xs, ys, i, src, sign in self._ft_calls:
+            Y[ys] = out(x[xs], Y[src] * sign, ctxs[i])
+        U = Y[self._src]
+        U *= self._sign
         return U, Y
 
     def rhs(self, t: float, x: np.ndarray, mode=()) -> np.ndarray:
@@ -549,9 +559,8 @@ class Network:
         ctxs, _ = self._contexts(t, x, mode)
         U, _ = self._inputs(t, x, ctxs)
         xdot = np.empty(self.n_states)
-        for s in self._slots:
-            if s.xs.stop > s.xs.start:
-                xdot[s.xs] = s.comp.state_derivative(x[s.xs], U[s.us], ctxs[s._i])
+        for sd, xs, us, i in self._sd_calls:
+            xdot[xs] = sd(x[xs], U[us], ctxs[i])
         return xdot
 
     def rhs_and_powers(self, t: float, x: np.ndarray, mode=()):

@@ -32,7 +32,9 @@ from phmassage.lie import exp6, hat6, inverse
 kinematics_module = importlib.import_module("phmassage.contact.kinematics")
 
 R1 = 0.1  # head radius, m
-H = 1e-5  # finite-difference step, s: truncation ~H²·|d³/dt³| ≈ 1e-10, rounding ~1e-16/H ≈ 1e-11
+# Finite-difference step, s: truncation ~H²·|d³/dt³| (up to ~1e-8 when the centre is 0.1 m from
+# sphere 2's centre and the normal turns fast), rounding ~1e-16·|x|/H ≈ 1e-10.
+H = 2e-6
 FD_TOL = 1e-7  # acceptance tolerance of the velocity equations against finite differences
 
 

@@ -56,6 +56,11 @@ class ContactVelocities:
     p2_dot: np.ndarray  # ṗ₂ in frame 2 coordinates, (3,), m/s
 
 
+def _cross(a, b):
+    """3-vector cross product without np.cross's overhead (≈10× faster on shape (3,))."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def _check_pair(surface_1, surface_2):
     if not isinstance(surface_1, Sphere):
         raise ParameterError(
@@ -246,8 +251,8 @@ def _contact_velocities(surface_1, T_w1, surface_2, T_w2, V, geometry) -> Contac
     P2 = R1.T @ (geometry.point_2 - c1)
     v = V[:3]
     w = V[3:]
-    U = np.cross(w, P2) + v
-    wxN = np.cross(w, N2)
+    U = _cross(w, P2) + v
+    wxN = _cross(w, N2)
     PiU = U - float(N2 @ U) * N2
     delta_dot = -float(N2 @ U)
     S1 = surface_1._shape_operator(geometry.p1)

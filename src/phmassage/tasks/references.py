@@ -36,6 +36,7 @@ __all__ = [
     "TASKS",
     "default_motion_params",
     "smoothstep",
+    "CompensatedMotion",
 ]
 
 TASKS = ("pressing", "kneading", "plucking")
@@ -173,6 +174,62 @@ class MassageMotion:
         pos = (1.0 - s) * self.start + s * xm
         vel = (1.0 - s) * np.zeros(3) + s * vm + (ds / self.ramp_time) * (xm - self.start)
         return pos, vel
+
+    def position(self, t: float) -> np.ndarray:
+        return self(t)[0]
+
+    def velocity(self, t: float) -> np.ndarray:
+        return self(t)[1]
+
+
+class CompensatedMotion:
+    """A massage motion with the static compliance feed-forward added to the command.
+
+    Impedance control applies force through deflection: to indent the tissue by ``d(t)`` the
+    head must be *commanded* deeper by the deflection of the controller's static stiffness and
+    of the human support under the tissue force ``f(d)``. With ``n`` the surface normal, the
+    head compliance ``C`` (3×3, world, m/N; ``J_v K_q⁻¹ J_vᵀ`` for the joint variants, whose static
+    link stiffness is exactly ``K_q``, PHYSICS.md §3.3; ``K_x⁻¹`` for the Cartesian one) and the
+    normal support compliance ``c_s`` (m/N)::
+
+        x_cmd(t) = x_m(t) − b f(d(t)),   ẋ_cmd = ẋ_m − b f'(d) ḋ,   b = (c_s I + C) n,
+
+    where ``d = r − nᵀ(x_m − p_s)`` is the indentation the motion asks for and ``f`` the elastic
+    part of the tissue law (``k dⁿ`` for Hunt–Crossley). It is a model-based reference: with the
+    true tissue equal to the model the static indentation is ``d(t)``.
+
+    Parameters
+    ----------
+    motion : MassageMotion
+    elastic_force : callable
+        ``d -> (f, df/dd)``, N and N/m, for d > 0.
+    compliance : (3, 3) array
+        C, m/N.
+    support_compliance : float
+        c_s, m/N.
+    """
+
+    def __init__(self, motion: MassageMotion, elastic_force, compliance, support_compliance: float):
+        self.motion = motion
+        self.elastic_force = elastic_force
+        n = motion.T_ws[:3, 2]
+        self._n = n.copy()
+        self._ps = motion.T_ws[:3, 3].copy()
+        C = np.asarray(compliance, float).reshape(3, 3)
+        self.b = float(support_compliance) * n + C @ n
+
+    def indentation(self, t: float) -> tuple[float, float]:
+        """The commanded tissue indentation d(t) and its rate, m and m/s (negative = gap)."""
+        x, v = self.motion(t)
+        return self.motion.head_radius - float(self._n @ (x - self._ps)), -float(self._n @ v)
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        x, v = self.motion(t)
+        d, dd = self.indentation(t)
+        if d <= 0.0:
+            return x, v
+        f, df = self.elastic_force(d)
+        return x - self.b * f, v - self.b * (df * dd)
 
     def position(self, t: float) -> np.ndarray:
         return self(t)[0]

@@ -1,0 +1,307 @@
+"""Ready-made massage scenarios: the bundled arm, a human preset, tissue contact, a controller.
+
+``build_scenario("lying", "pressing")`` returns a :class:`Scenario` holding a built
+:class:`~phmassage.network.Network`, its initial state and mode, the reference motion and the
+configuration it was made from. Every parameter is overridable by dotted name
+(``tissue.stiffness``, ``human.mass``, ``controller.stiffness``, ``motion.preload``, …; see
+:func:`scenario_config` and :func:`phmassage.tasks.config.parameter_names`).
+
+Wiring (PHYSICS.md §2, §3, §7)::
+
+    controller.motor ── arm.motor          (motor torque / rotor velocity)
+    arm.tool ───────── contact.head        (wrench / twist of the head, world axes)
+    human.surface ──── contact.hum         (wrench / twist of the body, world axes)
+    arm.joint_state ─▶ controller          arm.head_pose ─▶ contact ◀─ human.surface_pose
+
+Controllers: ``"A"``, ``"B"``, ``"C"`` are the joint impedances of PHYSICS.md §3.3 following a
+joint reference q_d(t) obtained from the head reference by damped-least-squares inverse
+kinematics (sampled and splined); ``"cartesian"`` is the Cartesian version of variant A
+following the head reference x_d(t) directly.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._validation import as_vector, require_choice, require_nonnegative, require_positive
+from ..components.arm import ArmParams, FlexibleJointArm
+from ..components.controller import ImpedanceController
+from ..components.human import HumanBody, HumanParams
+from ..components.interface import ContactInterface
+from ..components.references import SampledReference
+from ..components.springs import TangentialTissueParams
+from ..components.tissue import HuntCrossleyParams
+from ..network import NetworkBuilder
+from .config import apply_overrides
+from .ik import solve_head_position
+from .references import TASKS, CompensatedMotion, MassageMotion, default_motion_params
+
+__all__ = [
+    "SCENARIOS",
+    "CONTROLLERS",
+    "ControllerParams",
+    "SiteParams",
+    "SimulationParams",
+    "Scenario",
+    "scenario_config",
+    "build_scenario",
+]
+
+SCENARIOS = ("lying", "sitting")
+CONTROLLERS = ("A", "B", "C", "cartesian")
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """Impedance-controller gains (PHYSICS.md §9.1 defaults)."""
+
+    stiffness: np.ndarray = dataclasses.field(default_factory=lambda: np.array([150.0, 150.0, 80.0, 80.0]))
+    # K_q, N·m/rad (joint variants)
+    damping: np.ndarray = dataclasses.field(default_factory=lambda: np.array([8.0, 8.0, 3.0, 3.0]))
+    # D_θ, N·m·s/rad (A, B) or D_q (C)
+    inertia_ratio: float = 5.0  # B / B_θ, dimensionless (> 1)
+    cartesian_stiffness: float = 1500.0  # K_x, N/m (cartesian variant)
+    cartesian_damping: float = 60.0  # D_x, N·s/m (cartesian variant)
+    posture_stiffness: float = 5.0  # K_n, N·m/rad (cartesian variant)
+
+    def __post_init__(self):
+        object.__setattr__(self, "stiffness", np.array(require_positive("stiffness", self.stiffness), float))
+        object.__setattr__(self, "damping", np.array(require_nonnegative("damping", self.damping), float))
+        if not float(self.inertia_ratio) > 1.0:
+            from ..errors import ParameterError
+
+            raise ParameterError(f"`inertia_ratio` B/B_θ must be > 1; got {self.inertia_ratio!r}.")
+        require_positive("cartesian_stiffness", self.cartesian_stiffness)
+        require_nonnegative("cartesian_damping", self.cartesian_damping)
+        require_nonnegative("posture_stiffness", self.posture_stiffness)
+
+
+@dataclass(frozen=True)
+class SiteParams:
+    """Where and how the massage starts on the body surface."""
+
+    offset_x: float = 0.0  # tangent-frame x of the massage site from the surface-frame origin, m
+    offset_y: float = 0.0  # tangent-frame y, m
+    start_gap: float = 0.005  # gap between head and surface at t = 0 (arm at rest), m
+    target_force: float = 20.0  # normal force at the motion's mean indentation, N (sets the preload)
+    compensate: bool = True  # add the static compliance feed-forward to the command
+    ramp_time: float = 1.0  # duration of the smooth blend into the motion, s
+    reference_rate: float = 200.0  # samples per second of the IK'd joint reference, Hz
+
+    def __post_init__(self):
+        require_nonnegative("start_gap", self.start_gap)
+        require_positive("target_force", self.target_force)
+        require_positive("ramp_time", self.ramp_time)
+        require_positive("reference_rate", self.reference_rate)
+
+
+@dataclass(frozen=True)
+class SimulationParams:
+    """Integration settings of a scenario run."""
+
+    duration: float = 10.0  # simulated time, s
+    method: str = "LSODA"
+    rtol: float = 1e-7
+    atol: float = 1e-9
+    max_step: float = 0.01  # s
+
+    def __post_init__(self):
+        require_positive("duration", self.duration)
+        require_choice("method", self.method, ("RK45", "DOP853", "Radau", "BDF", "LSODA"))
+        require_positive("rtol", self.rtol)
+        require_positive("atol", self.atol)
+        require_positive("max_step", self.max_step)
+
+
+def scenario_config(scenario: str, task: str) -> dict[str, object]:
+    """Default configuration sections of a scenario and task (each a frozen parameter record)."""
+    require_choice("scenario", scenario, SCENARIOS)
+    require_choice("task", task, TASKS)
+    human = HumanParams.lying() if scenario == "lying" else HumanParams.sitting()
+    tissue = HuntCrossleyParams() if scenario == "lying" else HuntCrossleyParams(stiffness=4.0e3)
+    return {
+        "arm": ArmParams.default(),
+        "human": human,
+        "tissue": tissue,
+        "friction": TangentialTissueParams(),
+        "controller": ControllerParams(),
+        "motion": default_motion_params(task),
+        "site": SiteParams(),
+        "sim": SimulationParams(),
+    }
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A built scenario: the network, where it starts, and what it was made from."""
+
+    name: str
+    task: str
+    controller_variant: str
+    network: object  # phmassage.network.Network
+    x0: np.ndarray
+    config: dict
+    motion: MassageMotion
+    command: CompensatedMotion
+    t_span: tuple[float, float]
+    site_pose: np.ndarray  # T_ws of the massage site (tangent frame), 4x4
+
+    @property
+    def sim(self) -> SimulationParams:
+        return self.config["sim"]
+
+
+def _site_pose(human: HumanBody, site: SiteParams) -> np.ndarray:
+    T = human.params.support_pose.copy()
+    T[:3, 3] = T[:3, 3] + T[:3, :3] @ np.array([site.offset_x, site.offset_y, 0.0])
+    return T
+
+
+def build_scenario(
+    scenario: str = "lying",
+    task: str = "pressing",
+    *,
+    controller: str = "A",
+    overrides=(),
+    duration: float | None = None,
+) -> Scenario:
+    """Build a ready-to-simulate massage scenario.
+
+    Parameters
+    ----------
+    scenario : {"lying", "sitting"}
+    task : {"pressing", "kneading", "plucking"}
+    controller : {"A", "B", "C", "cartesian"}
+    overrides : iterable of (name, value) or mapping
+        Dotted-name overrides (``("tissue.stiffness", 6e3)``), validated by the records.
+    duration : float or None
+        Simulated time, s (overrides ``sim.duration``).
+
+    Raises
+    ------
+    ParameterError
+        For an unknown scenario, task, controller or parameter, or a value a record refuses;
+        nothing is built in that case.
+    """
+    require_choice("scenario", scenario, SCENARIOS)
+    require_choice("task", task, TASKS)
+    require_choice("controller", controller, CONTROLLERS)
+    items = list(overrides.items()) if isinstance(overrides, dict) else list(overrides)
+    config = apply_overrides(scenario_config(scenario, task), items)
+    if duration is not None:
+        config = apply_overrides(config, [("sim.duration", float(require_positive("duration", duration)))])
+    if "motion.preload" not in {name for name, _ in items}:
+        config = apply_overrides(config, [("motion.preload", _preload_for_target(config))])
+    sim: SimulationParams = config["sim"]
+    site: SiteParams = config["site"]
+    ctrl: ControllerParams = config["controller"]
+
+    arm = FlexibleJointArm.bundled(config["arm"])
+    human = HumanBody(config["human"])
+    n = arm.n_joints
+    T_ws = _site_pose(human, site)
+    normal = T_ws[:3, 2]
+    r = arm.head_radius
+    start = T_ws[:3, 3] + normal * (r + site.start_gap)
+    motion = MassageMotion(
+        task, config["motion"], T_ws=T_ws, head_radius=r, start=start, ramp_time=site.ramp_time
+    )
+
+    # initial configuration: head at the start point, a comfortable elbow-bent posture
+    guess = np.array([0.0, -0.6, 0.0, 1.6]) if scenario == "lying" else np.array([0.0, -0.3, 0.0, 1.2])
+    q0 = solve_head_position(arm, start, q_init=guess[:n] if n == 4 else None, posture=guess).q
+
+    B = np.asarray(arm.params.rotor_inertia, float)
+    b_theta = B / ctrl.inertia_ratio
+    tissue: HuntCrossleyParams = config["tissue"]
+    k_n = float(human.params.stiffness[2])  # support stiffness along the surface normal
+    if controller == "cartesian":
+        compliance = np.eye(3) / ctrl.cartesian_stiffness
+    else:
+        Jv = arm.head_jacobian(q0)[:3]
+        compliance = Jv @ np.diag(1.0 / as_vector("controller.stiffness", ctrl.stiffness, n)) @ Jv.T
+    if not site.compensate:
+        compliance = np.zeros((3, 3))
+        k_n = np.inf
+
+    def elastic(d, k=tissue.stiffness, e=tissue.exponent):
+        return k * d**e, e * k * d ** (e - 1.0)
+
+    command = CompensatedMotion(motion, elastic, compliance, 1.0 / k_n)
+    if controller == "cartesian":
+        ctrl_component = ImpedanceController(
+            arm,
+            "cartesian",
+            stiffness=ctrl.cartesian_stiffness,
+            damping=ctrl.cartesian_damping * np.eye(3),
+            reference=(command.position, command.velocity),
+            shaped_inertia=b_theta,
+            posture=q0,
+            posture_stiffness=ctrl.posture_stiffness,
+        )
+    else:
+        q_ref = _joint_reference(arm, command, q0, sim.duration, site.reference_rate)
+        ctrl_component = ImpedanceController(
+            arm,
+            controller,
+            stiffness=as_vector("controller.stiffness", ctrl.stiffness, n),
+            damping=as_vector("controller.damping", ctrl.damping, n),
+            reference=q_ref,
+            shaped_inertia=b_theta,
+        )
+    contact = ContactInterface(
+        human.surface, head_radius=r, normal=config["tissue"], tangential=config["friction"]
+    )
+
+    builder = NetworkBuilder()
+    builder.add("arm", arm)
+    builder.add("controller", ctrl_component)
+    builder.add("human", human)
+    builder.add("contact", contact)
+    builder.connect("controller.motor", "arm.motor")
+    builder.connect("arm.tool", "contact.head")
+    builder.connect("human.surface", "contact.hum")
+    builder.connect("arm.joint_state", "controller.joint_state")
+    builder.connect("arm.head_pose", "contact.head_pose")
+    builder.connect("human.surface_pose", "contact.surface_pose")
+    network = builder.build()
+
+    x0 = network.initial_state()
+    x0[network.component_slice("arm")] = arm.rest_state(q0)
+    return Scenario(
+        name=scenario,
+        task=task,
+        controller_variant=controller,
+        network=network,
+        x0=x0,
+        config=config,
+        motion=motion,
+        command=command,
+        t_span=(0.0, float(sim.duration)),
+        site_pose=T_ws,
+    )
+
+
+def _preload_for_target(config) -> float:
+    """Preload giving `site.target_force` at the motion's mean indentation (elastic HC law)."""
+    tissue = config["tissue"]
+    d_target = (config["site"].target_force / tissue.stiffness) ** (1.0 / tissue.exponent)
+    motion = config["motion"]
+    if hasattr(motion, "amplitude"):
+        return max(d_target - motion.amplitude / 2.0, 0.0)
+    return d_target
+
+
+def _joint_reference(arm, motion, q0, duration: float, rate: float) -> SampledReference:
+    """q_d(t) by inverse kinematics of the head reference, sampled at `rate` and splined."""
+    n_samples = max(int(np.ceil(duration * rate)) + 1, 4)
+    ts = np.linspace(0.0, duration, n_samples)
+    qs = np.empty((n_samples, arm.n_joints))
+    q = np.asarray(q0, float)
+    for i, t in enumerate(ts):
+        q = solve_head_position(arm, motion.position(t), q_init=q, posture=q0, tol=1e-11).q
+        qs[i] = q
+    return SampledReference(ts, qs)

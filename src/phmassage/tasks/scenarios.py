@@ -63,8 +63,8 @@ class ControllerParams:
     damping: np.ndarray = dataclasses.field(default_factory=lambda: np.array([8.0, 8.0, 3.0, 3.0]))
     # D_θ, N·m·s/rad (A, B) or D_q (C)
     inertia_ratio: float = 5.0  # B / B_θ, dimensionless (> 1)
-    cartesian_stiffness: float = 1500.0  # K_x, N/m (cartesian variant)
-    cartesian_damping: float = 60.0  # D_x, N·s/m (cartesian variant)
+    cartesian_stiffness: float = 300.0  # K_x, N/m (cartesian variant; convexity needs K_x ≲ λ_min(K)/reach²)
+    cartesian_damping: float = 30.0  # D_x, N·s/m (cartesian variant)
     posture_stiffness: float = 5.0  # K_n, N·m/rad (cartesian variant)
 
     def __post_init__(self):

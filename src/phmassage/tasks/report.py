@@ -1,0 +1,325 @@
+"""Analysis and report of a massage run: forces, energies, coupled-stability evidence.
+
+:func:`analyze` turns a scenario and its :class:`~phmassage.simulate.SimulationResult` into a
+:class:`TaskAnalysis` with the per-sample quantities (contact forces, the wrench a wrist
+force/torque sensor at the head would read, Δ, the contact mode) and the summary metrics of
+``report.json``. :meth:`TaskAnalysis.write` writes ``report.json`` and ``report.md``.
+
+Coupled stability is judged from evidence, each check with its number (PHYSICS.md §3.3, §3.4,
+§6; erratum 26): the ledger closes; every element dissipates (P_diss ≥ 0); the robot (arm and
+controller) is passive at the interaction port once the setpoint power is accounted for; the
+total storage never exceeds its initial value plus the energy injected by the moving setpoint
+and any non-passive term; the penetration stays bounded; the solver succeeded.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..contact.kinematics import _signed_distance
+
+__all__ = ["TaskAnalysis", "analyze", "EVIDENCE_TOLERANCES"]
+
+#: thresholds of the evidence checks (J, W, m, or a fraction)
+EVIDENCE_TOLERANCES = {
+    "ledger_residual_rel": 1e-6,
+    "dissipation_floor_W": -1e-9,
+    "passivity_floor_J": -1e-6,
+    "penetration_limit_m": 0.06,
+    "force_window_N": (10.0, 40.0),
+    "positive_force_fraction": 0.95,
+}
+
+
+@dataclass
+class TaskAnalysis:
+    """Per-sample quantities and summary metrics of one run."""
+
+    task: str
+    scenario: str
+    controller: str
+    t: np.ndarray
+    normal_force: np.ndarray  # f_n ≥ 0, N (force of the tissue on the head along the normal)
+    tangential_force: np.ndarray  # |f_t|, N
+    sensor_wrench: np.ndarray  # (N, 6): contact wrench on the head in the head frame, at its centre
+    delta: np.ndarray  # Δ, m
+    in_contact: np.ndarray  # bool
+    ledger: object
+    ramp_time: float
+    wall_time: float
+    status: int
+    message: str
+    metrics: dict = field(default_factory=dict)
+    evidence: list = field(default_factory=list)
+
+    @property
+    def coupled_stable(self) -> bool:
+        return all(e["passed"] for e in self.evidence if e.get("stability", True))
+
+    def report_dict(self) -> dict:
+        out = {
+            "task": self.task,
+            "scenario": self.scenario,
+            "controller": self.controller,
+            **self.metrics,
+            "coupled_stable": bool(self.coupled_stable),
+            "evidence": self.evidence,
+        }
+        return _jsonable(out)
+
+    def summary_text(self) -> str:
+        m = self.metrics
+        lines = [
+            f"{self.task} / {self.scenario} / controller {self.controller}: "
+            f"{m['duration_s']:.2f} s simulated in {m['wall_time_s']:.2f} s",
+            f"  normal force: peak {m['peak_normal_force_N']:.2f} N, "
+            f"mean {m['mean_normal_force_N']:.2f} N "
+            f"(after the {self.ramp_time:.2f} s ramp); contact {100 * m['contact_fraction']:.1f} % of the time",
+            f"  energy dissipated {m['energy_dissipated_J']:.4f} J; ledger residual max "
+            f"{m['ledger_residual_max_J']:.2e} J ({m['ledger_residual_rel']:.2e} of the dissipated)",
+            f"  coupled stable: {'yes' if self.coupled_stable else 'NO'}",
+        ]
+        for e in self.evidence:
+            mark = "ok " if e["passed"] else "FAIL"
+            lines.append(f"    [{mark}] {e['check']}: {e['value']:.3e} ({e['criterion']})")
+        return "\n".join(lines)
+
+    def markdown(self) -> str:
+        m = self.metrics
+        rows = "\n".join(
+            f"| {e['check']} | {e['value']:.3e} | {e['criterion']} | "
+            f"{'pass' if e['passed'] else '**fail**'} |"
+            for e in self.evidence
+        )
+        return f"""# Massage run: {self.task}, {self.scenario}, controller {self.controller}
+
+Simulated {m["duration_s"]:.2f} s in {m["wall_time_s"]:.2f} s of wall time
+({m["wall_over_sim"]:.3f} s per simulated second); solver status {self.status} ({self.message}).
+
+## Contact force (after the {self.ramp_time:.2f} s ramp-in)
+
+| quantity | value |
+|---|---|
+| peak normal force | {m["peak_normal_force_N"]:.2f} N |
+| mean normal force | {m["mean_normal_force_N"]:.2f} N |
+| minimum normal force | {m["min_normal_force_N"]:.2f} N |
+| force ripple (peak to peak) | {m["force_ripple_N"]:.2f} N |
+| peak tangential force | {m["peak_tangential_force_N"]:.2f} N |
+| time with positive normal force | {100 * m["positive_force_fraction"]:.1f} % |
+| contact fraction (whole run) | {100 * m["contact_fraction"]:.1f} % |
+| maximum penetration | {1e3 * m["max_penetration_m"]:.2f} mm |
+| contact losses after ramp-in | {m["loss_of_contact_count"]} |
+
+## Energy
+
+| quantity | value |
+|---|---|
+| energy dissipated | {m["energy_dissipated_J"]:.5f} J |
+| setpoint work ∫∂H/∂t | {m["setpoint_work_J"]:.5f} J |
+| non-passive work | {m["nonpassive_work_J"]:.3e} J |
+| ledger residual, max | {m["ledger_residual_max_J"]:.3e} J |
+| ledger residual / dissipated | {m["ledger_residual_rel"]:.3e} |
+
+## Coupled stability: {"yes" if self.coupled_stable else "no"}
+
+| check | value | criterion | result |
+|---|---|---|---|
+{rows}
+
+Figures: `forces.png`, `energy.png`, `contact.png`. Data: `result.npz`, `result.csv`.
+"""
+
+    def write(self, folder) -> list[Path]:
+        folder = Path(folder)
+        p_json = folder / "report.json"
+        p_md = folder / "report.md"
+        p_json.write_text(json.dumps(self.report_dict(), indent=2) + "\n")
+        p_md.write_text(self.markdown())
+        return [p_json, p_md]
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.bool_ | bool):
+        return bool(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.floating | float):
+        v = float(obj)
+        return v if math.isfinite(v) else None
+    return obj
+
+
+def _check(name, value, passed, criterion, *, stability=True) -> dict:
+    return {
+        "check": name,
+        "value": float(value),
+        "passed": bool(passed),
+        "criterion": criterion,
+        "stability": stability,
+    }
+
+
+def analyze(scenario, result) -> TaskAnalysis:
+    """Per-sample forces, Δ, sensor wrench, metrics and stability evidence of a scenario run."""
+    net = result.network if getattr(result, "network", None) is not None else scenario.network
+    ev = result.evaluate(net)
+    t = np.asarray(ev["t"], float)
+    x = np.asarray(result.x, float)
+    modes = np.asarray(result.mode).reshape(len(t), -1)
+    arm = net.components["arm"]
+    W = np.asarray(ev["inputs.arm.tool"], float)  # wrench on the head at its centre, world axes
+    sl_q = net.component_slice("arm")
+    delta = np.array(
+        [float(np.atleast_1d(net.switching_functions(t[i], x[i], tuple(modes[i])))[0]) for i in range(len(t))]
+    )
+    in_contact = modes[:, 0] == 1
+    # normal of the body surface at the contact point, per sample (plane: the surface z axis)
+    human = net.components["human"]
+    contact = net.components["contact"]
+    normals = np.empty((len(t), 3))
+    sensor = np.empty((len(t), 6))
+    for i in range(len(t)):
+        xi = x[i]
+        T_surf = human.surface_pose(xi[net.component_slice("human")])
+        T_head = arm.head_pose(xi[sl_q][: arm.n_joints])
+        normals[i] = _signed_distance(contact.head, T_head, contact.surface, T_surf).normal
+        R = T_head[:3, :3]
+        sensor[i, :3] = R.T @ W[i, :3]
+        sensor[i, 3:] = R.T @ W[i, 3:]
+    fn = np.einsum("ij,ij->i", W[:, :3], normals)
+    ft = np.linalg.norm(W[:, :3] - fn[:, None] * normals, axis=1)
+    ramp = float(scenario.config["site"].ramp_time)
+    after = t >= ramp
+    if not np.any(after):
+        after = np.ones_like(t, dtype=bool)
+    fa = fn[after]
+    led = result.ledger
+    duration = float(t[-1] - t[0]) if len(t) else 0.0
+    wall = float(getattr(result.stats, "wall_time", float("nan")))
+    contact_after = in_contact[after]
+    losses = int(np.sum(contact_after[:-1] & ~contact_after[1:])) if contact_after.size > 1 else 0
+    lines = led.line_names
+    time_work = led.total("time")[-1] if len(t) else 0.0
+    nonpassive_work = led.total("nonpassive")[-1] if len(t) else 0.0
+    metrics = {
+        "duration_s": duration,
+        "peak_normal_force_N": float(np.max(fa)),
+        "mean_normal_force_N": float(np.mean(fa)),
+        "min_normal_force_N": float(np.min(fa)),
+        "force_ripple_N": float(np.max(fa) - np.min(fa)),
+        "peak_tangential_force_N": float(np.max(ft[after])),
+        "positive_force_fraction": float(np.mean(fa > 0.0)),
+        "contact_fraction": float(np.mean(in_contact)),
+        "max_penetration_m": float(max(0.0, -np.min(delta))),
+        "loss_of_contact_count": losses,
+        "energy_dissipated_J": float(led.energy_dissipated),
+        "setpoint_work_J": float(time_work),
+        "nonpassive_work_J": float(nonpassive_work),
+        "ledger_residual_max_J": float(led.residual_max),
+        "ledger_residual_rel": float(led.residual_rel),
+        "wall_time_s": wall,
+        "wall_over_sim": wall / duration if duration > 0 else float("nan"),
+        "rhs_calls": int(getattr(result.stats, "rhs_calls", 0)),
+        "n_events": len(result.events),
+    }
+
+    tol = EVIDENCE_TOLERANCES
+    evidence = [
+        _check("solver_success", result.status, result.status == 0, "status == 0"),
+        _check(
+            "ledger_residual_rel",
+            led.residual_rel,
+            led.residual_rel <= tol["ledger_residual_rel"],
+            f"≤ {tol['ledger_residual_rel']:g} (books close)",
+        ),
+    ]
+    # every element dissipates: each cumulative dissipation line is non-decreasing
+    worst = 0.0
+    for name in lines:
+        if name.startswith("dissipated.") or name.startswith("reset."):
+            v = led.line(name)
+            if v.size > 1:
+                worst = min(worst, float(np.min(np.diff(v))))
+    evidence.append(
+        _check("min_dissipation_step_J", worst, worst >= tol["dissipation_floor_W"], "≥ -1e-9 J (P_diss ≥ 0)")
+    )
+    # passivity of the robot (arm + controller) at the interaction port: its cumulative
+    # dissipation, as booked by the closed ledger, stays non-negative
+    robot = np.zeros_like(led.t)
+    for name in lines:
+        if name in ("dissipated.arm", "dissipated.controller", "reset.arm", "reset.controller"):
+            robot = robot + led.line(name)
+    margin = float(np.min(robot)) if robot.size else 0.0
+    evidence.append(
+        _check(
+            "robot_passivity_margin_J",
+            margin,
+            margin >= tol["passivity_floor_J"],
+            "≥ -1e-6 J: ΔH_c ≤ ∫P_interaction + ∫∂H_c/∂t",
+        )
+    )
+    # storage bound: H(t) − H(0) ≤ ∫∂H/∂t + ∫P_nonpassive + ∫P_supplied (the network is passive)
+    H = sum(v - v[0] for v in led.storage.values()) if led.storage else np.zeros_like(led.t)
+    bound = led.total("time") + led.total("nonpassive") + led.total("supplied")
+    excess = float(np.max(H - bound)) if np.size(H) else 0.0
+    scale = max(1.0, float(np.max(np.abs(bound))) if np.size(bound) else 1.0)
+    evidence.append(
+        _check(
+            "storage_excess_J",
+            excess,
+            excess <= 1e-6 * scale + led.residual_max,
+            "≤ ledger residual: H(t) − H(0) ≤ injected energy",
+        )
+    )
+    pen = metrics["max_penetration_m"]
+    evidence.append(
+        _check(
+            "max_penetration_m", pen, pen < tol["penetration_limit_m"], f"< {tol['penetration_limit_m']} m"
+        )
+    )
+    lo, hi = tol["force_window_N"]
+    evidence.append(
+        _check(
+            "positive_force_fraction",
+            metrics["positive_force_fraction"],
+            metrics["positive_force_fraction"] >= tol["positive_force_fraction"],
+            "≥ 0.95 after ramp-in (task)",
+            stability=False,
+        )
+    )
+    evidence.append(
+        _check(
+            "peak_normal_force_N",
+            metrics["peak_normal_force_N"],
+            lo <= metrics["peak_normal_force_N"] <= hi,
+            f"in [{lo:g}, {hi:g}] N (task)",
+            stability=False,
+        )
+    )
+    return TaskAnalysis(
+        task=scenario.task,
+        scenario=scenario.name,
+        controller=scenario.controller_variant,
+        t=t,
+        normal_force=fn,
+        tangential_force=ft,
+        sensor_wrench=sensor,
+        delta=delta,
+        in_contact=in_contact,
+        ledger=led,
+        ramp_time=ramp,
+        wall_time=wall,
+        status=int(result.status),
+        message=str(result.message),
+        metrics=metrics,
+        evidence=evidence,
+    )

@@ -79,7 +79,8 @@ class TaskAnalysis:
             f"{m['duration_s']:.2f} s simulated in {m['wall_time_s']:.2f} s",
             f"  normal force: peak {m['peak_normal_force_N']:.2f} N, "
             f"mean {m['mean_normal_force_N']:.2f} N "
-            f"(after the {self.ramp_time:.2f} s ramp); contact {100 * m['contact_fraction']:.1f} % of the time",
+            f"(after the {self.ramp_time:.2f} s ramp); "
+            f"contact {100 * m['contact_fraction']:.1f} % of the time",
             f"  energy dissipated {m['energy_dissipated_J']:.4f} J; ledger residual max "
             f"{m['ledger_residual_max_J']:.2e} J ({m['ledger_residual_rel']:.2e} of the dissipated)",
             f"  coupled stable: {'yes' if self.coupled_stable else 'NO'}",

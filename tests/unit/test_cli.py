@@ -1,0 +1,67 @@
+"""`phmassage run`: refusal of bad parameters before anything is written; the output set."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from phmassage.cli import main
+from phmassage.tasks.run import RESULT_FILES
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "phmassage.cli", *args], capture_output=True, text=True)
+
+
+def test_negative_tissue_stiffness_is_refused_and_nothing_written(tmp_path):
+    out = tmp_path / "run"
+    p = _cli("run", "--set", "tissue.stiffness=-1", "--out", str(out), "--duration", "0.5")
+    assert p.returncode != 0
+    assert "tissue.stiffness" in p.stderr
+    assert list(tmp_path.iterdir()) == []  # no folder, no temporary files, nothing half-written
+
+
+def test_unknown_name_lists_close_matches(tmp_path, capsys):
+    rc = main(["run", "--set", "tissue.stifness=6e3", "--out", str(tmp_path / "x"), "--duration", "0.5"])
+    assert rc != 0
+    err = capsys.readouterr().err
+    assert "unknown parameter `tissue.stifness`" in err and "tissue.stiffness" in err
+    assert not (tmp_path / "x").exists()
+
+
+def test_list_parameters(capsys):
+    assert main(["run", "--list-parameters"]) == 0
+    out = capsys.readouterr().out
+    assert "tissue.stiffness = 5000.0" in out and "controller.stiffness" in out
+
+
+@pytest.mark.slow
+def test_short_run_writes_every_file(tmp_path):
+    out = tmp_path / "press"
+    rc = main(["run", "--duration", "2.5", "--out", str(out)])
+    assert rc == 0
+    for name in RESULT_FILES:
+        assert (out / name).is_file() and (out / name).stat().st_size > 0, name
+    report = json.loads((out / "report.json").read_text())
+    for key in (
+        "task",
+        "scenario",
+        "controller",
+        "duration_s",
+        "peak_normal_force_N",
+        "mean_normal_force_N",
+        "contact_fraction",
+        "energy_dissipated_J",
+        "ledger_residual_max_J",
+        "ledger_residual_rel",
+        "wall_time_s",
+        "coupled_stable",
+        "evidence",
+    ):
+        assert key in report, key
+    assert report["task"] == "pressing" and report["scenario"] == "lying" and report["controller"] == "A"
+    assert report["ledger_residual_rel"] <= 1e-6
+    assert all({"check", "value", "passed"} <= set(e) for e in report["evidence"])

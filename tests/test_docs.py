@@ -14,13 +14,12 @@ ROOT = Path(__file__).resolve().parent.parent
 
 @pytest.mark.slow
 def test_docs_build_without_warnings(tmp_path):
-    pytest.importorskip("sphinx")
-    pytest.importorskip("myst_parser")
+    html = tmp_path / "html"
     out = subprocess.run(
-        [sys.executable, "-m", "sphinx", "-q", "-W", "-b", "html", str(ROOT / "docs"), str(tmp_path / "html")],
+        [sys.executable, "-m", "sphinx", "-q", "-W", "-b", "html", str(ROOT / "docs"), str(html)],
         capture_output=True,
         text=True,
     )
     assert out.returncode == 0, f"sphinx-build failed:\n{out.stdout}\n{out.stderr}"
-    assert (tmp_path / "html" / "api.html").exists()
-    shutil.rmtree(tmp_path / "html", ignore_errors=True)
+    assert (html / "api.html").exists()
+    shutil.rmtree(html, ignore_errors=True)

@@ -6,10 +6,10 @@ import math
 
 import numpy as np
 import pytest
+from tests.helpers import assert_close
 
 from phmassage.errors import ParameterError
 from phmassage.tasks.references import TASKS, MassageMotion, PressingParams, smoothstep
-from tests.helpers import assert_close
 
 
 def _motion(task, ramp=0.7):

@@ -529,6 +529,7 @@ class ImpedanceController(AbstractPHSystem):
                     )
         # warm starts and the last solve (workspace, not state)
         self._warm: dict[str, np.ndarray] = {}
+        self._memo = None  # last (t, joint_state, x, terms) of _terms
         self._last: dict[str, tuple[bytes, np.ndarray]] = {}
 
         self.contraction = self._check_convergence(joint_range, int(n_samples))
@@ -820,7 +821,29 @@ class ImpedanceController(AbstractPHSystem):
         return js[:n], js[n : 2 * n], js[2 * n : 3 * n], js[3 * n : 4 * n]
 
     def _terms(self, x, ctx) -> dict:
-        """Every quantity of one evaluation (PHYSICS.md §3.1, §3.3, §3.4)."""
+        """Every quantity of one evaluation (PHYSICS.md §3.1, §3.3, §3.4).
+
+        Memoized on (t, joint state, own state): a network evaluation asks for the outputs,
+        the dissipation, the setpoint and the non-passive power at the same point, and all of
+        them come from this one computation. The memo is workspace, not state.
+        """
+        t = ctx.t if ctx is not None else 0.0
+        js_in = ctx.signals.get("joint_state") if ctx is not None else None
+        memo = self._memo
+        if (
+            memo is not None
+            and js_in is not None
+            and memo[0] == t
+            and np.array_equal(memo[1], js_in)
+            and np.array_equal(memo[2], x)
+        ):
+            return memo[3]
+        out = self._compute_terms(x, ctx)
+        if js_in is not None:
+            self._memo = (t, np.array(js_in, dtype=float), np.array(x, dtype=float), out)
+        return out
+
+    def _compute_terms(self, x, ctx) -> dict:
         q, th, dq, dth = self._joint_state(ctx)
         k, b = self._k, self._b
         tank = self.tank

@@ -208,8 +208,11 @@ class SampledReference(AbstractReference):
         require_choice("extrapolate", extrapolate, ("hold", "spline"))
         if bc_type == "periodic" and not np.allclose(vals[0], vals[-1]):
             raise ParameterError("`values` must have equal first and last rows for bc_type='periodic'.")
-        self._spline = CubicSpline(tt, vals, axis=0, bc_type=bc_type)
-        self._dspline = self._spline.derivative()
+        spline = CubicSpline(tt, vals, axis=0, bc_type=bc_type)
+        # piecewise cubic in local form: v = ((c0 τ + c1) τ + c2) τ + c3 on [x_i, x_i+1), τ = t − x_i;
+        # evaluated here directly (scipy's __call__ costs ~20 µs, too much for a right-hand side)
+        self._breaks = np.asarray(spline.x, dtype=float)
+        self._c = np.ascontiguousarray(np.moveaxis(np.asarray(spline.c, dtype=float), 1, 0))  # (N-1, 4, size)
         self._t0, self._t1 = float(tt[0]), float(tt[-1])
         self._hold = extrapolate == "hold"
         self._size = vals.shape[1]
@@ -228,15 +231,23 @@ class SampledReference(AbstractReference):
             return min(max(t, self._t0), self._t1), True
         return t, False
 
+    def _piece(self, t: float):
+        b = self._breaks
+        i = int(np.searchsorted(b, t, side="right")) - 1
+        i = min(max(i, 0), b.size - 2)
+        return self._c[i], t - b[i]
+
     def value(self, t: float) -> np.ndarray:
         tc, _ = self._clip(float(t))
-        return np.asarray(self._spline(tc), dtype=float).reshape(self._size)
+        c, tau = self._piece(tc)
+        return ((c[0] * tau + c[1]) * tau + c[2]) * tau + c[3]
 
     def derivative(self, t: float) -> np.ndarray:
         tc, held = self._clip(float(t))
         if held:
             return np.zeros(self._size)
-        return np.asarray(self._dspline(tc), dtype=float).reshape(self._size)
+        c, tau = self._piece(tc)
+        return (3.0 * c[0] * tau + 2.0 * c[1]) * tau + c[2]
 
     def __repr__(self) -> str:
         return f"SampledReference(size={self._size}, t_span=({self._t0:g}, {self._t1:g}))"

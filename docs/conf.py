@@ -17,3 +17,16 @@ myst_heading_anchors = 3
 html_theme = "alabaster"
 suppress_warnings = ["myst.xref_missing"]
 napoleon_use_ivar = True
+suppress_warnings.append("ref.python")  # attribute names such as `name` exist on several classes
+
+
+def _escape_bars(app, what, name, obj, options, lines):
+    """Docstrings use |x| for norms and absolute values; reST would read them as substitutions."""
+    for i, line in enumerate(lines):
+        stripped = line.lstrip()
+        if "|" in line and not stripped.startswith(("|", "+")):
+            lines[i] = line.replace("\\|", "|").replace("|", "\\|")
+
+
+def setup(app):
+    app.connect("autodoc-process-docstring", _escape_bars)

@@ -28,7 +28,7 @@ import numpy as np
 
 from .._validation import as_vector, require_choice, require_nonnegative, require_positive
 from ..components.arm import ArmParams, FlexibleJointArm
-from ..components.controller import ImpedanceController
+from ..components.controller import ImpedanceController, TankParams
 from ..components.human import HumanBody, HumanParams
 from ..components.interface import ContactInterface
 from ..components.references import SampledReference
@@ -43,6 +43,7 @@ __all__ = [
     "SCENARIOS",
     "CONTROLLERS",
     "ControllerParams",
+    "TankOption",
     "SiteParams",
     "SimulationParams",
     "Scenario",
@@ -77,6 +78,32 @@ class ControllerParams:
         require_positive("cartesian_stiffness", self.cartesian_stiffness)
         require_nonnegative("cartesian_damping", self.cartesian_damping)
         require_nonnegative("posture_stiffness", self.posture_stiffness)
+
+
+@dataclass(frozen=True)
+class TankOption:
+    """Energy tank of the controller (PHYSICS.md §3.4), off by default."""
+
+    enabled: bool = False
+    initial_energy: float = 4.0  # T(0), J (a pressing cycle draws ~2 J of setpoint energy)
+    min_energy: float = 0.05  # T_min, J
+    max_energy: float = 8.0  # T_max, J
+    transition: float = 0.01  # ramp width of the gates, J
+
+    def __post_init__(self):
+        if not isinstance(self.enabled, bool | np.bool_):
+            from ..errors import ParameterError
+
+            raise ParameterError(f"`enabled` must be true or false; got {self.enabled!r}.")
+        self.params()  # validates the numbers
+
+    def params(self) -> TankParams:
+        return TankParams(
+            initial_energy=self.initial_energy,
+            min_energy=self.min_energy,
+            max_energy=self.max_energy,
+            transition=self.transition,
+        )
 
 
 @dataclass(frozen=True)
@@ -128,6 +155,7 @@ def scenario_config(scenario: str, task: str) -> dict[str, object]:
         "tissue": tissue,
         "friction": TangentialTissueParams(),
         "controller": ControllerParams(),
+        "tank": TankOption(),
         "motion": default_motion_params(task),
         "site": SiteParams(),
         "sim": SimulationParams(),
@@ -231,6 +259,7 @@ def build_scenario(
         return k * d**e, e * k * d ** (e - 1.0)
 
     command = CompensatedMotion(motion, elastic, compliance, 1.0 / k_n)
+    tank = config["tank"].params() if config["tank"].enabled else None
     if controller == "cartesian":
         ctrl_component = ImpedanceController(
             arm,
@@ -241,6 +270,7 @@ def build_scenario(
             shaped_inertia=b_theta,
             posture=q0,
             posture_stiffness=ctrl.posture_stiffness,
+            tank=tank,
         )
     else:
         q_ref = _joint_reference(arm, command, q0, sim.duration, site.reference_rate)
@@ -251,6 +281,7 @@ def build_scenario(
             damping=as_vector("controller.damping", ctrl.damping, n),
             reference=q_ref,
             shaped_inertia=b_theta,
+            tank=tank,
         )
     contact = ContactInterface(
         human.surface, head_radius=r, normal=config["tissue"], tangential=config["friction"]

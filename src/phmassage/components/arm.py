@@ -41,6 +41,8 @@ _chol_solve = pin.cholesky.solve
 _coriolis = pin.computeCoriolisMatrix
 _gravity = pin.computeGeneralizedGravity
 _frame_jacobian = pin.getFrameJacobian
+_frame_placement = pin.updateFramePlacement
+_potential = pin.computePotentialEnergy
 
 _REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
 
@@ -240,6 +242,9 @@ class FlexibleJointArm(AbstractPHSystem):
         # ---- workspace (scratch, private)
         self._data = model.createData()
         self._LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        # one-entry memo of the x-only quantities (workspace, see _Kinematics); key = x.tobytes()
+        self._memo_key: bytes | None = None
+        self._memo: _Kinematics | None = None
 
     # ------------------------------------------------------------------ constructors
     @classmethod
@@ -456,15 +461,71 @@ class FlexibleJointArm(AbstractPHSystem):
         q = np.asarray(q, dtype=float)
         return pin.computeFrameJacobian(self._model, self._data, q, self._fid, self._LWA).copy()
 
+    # ------------------------------------------------------------------ memo of one state (workspace)
+    def _kin(self, x) -> _Kinematics:
+        """The input-free quantities of the state `x`, computed once per distinct x.
+
+        A network evaluation asks the arm for its signals, outputs, state derivative and
+        dissipation at the same x; the Pinocchio passes run once (``crba`` + Cholesky here,
+        the rest in :meth:`_full`).  The memo holds copies only (never views of the Pinocchio
+        Data, which the controller's gravity calls overwrite) and is keyed on the bytes of x,
+        so a caller mutating its array in place gets a fresh evaluation.
+        """
+        if type(x) is not np.ndarray or x.dtype != np.float64:
+            x = np.asarray(x, dtype=float)
+        key = x.tobytes()
+        if key == self._memo_key:
+            return self._memo
+        m, d, n = self._model, self._data, self._n
+        k = _Kinematics()
+        k.x = x.copy()
+        q = k.x[:n]
+        _crba(m, d, q)
+        _chol_decompose(m, d)
+        k.dq = np.array(_chol_solve(m, d, k.x[2 * n : 3 * n]))
+        k.dth = self._Binv * k.x[3 * n :]
+        k.full = False
+        k.diss = None
+        k.U = None
+        self._memo_key, self._memo = key, k
+        return k
+
+    def _full(self, x) -> _Kinematics:
+        """:meth:`_kin` plus the Coriolis, gravity, Jacobian and head-pose quantities (PHYSICS.md §2)."""
+        k = self._kin(x)
+        if k.full:
+            return k
+        m, d, n, fid = self._model, self._data, self._n, self._fid
+        xk = k.x
+        q = xk[:n]
+        dq, dth = k.dq, k.dth
+        C = _coriolis(m, d, q, dq)  # also fills the joint placements and Jacobians for q
+        Jr = np.array(_frame_jacobian(m, d, fid, self._LWA))
+        pose = np.array(_frame_placement(m, d, fid).homogeneous)
+        g = np.array(_gravity(m, d, q))
+        cq = dq @ C  # C(q, q̇)ᵀq̇
+        tau = self._K * (xk[n : 2 * n] - q)
+        tau_j = tau + self._Dj * (dth - dq)
+        k.cq, k.g, k.tau, k.tau_j, k.Jr = cq, g, tau, tau_j, Jr
+        k.sd_base = cq + tau_j - g  # ṗ without the tool wrench
+        y = np.empty(n + 6)
+        y[:n] = dth
+        y[n:] = Jr @ dq
+        k.y = y
+        js = np.empty(4 * n)
+        js[: 2 * n] = xk[: 2 * n]
+        js[2 * n : 3 * n] = dq
+        js[3 * n :] = dth
+        k.js = js
+        k.pose = pose.reshape(16)
+        k.full = True
+        return k
+
     # ------------------------------------------------------------------ state helpers
     def velocities(self, x) -> tuple[np.ndarray, np.ndarray]:
         """``(q̇, θ̇)`` = ``(M⁻¹p, B⁻¹p_θ)``, rad/s."""
-        n = self._n
-        x = np.asarray(x, dtype=float)
-        pin.crba(self._model, self._data, x[:n])
-        pin.cholesky.decompose(self._model, self._data)
-        dq = pin.cholesky.solve(self._model, self._data, x[2 * n : 3 * n])
-        return np.array(dq), self._Binv * x[3 * n :]
+        k = self._kin(x)
+        return k.dq.copy(), k.dth.copy()
 
     def joint_torque(self, x) -> np.ndarray:
         """τ_J = K(θ − q) + D_j(θ̇ − q̇), the torque transmitted by the joints, N·m."""
@@ -506,28 +567,18 @@ class FlexibleJointArm(AbstractPHSystem):
     def hamiltonian(self, x, ctx: Context | None = None) -> float:
         """H = ½pᵀM⁻¹p + ½p_θᵀB⁻¹p_θ + ½(θ − q)ᵀK(θ − q) + U_g(q), J (PHYSICS.md §2)."""
         n = self._n
-        x = np.asarray(x, dtype=float)
-        q, p, pth = x[:n], x[2 * n : 3 * n], x[3 * n :]
-        dq, _ = self.velocities(x)
-        delta = x[n : 2 * n] - q
-        return float(
-            0.5 * p @ dq
-            + 0.5 * pth @ (self._Binv * pth)
-            + 0.5 * delta @ (self._K * delta)
-            + self.potential_energy(q)
-        )
+        k = self._kin(x)
+        xk = k.x
+        q, p, pth = xk[:n], xk[2 * n : 3 * n], xk[3 * n :]
+        if k.U is None:
+            k.U = float(_potential(self._model, self._data, q))
+        delta = xk[n : 2 * n] - q
+        return float(0.5 * p @ k.dq + 0.5 * pth @ (self._Binv * pth) + 0.5 * delta @ (self._K * delta) + k.U)
 
     def grad_hamiltonian(self, x, ctx: Context | None = None) -> np.ndarray:
         """∂H/∂x = (−C(q,q̇)ᵀq̇ − τ + g(q), τ, q̇, θ̇), τ = K(θ − q) (PHYSICS.md §2)."""
-        n = self._n
-        m, d = self._model, self._data
-        x = np.asarray(x, dtype=float)
-        q = x[:n]
-        dq, dth = self.velocities(x)
-        C = pin.computeCoriolisMatrix(m, d, q, dq)
-        g = pin.computeGeneralizedGravity(m, d, q)
-        tau = self._K * (x[n : 2 * n] - q)
-        return np.concatenate([-(C.T @ dq) - tau + g, tau, dq, dth])
+        k = self._full(x)
+        return np.concatenate([-k.cq - k.tau + k.g, k.tau, k.dq, k.dth])
 
     def structure(self, x, ctx: Context | None = None):
         """``(J, R, g)`` of PHYSICS.md §2: J = [[0, I₂ₙ], [−I₂ₙ, 0]],
@@ -551,59 +602,68 @@ class FlexibleJointArm(AbstractPHSystem):
     # ------------------------------------------------------------------ evaluation
     def outputs(self, x, u=None, ctx: Context | None = None) -> np.ndarray:
         """y = (θ̇, V_head), V_head = J_R(q)q̇ (LOCAL_WORLD_ALIGNED, linear first)."""
-        m, d, n = self._model, self._data, self._n
-        x = np.asarray(x, dtype=float)
-        q = x[:n]
-        dq, dth = self.velocities(x)
-        pin.computeJointJacobians(m, d, q)
-        Jr = pin.getFrameJacobian(m, d, self._fid, self._LWA)
-        return np.concatenate([dth, Jr @ dq])
+        return self._full(x).y.copy()
 
     def state_derivative(self, x, u, ctx: Context | None = None) -> np.ndarray:
         """ẋ = (J − R)∂H/∂x + G_m τ_m + G_e(q)W, evaluated in component form (PHYSICS.md §2).
 
         ``q̇ = M⁻¹p``, ``θ̇ = B⁻¹p_θ``, ``ṗ = C(q,q̇)ᵀq̇ + τ_J − g(q) + J_RᵀW``,
-        ``ṗ_θ = τ_m − τ_J − D_mθ̇``.  Pinocchio calls on the private Data: ``crba``, the sparse
-        Cholesky of M (decompose, solve), ``computeCoriolisMatrix``, ``computeGeneralizedGravity``,
-        ``getFrameJacobian`` (joint Jacobians from the Coriolis pass).
+        ``ṗ_θ = τ_m − τ_J − D_mθ̇``.  Pinocchio calls on the private Data, once per distinct x
+        (:meth:`_kin`, :meth:`_full`): ``crba``, the sparse Cholesky of M (decompose, solve),
+        ``computeCoriolisMatrix``, ``getFrameJacobian`` and ``updateFramePlacement`` (joint
+        Jacobians and placements from the Coriolis pass), ``computeGeneralizedGravity``.
         """
-        m, d, n = self._model, self._data, self._n
-        n2 = 2 * n
-        n3 = 3 * n
-        q = x[:n]
-        _crba(m, d, q)
-        _chol_decompose(m, d)
-        dq = _chol_solve(m, d, x[n2:n3])
-        dth = self._Binv * x[n3:]
-        C = _coriolis(m, d, q, dq)
-        g = _gravity(m, d, q)
-        Jr = _frame_jacobian(m, d, self._fid, self._LWA)
-        tau_j = self._K * (x[n:n2] - q)
-        tau_j += self._Dj * (dth - dq)
-        dp = dq @ C  # C(q, q̇)ᵀq̇
-        dp += tau_j
-        dp -= g
-        dp += u[n:] @ Jr  # J_Rᵀ W
-        dpth = u[:n] - tau_j
+        n = self._n
+        k = self._full(x)
+        out = np.empty(4 * n)
+        out[:n] = k.dq
+        out[n : 2 * n] = k.dth
+        out[2 * n : 3 * n] = k.sd_base + u[n:] @ k.Jr  # + J_Rᵀ W
+        dpth = u[:n] - k.tau_j
         if self._has_motor_friction:
-            dpth -= self._Dm * dth
-        return np.concatenate((dq, dth, dp, dpth))
+            dpth -= self._Dm * k.dth
+        out[3 * n :] = dpth
+        return out
 
     def dissipated_power(self, x, u=None, ctx: Context | None = None) -> float:
         """(θ̇ − q̇)ᵀD_j(θ̇ − q̇) + θ̇ᵀD_mθ̇, W (≥ 0)."""
-        dq, dth = self.velocities(x)
-        r = dth - dq
-        return float(r @ (self._Dj * r) + dth @ (self._Dm * dth))
+        k = self._kin(x)
+        if k.diss is None:
+            r = k.dth - k.dq
+            k.diss = float(r @ (self._Dj * r) + k.dth @ (self._Dm * k.dth))
+        return k.diss
 
     def signals(self, x, ctx: Context | None = None) -> dict[str, np.ndarray]:
         """``joint_state`` (q, θ, q̇, θ̇) and ``head_pose`` (T_w,head, 16, row-major)."""
-        n = self._n
-        x = np.asarray(x, dtype=float)
-        dq, dth = self.velocities(x)
-        return {
-            "joint_state": np.concatenate([x[:n], x[n : 2 * n], dq, dth]),
-            "head_pose": self.head_pose(x[:n]).reshape(16),
-        }
+        k = self._full(x)
+        return {"joint_state": k.js.copy(), "head_pose": k.pose.copy()}
+
+
+class _Kinematics:
+    """Input-free quantities of one arm state (private workspace of :meth:`FlexibleJointArm._kin`).
+
+    ``x`` (copy of the state), ``dq`` q̇, ``dth`` θ̇, ``diss`` and ``U`` (lazy); with ``full``:
+    ``cq`` C(q,q̇)ᵀq̇, ``g``, ``tau`` K(θ − q), ``tau_j`` τ_J, ``Jr`` J_R(q), ``sd_base``
+    ``C ᵀq̇ + τ_J − g``, ``y`` the outputs, ``js`` the joint state, ``pose`` T_w,head (16).
+    """
+
+    __slots__ = (
+        "x",
+        "dq",
+        "dth",
+        "full",
+        "diss",
+        "U",
+        "cq",
+        "g",
+        "tau",
+        "tau_j",
+        "Jr",
+        "sd_base",
+        "y",
+        "js",
+        "pose",
+    )
 
 
 def _broadcast(value, n: int):

@@ -28,6 +28,7 @@ bookkeeping error would show).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import sys
 import time as _time
@@ -574,7 +575,12 @@ def simulate(
                         x_bad,
                         mode,
                         reason,
-                        "lower `max_step` or the tissue stiffness, or try method='Radau'.",
+                        "lower `max_step` or the tissue stiffness"
+                        + (
+                            ", or try an implicit method (method='Radau')."
+                            if method not in _IMPLICIT
+                            else "."
+                        ),
                     ),
                 )
                 record(t_end, sol.y[:, -1], mode)
@@ -657,10 +663,11 @@ def simulate(
     Q = Y[:, n:]
     M = np.array(samples_mode, dtype=int).reshape(T.size, len(switched))
     storage = {c: np.zeros(T.size) for c in names_comp}
-    for k in range(T.size):
-        st = _storage(network.evaluate(T[k], X[k], samples_mode[k]))
-        for c, v in st.items():
-            storage.setdefault(c, np.zeros(T.size))[k] = v
+    with np.errstate(all="ignore") if failure is not None else contextlib.nullcontext():
+        for k in range(T.size):
+            st = _storage(network.evaluate(T[k], X[k], samples_mode[k]))
+            for c, v in st.items():
+                storage.setdefault(c, np.zeros(T.size))[k] = v
     lines = {f"storage.{c}": v for c, v in storage.items()}
     for j, label in enumerate(plant.labels):
         lines[label] = Q[:, j]

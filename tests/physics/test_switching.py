@@ -24,9 +24,10 @@ def _reference_events(net, t_end, *, rtol=1e-13, atol=1e-15):
     t, x, mode = 0.0, net.initial_state(), net.initial_mode()
     times = []
     while t < t_end:
+        t_win = min(t + 1.0, t_end)  # every phase is shorter than 1 s
         sol = solve_ivp(
             lambda tt, xx, _m=mode: net.rhs(tt, xx, _m),
-            (t, t_end),
+            (t, t_win),
             x,
             method="DOP853",
             rtol=rtol,
@@ -34,11 +35,12 @@ def _reference_events(net, t_end, *, rtol=1e-13, atol=1e-15):
             dense_output=True,
         )
         sign = 1.0 if mode[0] == 0 else -1.0  # z > 0 separated, z < 0 contact
-        grid = np.linspace(t, t_end, int((t_end - t) / 1e-4) + 2)[1:]
+        grid = np.linspace(t, t_win, int((t_win - t) / 1e-3) + 2)[1:]
         z = sol.sol(grid)[0]
         bad = np.flatnonzero(sign * z < 0)
         if bad.size == 0:
-            break
+            t, x = t_win, sol.y[:, -1]
+            continue
         k = bad[0]
         lo = grid[k - 1] if k > 0 else t + 1e-12
         t_root = brentq(

@@ -11,7 +11,9 @@ non-passive per component, supplied per exported port), integrated by the solver
 error control, and is kept out of ``result.x``.  The right-hand side therefore needs ẋ *and*
 the powers in one pass.  Fast path: if the network has ``rhs_with_powers(t, x, mode) ->
 (xdot, powers)`` and ``power_labels`` (tuple of ``"<kind>.<name>"`` with kind in
-``dissipated``, ``time``, ``nonpassive``, ``supplied``), it is used; otherwise
+``dissipated``, ``time``, ``nonpassive``, ``supplied``), it is used; so is
+:meth:`phmassage.network.Network.rhs_and_powers` (fixed order: dissipated, time and non-passive
+power per component, then supplied power per exported port); otherwise
 ``network.evaluate`` is called and its dictionaries are read in a fixed order (slower: it
 builds dictionaries on every call).
 
@@ -92,6 +94,12 @@ class _Plant:
         self.calls = 0
         fast = getattr(network, "rhs_with_powers", None)
         labels = getattr(network, "power_labels", None)
+        if fast is None and hasattr(network, "rhs_and_powers") and hasattr(network, "exported"):
+            # phmassage.network.Network: per component (dissipated, time, nonpassive), then supplied
+            comps = list(network.components)
+            fast = network.rhs_and_powers
+            labels = [f"{kind}.{c}" for kind in ("dissipated", "time", "nonpassive") for c in comps]
+            labels += [f"supplied.{p}" for p in network.exported]
         if fast is not None and labels is not None:
             self.labels = tuple(labels)
             self._fast = fast

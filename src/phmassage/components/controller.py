@@ -529,8 +529,20 @@ class ImpedanceController(AbstractPHSystem):
                     )
         # warm starts and the last solve (workspace, not state)
         self._warm: dict[str, np.ndarray] = {}
-        self._memo = None  # last (t, joint_state, x, terms) of _terms
+        self._memo = None  # last (key, terms) of _terms, key = (t, joint_state bytes, x bytes)
         self._last: dict[str, tuple[bytes, np.ndarray]] = {}
+        # per kind, (q̄, θ, setpoint, (K + ∂l/∂q)⁻¹K, (K + ∂l/∂q)⁻¹K_q) of the last run-time solve:
+        # predictor and frozen Jacobian of _solve_chord (workspace)
+        self._chord: dict[str, tuple] = {}
+        self._ref_memo = None  # (s, q_d(s), dq_d/ds) of the last reference evaluation
+        # constant coefficients of the per-call terms (parameters)
+        self._kinv = 1.0 / k
+        self._b_shaped_minus_b = b_theta - b
+        self._friction_comp = (1.0 - b_theta / b) * self._dm
+        self._has_friction_comp = bool(np.any(self._friction_comp != 0.0))
+        self._one_minus_ratio = 1.0 - self._ratio
+        self._ratio_ds = self._ratio * self._ds
+        self._has_ds = bool(np.any(self._ds != 0.0))
 
         self.contraction = self._check_convergence(joint_range, int(n_samples))
 
@@ -670,6 +682,10 @@ class ImpedanceController(AbstractPHSystem):
             last = self._last.get(kind)
             if last is not None and last[0] == key:
                 return last[1]
+            if method == "newton" and kind != "cartesian":
+                result = self._solve_chord(kind, theta, setpoint)
+                self._last[kind] = (key, result)
+                return result
         l = self._load(kind, setpoint)
         if initial_guess is not None:
             q = as_vector("initial_guess", initial_guess, self.n).copy()
@@ -719,6 +735,113 @@ class ImpedanceController(AbstractPHSystem):
         if initial_guess is None and method == self.method and tol == self.tol:
             self._last[kind] = (key, result)
         return result
+
+    def _residual(self, kind, q, theta, setpoint) -> np.ndarray:
+        """``q + K⁻¹l(q) − θ`` for the gravity-only or combined load (PHYSICS.md §3.2)."""
+        lq = self.arm.gravity(q)
+        if kind == "combined":
+            lq = lq - self._kq * (q - setpoint)
+        return q + lq / self._k - theta
+
+    def _solve_chord(self, kind, theta, setpoint) -> StaticEquivalent:
+        """Run-time Newton solve of ``θ = q̄ + K⁻¹l(q̄)`` (gravity-only or combined, PHYSICS.md §3.2).
+
+        The same stopping rule as :meth:`_solve` (``‖q̄ + K⁻¹l(q̄) − θ‖₂ ≤ tol``), cheaper per
+        right-hand side:
+
+        * start from the first-order predictor ``q̄_prev + (∂q̄/∂θ)Δθ − (K + ∂l/∂q)⁻¹K_q Δq_d``
+          with the last factorization (``∂q̄/∂θ = (K + ∂l/∂q)⁻¹K``), when the step is small;
+        * simplified Newton: steps ``−(K + ∂l/∂q)⁻¹K r`` with that frozen matrix as long as
+          each reduces the residual tenfold; otherwise a Newton step with ``∂l/∂q`` at the
+          current point (backtracking on the residual norm, as :meth:`_solve`), whose inverse
+          becomes the new frozen matrix.  Only gravity is evaluated per step; ``∂g/∂q`` only
+          when the frozen matrix stops contracting;
+        * once the tolerance is met, up to three more frozen-matrix steps while they halve the
+          residual (round-off accuracy, as the quadratic last step of a full Newton gives).
+        """
+        k, tol = self._k, self.tol
+        ws = self._chord.get(kind)
+        MK = MKq = None
+        q = None
+        if ws is not None:
+            q_prev, th_prev, sp_prev, MK, MKq = ws
+            dq = MK @ (theta - th_prev)
+            if kind == "combined":
+                dq -= MKq @ (setpoint - sp_prev)
+            if float(np.max(np.abs(dq))) <= 0.05:  # rad: the linear predictor is trustworthy
+                q = q_prev + dq
+        if q is None:
+            q = self._warm.get(kind, theta).copy()
+        r = self._residual(kind, q, theta, setpoint)
+        nr = math.sqrt(float(r @ r))
+        it = 0
+        n_polish = 0
+        while nr > 0.01 * tol:
+            if nr <= tol:
+                # converged; polish to round-off as Newton's quadratic last step would (a solve
+                # then does not depend on its start beyond round-off): frozen-matrix steps while
+                # they still halve the residual, at most 3
+                if MK is None or n_polish >= 3:
+                    break
+                q_new = q - MK @ r
+                r_new = self._residual(kind, q_new, theta, setpoint)
+                nr_new = math.sqrt(float(r_new @ r_new))
+                if not nr_new < 0.5 * nr:
+                    break
+                q, r, nr = q_new, r_new, nr_new
+                n_polish += 1
+                continue
+            if it >= _MAX_ITER["newton"]:
+                raise SimulationError(
+                    f"static equivalent q̄(θ) did not converge: residual ‖q̄ + K⁻¹l(q̄) − θ‖ = {nr:.2e} rad "
+                    f"after {it} newton iterations (tolerance {tol:.0e} rad, PHYSICS.md §3.2).",
+                    x=theta.copy(),
+                    hint="lower the controller stiffness, or use method='newton'.",
+                )
+            it += 1
+            if MK is not None:
+                q_new = q - MK @ r
+                r_new = self._residual(kind, q_new, theta, setpoint)
+                nr_new = math.sqrt(float(r_new @ r_new))
+                if nr_new <= 0.1 * nr or nr_new <= tol:
+                    q, r, nr = q_new, r_new, nr_new
+                    continue
+                if nr_new < nr:
+                    q, r, nr = q_new, r_new, nr_new
+            # Newton step with the Jacobian at q; its inverse is the next frozen matrix
+            A = self.arm.gravity_derivative(q)
+            A[np.diag_indices_from(A)] += k - self._kq if kind == "combined" else k
+            try:
+                Minv = np.linalg.inv(A)
+            except np.linalg.LinAlgError as exc:
+                raise SimulationError(
+                    "static equivalent: singular Newton matrix K + ∂l/∂q (PHYSICS.md §3.2).",
+                    x=theta.copy(),
+                    hint="the potential is not convex here; lower the controller stiffness.",
+                ) from exc
+            MK = Minv * k
+            MKq = Minv * self._kq if kind == "combined" else None
+            step = MK @ r
+            lam = 1.0
+            for _ in range(30):  # backtracking on the residual norm
+                q_new = q - lam * step
+                r_new = self._residual(kind, q_new, theta, setpoint)
+                nr_new = math.sqrt(float(r_new @ r_new))
+                if nr_new < nr or nr_new <= tol:
+                    break
+                lam *= 0.5
+            q, r, nr = q_new, r_new, nr_new
+        if MK is None:  # converged at the start without any factorization: make one for next time
+            A = self.arm.gravity_derivative(q)
+            A[np.diag_indices_from(A)] += k - self._kq if kind == "combined" else k
+            Minv = np.linalg.inv(A)
+            MK = Minv * k
+            MKq = Minv * self._kq if kind == "combined" else None
+        q.setflags(write=False)
+        sp = setpoint.copy() if kind == "combined" else None
+        self._chord[kind] = (q, theta.copy(), sp, MK, MKq)
+        self._warm[kind] = q.copy()
+        return StaticEquivalent(q, nr, it, "newton")
 
     def _setpoint_arg(self, setpoint) -> np.ndarray:
         size = 3 if self.variant == "cartesian" else self.n
@@ -823,29 +946,40 @@ class ImpedanceController(AbstractPHSystem):
     def _terms(self, x, ctx) -> dict:
         """Every quantity of one evaluation (PHYSICS.md §3.1, §3.3, §3.4).
 
-        Memoized on (t, joint state, own state): a network evaluation asks for the outputs,
-        the dissipation, the setpoint and the non-passive power at the same point, and all of
-        them come from this one computation. The memo is workspace, not state.
+        Memoized on (t, joint state, own state), keyed on their bytes (copies): a network
+        evaluation asks for the outputs, the dissipation, the setpoint and the non-passive
+        power at the same point, and all of them come from this one computation. The memo is
+        workspace, not state; the shaped potential is filled in on demand (:meth:`hamiltonian`).
         """
         t = ctx.t if ctx is not None else 0.0
         js_in = ctx.signals.get("joint_state") if ctx is not None else None
+        if js_in is None:
+            return self._compute_terms(x, ctx)
+        if type(js_in) is not np.ndarray or js_in.dtype != np.float64:
+            js_in = np.asarray(js_in, dtype=float)
+        if type(x) is not np.ndarray or x.dtype != np.float64:
+            x = np.asarray(x, dtype=float)
+        key = (t, js_in.tobytes(), x.tobytes())
         memo = self._memo
-        if (
-            memo is not None
-            and js_in is not None
-            and memo[0] == t
-            and np.array_equal(memo[1], js_in)
-            and np.array_equal(memo[2], x)
-        ):
-            return memo[3]
+        if memo is not None and memo[0] == key:
+            return memo[1]
         out = self._compute_terms(x, ctx)
-        if js_in is not None:
-            self._memo = (t, np.array(js_in, dtype=float), np.array(x, dtype=float), out)
+        self._memo = (key, out)
         return out
+
+    def _reference(self, s: float):
+        """``(q_d(s), dq_d/ds)``, memoized on s (the same s recurs across a Jacobian's columns)."""
+        memo = self._ref_memo
+        if memo is not None and memo[0] == s:
+            return memo[1], memo[2]
+        r = self.reference.value(s)
+        r_s = self.reference.derivative(s)
+        self._ref_memo = (s, r, r_s)
+        return r, r_s
 
     def _compute_terms(self, x, ctx) -> dict:
         q, th, dq, dth = self._joint_state(ctx)
-        k, b = self._k, self._b
+        k = self._k
         tank = self.tank
         if tank is None:
             s, gate_h, sigma, T = (ctx.t if ctx is not None else 0.0), 1.0, 1.0, 0.0
@@ -853,16 +987,15 @@ class ImpedanceController(AbstractPHSystem):
             xt_, s = float(x[0]), float(x[1])
             T = 0.5 * xt_ * xt_
             gate_h, sigma = tank.motion_gate(T), tank.storage_gate(T)
-        r = self.reference.value(s)
-        r_s = self.reference.derivative(s)  # d r / d s
+        r, r_s = self._reference(s)  # r_s = d r / d s
         out: dict = {"T": T, "sigma": sigma, "h": gate_h, "setpoint": r, "setpoint_rate": gate_h * r_s}
         v = self.variant
         P_c, P_C = 0.0, 0.0
+        potential = None  # −W(θ) (+ …) of the variant; filled in on demand, see hamiltonian()
         if v == "A":
             qb = self._solve("combined", th, r).q_bar
             e = qb - r
             u = k * (th - qb) - self._d * dth
-            potential = -self._potential_of(th, qb, r)
             dH_ds = -float(e @ (self._kq * r_s))
             P_c = float(dth @ (self._d * dth))
         elif v == "B":
@@ -871,7 +1004,6 @@ class ImpedanceController(AbstractPHSystem):
             dth_d_ds = r_s + (self.arm.gravity_derivative(r) @ r_s) / k
             et = th - th_d
             u = -self._ktheta * et - self._d * dth + self.arm.gravity(qb)
-            potential = -self._potential_of(th, qb, r) + 0.5 * et @ (self._ktheta * et)
             dH_ds = -float(et @ (self._ktheta * dth_d_ds))
             P_c = float(dth @ (self._d * dth))
             out["theta_d"] = th_d
@@ -891,27 +1023,44 @@ class ImpedanceController(AbstractPHSystem):
             xt = self.arm.head_pose(qb)[:3, 3] - r
             vJ = Jv @ dth
             u = k * (th - qb) - Jv.T @ (self._dx @ vJ)
-            potential = -self._potential_of(th, qb, r)
             dH_ds = -float(xt @ (self._kx @ r_s))
             P_c = float(vJ @ self._dx @ vJ)
             out["head_error"] = xt
         tau_J = k * (th - q) + self._dj * (dth - dq)
-        tau_dot = k * (dth - dq)
         ratio = self._ratio
-        tau_m = ratio * u + (1.0 - ratio) * tau_J - ratio * self._ds * tau_dot
+        tau_m = ratio * u + self._one_minus_ratio * tau_J
+        if self._has_ds:
+            tau_dot = k * (dth - dq)
+            tau_m -= self._ratio_ds * tau_dot
+            torque_derivative = -float(dth @ (self._ds * tau_dot))
+        else:
+            torque_derivative = 0.0
+        fc = float(dth @ (self._friction_comp * dth)) if self._has_friction_comp else 0.0
         out.update(
             q_bar=qb,
             u=u,
             tau_m=tau_m,
-            potential=float(potential),
-            kinetic=0.5 * float(dth @ ((self._b_theta - b) * dth)),
+            potential=potential,
+            kinetic=0.5 * float(dth @ (self._b_shaped_minus_b * dth)),
             dH_ds=dH_ds,
             damping=P_c,
             variant_c=P_C,
-            friction_compensation=float(dth @ ((1.0 - self._b_theta / b) * self._dm * dth)),
-            torque_derivative=-float(dth @ (self._ds * tau_dot)),
+            friction_compensation=fc,
+            torque_derivative=torque_derivative,
+            _theta=th.copy(),
         )
         return out
+
+    def _potential_term(self, t: dict) -> float:
+        """The shaped-potential part of H_ctrl for the terms `t` (computed once, on demand)."""
+        if t["potential"] is None:
+            th, qb, r = t["_theta"], t["q_bar"], t["setpoint"]
+            val = -self._potential_of(th, qb, r)
+            if self.variant == "B":
+                et = th - t["theta_d"]
+                val += 0.5 * et @ (self._ktheta * et)
+            t["potential"] = float(val)
+        return t["potential"]
 
     def motor_torque(self, x, ctx: Context) -> np.ndarray:
         """τ_m = BB_θ⁻¹u + (I − BB_θ⁻¹)τ_J − BB_θ⁻¹D_sτ̇ (PHYSICS.md §3.1), N·m (link side)."""
@@ -924,7 +1073,7 @@ class ImpedanceController(AbstractPHSystem):
     def hamiltonian(self, x, ctx: Context | None = None) -> float:
         """H_ctrl = H_c − H_arm (+ T with a tank), J; e.g. ``½θ̇ᵀ(B_θ − B)θ̇ − W(θ)`` for A."""
         t = self._terms(x, ctx)
-        return t["kinetic"] + t["potential"] + t["T"]
+        return t["kinetic"] + self._potential_term(t) + t["T"]
 
     def grad_hamiltonian(self, x, ctx: Context | None = None) -> np.ndarray:
         """∂H_ctrl/∂(x_t, s) = (x_t, ∂H_c/∂s) with a tank; empty without."""

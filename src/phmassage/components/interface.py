@@ -39,7 +39,7 @@ import numpy as np
 
 from .._validation import require_positive
 from ..contact.kinematics import _signed_distance
-from ..contact.surfaces import AbstractSurface, Sphere
+from ..contact.surfaces import AbstractSurface, Plane, Sphere
 from ..dirac.switched import ContactJunction
 from ..errors import ParameterError
 from ..ports import EFFORT_OUT, PortKind, PowerPort, SignalPort
@@ -160,8 +160,20 @@ class ContactInterface(AbstractPHSystem):
         )
         self._layout = (("tangential", 3),) if tangential is not None else ()
         self._zero4 = np.zeros(4)
-        self._cache_key = None
+        # The junction's per-mode scalars (W_hum = a_hum Gᵀw_c, W_head = a_head Gᵀw_c, ξ = c G ΔV;
+        # PHYSICS.md §7: 1, −1, 1 in contact), read once through its public map so that the hot
+        # path can apply G = P Ad_{T_CA} in closed form (see evaluate).
+        G0 = np.eye(6)[[0, 1, 2, 5]]
+        e6, e4 = np.eye(6)[0], np.eye(4)[0]
+        self._junction_coeffs = tuple(
+            (float(w_hum[0]), float(w_head[0]), float(xi[0]))
+            for w_hum, w_head, xi in (self.junction.apply(m, G0, np.zeros(6), e6, e4) for m in range(2))
+        )
+        self._is_plane = type(surface) is Plane
+        self._cache_key = None  # (t, mode, x, u, head_pose, surface_pose) bytes of the last evaluate
         self._cache_val = None
+        self._geo_key = None  # (head_pose, surface_pose) bytes of the last contact geometry
+        self._geo_val = None  # (delta, x_c, y_c, n, p_c) as floats
 
     def __repr__(self) -> str:
         return (
@@ -204,46 +216,145 @@ class ContactInterface(AbstractPHSystem):
         return G
 
     # ------------------------------------------------------------------ evaluation (hot path)
+    def _frame_floats(self, hp: np.ndarray, sp: np.ndarray):
+        """``(Δ, x_c, y_c, z_c, p_c)`` of the contact frame T_wc as float tuples, memoized on the poses.
+
+        `hp`, `sp` are the row-major 16-vectors of T_w,head and T_w,surface.  Sphere against a
+        Plane in closed form (PHYSICS.md §5; the basis of :func:`phmassage.lie.split.contact_frame`
+        written out), any other surface through :func:`~phmassage.contact.kinematics._signed_distance`.
+        """
+        key = (hp.tobytes(), sp.tobytes())
+        if key == self._geo_key:
+            return self._geo_val
+        if self._is_plane:
+            H = hp.tolist()
+            S = sp.tolist()
+            nx, ny, nz = S[2], S[6], S[10]  # z axis of the surface frame: the outward normal
+            cx, cy, cz = H[3], H[7], H[11]  # head-sphere centre
+            dist = nx * (cx - S[3]) + ny * (cy - S[7]) + nz * (cz - S[11])
+            pc = (cx - dist * nx, cy - dist * ny, cz - dist * nz)
+            delta = dist - self.head_radius
+            # lie.split._contact_frame: the branch-free tangent basis of the normal
+            sign = 1.0 if nz > -0.5 else -1.0
+            a = -1.0 / (sign + nz)
+            b = nx * ny * a
+            xc = (1.0 + sign * nx * nx * a, sign * b, -sign * nx)
+            yc = (b, sign + ny * ny * a, -ny)
+            val = (delta, xc, yc, (nx, ny, nz), pc)
+        else:
+            geom = _signed_distance(self.head, hp.reshape(4, 4), self.surface, sp.reshape(4, 4))
+            F = geom.frame.tolist()
+            val = (
+                float(geom.delta),
+                (F[0][0], F[1][0], F[2][0]),
+                (F[0][1], F[1][1], F[2][1]),
+                (F[0][2], F[1][2], F[2][2]),
+                (F[0][3], F[1][3], F[2][3]),
+            )
+        self._geo_key, self._geo_val = key, val
+        return val
+
+    @staticmethod
+    def _flat_poses(ctx):
+        s = ctx.signals
+        hp, sp = s["head_pose"], s["surface_pose"]
+        if type(hp) is not np.ndarray or hp.dtype != np.float64 or hp.ndim != 1:
+            hp = np.asarray(hp, dtype=float).reshape(16)
+        if type(sp) is not np.ndarray or sp.dtype != np.float64 or sp.ndim != 1:
+            sp = np.asarray(sp, dtype=float).reshape(16)
+        return hp, sp
+
+    @staticmethod
+    def _frame_matrix(xc, yc, nc, pc):
+        return np.array(
+            [
+                [xc[0], yc[0], nc[0], pc[0]],
+                [xc[1], yc[1], nc[1], pc[1]],
+                [xc[2], yc[2], nc[2], pc[2]],
+                [0.0, 0.0, 0.0, 1.0],
+            ]
+        )
+
     def evaluate(self, x, u, ctx: Context) -> ContactState:
-        """One pass over geometry, junction and tissue laws (cached for the same arguments)."""
-        T_wh, T_ws = self._poses(ctx)
+        """One pass over geometry, junction and tissue laws (memoized on t, mode, x, u and the poses).
+
+        The junction of PHYSICS.md §7 is applied in closed form: with ``ΔV`` the relative twist
+        of the head with respect to the human and ``G = P Ad_{T_CA}``,
+        ``ξ = c G ΔV = c (x_cᵀv, y_cᵀv, z_cᵀv, z_cᵀΔω)`` where ``v`` is the relative velocity at
+        the contact point p_c (world axes; each port twist moved from its own point p there,
+        ``v_c = v_p + ω × (p_c − p)``); the wrenches ``Gᵀw_c`` are ``f = w_x x_c + w_y y_c − f_n z_c``
+        and the torque ``τ_z z_c`` at p_c, moved to the port points (``τ_p = τ_c + (p_c − p) × f``).
+        The memo is workspace: its key holds copies (bytes) of every input, its value is reused
+        only for identical inputs.
+        """
+        hp, sp = self._flat_poses(ctx)
         mode = ctx.mode
-        x = np.asarray(x, dtype=float)
-        u = np.asarray(u, dtype=float)
-        key = (mode, x.tobytes(), u.tobytes(), T_wh.tobytes(), T_ws.tobytes())
+        if type(x) is not np.ndarray or x.dtype != np.float64:
+            x = np.asarray(x, dtype=float)
+        if type(u) is not np.ndarray or u.dtype != np.float64:
+            u = np.asarray(u, dtype=float)
+        key = (ctx.t, mode, x.tobytes(), u.tobytes(), hp.tobytes(), sp.tobytes())
         if key == self._cache_key:
             return self._cache_val
-        geom = _signed_distance(self.head, T_wh, self.surface, T_ws)
-        delta = geom.delta
+        delta, xc, yc, nc, pc = self._frame_floats(hp, sp)
+        frame = self._frame_matrix(xc, yc, nc, pc)
         if mode == SEPARATED:
             z3 = np.zeros(3)
             val = ContactState(
-                delta, 0.0, 0.0, 0.0, np.zeros(4), np.zeros(4), z3, 0.0, 0.0, np.zeros(12), geom.frame
+                delta, 0.0, 0.0, 0.0, np.zeros(4), np.zeros(4), z3, 0.0, 0.0, np.zeros(12), frame
             )
         else:
-            ph = T_wh[:3, 3]
-            ps = T_ws[:3, 3]
-            # twists at the world origin A (world axes): v_A = v_p + p × ω  (np.cross is slow)
-            Vh = _shift_twist(u, 0, ph)
-            Vu = _shift_twist(u, 6, ps)
-            G = self._G(geom.frame)
-            _, _, xi = self.junction.apply(mode, G, Vu, Vh, self._zero4)
+            a_hum, a_head, c_xi = self._junction_coeffs[mode]
+            vhx, vhy, vhz, whx, why, whz, vux, vuy, vuz, wux, wuy, wuz = u.tolist()
+            H = hp.tolist()
+            S = sp.tolist()
+            # lever arms from the port points (head centre, surface-frame origin) to p_c
+            hx, hy, hz = pc[0] - H[3], pc[1] - H[7], pc[2] - H[11]
+            sx, sy, sz = pc[0] - S[3], pc[1] - S[7], pc[2] - S[11]
+            # relative velocity of the head w.r.t. the human at p_c, world axes (v + ω × r)
+            vx = (vhx + (why * hz - whz * hy)) - (vux + (wuy * sz - wuz * sy))
+            vy = (vhy + (whz * hx - whx * hz)) - (vuy + (wuz * sx - wux * sz))
+            vz = (vhz + (whx * hy - why * hx)) - (vuz + (wux * sy - wuy * sx))
+            xi0 = c_xi * (xc[0] * vx + xc[1] * vy + xc[2] * vz)
+            xi1 = c_xi * (yc[0] * vx + yc[1] * vy + yc[2] * vz)
+            xi2 = c_xi * (nc[0] * vx + nc[1] * vy + nc[2] * vz)
+            xi3 = c_xi * (nc[0] * (whx - wux) + nc[1] * (why - wuy) + nc[2] * (whz - wuz))
             d = -delta if delta < 0.0 else 0.0
-            d_dot = -float(xi[2])
-            f = float(self.normal.force(d, d_dot))
-            p_n = float(self.normal.dissipated_power(d, d_dot))
+            d_dot = -xi2
+            f, p_n = self.normal._force_and_power(d, d_dot)
             if self.tangential is not None:
-                w_t, q_dot, _, p_s = self.tangential.evaluate(x, (xi[0], xi[1], xi[3]), f)
-                w_c = np.array([w_t[0], w_t[1], -f, w_t[2]])
+                wtx, wty, wtz, qd0, qd1, qd2, _, _, _, p_s = self.tangential._evaluate_floats(
+                    float(x[0]), float(x[1]), float(x[2]), xi0, xi1, xi3, f
+                )
+                q_dot = np.array([qd0, qd1, qd2])
             else:
+                wtx = wty = wtz = 0.0
                 q_dot, p_s = np.zeros(0), 0.0
-                w_c = np.array([0.0, 0.0, -f, 0.0])
-            W_hum, W_head, _ = self.junction.apply(mode, G, Vu, Vh, w_c)
-            # back to the port points (τ_p = τ_A − p × f); outputs are −W (power into the interface)
-            y = np.empty(12)
-            _wrench_output(W_head, ph, y, 0)
-            _wrench_output(W_hum, ps, y, 6)
-            val = ContactState(delta, d, d_dot, f, xi, w_c, q_dot, p_n, float(p_s), y, geom.frame)
+            # Gᵀw_c: force and torque at p_c in world axes
+            fx = wtx * xc[0] + wty * yc[0] - f * nc[0]
+            fy = wtx * xc[1] + wty * yc[1] - f * nc[1]
+            fz = wtx * xc[2] + wty * yc[2] - f * nc[2]
+            tx, ty, tz = wtz * nc[0], wtz * nc[1], wtz * nc[2]
+            # y = −W at the port points (power into the interface): W_head = a_head Gᵀw_c, W_hum = a_hum Gᵀw_c
+            y = np.array(
+                [
+                    -a_head * fx,
+                    -a_head * fy,
+                    -a_head * fz,
+                    -a_head * (tx + (hy * fz - hz * fy)),
+                    -a_head * (ty + (hz * fx - hx * fz)),
+                    -a_head * (tz + (hx * fy - hy * fx)),
+                    -a_hum * fx,
+                    -a_hum * fy,
+                    -a_hum * fz,
+                    -a_hum * (tx + (sy * fz - sz * fy)),
+                    -a_hum * (ty + (sz * fx - sx * fz)),
+                    -a_hum * (tz + (sx * fy - sy * fx)),
+                ]
+            )
+            xi = np.array([xi0, xi1, xi2, xi3])
+            w_c = np.array([wtx, wty, -f, wtz])
+            val = ContactState(delta, d, d_dot, f, xi, w_c, q_dot, p_n, p_s, y, frame)
         self._cache_key, self._cache_val = key, val
         return val
 
@@ -266,7 +377,7 @@ class ContactInterface(AbstractPHSystem):
         """``U(d)`` of the geometric penetration (J), 0 in the separated mode (PHYSICS.md §4, §6)."""
         if ctx.mode == SEPARATED:
             return 0.0
-        delta = self.geometry(ctx).delta
+        delta = self._frame_floats(*self._flat_poses(ctx))[0]
         return float(self.normal.stored_energy(-delta)) if delta < 0.0 else 0.0
 
     def tangential_energy(self, x) -> float:
@@ -313,7 +424,7 @@ class ContactInterface(AbstractPHSystem):
     # ------------------------------------------------------------------ switching
     def switching_function(self, x, ctx: Context) -> float:
         """Δ (m), the signed distance head–surface (PHYSICS.md §5)."""
-        return float(self.geometry(ctx).delta)
+        return float(self._frame_floats(*self._flat_poses(ctx))[0])
 
     def mode_for(self, value: float) -> int:
         """0 (separated) if Δ > 0, else 1 (contact): Δ = 0 is contact (erratum 9)."""

@@ -468,8 +468,13 @@ class TangentialSpringSlider(AbstractPHSystem):
         p_slip : float
             Slider dissipation ``w_Lᵀη ≥ 0``, W.
         """
-        x, y, p = float(q[0]), float(q[1]), float(q[2])
-        vx, vy, wz = float(xi[0]), float(xi[1]), float(xi[2])
+        wx, wy, tau, qd0, qd1, qd2, ex, ey, ep, p_slip = self._evaluate_floats(
+            float(q[0]), float(q[1]), float(q[2]), float(xi[0]), float(xi[1]), float(xi[2]), normal_force
+        )
+        return np.array([wx, wy, tau]), np.array([qd0, qd1, qd2]), np.array([ex, ey, ep]), p_slip
+
+    def _evaluate_floats(self, x, y, p, vx, vy, wz, normal_force):
+        """:meth:`evaluate` on and to plain floats: ``(w_R (3), q̇ (3), η (3), P_slip)`` flattened."""
         kt, kp = self._kt, self._kp
         c, s = math.cos(p), math.sin(p)
         wx, wy = kt * x, kt * y
@@ -482,8 +487,18 @@ class TangentialSpringSlider(AbstractPHSystem):
         ct = self._ev / math.sqrt(_smooth_gap(Y * Y - a2, self._ef2))
         cp = self._ew / math.sqrt(_smooth_gap(Yp * Yp - tau * tau, self._et2))
         ex, ey, ep = ct * lx, ct * ly, cp * tau  # η (left basis)
-        q_dot = np.array([vx - wz * y - (c * ex - s * ey), vy + wz * x - (s * ex + c * ey), wz - ep])
-        return np.array([wx, wy, tau]), q_dot, np.array([ex, ey, ep]), ct * a2 + cp * tau * tau
+        return (
+            wx,
+            wy,
+            tau,
+            vx - wz * y - (c * ex - s * ey),
+            vy + wz * x - (s * ex + c * ey),
+            wz - ep,
+            ex,
+            ey,
+            ep,
+            ct * a2 + cp * tau * tau,
+        )
 
     # -- PH element -------------------------------------------------------------------------
     @property

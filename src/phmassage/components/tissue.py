@@ -490,6 +490,17 @@ class HuntCrossleyContact(_NormalLaw):
             return self._lam * dn * d_dot * d_dot
         return -self._k * dn * d_dot
 
+    def _force_and_power(self, d: float, d_dot: float) -> tuple[float, float]:
+        """``(force(d, ḋ), dissipated_power(d, ḋ))`` for floats, dⁿ computed once (hot path)."""
+        if d <= 0.0:
+            return 0.0, 0.0
+        dn = d**self._n
+        s = self._k + self._lam * d_dot
+        f = dn * s
+        if s > 0.0:
+            return (f if f > 0.0 else 0.0), self._lam * dn * d_dot * d_dot
+        return (f if f > 0.0 else 0.0), -self._k * dn * d_dot
+
     def is_clamped(self, d, d_dot) -> bool:
         """True if the no-adhesion clamp is active (d > 0 and ḋ ≤ −k/λ)."""
         return d > 0.0 and self._k + self._lam * d_dot <= 0.0
@@ -541,6 +552,15 @@ class KelvinVoigtContact(_NormalLaw):
         if isinstance(d, np.ndarray):
             return np.where(d > 0, 0.5 * self._k * d * d, 0.0)
         return 0.5 * self._k * d * d if d > 0.0 else 0.0
+
+    def _force_and_power(self, d: float, d_dot: float) -> tuple[float, float]:
+        """``(force(d, ḋ), dissipated_power(d, ḋ))`` for floats (hot path)."""
+        if d <= 0.0:
+            return 0.0, 0.0
+        f = self._k * d + self._c * d_dot
+        if f > 0.0:
+            return f, self._c * d_dot * d_dot
+        return 0.0, -self._k * d * d_dot
 
     def dissipated_power(self, d, d_dot, ctx=None):
         """``P = c ḋ²`` unclamped, ``−k d ḋ`` clamped (W, ≥ 0)."""

@@ -68,25 +68,6 @@ class ContactState(NamedTuple):
     frame: np.ndarray  # T_wc
 
 
-def _shift_twist(u, i, p):
-    """``(v + p × ω, ω)`` of the twist ``u[i:i+6]`` given at the point p (world axes)."""
-    vx, vy, vz, wx, wy, wz = (float(c) for c in u[i : i + 6])
-    px, py, pz = float(p[0]), float(p[1]), float(p[2])
-    return np.array([vx + py * wz - pz * wy, vy + pz * wx - px * wz, vz + px * wy - py * wx, wx, wy, wz])
-
-
-def _wrench_output(W, p, y, i):
-    """Write ``−(f, τ − p × f)`` (the wrench W at the world origin moved to p, negated) into y[i:i+6]."""
-    fx, fy, fz = float(W[0]), float(W[1]), float(W[2])
-    px, py, pz = float(p[0]), float(p[1]), float(p[2])
-    y[i] = -fx
-    y[i + 1] = -fy
-    y[i + 2] = -fz
-    y[i + 3] = -(float(W[3]) - (py * fz - pz * fy))
-    y[i + 4] = -(float(W[4]) - (pz * fx - px * fz))
-    y[i + 5] = -(float(W[5]) - (px * fy - py * fx))
-
-
 class ContactInterface(AbstractPHSystem):
     """Switched contact element: head sphere against the human surface (PHYSICS.md §6, §7).
 
@@ -159,7 +140,6 @@ class ContactInterface(AbstractPHSystem):
             PowerPort("hum", 6, EFFORT_OUT, PortKind.SPATIAL, "world"),
         )
         self._layout = (("tangential", 3),) if tangential is not None else ()
-        self._zero4 = np.zeros(4)
         # The junction's per-mode scalars (W_hum = a_hum Gᵀw_c, W_head = a_head Gᵀw_c, ξ = c G ΔV;
         # PHYSICS.md §7: 1, −1, 1 in contact), read once through its public map so that the hot
         # path can apply G = P Ad_{T_CA} in closed form (see evaluate).

@@ -757,7 +757,8 @@ class ImpedanceController(AbstractPHSystem):
           becomes the new frozen matrix.  Only gravity is evaluated per step; ``∂g/∂q`` only
           when the frozen matrix stops contracting;
         * once the tolerance is met, up to three more frozen-matrix steps while they halve the
-          residual (round-off accuracy, as the quadratic last step of a full Newton gives).
+          residual (round-off accuracy, as the quadratic last step of a full Newton gives);
+        * after a solve that took two or more steps, refactorize at the new q̄.
         """
         k, tol = self._k, self.tol
         ws = self._chord.get(kind)
@@ -831,7 +832,10 @@ class ImpedanceController(AbstractPHSystem):
                     break
                 lam *= 0.5
             q, r, nr = q_new, r_new, nr_new
-        if MK is None:  # converged at the start without any factorization: make one for next time
+        if MK is None or it >= 2:
+            # no factorization yet, or the frozen one needed two or more steps: factorize at q̄,
+            # so that the next predictor is first-order accurate (cheap solves, such as the
+            # columns of a finite-difference Jacobian, keep the frozen matrix)
             A = self.arm.gravity_derivative(q)
             A[np.diag_indices_from(A)] += k - self._kq if kind == "combined" else k
             Minv = np.linalg.inv(A)

@@ -200,3 +200,11 @@ def test_interface_closed_form_junction_matches_matrix_path(rng, name):
 
     y = -np.concatenate([at_point(W_head, T_h[:3, 3]), at_point(W_hum, T_s[:3, 3])])
     assert_close(st.y, y, atol=1e-13 * np.max(np.abs(y)), what="y")
+
+
+def test_sampled_reference_value_and_derivative_match_the_separate_calls():
+    t = np.linspace(0.0, 2.0, 9)
+    ref = SampledReference(t, np.sin(np.outer(t, [1.0, 2.0, 3.0, 4.0])), bc_type="clamped")
+    for tt in (-1.0, 0.0, 0.1, 0.25, 1.0, 1.99, 2.0, 3.0):  # held, the breaks, inside
+        v, d = ref.value_and_derivative(tt)
+        assert np.array_equal(v, ref.value(tt)) and np.array_equal(d, ref.derivative(tt))

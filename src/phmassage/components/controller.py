@@ -976,8 +976,7 @@ class ImpedanceController(AbstractPHSystem):
         memo = self._ref_memo
         if memo is not None and memo[0] == s:
             return memo[1], memo[2]
-        r = self.reference.value(s)
-        r_s = self.reference.derivative(s)
+        r, r_s = self.reference.value_and_derivative(s)
         self._ref_memo = (s, r, r_s)
         return r, r_s
 

@@ -20,6 +20,7 @@ not by changing the reference (see :class:`phmassage.components.controller.Imped
 
 from __future__ import annotations
 
+import bisect
 from abc import ABC, abstractmethod
 
 import numpy as np
@@ -63,6 +64,10 @@ class AbstractReference(ABC):
 
     def __call__(self, t: float) -> np.ndarray:
         return self.value(t)
+
+    def value_and_derivative(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(r(t), ṙ(t))`` in one call (subclasses may share the work)."""
+        return self.value(t), self.derivative(t)
 
 
 class ConstantReference(AbstractReference):
@@ -212,6 +217,7 @@ class SampledReference(AbstractReference):
         # piecewise cubic in local form: v = ((c0 τ + c1) τ + c2) τ + c3 on [x_i, x_i+1), τ = t − x_i;
         # evaluated here directly (scipy's __call__ costs ~20 µs, too much for a right-hand side)
         self._breaks = np.asarray(spline.x, dtype=float)
+        self._breaks_list = self._breaks.tolist()
         self._c = np.ascontiguousarray(np.moveaxis(np.asarray(spline.c, dtype=float), 1, 0))  # (N-1, 4, size)
         self._t0, self._t1 = float(tt[0]), float(tt[-1])
         self._hold = extrapolate == "hold"
@@ -232,10 +238,19 @@ class SampledReference(AbstractReference):
         return t, False
 
     def _piece(self, t: float):
-        b = self._breaks
-        i = int(np.searchsorted(b, t, side="right")) - 1
-        i = min(max(i, 0), b.size - 2)
+        b = self._breaks_list
+        i = bisect.bisect_right(b, t) - 1  # = searchsorted(side="right") − 1, without numpy's call cost
+        i = min(max(i, 0), len(b) - 2)
         return self._c[i], t - b[i]
+
+    def value_and_derivative(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(r(t), ṙ(t))`` with one piece lookup (the arithmetic of :meth:`value`, :meth:`derivative`)."""
+        tc, held = self._clip(float(t))
+        c, tau = self._piece(tc)
+        val = ((c[0] * tau + c[1]) * tau + c[2]) * tau + c[3]
+        if held:
+            return val, np.zeros(self._size)
+        return val, (3.0 * c[0] * tau + 2.0 * c[1]) * tau + c[2]
 
     def value(self, t: float) -> np.ndarray:
         tc, _ = self._clip(float(t))

@@ -208,3 +208,17 @@ def test_sampled_reference_value_and_derivative_match_the_separate_calls():
     for tt in (-1.0, 0.0, 0.1, 0.25, 1.0, 1.99, 2.0, 3.0):  # held, the breaks, inside
         v, d = ref.value_and_derivative(tt)
         assert np.array_equal(v, ref.value(tt)) and np.array_equal(d, ref.derivative(tt))
+
+
+def test_human_scalar_hot_path_matches_the_matrix_formulas(rng):
+    from phmassage.components.human import HumanBody, HumanParams
+
+    for params in (HumanParams.lying(), HumanParams.sitting()):
+        body = HumanBody(params)
+        K, D = body.stiffness_matrix, body.damping_matrix
+        x = body.default_state() + rng.normal(0, 0.01, 6)
+        u = rng.normal(0, 5, 6)
+        dq = x[3:] / params.mass
+        xdot = np.concatenate([dq, u[:3] - K @ (x[:3] - params.rest_position) - D @ dq])
+        assert_close(body.state_derivative(x, u), xdot, rtol=1e-14, atol=1e-14, what="xdot")
+        assert body.dissipated_power(x, u) == pytest.approx(float(dq @ D @ dq), rel=1e-14)

@@ -178,6 +178,10 @@ class HumanBody(AbstractPHSystem):
         R0 = params.support_pose[:3, :3]
         self._K = R0 @ np.diag(params.stiffness) @ R0.T
         self._D = R0 @ np.diag(params.damping) @ R0.T
+        # the same matrices as nested tuples of floats, for the 3×3 products of the hot path
+        self._K_rows = tuple(tuple(r) for r in self._K.tolist())
+        self._D_rows = tuple(tuple(r) for r in self._D.tolist())
+        self._q0_floats = tuple(float(v) for v in params.rest_position)
         self._minv = 1.0 / params.mass
         self._q0 = params.rest_position
         self._T0 = params.support_pose.copy()
@@ -264,16 +268,35 @@ class HumanBody(AbstractPHSystem):
 
     def state_derivative(self, x, u, ctx: Context | None = None) -> np.ndarray:
         """(q̇_I, ṗ_I) = (M_I⁻¹p_I, −K_I(q_I − q_I⁰) − D_I q̇_I + f)."""
-        dq = self._minv * x[3:]
-        out = np.empty(6)
-        out[:3] = dq
-        out[3:] = u[:3] - self._K @ (x[:3] - self._q0) - self._D @ dq
-        return out
+        q0, q1, q2, p0, p1, p2 = (x.tolist() if isinstance(x, np.ndarray) else [float(v) for v in x])[:6]
+        m = self._minv
+        v0, v1, v2 = m * p0, m * p1, m * p2
+        a, b, c = self._q0_floats
+        e0, e1, e2 = q0 - a, q1 - b, q2 - c
+        (k00, k01, k02), (k10, k11, k12), (k20, k21, k22) = self._K_rows
+        (d00, d01, d02), (d10, d11, d12), (d20, d21, d22) = self._D_rows
+        f0, f1, f2 = float(u[0]), float(u[1]), float(u[2])
+        return np.array(
+            [
+                v0,
+                v1,
+                v2,
+                f0 - (k00 * e0 + k01 * e1 + k02 * e2) - (d00 * v0 + d01 * v1 + d02 * v2),
+                f1 - (k10 * e0 + k11 * e1 + k12 * e2) - (d10 * v0 + d11 * v1 + d12 * v2),
+                f2 - (k20 * e0 + k21 * e1 + k22 * e2) - (d20 * v0 + d21 * v1 + d22 * v2),
+            ]
+        )
 
     def dissipated_power(self, x, u=None, ctx: Context | None = None) -> float:
         """q̇_IᵀD_I q̇_I, W (≥ 0)."""
-        dq = self._minv * np.asarray(x, dtype=float)[3:]
-        return float(dq @ self._D @ dq)
+        m = self._minv
+        v0, v1, v2 = m * float(x[3]), m * float(x[4]), m * float(x[5])
+        (d00, d01, d02), (d10, d11, d12), (d20, d21, d22) = self._D_rows
+        return (
+            v0 * (d00 * v0 + d01 * v1 + d02 * v2)
+            + v1 * (d10 * v0 + d11 * v1 + d12 * v2)
+            + v2 * (d20 * v0 + d21 * v1 + d22 * v2)
+        )
 
     def signals(self, x, ctx: Context | None = None) -> dict[str, np.ndarray]:
         """``surface_pose`` (16, row-major)."""

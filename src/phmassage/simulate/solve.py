@@ -601,7 +601,10 @@ def simulate(
                         fired = i
                         t_end = float(te[-1])
                         y_end = np.array(sol.y_events[i][-1], dtype=float)
-            record(t_end, y_end, mode)
+            # a stop at a dwell expiry is not a save point of a user grid (unless a switch follows)
+            quiet_stop = fired is None and t_end < t1 and grid is not None
+            if not quiet_stop:
+                record(t_end, y_end, mode)
             t = t_end
             y = y_end
             if fired is not None:
@@ -634,6 +637,8 @@ def simulate(
                     if target != mode[i]:
                         new_mode = list(mode)
                         new_mode[i] = target
+                        if quiet_stop and samples_t[-1] != t:
+                            record(t, y, mode)
                         y = do_switch(t, y, mode, tuple(new_mode), f"{c}.dwell", True, c)
             if bar.bar is not None:
                 bar.update(t)

@@ -193,7 +193,8 @@ class EnergyLedger:
         Raises
         ------
         EnergyBalanceError
-            Naming the worst time and the line that moved most in the interval before it.
+            Naming the worst time, the sample interval over which r grew fastest (up to that time)
+            and the line that moved most over that interval.
         """
         r = self.residual
         if r.size == 0:
@@ -207,27 +208,36 @@ class EnergyLedger:
         worst = float(abs(r[k]))
         if worst <= bound and np.all(np.isfinite(r)):
             return worst
-        line, delta = self._mover(k)
+        line, delta, ta, tb = self._mover(k)
         basis = f"{tol:.3g} J" if tol is not None else f"rel {rel:g} of {scale:.4g} J {what}"
         raise EnergyBalanceError(
             f"the energy ledger does not close: max |r| = {worst:.3e} J at t = {self.t[k]:.6g} s "
-            f"(tolerance {bound:.3e} J, {basis}); the line that moved most just before: `{line}` "
-            f"(by {delta:+.3e} J). Hint: lower `rtol`/`atol`, or check that component's powers.",
+            f"(tolerance {bound:.3e} J, {basis}); r grew fastest between t = {ta:.6g} and {tb:.6g} s, "
+            f"where the line that moved most is `{line}` (by {delta:+.3e} J). "
+            "Hint: lower `rtol`/`atol`, or check that component's powers.",
             t=float(self.t[k]),
             residual=float(r[k]),
             line=line,
         )
 
-    def _mover(self, k: int) -> tuple[str, float]:
-        """The line whose residual term changed most between sample k − 1 and k (or 0 and k)."""
-        j = k - 1 if k > 0 else 0
+    def _mover(self, k: int) -> tuple[str, float, float, float]:
+        """Where the residual grew fastest up to sample k, and the line that moved most there.
+
+        Returns the line name, its change (J) and the interval ``(t_a, t_b)``.
+        """
+        r = self.residual[: k + 1]
+        if k == 0:
+            a = b = 0
+        else:
+            b = int(np.argmax(np.abs(np.diff(r)))) + 1
+            a = b - 1
         best, best_d = "(none)", 0.0
         for name in self._lines:
             c = self.contribution(name)
-            d = float(c[k] - c[j])
+            d = float(c[b] - c[a])
             if abs(d) > abs(best_d) or best == "(none)":
                 best, best_d = name, d
-        return best, best_d
+        return best, best_d, float(self.t[a]), float(self.t[b])
 
     def __repr__(self) -> str:
         return (

@@ -192,3 +192,35 @@ def test_solver_failure_message():
     assert "in mode 'separated' (Radau: step size below float spacing)" in msg
     assert "largest state entry `body.z`" in msg and "Hint: lower `max_step`" in msg
     assert info.value.hint.startswith("lower `max_step`")
+
+
+@pytest.mark.slow
+def test_on_a_real_built_network():
+    """Oracle: PHYSICS.md §6 ledger identity on the network of the default pressing scenario (bundled
+    arm, lying human, Hunt–Crossley contact with friction, controller A), 2 s: the first make and the
+    ledger; the fast path's power vector matches network.evaluate line by line."""
+    from phmassage.simulate.solve import _Plant
+    from phmassage.tasks.scenarios import build_scenario
+
+    sc = build_scenario("lying", "pressing", duration=2.0)
+    net = sc.network
+    mode0 = net.initial_mode(sc.x0, 0.0)
+    res = simulate(net, sc.t_span, sc.x0, mode0=mode0, rtol=1e-8, atol=1e-10, max_step=0.01, n_points=201)
+    assert res.success, res.message
+    assert res.events and res.events[0].guard == "contact.make"
+    assert res.state("arm.q").shape == (res.t.size, 4)
+    assert res.ledger.residual_rel < 1e-6, res.ledger.report()
+    for e in res.events:
+        assert abs(e.mismatch) < 1e-9 * max(1.0, abs(e.storage_before))
+    # label order of Network.rhs_and_powers == evaluate()'s dictionaries
+    k = res.t.size // 2
+    x, mode = res.x[k], tuple(res.mode[k])
+    plant = _Plant(net, res.t[k], x, mode)
+    xdot, p = plant.powers(res.t[k], x, mode)
+    ev = net.evaluate(res.t[k], x, mode)
+    fields = {"dissipated": ev.dissipated, "time": ev.time_power, "nonpassive": ev.nonpassive}
+    fields["supplied"] = ev.supplied
+    for label, value in zip(plant.labels, p):
+        kind, name = label.split(".", 1)
+        assert value == pytest.approx(fields[kind][name], rel=1e-12, abs=1e-12), label
+    np.testing.assert_allclose(xdot, ev.xdot, rtol=1e-12, atol=1e-12)

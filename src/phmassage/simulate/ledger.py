@@ -1,15 +1,15 @@
 """The energy ledger of a run (PHYSICS.md §6, "Ledger identity"; STYLE.md §4).
 
-Lines (cumulative energies in J, sampled at the result's save points):
+Lines (cumulative energies in J, sampled at the result's save points)::
 
-``storage.<c>``      H_c(t) of every component (the residual uses H_c(t) − H_c(0))
-``dissipated.<c>``   ∫ P_diss,c dt   (quadrature state, integrated by the solver)
-``time.<c>``         ∫ ∂H_c/∂t dt    (moving setpoints; quadrature state)
-``nonpassive.<c>``   ∫ P_nonpassive,c dt (quadrature state)
-``supplied.<p>``     ∫ P_supplied,p dt, work done through exported port p (quadrature state)
-``reset.<c>``        Σ E_removed at discrete resets of component c (step function of t)
-``dwell.<c>``        energy that vanished at mode switches delayed by the dwell rule, beyond the
-                     reset's own E_removed (H_before − H_after − E_removed at those switches)
+    storage.<c>      H_c(t) of every component (the residual uses H_c(t) − H_c(0))
+    dissipated.<c>   ∫ P_diss,c dt   (quadrature state, integrated by the solver)
+    time.<c>         ∫ ∂H_c/∂t dt    (moving setpoints; quadrature state)
+    nonpassive.<c>   ∫ P_nonpassive,c dt (quadrature state)
+    supplied.<p>     ∫ P_supplied,p dt, work done through exported port p (quadrature state)
+    reset.<c>        Σ E_removed at discrete resets of component c (step function of t)
+    dwell.<c>        energy that vanished at mode switches delayed by the dwell rule, beyond the
+                         reset's own E_removed (H_before − H_after − E_removed at those switches)
 
 Residual (PHYSICS.md §6)::
 

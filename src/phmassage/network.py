@@ -590,6 +590,18 @@ class Network:
             powers[3 * nc + j] = U[sl] @ Y[sl]
         return xdot, powers
 
+    def storages(self, t: float, x: np.ndarray, mode=()) -> np.ndarray:
+        """Stored energy H of every component (in ``components`` order), J; no inputs needed.
+
+        The cheap path for ledgers that sample storages at many save points: only the contexts
+        (signals) and each component's ``hamiltonian`` are evaluated.
+        """
+        ctxs, _ = self._contexts(t, x, mode)
+        out = np.empty(len(self._slots))
+        for k, s in enumerate(self._slots):
+            out[k] = s.comp.hamiltonian(x[s.xs], ctxs[k])
+        return out
+
     # ------------------------------------------------------------------ named evaluation
     def evaluate(self, t: float, x: np.ndarray, mode=()) -> NetworkEvaluation:
         """A checked evaluation with every power, input and output by name (see NetworkEvaluation)."""

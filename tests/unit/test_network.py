@@ -405,3 +405,16 @@ def test_rhs_performs_no_dirac_reduction(monkeypatch, rng):
         for _ in range(500):
             net.rhs(1.5, rng.normal(size=16), mode)
     assert counts == {"reduce": 0, "check": 0}  # ... but 1000 rhs calls none
+
+
+def test_storages_equal_evaluate():
+    """The storage-only path gives the same H per component as the full evaluation."""
+    from phmassage.tasks.scenarios import build_scenario
+
+    sc = build_scenario("lying", "pressing", duration=1.0)
+    net = sc.network
+    rng = np.random.default_rng(3)
+    for mode in [(0,), (1,)]:
+        x = sc.x0 + 1e-3 * rng.standard_normal(net.n_states)
+        ev = net.evaluate(0.3, x, mode)
+        np.testing.assert_allclose(net.storages(0.3, x, mode), list(ev.storage.values()), rtol=1e-13, atol=1e-15)

@@ -417,4 +417,6 @@ def test_storages_equal_evaluate():
     for mode in [(0,), (1,)]:
         x = sc.x0 + 1e-3 * rng.standard_normal(net.n_states)
         ev = net.evaluate(0.3, x, mode)
-        np.testing.assert_allclose(net.storages(0.3, x, mode), list(ev.storage.values()), rtol=1e-13, atol=1e-15)
+        np.testing.assert_allclose(
+            net.storages(0.3, x, mode), list(ev.storage.values()), rtol=1e-13, atol=1e-15
+        )

@@ -181,6 +181,11 @@ class _Blowup(PressedMass):
     def _rhs_with_powers(self, t, x, mode):
         return self.rhs(t, x, mode), np.zeros(3)
 
+    def jacobian(self, t, x, mode):
+        J = np.zeros((3, 3))
+        J[0, 0] = 2 * x[0]
+        return J
+
 
 def test_solver_failure_message():
     """Oracle: STYLE.md §5 message shape for a step-size failure."""

@@ -330,6 +330,23 @@ def check_jacobian(network, t, x, mode, jacobian=None, *, h: float = 1e-6) -> fl
     return float(np.max(np.abs(J - Jfd)) / max(1.0, float(np.max(np.abs(Jfd)))))
 
 
+#: Consecutive events at one instant before the loop reports chattering.
+_MAX_ZERO_LENGTH = 50
+
+
+def _initial_sign(plant, guard, t, y, mode) -> float:
+    """Sign of the guard just after ``t``, from an explicit-Euler probe along ẋ (restart rule)."""
+    x = y[: plant.n]
+    xdot, _ = plant.powers(t, x, mode)
+    h = 1e-7 * max(1.0, abs(t))
+    g = guard.fn(t + h, x + h * xdot, mode)
+    if g > 0:
+        return 1.0
+    if g < 0:
+        return -1.0
+    return float(guard.direction) if guard.direction != 0 else 1.0
+
+
 # ---------------------------------------------------------------------- messages
 _SCIPY_MESSAGES = {
     "Required step size is less than spacing between numbers.": "step size below float spacing",
@@ -501,6 +518,8 @@ def simulate(
     events: list[Event] = []
     dwell_until = {c: -math.inf for c in switched}
     status, message = 0, "the end of `t_span` was reached"
+    last_fired = None  # (guard name, component) of the event that started the current segment
+    n_zero_length = 0
     failure = None
     t = t0
     y = np.concatenate([x0, np.zeros(nq)])
@@ -539,16 +558,33 @@ def simulate(
             ] + list(guards)
             pending = [d for d in dwell_until.values() if d > t]
             t_stop = min([t1] + pending)
+            plant.mode = mode
             ev_fns = []
             for g in seg_guards:
+                armed_sign = None
+                if last_fired is not None:
+                    g0 = g.fn(t, y[:n], mode)
+                    related = g.name == last_fired[0] or (
+                        g.component is not None and g.component == last_fired[1]
+                    )
+                    if g0 == 0.0 or related:
+                        armed_sign = _initial_sign(plant, g, t, y, mode)
+                if armed_sign is None:
 
-                def fn(tt, yy, _g=g):
-                    return _g.fn(tt, yy[:n], plant.mode)
+                    def fn(tt, yy, _g=g):
+                        return _g.fn(tt, yy[:n], plant.mode)
+
+                else:
+                    # restart rule: at the restart instant the guard takes the sign of the side it is
+                    # moving to, so a value of (nearly) zero there is not a crossing
+                    def fn(tt, yy, _g=g, _t0=t, _s=armed_sign):
+                        if tt == _t0:
+                            return _s * 1e-300
+                        return _g.fn(tt, yy[:n], plant.mode)
 
                 fn.terminal = True
                 fn.direction = g.direction
                 ev_fns.append(fn)
-            plant.mode = mode
             options = dict(rtol=rtol, atol=atol_full, max_step=max_step)
             if jac is not None:
                 options["jac"] = jac
@@ -625,9 +661,22 @@ def simulate(
                 if g.kind == "stop" or g.reset is None:
                     status, message = 1, f"stopped by guard `{g.name}` at t = {t:.6g} s"
                     break
+                n_zero_length = n_zero_length + 1 if events and events[-1].time == t else 0
+                if n_zero_length >= _MAX_ZERO_LENGTH:
+                    failure = (
+                        t,
+                        y[:n],
+                        mode,
+                        f"guard `{g.name}` fired {n_zero_length} times at t = {t:.6g} s without time "
+                        f"advancing (mode '{mode_label(network, mode)}'): chattering. Hint: raise "
+                        "`min_dwell`, or give the guard a reset that leaves its zero set.",
+                    )
+                    break
                 new_mode = tuple(g.reset(t, y[:n], mode))
                 y = do_switch(t, y, mode, new_mode, g.name, False, g.component)
+                last_fired = (g.name, g.component)
                 continue
+            last_fired = None
             # dwell expiry: make any switch the dwell rule suppressed
             for i, c in enumerate(switched):
                 if dwell_until[c] <= t and dwell_until[c] > -math.inf:
@@ -640,6 +689,7 @@ def simulate(
                         if quiet_stop and samples_t[-1] != t:
                             record(t, y, mode)
                         y = do_switch(t, y, mode, tuple(new_mode), f"{c}.dwell", True, c)
+                        last_fired = (f"{c}.dwell", c)
             if bar.bar is not None:
                 bar.update(t)
     except _NonFinite as exc:

@@ -727,7 +727,12 @@ def simulate(
     M = np.array(samples_mode, dtype=int).reshape(T.size, len(switched))
     storage = {c: np.zeros(T.size) for c in names_comp}
     with np.errstate(all="ignore") if failure is not None else contextlib.nullcontext():
+        fast_storage = getattr(network, "storages", None)  # Network.storages: components order
         for k in range(T.size):
+            if fast_storage is not None:
+                for c, v in zip(names_comp, fast_storage(T[k], X[k], samples_mode[k])):
+                    storage[c][k] = v
+                continue
             st = _storage(network.evaluate(T[k], X[k], samples_mode[k]))
             for c, v in st.items():
                 storage.setdefault(c, np.zeros(T.size))[k] = v

@@ -53,16 +53,22 @@ def _parse_overrides(overrides):
     return items
 
 
-def simulate_scenario(scenario, *, save_dt: float = 0.005, progress=None, **solver_options):
-    """Simulate a built :class:`~phmassage.tasks.scenarios.Scenario` with its own settings."""
+def simulate_scenario(scenario, *, save_dt: float | None = None, progress=None, **solver_options):
+    """Simulate a built :class:`~phmassage.tasks.scenarios.Scenario` with its own settings.
+
+    The settings come from the scenario's ``sim`` section (method, rtol, atol, max_step,
+    jacobian, save_dt); keyword arguments override them (``simulate``'s names).
+    """
     sim = scenario.sim
+    implicit = sim.method in ("Radau", "BDF", "LSODA")
     options = {
         "method": sim.method,
         "rtol": sim.rtol,
         "atol": sim.atol,
         "max_step": sim.max_step,
-        "save_dt": save_dt,
+        "save_dt": sim.save_dt if save_dt is None else save_dt,
         "progress": progress,
+        "jacobian": "fd" if (implicit and sim.jacobian == "fd") else None,
     }
     options.update(solver_options)
     return simulate(
@@ -83,7 +89,7 @@ def run_task(
     out=None,
     overrides=(),
     plots: bool = True,
-    save_dt: float = 0.005,
+    save_dt: float | None = None,
     progress=None,
 ) -> TaskAnalysis:
     """Build, simulate and report one task in one scenario; return its analysis.
@@ -128,7 +134,7 @@ def run_task(
 
 
 def run_all(
-    *, duration=None, controller="A", out=None, overrides=(), plots=True, save_dt: float = 0.005
+    *, duration=None, controller="A", out=None, overrides=(), plots=True, save_dt: float | None = None
 ) -> str:
     """Run the 3 × 2 task × scenario grid; write ``summary.md`` and ``summary.json``; return the table."""
     import json

@@ -23,7 +23,43 @@ try:
 except PackageNotFoundError:  # pragma: no cover - running from a source tree without install
     __version__ = "0.0.0+unknown"
 
+# Heavy names (Pinocchio, scipy's integrators) are imported on first use, so that
+# ``import phmassage`` and ``phmassage --version`` stay quick.
+_LAZY = {
+    "NetworkBuilder": "network",
+    "Network": "network",
+    "simulate": "simulate",
+    "SimulationResult": "simulate",
+    "EnergyLedger": "simulate",
+    "Guard": "simulate",
+    "KernelDirac": "dirac",
+    "FlexibleJointArm": "components",
+    "ArmParams": "components",
+    "HumanBody": "components",
+    "HumanParams": "components",
+    "HuntCrossleyParams": "components",
+    "HuntCrossleyContact": "components",
+    "KelvinVoigtParams": "components",
+    "ContactInterface": "components",
+    "ImpedanceController": "components",
+    "build_scenario": "tasks",
+    "run_task": "tasks",
+    "simulate_scenario": "tasks",
+}
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'phmassage' has no attribute {name!r}")
+
+
 __all__ = [
+    *sorted(_LAZY),
     "__version__",
     "PHMassageError",
     "ParameterError",

@@ -60,3 +60,11 @@ def test_cli_version_and_help():
     assert phmassage.__version__ in out.stdout
     out = subprocess.run([sys.executable, "-m", "phmassage.cli", "--help"], capture_output=True, text=True)
     assert out.returncode == 0 and "usage: phmassage" in out.stdout
+
+
+def test_public_names_resolve():
+    """Every name in ``phmassage.__all__`` resolves (lazily for the heavy ones)."""
+    for name in phmassage.__all__:
+        assert getattr(phmassage, name) is not None, name
+    with pytest.raises(AttributeError):
+        phmassage.no_such_name  # noqa: B018

@@ -97,8 +97,9 @@ def heat_map(rows: Sequence[dict], metric: str, x: str, y: str, path) -> Path:
         grid = np.where(count > 0, total / np.maximum(count, 1), np.nan)
     fig, ax = plt.subplots(figsize=(1.2 + 0.9 * max(len(xs), 4), 1.0 + 0.6 * max(len(ys), 4)))
     try:
-        cmap = plt.get_cmap("RdYlGn" if metric == "coupled_stable" else "viridis").copy()
-        cmap.set_bad("lightgrey")
+        cmap = plt.get_cmap("RdYlGn" if metric == "coupled_stable" else "viridis").with_extremes(
+            bad="lightgrey"
+        )
         kw = {"vmin": 0.0, "vmax": 1.0} if metric == "coupled_stable" else {}
         im = ax.imshow(np.ma.masked_invalid(grid), origin="lower", aspect="auto", cmap=cmap, **kw)
         ax.set_xticks(range(len(xs)), [f"{v:.4g}" if isinstance(v, float) else str(v) for v in xs])

@@ -1,0 +1,234 @@
+"""Parameter sweeps: points, refusal before any run, failing points, journal and resume, CLI, plots.
+
+Runs are short (0.5 s of pressing on a person lying, serial back end) and few; the back-end
+equality test with a Dask cluster is in ``tests/physics/test_sweep_backends.py``.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from phmassage.cli import main
+from phmassage.errors import ParameterError
+from phmassage.tasks.sweep import (
+    JOURNAL,
+    METRIC_COLUMNS,
+    TIMING_COLUMNS,
+    comparable,
+    grid_points,
+    make_spec,
+    parse_grid,
+    parse_sample,
+    read_table,
+    run_sweep,
+    sample_points,
+)
+
+DURATION = 0.5  # s per run: past the first contact, short enough for a unit test
+
+
+# ---------------------------------------------------------------------------------------------- points
+
+
+def test_grid_is_the_cartesian_product_first_name_slowest():
+    names, pts = grid_points([("a.x", [1, 2]), ("b.y", ["u", "v", "w"])])
+    assert names == ("a.x", "b.y")
+    assert pts == [(1, "u"), (1, "v"), (1, "w"), (2, "u"), (2, "v"), (2, "w")]
+
+
+def test_lhs_is_deterministic_and_stratified():
+    ranges = {"tissue.stiffness": (1e3, 1e4), "human.mass": (10.0, 30.0)}
+    names, a = sample_points(ranges, 8, seed=3)
+    _, b = sample_points(ranges, 8, seed=3)
+    _, c = sample_points(ranges, 8, seed=4)
+    assert a == b and a != c
+    arr = np.array(a)
+    for j, (lo, hi) in enumerate(ranges.values()):
+        strata = np.floor((arr[:, j] - lo) / (hi - lo) * 8).astype(int)
+        assert sorted(strata) == list(range(8))  # one point per stratum in every dimension
+
+
+def test_uniform_and_log_sampling_stay_in_bounds():
+    _, pts = sample_points([("tissue.stiffness", (1e3, 1e5, "log"))], 50, seed=0, method="uniform")
+    v = np.array(pts)[:, 0]
+    assert np.all((v >= 1e3) & (v <= 1e5))
+    assert np.sum(v < 1e4) > 10  # log scale: about half below the geometric mean
+
+
+def test_parse_grid_and_sample():
+    assert parse_grid("tissue.stiffness=-1,5e3") == ("tissue.stiffness", [-1.0, 5000.0])
+    assert parse_grid("tank.enabled=true,false") == ("tank.enabled", [True, False])
+    assert parse_grid("human.mass=10:20:3") == ("human.mass", [10.0, 15.0, 20.0])
+    assert parse_sample("human.mass=10:20") == ("human.mass", (10.0, 20.0))
+    for bad in ("tissue.stiffness", "=1,2", "human.mass=1:2:x"):
+        with pytest.raises(ParameterError, match="`--grid`"):
+            parse_grid(bad)
+    with pytest.raises(ParameterError, match="`--sample`"):
+        parse_sample("human.mass=1:2:lin")
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"grid": {"tissue.stifness": [1.0]}}, r"unknown parameter `tissue.stifness`.*tissue.stiffness"),
+        ({"grid": {"tissue.stiffness": [1.0]}, "fixed": ["human.mas=3"]}, r"unknown parameter `human.mas`"),
+        ({"grid": {"tissue.stiffness": [1.0]}, "fixed": ["human.mass=-3"]}, r"`human.mass`"),
+        ({"grid": {"tissue.stiffness": [1.0]}, "fixed": ["tissue.stiffness=3"]}, r"both swept and fixed"),
+        ({"grid": {"tissue.stiffness": []}}, r"no values"),
+        ({}, r"exactly one of `grid` and `sample`"),
+        ({"sample": {"human.mass": (1.0, 2.0)}}, r"`n`"),
+        ({"sample": {"human.mass": (2.0, 1.0)}, "n": 2}, r"lo ≤ hi"),
+        ({"grid": {"human.mass": [1.0]}, "controller": "Z"}, r"`controller`"),
+        ({"grid": {"human.mass": [1.0]}, "duration": -1.0}, r"`duration`"),
+    ],
+)
+def test_bad_specs_are_refused(kwargs, match):
+    with pytest.raises(ParameterError, match=match):
+        make_spec("pressing", "lying", **kwargs)
+
+
+def test_bad_run_arguments_are_refused_before_anything_is_written(tmp_path):
+    spec = make_spec(grid={"human.mass": [10.0]}, duration=DURATION)
+    for kwargs, match in (
+        ({"backend": "threads"}, "`backend`"),
+        ({"workers": 0}, "`workers`"),
+        ({"backend": "processes", "dask_local": 2}, "need backend 'dask'"),
+        ({"backend": "dask", "dask_local": 2, "scheduler": "tcp://x:1"}, "at most one"),
+    ):
+        with pytest.raises(ParameterError, match=match):
+            run_sweep(spec, tmp_path / "out", progress=False, **kwargs)
+    assert not (tmp_path / "out").exists()
+
+
+# ---------------------------------------------------------------------------------------------- runs
+
+
+@pytest.fixture(scope="module")
+def failing_sweep(tmp_path_factory):
+    """Three points, the first made to fail on purpose (negative tissue stiffness)."""
+    spec = make_spec(grid={"tissue.stiffness": [-1.0, 4e3, 6e3]}, duration=DURATION)
+    out = tmp_path_factory.mktemp("failing")
+    return run_sweep(spec, out, backend="serial", progress=False)
+
+
+def test_failing_point_is_recorded_and_the_others_complete(failing_sweep):
+    rows = failing_sweep.rows
+    assert [r["point"] for r in rows] == [0, 1, 2]
+    assert "`tissue.stiffness`" in rows[0]["error"] and "ParameterError" in rows[0]["error"]
+    assert rows[0]["peak_normal_force_N"] is None and rows[0]["coupled_stable"] is None
+    for r in rows[1:]:
+        assert r["error"] == "" and r["solver_status"] == 0
+        assert r["peak_normal_force_N"] > 0.0 and r["duration_s"] == pytest.approx(DURATION)
+        assert r["min_tank_energy_J"] is None  # no tank in this sweep
+    assert failing_sweep.n_failed == 1
+
+
+def test_table_columns_and_files_agree(failing_sweep):
+    res = failing_sweep
+    assert res.columns == ["point", "tissue.stiffness", *METRIC_COLUMNS]
+    assert read_table(res.folder) == res.rows  # the Parquet round trip is exact
+    with res.csv_path.open(newline="") as fh:
+        lines = list(csv.reader(fh))
+    assert lines[0] == res.columns and len(lines) == 4
+    assert float(lines[2][res.columns.index("peak_normal_force_N")]) == res.rows[1]["peak_normal_force_N"]
+    spec = json.loads((res.folder / "sweep.json").read_text())
+    assert spec["parameters"] == ["tissue.stiffness"] and spec["points"] == [[-1.0], [4000.0], [6000.0]]
+    assert all(set(r) == set(res.columns) - set(TIMING_COLUMNS) for r in comparable(res.rows))
+
+
+def test_interrupted_sweep_resumes_with_every_point_once(tmp_path, failing_sweep):
+    """Oracle: the uninterrupted run of the same points (``failing_sweep``)."""
+    spec = failing_sweep.spec
+    seen = []
+
+    def stop_after_two(row):
+        seen.append(row["point"])
+        if len(seen) == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(spec, tmp_path, backend="serial", progress=False, on_row=stop_after_two)
+    assert not (tmp_path / "sweep.parquet").exists()
+    with (tmp_path / JOURNAL).open() as fh:
+        assert len(fh.readlines()) == 1 + 2
+    with (tmp_path / JOURNAL).open("a") as fh:
+        fh.write("2,6000.0,pressing,ly")  # a line torn by a kill mid-write
+    ran = []
+    res = run_sweep(spec, tmp_path, backend="serial", progress=False, on_row=lambda r: ran.append(r["point"]))
+    assert ran == [2] and res.n_resumed == 2
+    assert [r["point"] for r in res.rows] == [0, 1, 2]
+    assert comparable(res.rows) == comparable(failing_sweep.rows)
+    with (tmp_path / JOURNAL).open() as fh:
+        assert len(fh.readlines()) == 1 + 3
+    again = run_sweep(spec, tmp_path, backend="serial", progress=False, on_row=lambda r: ran.append(r))
+    assert ran == [2] and again.n_resumed == 3  # nothing left to run
+
+
+def test_journal_of_another_sweep_is_refused(tmp_path, failing_sweep):
+    (tmp_path / JOURNAL).write_text((failing_sweep.folder / JOURNAL).read_text())
+    (tmp_path / "sweep.json").write_text((failing_sweep.folder / "sweep.json").read_text())
+    other = make_spec(grid={"tissue.stiffness": [-2.0]}, duration=DURATION)
+    with pytest.raises(ParameterError, match="different sweep"):
+        run_sweep(other, tmp_path, backend="serial", progress=False)
+
+
+def test_progress_lines(tmp_path, capsys):
+    spec = make_spec(grid={"tissue.stiffness": [-1.0]}, duration=DURATION)
+    run_sweep(spec, tmp_path, backend="serial", progress=True)
+    assert "[1/1] point 0: error: ParameterError" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------------------------- CLI, plots
+
+
+def test_cli_smoke(tmp_path, capsys):
+    out = tmp_path / "sw"
+    rc = main(
+        ["sweep", "--duration", str(DURATION), "--grid", "tissue.stiffness=-1,5e3", "--backend", "serial"]
+        + ["--out", str(out), "--quiet"]
+    )
+    assert rc == 0
+    assert "sweep of 2 points (0 resumed, 1 failed" in capsys.readouterr().out
+    for name in ("sweep.csv", "sweep.parquet", "coupled_stable.png", "peak_normal_force_N.png"):
+        assert (out / name).stat().st_size > 0
+
+
+def test_cli_refuses_unknown_names_before_running(tmp_path, capsys):
+    for argv, match in (
+        (["--grid", "tissue.stifness=1,2"], "tissue.stiffness"),
+        (["--sample", "human.mass=1:2", "--n", "2", "--x", "human.mas"], "`--x`"),
+        (["--grid", "human.mass=1,2", "--metric", "peak_force"], "`--metric`"),
+    ):
+        assert main(["sweep", *argv, "--out", str(tmp_path / "x")]) == 2
+        assert match in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
+
+
+def _fake_rows(grid: bool):
+    rows = []
+    rng = np.random.default_rng(1)
+    pts = [(a, b) for a in (1.0, 2.0, 3.0) for b in (10.0, 20.0)] if grid else rng.random((6, 2)).tolist()
+    for i, (a, b) in enumerate(pts):
+        rows.append(
+            {"point": i, "p.a": a, "p.b": b, "coupled_stable": i % 2 == 0, "peak_normal_force_N": a * b}
+            | {"error": "boom" if i == 3 else ""}
+        )
+    return rows
+
+
+@pytest.mark.parametrize("grid", [True, False])
+def test_plots(tmp_path, grid):
+    from phmassage.sweep_plots import plot_sweep
+
+    rows = _fake_rows(grid)
+    paths = plot_sweep(rows, tmp_path, parameters=("p.a", "p.b"))
+    assert [p.name for p in paths] == ["coupled_stable.png", "peak_normal_force_N.png"]
+    (tmp_path / "line").mkdir()
+    (line,) = plot_sweep(rows, tmp_path / "line", parameters=("p.a",), metric="peak_normal_force_N")
+    assert all(p.stat().st_size > 0 for p in [*paths, line])
+    with pytest.raises(ParameterError, match="`metric`"):
+        plot_sweep(rows, tmp_path, parameters=("p.a",), metric="nope")

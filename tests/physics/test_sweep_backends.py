@@ -63,3 +63,17 @@ def test_process_pool_matches_serial_and_resumes(spec, serial, tmp_path):
     assert res.n_resumed == 5
     assert [r["point"] for r in res.rows] == list(range(24))
     assert comparable(res.rows) == comparable(serial.rows)
+
+
+@pytest.mark.slow
+def test_running_scheduler_by_address(tmp_path):
+    from distributed import LocalCluster
+
+    few = make_spec("pressing", "lying", duration=DURATION, grid={"tissue.stiffness": [-1.0, 5e3]})
+    with LocalCluster(n_workers=1, processes=True, threads_per_worker=1, dashboard_address=None) as cluster:
+        res = run_sweep(
+            few, tmp_path / "d", backend="dask", scheduler=cluster.scheduler_address, progress=False
+        )
+    assert res.rows[0]["error"].startswith("ParameterError") and res.rows[1]["error"] == ""
+    ref = run_sweep(few, tmp_path / "s", backend="serial", progress=False)
+    assert comparable(res.rows) == comparable(ref.rows)

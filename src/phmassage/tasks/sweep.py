@@ -705,6 +705,8 @@ def _run_processes(spec, todo, *, workers=None, **_):
 
     methods = multiprocessing.get_all_start_methods()
     ctx = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+    if ctx.get_start_method() == "forkserver":
+        ctx.set_forkserver_preload([__name__])  # import phmassage once, not once per worker
     n = min(workers or os.cpu_count() or 1, len(todo))
     pool = ProcessPoolExecutor(max_workers=n, mp_context=ctx)
     try:
@@ -721,7 +723,7 @@ def _run_processes(spec, todo, *, workers=None, **_):
 
 
 def _run_dask(spec, todo, *, workers=None, scheduler=None, dask_local=None, **_):
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import Client, KilledWorker, LocalCluster, as_completed
 
     cluster = None
     if scheduler is not None:
@@ -747,8 +749,19 @@ def _run_dask(spec, todo, *, workers=None, scheduler=None, dask_local=None, **_)
             )
             for i in todo
         ]
+        point_of = {fut.key: i for fut, i in zip(futures, todo)}
         for fut in as_completed(futures):
-            yield fut.result()
+            try:
+                yield fut.result()
+            except KilledWorker as exc:  # the point crashed its worker (every retry): a failed row
+                i = point_of[fut.key]
+                row = {
+                    "point": i,
+                    "task": spec.task,
+                    "scenario": spec.scenario,
+                    "controller": spec.controller,
+                }
+                yield row | {"error": f"KilledWorker: {exc}", "warnings": ""}
     finally:
         client.close()
         if cluster is not None:

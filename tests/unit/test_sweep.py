@@ -232,3 +232,32 @@ def test_plots(tmp_path, grid):
     assert all(p.stat().st_size > 0 for p in [*paths, line])
     with pytest.raises(ParameterError, match="`metric`"):
         plot_sweep(rows, tmp_path, parameters=("p.a",), metric="nope")
+
+
+def test_cli_sweep_killed_then_resumed(tmp_path):
+    """A real SIGKILL after two finished points; the rerun finishes each point exactly once."""
+    import signal
+    import subprocess
+    import sys
+
+    out = tmp_path / "killed"
+    argv = [sys.executable, "-m", "phmassage.cli", "sweep", "--backend", "serial", "--out", str(out)]
+    argv += ["--duration", str(DURATION), "--grid", "tissue.stiffness=3e3,4e3,5e3,6e3,7e3,8e3", "--no-plots"]
+    proc = subprocess.Popen(argv, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True)
+    finished = 0
+    try:
+        for line in proc.stderr:
+            finished += line.startswith("[")
+            if finished == 2:
+                proc.send_signal(signal.SIGKILL)
+                break
+    finally:
+        proc.wait(timeout=60)
+        proc.stderr.close()
+    assert proc.returncode == -signal.SIGKILL and not (out / "sweep.csv").exists()
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "sweep of 6 points (" in done.stdout and " resumed" in done.stdout
+    n_resumed = int(done.stdout.split("(")[1].split()[0])
+    assert 2 <= n_resumed < 6
+    assert [r["point"] for r in read_table(out)] == list(range(6))

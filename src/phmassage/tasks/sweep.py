@@ -311,6 +311,7 @@ class SweepSpec:
 
     @property
     def n_points(self) -> int:
+        """Number of points."""
         return len(self.points)
 
     def overrides(self, point: int) -> list[tuple[str, object]]:
@@ -322,6 +323,7 @@ class SweepSpec:
         return ["point", *self.parameters, *METRIC_COLUMNS]
 
     def to_json(self) -> dict:
+        """The specification as plain JSON values (written to ``sweep.json``; resume checks it)."""
         return {
             "task": self.task,
             "scenario": self.scenario,
@@ -675,6 +677,7 @@ class SweepResult:
 
     @property
     def n_failed(self) -> int:
+        """Number of rows with an ``error``."""
         return sum(1 for r in self.rows if r["error"])
 
     def to_arrow(self):
@@ -682,6 +685,7 @@ class SweepResult:
         return _arrow_table(self.rows, self.columns, _column_types(self.spec))
 
     def summary_text(self) -> str:
+        """One line: points, resumed, failed, coupled stable, wall time, where the table is."""
         stable = sum(1 for r in self.rows if r["coupled_stable"])
         return (
             f"sweep of {len(self.rows)} points ({self.n_resumed} resumed, {self.n_failed} failed, "

@@ -1,7 +1,4 @@
-"""phmassage.tasks: massage motions, ready-made scenarios, runs and their reports.
-
->>> from phmassage.tasks import build_scenario, run_task, simulate_scenario, analyze  # doctest: +SKIP
-"""
+"""phmassage.tasks: massage motions, ready-made scenarios, runs and their reports."""
 
 from .references import TASKS, MassageMotion
 from .report import TaskAnalysis, analyze

@@ -240,7 +240,16 @@ def analyze(scenario, result) -> TaskAnalysis:
             "ledger_residual_rel",
             led.residual_rel,
             led.residual_rel <= tol["ledger_residual_rel"],
-            f"≤ {tol['ledger_residual_rel']:g} (books close)",
+            f"≤ {tol['ledger_residual_rel']:g} of the energy dissipated (task)",
+            stability=False,
+        ),
+        # the books close relative to the energy that moved (with a tank most of the damping
+        # power is stored, not dissipated, so the dissipated energy alone is a poor scale)
+        _check(
+            "ledger_residual_vs_energy_moved",
+            led.residual_max / max(led.energy_dissipated, led.energy_moved, 1e-300),
+            led.residual_max <= tol["ledger_residual_rel"] * max(led.energy_dissipated, led.energy_moved),
+            f"≤ {tol['ledger_residual_rel']:g} of max(dissipated, largest line) (books close)",
         ),
     ]
     # every element dissipates: each cumulative dissipation line is non-decreasing
@@ -253,19 +262,25 @@ def analyze(scenario, result) -> TaskAnalysis:
     evidence.append(
         _check("min_dissipation_step_J", worst, worst >= tol["dissipation_floor_W"], "≥ -1e-9 J (P_diss ≥ 0)")
     )
-    # passivity of the robot (arm + controller) at the interaction port: its cumulative
-    # dissipation, as booked by the closed ledger, stays non-negative
+    # passivity of the robot (arm + controller) at the interaction port: with the books closed,
+    # ∫P_int + ∫∂H_c/∂t − ΔH_c = ∫P_diss,robot − ∫P_nonpassive,robot, so the margin is the
+    # robot's cumulative dissipation less its non-passive work (negative for a non-passive
+    # controller such as variant C when P_C > 0 wins, or a torque-derivative term)
     robot = np.zeros_like(led.t)
     for name in lines:
-        if name in ("dissipated.arm", "dissipated.controller", "reset.arm", "reset.controller"):
-            robot = robot + led.line(name)
+        kind, _, comp = name.partition(".")
+        if comp in ("arm", "controller"):
+            if kind in ("dissipated", "reset"):
+                robot = robot + led.line(name)
+            elif kind == "nonpassive":
+                robot = robot - led.line(name)
     margin = float(np.min(robot)) if robot.size else 0.0
     evidence.append(
         _check(
             "robot_passivity_margin_J",
             margin,
             margin >= tol["passivity_floor_J"],
-            "≥ -1e-6 J: ΔH_c ≤ ∫P_interaction + ∫∂H_c/∂t",
+            "≥ -1e-6 J: ΔH_c ≤ ∫P_interaction + ∫∂H_c/∂t at every t",
         )
     )
     # storage bound: H(t) − H(0) ≤ ∫∂H/∂t + ∫P_nonpassive + ∫P_supplied (the network is passive)

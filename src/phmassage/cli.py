@@ -14,7 +14,7 @@ from .errors import PHMassageError
 
 TASKS = ("pressing", "kneading", "plucking")
 SCENARIOS = ("lying", "sitting")
-CONTROLLERS = ("A", "B", "C")
+CONTROLLERS = ("A", "B", "C", "cartesian")  # A, B, C: joint impedances (PHYSICS.md §3.3); cartesian: head impedance
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -14,7 +14,8 @@ from .errors import PHMassageError
 
 TASKS = ("pressing", "kneading", "plucking")
 SCENARIOS = ("lying", "sitting")
-CONTROLLERS = ("A", "B", "C", "cartesian")  # A, B, C: joint impedances (PHYSICS.md §3.3); cartesian: head impedance
+# A, B, C: joint impedances (PHYSICS.md §3.3); cartesian: impedance of the head position
+CONTROLLERS = ("A", "B", "C", "cartesian")
 
 
 def build_parser() -> argparse.ArgumentParser:

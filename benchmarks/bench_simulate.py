@@ -23,7 +23,7 @@ import json
 import sys
 import time
 
-DEFAULT_SOLVERS = ("LSODA", "RK45", "DOP853", "Radau", "BDF", "Radau+fd", "BDF+fd", "LSODA+fd")
+DEFAULT_SOLVERS = ("default", "LSODA", "RK45", "DOP853", "Radau", "BDF", "Radau+fd", "BDF+fd", "LSODA+fd")
 _PIN_NAMES = (
     "crba",
     "computeCoriolisMatrix",
@@ -121,7 +121,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=10.0, help="simulated time, s")
     ap.add_argument(
-        "--solvers", default=",".join(DEFAULT_SOLVERS), help="comma-separated; '+fd' = jacobian='fd'"
+        "--solvers",
+        default=",".join(DEFAULT_SOLVERS),
+        help="comma-separated; '+fd' = jacobian='fd'; 'default' = the scenario's own settings",
     )
     args = ap.parse_args(argv)
     try:
@@ -139,6 +141,11 @@ def main(argv=None) -> int:
     sim = sc.sim
     for spec in args.solvers.split(","):
         method, _, jac = spec.partition("+")
+        label = method
+        if method == "default":  # the scenario's own settings: what `phmassage run` uses
+            method = sim.method
+            jac = "fd" if sim.jacobian == "fd" else ""
+            label = f"default ({method})"
         rhs_clock, pin_clock = _Clock(), _Clock()
         restore = _instrument_pinocchio(pin_clock)
         try:
@@ -153,7 +160,7 @@ def main(argv=None) -> int:
                 rtol=sim.rtol,
                 atol=sim.atol,
                 max_step=sim.max_step,
-                save_dt=0.01,
+                save_dt=sim.save_dt,
                 jacobian=jac or None,
                 progress=False,
                 throw=False,
@@ -168,7 +175,7 @@ def main(argv=None) -> int:
         print(
             json.dumps(
                 {
-                    "solver": method,
+                    "solver": label,
                     "jacobian": jac or "solver",
                     "wall_s": round(wall, 4),
                     "sim_s": round(sim_s, 4),

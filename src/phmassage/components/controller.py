@@ -86,7 +86,7 @@ from .._validation import (
 from ..errors import ParameterError, SimulationError
 from ..ports import EFFORT_OUT, PortKind, PowerPort, SignalPort
 from ..system import AbstractPHSystem, Context
-from .references import AbstractReference, as_reference
+from .references import AbstractReference, ConstantReference, SampledReference, as_reference
 
 __all__ = [
     "VARIANTS",
@@ -366,6 +366,98 @@ def _joint_range(joint_range, n):
     return lo, hi
 
 
+def _sampled_range(ref) -> tuple[np.ndarray, np.ndarray] | None:
+    """Exact elementwise (min, max) of a held SampledReference (its cubic pieces' extrema), else None."""
+    c = getattr(ref, "_c", None)
+    breaks = getattr(ref, "_breaks", None)
+    held = isinstance(ref, SampledReference) and getattr(ref, "_hold", False)
+    if not held or c is None or breaks is None:
+        return None
+    h = np.diff(breaks)  # (N−1,)
+    # stationary points of v = ((c0 τ + c1) τ + c2) τ + c3: 3c0τ² + 2c1τ + c2 = 0, per piece and entry
+    a, b, cc = 3.0 * c[:, 0], 2.0 * c[:, 1], c[:, 2]
+    disc = b * b - 4.0 * a * cc
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sq = np.sqrt(np.where(disc >= 0, disc, np.nan))
+        roots = [(-b + sq) / (2 * a), (-b - sq) / (2 * a), np.where(b != 0, -cc / b, np.nan)]
+    vals = [ref.value(t) for t in breaks]
+    lo, hi = np.min(vals, axis=0), np.max(vals, axis=0)
+    for tau in roots:
+        ok = np.isfinite(tau) & (tau > 0) & (tau < h[:, None])
+        tau0 = np.where(ok, tau, 0.0)
+        v = ((c[:, 0] * tau0 + c[:, 1]) * tau0 + c[:, 2]) * tau0 + c[:, 3]
+        lo = np.minimum(lo, np.min(np.where(ok, v, np.inf), axis=0))
+        hi = np.maximum(hi, np.max(np.where(ok, v, -np.inf), axis=0))
+    return lo, hi
+
+
+def _stiffness_reference(stiffness, bounds, n: int, variant: str):
+    """``(K_q reference or None, (lo, hi) or None)`` of the `stiffness` argument (PHYSICS.md §3.4).
+
+    A reference (an AbstractReference or a ``(value, derivative)`` pair) gives a time-varying
+    diagonal K_q(s); a ConstantReference is the constant path.  Its range is that of a held
+    SampledReference (exact) or `bounds`; it must be positive.
+    """
+    is_ref = (
+        isinstance(stiffness, AbstractReference)
+        or callable(stiffness)
+        or (isinstance(stiffness, tuple) and len(stiffness) == 2 and all(callable(v) for v in stiffness))
+    )
+    if not is_ref or (isinstance(stiffness, ConstantReference) and bounds is None):
+        if bounds is not None:
+            raise ParameterError(
+                "`stiffness_bounds` applies only to a time-varying `stiffness` K_q(t) (a reference)."
+            )
+        return None, None
+    if variant not in ("A", "B"):
+        raise ParameterError(
+            f"`stiffness` as a time-varying reference K_q(t) is supported by variants 'A' and 'B' only; "
+            f"got variant {variant!r} (variant C is not passive, the cartesian one has K_x)."
+        )
+    ref = as_reference("stiffness", stiffness, n)
+    if bounds is not None:
+        try:
+            lo_raw, hi_raw = bounds
+        except (TypeError, ValueError) as exc:
+            raise ParameterError(f"`stiffness_bounds` must be a pair (lo, hi); got {bounds!r}.") from exc
+        lo = as_vector("stiffness_bounds[0]", np.broadcast_to(np.asarray(lo_raw, dtype=float), (n,)), n)
+        hi = as_vector("stiffness_bounds[1]", np.broadcast_to(np.asarray(hi_raw, dtype=float), (n,)), n)
+        if not (np.all(lo > 0) and np.all(lo <= hi)):
+            raise ParameterError(
+                f"`stiffness_bounds` of the `stiffness` reference must satisfy 0 < lo ≤ hi; "
+                f"got {lo} and {hi}."
+            )
+        rng_ = _sampled_range(ref)
+        if rng_ is None:
+            checks = [(ref.value(0.0), "K_q(0)")]
+        else:
+            checks = [(rng_[0], "min K_q"), (rng_[1], "max K_q")]
+        for v, what in checks:
+            if not (np.all(v >= lo) and np.all(v <= hi)):
+                raise ParameterError(
+                    f"`stiffness` reference leaves its `stiffness_bounds` [{lo.tolist()}, {hi.tolist()}]: "
+                    f"{what} = {np.asarray(v).tolist()} N·m/rad."
+                )
+    else:
+        rng_ = _sampled_range(ref)
+        if rng_ is None:
+            raise ParameterError(
+                "`stiffness` is a time-varying reference whose range is not known: pass "
+                "`stiffness_bounds=(lo, hi)` (N·m/rad), checked at run time, or a SampledReference with "
+                "extrapolate='hold' (its range is computed exactly)."
+            )
+        lo, hi = rng_
+    if not np.all(lo > 0):
+        raise ParameterError(
+            f"`stiffness` reference K_q(t) must be positive; its minimum is "
+            f"{np.asarray(lo).tolist()} N·m/rad."
+        )
+    lo, hi = np.array(lo, dtype=float), np.array(hi, dtype=float)
+    lo.setflags(write=False)
+    hi.setflags(write=False)
+    return ref, (lo, hi)
+
+
 # ---------------------------------------------------------------------------------- controller
 class ImpedanceController(AbstractPHSystem):
     """Flexible-joint impedance controller with motor-inertia shaping (PHYSICS.md §3).
@@ -378,9 +470,16 @@ class ImpedanceController(AbstractPHSystem):
         ``rotor_inertia``, ``joint_damping``, ``motor_friction``).
     variant : {"A", "B", "C", "cartesian"}
         Outer loop (PHYSICS.md §3.3); see the module docstring.
-    stiffness : array_like
+    stiffness : array_like, AbstractReference or (callable, callable)
         Joint variants: link stiffness K_q, diagonal (scalar, (n,) or diagonal (n, n)),
         N·m/rad.  Cartesian: head stiffness K_x (scalar, (3,) or SPD (3, 3)), N/m.
+        Variants A and B also take a reference of size n (as `reference` accepts): the
+        diagonal K_q(s) and its derivative, evaluated at the same time s as the setpoint (the
+        reference time with a tank, so an empty tank holds the stiffness too).  The storage uses
+        K_q(s) and the time power gains ``½(q̄ − q_d)ᵀK̇_q(q̄ − q_d)`` (A) or
+        ``½(θ − θ_d)ᵀK̇_θ(θ − θ_d)`` with ``K_θ = (K_q⁻¹ − K⁻¹)⁻¹`` (B, default K_θ only).  Its
+        range must be known: a SampledReference with ``extrapolate="hold"`` (exact range) or
+        `stiffness_bounds`.  The public q̄ helpers (:meth:`static_equivalent`, …) use K_q(0).
     damping : array_like
         A, B: motor damping D_θ (diagonal, N·m·s/rad); C: D_q on q̄̇ (diagonal, N·m·s/rad);
         cartesian: head damping D_x (PSD (3, 3), N·s/m).
@@ -400,6 +499,10 @@ class ImpedanceController(AbstractPHSystem):
         booked as non-passive.
     tank : TankParams or None
         Energy tank (§3.4); not available for variant C (no dissipation to fill it).
+    stiffness_bounds : (array_like, array_like) or None
+        Elementwise ``0 < lo ≤ K_q(s) ≤ hi`` of a time-varying `stiffness`, N·m/rad: the
+        contraction bound ρ (§3.2) is checked with `hi`, and K_q(s) is checked against them at
+        run time (SimulationError).  Only with a stiffness reference.
     joint_range : (array_like, array_like) or None
         Configurations sampled for the contraction and convexity checks, rad; default the arm's
         ``joint_limits`` clipped to [−π, π] (the closed-form bound on α is global anyway).
@@ -453,6 +556,7 @@ class ImpedanceController(AbstractPHSystem):
         posture_stiffness=0.0,
         torque_derivative_damping=0.0,
         tank: TankParams | None = None,
+        stiffness_bounds=None,
         joint_range=None,
         method: str = "newton",
         tol: float = STATIC_TOLERANCE,
@@ -502,6 +606,11 @@ class ImpedanceController(AbstractPHSystem):
 
         # outer loop (§3.3)
         if variant == "cartesian":
+            self._kq_ref = None
+            if stiffness_bounds is not None:
+                raise ParameterError(
+                    "`stiffness_bounds` applies only to a time-varying joint stiffness (A, B)."
+                )
             self._kx = _as_cartesian_matrix("stiffness", stiffness, definite=True)
             self._dx = _as_cartesian_matrix("damping", damping, definite=False)
             self._qn = np.zeros(n) if posture is None else as_vector("posture", posture, n)
@@ -510,17 +619,35 @@ class ImpedanceController(AbstractPHSystem):
             )
             self.reference: AbstractReference = as_reference("reference", reference, 3)
         else:
-            kq = require_positive("stiffness", as_diagonal("stiffness", stiffness, n))
+            kq_ref, kq_bounds = _stiffness_reference(stiffness, stiffness_bounds, n, variant)
+            self._kq_ref = kq_ref
+            if kq_ref is None:
+                if isinstance(stiffness, AbstractReference):  # a ConstantReference
+                    stiffness = stiffness.value(0.0)
+                kq = require_positive("stiffness", as_diagonal("stiffness", stiffness, n))
+                kq_hi = kq
+            else:
+                kq = kq_ref.value(0.0)  # K_q(0): the default of the public helpers
+                kq_hi = kq_bounds[1]
+                if variant == "B" and motor_stiffness is not None:
+                    raise ParameterError(
+                        "`stiffness` as a reference K_q(t) and an explicit `motor_stiffness` K_θ: variant B "
+                        "uses K_q only through the default K_θ = (K_q⁻¹ − K⁻¹)⁻¹, so a time-varying K_q "
+                        "would have no effect. Pass `motor_stiffness=None`."
+                    )
             self._kq = kq
+            self._kq_bounds = kq_bounds  # (lo, hi) of a time-varying K_q, else None
+            self._kq_hi = kq_hi  # elementwise upper bound of K_q (the contraction check)
             self._d = require_nonnegative("damping", as_diagonal("damping", damping, n))
             self.reference = as_reference("reference", reference, n)
             if variant == "B":
                 if motor_stiffness is None:
-                    if not np.all(kq < k):
+                    if not np.all(kq_hi < k):
                         raise ParameterError(
                             f"`stiffness` K_q must be below the joint stiffness K = {k.tolist()} "
                             f"elementwise for variant B's default K_θ = (K_q⁻¹ − K⁻¹)⁻¹; got "
-                            f"{kq.tolist()}. Hint: pass `motor_stiffness` K_θ explicitly."
+                            f"{kq_hi.tolist()}{' (upper bound)' if kq_ref is not None else ''}. "
+                            f"Hint: pass `motor_stiffness` K_θ explicitly."
                         )
                     self._ktheta = 1.0 / (1.0 / kq - 1.0 / k)
                 else:
@@ -535,6 +662,7 @@ class ImpedanceController(AbstractPHSystem):
         # predictor and frozen Jacobian of _solve_chord (workspace)
         self._chord: dict[str, tuple] = {}
         self._ref_memo = None  # (s, q_d(s), dq_d/ds) of the last reference evaluation
+        self._kq_memo = None  # (s, K_q(s), dK_q/ds) of the last stiffness evaluation
         # constant coefficients of the per-call terms (parameters)
         self._kinv = 1.0 / k
         self._b_shaped_minus_b = b_theta - b
@@ -611,12 +739,13 @@ class ImpedanceController(AbstractPHSystem):
                 )
             return ContractionBound(alpha_sampled, alpha_bound, alpha, rho, margin, len(samples))
         if self.variant == "A":
-            kq = self._kq
+            kq = self._kq_hi  # = K_q, or the upper bound of a time-varying K_q(t)
             rho = float(np.max(kq / k)) + alpha / kmin
             margin = min(float(np.linalg.eigvalsh(np.diag(k - kq) + Gi)[0]) for Gi in G)
             if rho >= 1:
                 raise ParameterError(
-                    f"`stiffness` K_q = {kq.tolist()} N·m/rad cannot guarantee convergence of the combined "
+                    f"`stiffness` K_q{' (upper bound)' if self._kq_ref is not None else ''} = {kq.tolist()} "
+                    f"N·m/rad cannot guarantee convergence of the combined "
                     f"static equivalent: ρ = max_i k_q,i/k_i + α/λ_min(K) = {np.max(kq / k):.3f} + "
                     f"{alpha:.3g}/{kmin:.3g} = {rho:.3f} ≥ 1 (α = sup‖∂g/∂q‖₂ by {kind}; sampled "
                     f"{alpha_sampled:.3g} N·m/rad; PHYSICS.md §3.2). Hint: keep K_q well below K."
@@ -632,8 +761,8 @@ class ImpedanceController(AbstractPHSystem):
         return ContractionBound(alpha_sampled, alpha_bound, alpha, rho, margin, len(samples))
 
     # ------------------------------------------------------------------ static equivalent (§3.2)
-    def _load(self, kind: str, setpoint: np.ndarray):
-        """``l(q)`` and its (quasi-)Jacobian ``∂l/∂q`` for the q̄ of `kind`."""
+    def _load(self, kind: str, setpoint: np.ndarray, kq=None):
+        """``l(q)`` and its (quasi-)Jacobian ``∂l/∂q`` for the q̄ of `kind` (K_q: `kq`, None = constant)."""
         arm = self.arm
         if kind == "gravity":
 
@@ -641,7 +770,7 @@ class ImpedanceController(AbstractPHSystem):
                 return arm.gravity(q), (arm.gravity_derivative(q) if jac else None)
 
         elif kind == "combined":
-            kq = self._kq
+            kq = self._kq if kq is None else kq
 
             def load(q, jac):
                 val = arm.gravity(q) - kq * (q - setpoint)
@@ -673,20 +802,25 @@ class ImpedanceController(AbstractPHSystem):
     def _kind(self) -> str:
         return {"A": "combined", "B": "gravity", "C": "gravity", "cartesian": "cartesian"}[self.variant]
 
-    def _solve(self, kind, theta, setpoint, *, method=None, tol=None, initial_guess=None) -> StaticEquivalent:
+    def _solve(
+        self, kind, theta, setpoint, *, method=None, tol=None, initial_guess=None, kq=None
+    ) -> StaticEquivalent:
+        """q̄ of `kind`; `kq` is K_q of a time-varying stiffness (None: the constant K_q)."""
         method = self.method if method is None else method
         tol = self.tol if tol is None else tol
         k = self._k
         key = theta.tobytes() + (b"" if kind == "gravity" else setpoint.tobytes())
+        if kq is not None and kind == "combined":
+            key += kq.tobytes()
         if initial_guess is None and method == self.method and tol == self.tol:
             last = self._last.get(kind)
             if last is not None and last[0] == key:
                 return last[1]
             if method == "newton" and kind != "cartesian":
-                result = self._solve_chord(kind, theta, setpoint)
+                result = self._solve_chord(kind, theta, setpoint, kq)
                 self._last[kind] = (key, result)
                 return result
-        l = self._load(kind, setpoint)
+        l = self._load(kind, setpoint, kq)
         if initial_guess is not None:
             q = as_vector("initial_guess", initial_guess, self.n).copy()
         else:
@@ -736,14 +870,14 @@ class ImpedanceController(AbstractPHSystem):
             self._last[kind] = (key, result)
         return result
 
-    def _residual(self, kind, q, theta, setpoint) -> np.ndarray:
+    def _residual(self, kind, q, theta, setpoint, kq=None) -> np.ndarray:
         """``q + K⁻¹l(q) − θ`` for the gravity-only or combined load (PHYSICS.md §3.2)."""
         lq = self.arm.gravity(q)
         if kind == "combined":
-            lq = lq - self._kq * (q - setpoint)
+            lq = lq - (self._kq if kq is None else kq) * (q - setpoint)
         return q + lq / self._k - theta
 
-    def _solve_chord(self, kind, theta, setpoint) -> StaticEquivalent:
+    def _solve_chord(self, kind, theta, setpoint, kq=None) -> StaticEquivalent:
         """Run-time Newton solve of ``θ = q̄ + K⁻¹l(q̄)`` (gravity-only or combined, PHYSICS.md §3.2).
 
         The same stopping rule as :meth:`_solve` (``‖q̄ + K⁻¹l(q̄) − θ‖₂ ≤ tol``), cheaper per
@@ -759,21 +893,30 @@ class ImpedanceController(AbstractPHSystem):
         * once the tolerance is met, up to three more frozen-matrix steps while they halve the
           residual (round-off accuracy, as the quadratic last step of a full Newton gives);
         * after a solve that took two or more steps, refactorize at the new q̄.
+
+        With a time-varying K_q (`kq` not None) the predictor gains ``(K + ∂l/∂q)⁻¹ΔK_q(q̄ − q_d)``
+        and the frozen matrix may be that of an earlier K_q (a simplified Newton all the same).
         """
         k, tol = self._k, self.tol
+        variable = kq is not None and kind == "combined"
+        if kq is None:
+            kq = self._kq
         ws = self._chord.get(kind)
         MK = MKq = None
         q = None
         if ws is not None:
-            q_prev, th_prev, sp_prev, MK, MKq = ws
+            q_prev, th_prev, sp_prev, MK, MKq, kq_prev = ws
             dq = MK @ (theta - th_prev)
             if kind == "combined":
                 dq -= MKq @ (setpoint - sp_prev)
+                if variable and kq_prev is not None:
+                    # Minv = MK K⁻¹ (columns): + (K + ∂l/∂q)⁻¹ ΔK_q (q̄ − q_d)
+                    dq += (MK * self._kinv) @ ((kq - kq_prev) * (q_prev - sp_prev))
             if float(np.max(np.abs(dq))) <= 0.05:  # rad: the linear predictor is trustworthy
                 q = q_prev + dq
         if q is None:
             q = self._warm.get(kind, theta).copy()
-        r = self._residual(kind, q, theta, setpoint)
+        r = self._residual(kind, q, theta, setpoint, kq)
         nr = math.sqrt(float(r @ r))
         it = 0
         n_polish = 0
@@ -785,7 +928,7 @@ class ImpedanceController(AbstractPHSystem):
                 if MK is None or n_polish >= 3:
                     break
                 q_new = q - MK @ r
-                r_new = self._residual(kind, q_new, theta, setpoint)
+                r_new = self._residual(kind, q_new, theta, setpoint, kq)
                 nr_new = math.sqrt(float(r_new @ r_new))
                 if not nr_new < 0.5 * nr:
                     break
@@ -802,7 +945,7 @@ class ImpedanceController(AbstractPHSystem):
             it += 1
             if MK is not None:
                 q_new = q - MK @ r
-                r_new = self._residual(kind, q_new, theta, setpoint)
+                r_new = self._residual(kind, q_new, theta, setpoint, kq)
                 nr_new = math.sqrt(float(r_new @ r_new))
                 if nr_new <= 0.1 * nr or nr_new <= tol:
                     q, r, nr = q_new, r_new, nr_new
@@ -811,7 +954,7 @@ class ImpedanceController(AbstractPHSystem):
                     q, r, nr = q_new, r_new, nr_new
             # Newton step with the Jacobian at q; its inverse is the next frozen matrix
             A = self.arm.gravity_derivative(q)
-            A[np.diag_indices_from(A)] += k - self._kq if kind == "combined" else k
+            A[np.diag_indices_from(A)] += k - kq if kind == "combined" else k
             try:
                 Minv = np.linalg.inv(A)
             except np.linalg.LinAlgError as exc:
@@ -821,12 +964,12 @@ class ImpedanceController(AbstractPHSystem):
                     hint="the potential is not convex here; lower the controller stiffness.",
                 ) from exc
             MK = Minv * k
-            MKq = Minv * self._kq if kind == "combined" else None
+            MKq = Minv * kq if kind == "combined" else None
             step = MK @ r
             lam = 1.0
             for _ in range(30):  # backtracking on the residual norm
                 q_new = q - lam * step
-                r_new = self._residual(kind, q_new, theta, setpoint)
+                r_new = self._residual(kind, q_new, theta, setpoint, kq)
                 nr_new = math.sqrt(float(r_new @ r_new))
                 if nr_new < nr or nr_new <= tol:
                     break
@@ -837,13 +980,13 @@ class ImpedanceController(AbstractPHSystem):
             # so that the next predictor is first-order accurate (cheap solves, such as the
             # columns of a finite-difference Jacobian, keep the frozen matrix)
             A = self.arm.gravity_derivative(q)
-            A[np.diag_indices_from(A)] += k - self._kq if kind == "combined" else k
+            A[np.diag_indices_from(A)] += k - kq if kind == "combined" else k
             Minv = np.linalg.inv(A)
             MK = Minv * k
-            MKq = Minv * self._kq if kind == "combined" else None
+            MKq = Minv * kq if kind == "combined" else None
         q.setflags(write=False)
         sp = setpoint.copy() if kind == "combined" else None
-        self._chord[kind] = (q, theta.copy(), sp, MK, MKq)
+        self._chord[kind] = (q, theta.copy(), sp, MK, MKq, kq.copy() if variable else None)
         self._warm[kind] = q.copy()
         return StaticEquivalent(q, nr, it, "newton")
 
@@ -924,12 +1067,12 @@ class ImpedanceController(AbstractPHSystem):
         q = self._solve(self._kind(), th, sp).q_bar
         return self._potential_of(th, q, sp)
 
-    def _potential_of(self, th, q, sp) -> float:
+    def _potential_of(self, th, q, sp, kq=None) -> float:
         d = th - q
         val = self.arm.potential_energy(q) + 0.5 * d @ (self._k * d)
         if self.variant == "A":
             e = q - sp
-            val -= 0.5 * e @ (self._kq * e)
+            val -= 0.5 * e @ ((self._kq if kq is None else kq) * e)
         elif self.variant == "cartesian":
             xt = self.arm.head_pose(q)[:3, 3] - sp
             e = q - self._qn
@@ -980,6 +1123,26 @@ class ImpedanceController(AbstractPHSystem):
         self._ref_memo = (s, r, r_s)
         return r, r_s
 
+    def _stiffness(self, s: float):
+        """``(K_q(s), dK_q/ds)`` of a time-varying stiffness, memoized on s; checked against its bounds."""
+        memo = self._kq_memo
+        if memo is not None and memo[0] == s:
+            return memo[1], memo[2]
+        kq, kq_s = self._kq_ref.value_and_derivative(s)
+        kq = np.asarray(kq, dtype=float)
+        kq_s = np.asarray(kq_s, dtype=float)
+        lo, hi = self._kq_bounds
+        slack = 1e-12 * hi
+        if not (np.all(kq >= lo - slack) and np.all(kq <= hi + slack)):
+            raise SimulationError(
+                f"`stiffness` reference K_q(s = {s:g}) = {kq.tolist()} N·m/rad left its bounds "
+                f"[{lo.tolist()}, {hi.tolist()}] (the contraction bound of PHYSICS.md §3.2 was checked "
+                f"on them).",
+                hint="widen `stiffness_bounds`, or keep the stiffness reference inside them.",
+            )
+        self._kq_memo = (s, kq, kq_s)
+        return kq, kq_s
+
     def _compute_terms(self, x, ctx) -> dict:
         q, th, dq, dth = self._joint_state(ctx)
         k = self._k
@@ -996,20 +1159,36 @@ class ImpedanceController(AbstractPHSystem):
         P_c, P_C = 0.0, 0.0
         potential = None  # −W(θ) (+ …) of the variant; filled in on demand, see hamiltonian()
         if v == "A":
-            qb = self._solve("combined", th, r).q_bar
-            e = qb - r
+            if self._kq_ref is None:
+                qb = self._solve("combined", th, r).q_bar
+                e = qb - r
+                dH_ds = -float(e @ (self._kq * r_s))
+            else:  # time-varying K_q(s): ∂H_c/∂s = −eᵀK_q q_d' + ½eᵀK_q'e (PHYSICS.md §3.3)
+                kq, kq_s = self._stiffness(s)
+                qb = self._solve("combined", th, r, kq=kq).q_bar
+                e = qb - r
+                dH_ds = -float(e @ (kq * r_s)) + 0.5 * float(e @ (kq_s * e))
+                out["kq"] = kq
             u = k * (th - qb) - self._d * dth
-            dH_ds = -float(e @ (self._kq * r_s))
             P_c = float(dth @ (self._d * dth))
         elif v == "B":
             qb = self._solve("gravity", th, r).q_bar
             th_d = r + self.arm.gravity(r) / k
             dth_d_ds = r_s + (self.arm.gravity_derivative(r) @ r_s) / k
             et = th - th_d
-            u = -self._ktheta * et - self._d * dth + self.arm.gravity(qb)
-            dH_ds = -float(et @ (self._ktheta * dth_d_ds))
+            if self._kq_ref is None:
+                ktheta = self._ktheta
+                dH_ds = -float(et @ (ktheta * dth_d_ds))
+            else:  # K_θ(s) = (K_q⁻¹ − K⁻¹)⁻¹, K_θ' = K_θ²K_q⁻²K_q': + ½(θ − θ_d)ᵀK_θ'(θ − θ_d)
+                kq, kq_s = self._stiffness(s)
+                ktheta = 1.0 / (1.0 / kq - self._kinv)
+                ktheta_s = ktheta * ktheta * kq_s / (kq * kq)
+                dH_ds = -float(et @ (ktheta * dth_d_ds)) + 0.5 * float(et @ (ktheta_s * et))
+                out["kq"] = kq
+            u = -ktheta * et - self._d * dth + self.arm.gravity(qb)
             P_c = float(dth @ (self._d * dth))
             out["theta_d"] = th_d
+            out["ktheta"] = ktheta
         elif v == "C":
             qb = self._solve("gravity", th, r).q_bar
             G = self.arm.gravity_derivative(qb)
@@ -1058,10 +1237,10 @@ class ImpedanceController(AbstractPHSystem):
         """The shaped-potential part of H_ctrl for the terms `t` (computed once, on demand)."""
         if t["potential"] is None:
             th, qb, r = t["_theta"], t["q_bar"], t["setpoint"]
-            val = -self._potential_of(th, qb, r)
+            val = -self._potential_of(th, qb, r, t.get("kq"))
             if self.variant == "B":
                 et = th - t["theta_d"]
-                val += 0.5 * et @ (self._ktheta * et)
+                val += 0.5 * et @ (t["ktheta"] * et)
             t["potential"] = float(val)
         return t["potential"]
 
@@ -1121,7 +1300,7 @@ class ImpedanceController(AbstractPHSystem):
         cartesian: ``∂V_d/∂t = −x̃ᵀK_x ẋ_d``.  Zero with a tank: the reference time is then a
         state and this power is drawn from the tank (PHYSICS.md §3.4).
         """
-        if self.tank is not None or self.reference.is_constant:
+        if self.tank is not None or (self.reference.is_constant and self._kq_ref is None):
             return 0.0
         return self._terms(x, ctx)["dH_ds"]
 
@@ -1147,7 +1326,8 @@ class ImpedanceController(AbstractPHSystem):
         dth = self._joint_state(ctx)[3]
         has_tank = self.tank is not None
         nonpassive = t["friction_compensation"] + t["torque_derivative"] + t["variant_c"]
-        setpoint = t["h"] * t["dH_ds"] if has_tank else (0.0 if self.reference.is_constant else t["dH_ds"])
+        constant = self.reference.is_constant and self._kq_ref is None
+        setpoint = t["h"] * t["dH_ds"] if has_tank else (0.0 if constant else t["dH_ds"])
         return {
             "port": -float(dth @ t["tau_m"]),
             "damping": t["damping"],

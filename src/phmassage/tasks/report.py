@@ -274,19 +274,20 @@ def analyze(scenario, result) -> TaskAnalysis:
                 robot = robot + led.line(name)
             elif kind == "nonpassive":
                 robot = robot - led.line(name)
-    margin = float(np.min(robot)) if robot.size else 0.0
+    margin_min = float(np.min(robot)) if robot.size else 0.0
     evidence.append(
         _check(
             "robot_passivity_margin_J",
-            margin,
-            margin >= tol["passivity_floor_J"],
-            "≥ -1e-6 J: ΔH_c ≤ ∫P_interaction + ∫∂H_c/∂t at every t",
+            float(robot[-1]) if robot.size else 0.0,
+            margin_min >= tol["passivity_floor_J"],
+            "final value; its minimum over t must be ≥ -1e-6 J: ΔH_c ≤ ∫P_interaction + ∫∂H_c/∂t",
         )
     )
     # storage bound: H(t) − H(0) ≤ ∫∂H/∂t + ∫P_nonpassive + ∫P_supplied (the network is passive)
     H = sum(v - v[0] for v in led.storage.values()) if led.storage else np.zeros_like(led.t)
     bound = led.total("time") + led.total("nonpassive") + led.total("supplied")
-    excess = float(np.max(H - bound)) if np.size(H) else 0.0
+    # over t > t0 (at t0 the difference is zero by construction); negative = energy dissipated
+    excess = float(np.max((H - bound)[1:])) if np.size(H) > 1 else 0.0
     scale = max(1.0, float(np.max(np.abs(bound))) if np.size(bound) else 1.0)
     evidence.append(
         _check(

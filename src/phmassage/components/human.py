@@ -11,6 +11,20 @@ Gravity on the human is balanced by its support: ``q_I⁰`` is the loaded rest p
 chair already carries ``M_I g``), so neither gravity nor the support preload appears in H_I or in ṗ_I;
 only deviations from rest are stored.  The rotational part τ of ``W_hum`` does no work on a body that
 cannot rotate (ω = 0) and is dropped by ``J_Iᵀ``.
+
+Optional 6-DOF body (``HumanParams.rotational_inertia`` set; PHYSICS.md §9.3): the surface frame
+also rotates, ``R = R₀ exp(ψ̂)`` about its origin, with body inertia I about that origin, a rotational
+support spring K_r on the exponential coordinates ψ (support-frame axes) and damping D_r on the body
+angular velocity ω_b.  State ``(q, ψ, p, L)`` with ``L = I ω_b`` the body angular momentum;
+
+    H_I = ½pᵀM⁻¹p + ½(q − q⁰)ᵀK(q − q⁰) + ½LᵀI⁻¹L + ½ψᵀK_rψ,
+    q̇ = ∂H/∂p,  ψ̇ = J_r(ψ)⁻¹ ∂H/∂L,
+    ṗ = −∂H/∂q − D ∂H/∂p + f,  L̇ = −J_r(ψ)⁻ᵀ ∂H/∂ψ + L̂ ∂H/∂L − D_r ∂H/∂L + Rᵀτ,
+    V_hum = (q̇, R ω_b)  ⇒  Ḣ_I = −q̇ᵀDq̇ − ω_bᵀD_rω_b + fᵀv + τᵀω.
+
+The interconnection block ``[[0, J_r⁻¹], [−J_r⁻ᵀ, L̂]]`` is skew, so the balance is exact (no
+linearization); ``L̂ ω_b = L × ω_b`` is Euler's gyroscopic term.  ψ must stay below π (the rotational
+spring keeps it there; a free body with ``K_r = 0`` may reach it after a long rotation).
 """
 
 from __future__ import annotations
@@ -19,12 +33,13 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .._validation import as_diagonal, as_pose, require_nonnegative, require_positive
+from .._validation import as_diagonal, as_pose, require_nonnegative, require_positive, require_spd
 from ..errors import ParameterError
+from ..lie.so3 import _exp3, _hat3, _right_jacobian3_inverse
 from ..ports import FLOW_OUT, PortKind, PowerPort, SignalPort
 from ..system import AbstractPHSystem, Context
 
-__all__ = ["HumanParams", "HumanBody", "damping_for_ratio"]
+__all__ = ["HumanParams", "HumanBody", "HumanBody6", "damping_for_ratio"]
 
 
 def damping_for_ratio(ratio, stiffness, mass: float) -> np.ndarray:
@@ -65,6 +80,16 @@ class HumanParams:
     surface : AbstractSurface or None
         The body's surface in its own frame (``phmassage.contact.surfaces``); None = ``Plane()``
         (z = 0 of the surface frame, outward normal +z).
+    rotational_inertia : None, float, array_like (3,) or (3, 3)
+        I, body inertia about the surface-frame origin in surface-frame axes, kg·m², symmetric
+        positive definite (a scalar or a vector is a diagonal); None (default) = the 3-DOF
+        translational body.  Trunk ~1 kg·m² (PHYSICS.md §9.3).
+    rotational_stiffness : float or array_like, shape (3,)
+        K_r, rotational support stiffness on ψ (support-frame axes), N·m/rad, ≥ 0; default 200
+        (PHYSICS.md §9.3: 100–300).  Used only with `rotational_inertia`.
+    rotational_damping : None, float or array_like, shape (3,)
+        D_r, damping on the body angular velocity ω_b (body axes), N·m·s/rad, ≥ 0; None (default)
+        = ζ = 0.3 per axis, ``2ζ√(K_r,i I_ii)``.  Used only with `rotational_inertia`.
 
     Examples
     --------
@@ -78,6 +103,9 @@ class HumanParams:
     damping: np.ndarray  # D_I diagonal in the support frame, N·s/m, (3,)
     support_pose: np.ndarray  # T_w0, 4x4, rest pose of the surface frame in world (origin q_I⁰, m)
     surface: object | None = None  # AbstractSurface in the surface frame; None = Plane()
+    rotational_inertia: np.ndarray | None = None  # I, 3x3 SPD body frame, kg·m²; None = 3-DOF
+    rotational_stiffness: np.ndarray = 200.0  # K_r diagonal on ψ, N·m/rad, (3,)
+    rotational_damping: np.ndarray | None = None  # D_r diagonal on ω_b, N·m·s/rad, (3,); None = ζ 0.3
 
     def __post_init__(self):
         m = require_positive("mass", self.mass)
@@ -92,6 +120,43 @@ class HumanParams:
         object.__setattr__(self, "stiffness", K)
         object.__setattr__(self, "damping", D)
         object.__setattr__(self, "support_pose", T)
+        inertia = self.rotational_inertia
+        if inertia is not None:
+            try:
+                arr = np.asarray(inertia, dtype=float)
+            except (TypeError, ValueError):
+                raise ParameterError(
+                    f"`rotational_inertia` must be None, a number, 3 numbers or a 3×3 matrix; got {inertia!r}"
+                ) from None
+            if arr.ndim in (0, 1):
+                arr = np.diag(as_diagonal("rotational_inertia", arr, 3))
+            inertia = require_spd("rotational_inertia", arr, 3).copy()
+            inertia.setflags(write=False)
+        Kr = as_diagonal("rotational_stiffness", self.rotational_stiffness, 3).copy()
+        require_nonnegative("rotational_stiffness", Kr)
+        Kr.setflags(write=False)
+        Dr = self.rotational_damping
+        if Dr is not None:
+            Dr = as_diagonal("rotational_damping", Dr, 3).copy()
+            require_nonnegative("rotational_damping", Dr)
+            Dr.setflags(write=False)
+        object.__setattr__(self, "rotational_inertia", inertia)
+        object.__setattr__(self, "rotational_stiffness", Kr)
+        object.__setattr__(self, "rotational_damping", Dr)
+
+    @property
+    def rotates(self) -> bool:
+        """True for the 6-DOF body (`rotational_inertia` set)."""
+        return self.rotational_inertia is not None
+
+    @property
+    def rotational_damping_value(self) -> np.ndarray:
+        """D_r in use (3,): `rotational_damping`, or ζ = 0.3 per axis when None (zeros if 3-DOF)."""
+        if self.rotational_damping is not None:
+            return self.rotational_damping.copy()
+        if self.rotational_inertia is None:
+            return np.zeros(3)
+        return 2.0 * 0.3 * np.sqrt(self.rotational_stiffness * np.diag(self.rotational_inertia))
 
     @property
     def rest_position(self) -> np.ndarray:
@@ -141,10 +206,19 @@ class HumanParams:
             and np.array_equal(self.damping, other.damping)
             and np.array_equal(self.support_pose, other.support_pose)
             and self.surface is other.surface
+            and _same_optional(self.rotational_inertia, other.rotational_inertia)
+            and np.array_equal(self.rotational_stiffness, other.rotational_stiffness)
+            and _same_optional(self.rotational_damping, other.rotational_damping)
         )
 
     def __hash__(self):
         return hash((self.mass, tuple(self.stiffness), tuple(self.damping), self.support_pose.tobytes()))
+
+
+def _same_optional(a, b) -> bool:
+    if a is None or b is None:
+        return a is None and b is None
+    return np.array_equal(a, b)
 
 
 class HumanBody(AbstractPHSystem):
@@ -169,7 +243,17 @@ class HumanBody(AbstractPHSystem):
     >>> x = body.default_state()
     >>> [float(v) for v in body.state_derivative(x, np.zeros(6))]
     [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+
+    With ``params.rotational_inertia`` set, ``HumanBody(params)`` is a :class:`HumanBody6`.
+
+    >>> type(HumanBody(HumanParams.lying(rotational_inertia=1.0))).__name__
+    'HumanBody6'
     """
+
+    def __new__(cls, params=None, *args, **kwargs):
+        if cls is HumanBody and isinstance(params, HumanParams) and params.rotates:
+            cls = HumanBody6
+        return super().__new__(cls)
 
     def __init__(self, params: HumanParams):
         if not isinstance(params, HumanParams):
@@ -301,3 +385,139 @@ class HumanBody(AbstractPHSystem):
     def signals(self, x, ctx: Context | None = None) -> dict[str, np.ndarray]:
         """``surface_pose`` (16, row-major)."""
         return {"surface_pose": self.surface_pose(x).reshape(16)}
+
+
+class HumanBody6(HumanBody):
+    """6-DOF human body: translation and rotation of the surface frame on a spring–damper support.
+
+    Built by ``HumanBody(params)`` when ``params.rotational_inertia`` is set (see the module
+    docstring for the equations).
+
+    Notes
+    -----
+    State ``(q, psi, p, L)`` (12): q the world position of the surface-frame origin (m), ψ the
+    exponential coordinates of ``R₀ᵀR`` (rad), p = M q̇ (kg·m/s), L = I ω_b the body angular momentum
+    (kg·m²/s).  Port ``surface`` as for the 3-DOF body, with output ``V_hum = (q̇, R ω_b)``; signal
+    ``surface_pose`` = (R₀ exp(ψ̂), q).
+
+    Examples
+    --------
+    >>> body = HumanBody(HumanParams.lying(rotational_inertia=[0.8, 1.2, 1.0]))
+    >>> body.n_states, float(np.abs(body.state_derivative(body.default_state(), np.zeros(6))).max())
+    (12, 0.0)
+    """
+
+    def __init__(self, params: HumanParams):
+        super().__init__(params)
+        if not params.rotates:
+            raise ParameterError("HumanBody6 needs `rotational_inertia`; got None.")
+        self._I = np.array(params.rotational_inertia)
+        self._Iinv = np.linalg.inv(self._I)
+        self._Iinv = 0.5 * (self._Iinv + self._Iinv.T)
+        self._Kr = np.array(params.rotational_stiffness)
+        self._Dr = params.rotational_damping_value
+        self._R0 = params.support_pose[:3, :3].copy()
+
+    @property
+    def state_layout(self):
+        return (("q", 3), ("psi", 3), ("p", 3), ("L", 3))
+
+    @property
+    def inertia_matrix(self) -> np.ndarray:
+        """I, body inertia about the surface-frame origin, body axes, kg·m² (3, 3)."""
+        return self._I.copy()
+
+    @property
+    def rotational_damping_matrix(self) -> np.ndarray:
+        """D_r on ω_b, body axes, N·m·s/rad (3, 3)."""
+        return np.diag(self._Dr)
+
+    def __repr__(self) -> str:
+        return f"HumanBody6(mass={self._params.mass} kg, rest={self._q0.tolist()})"
+
+    def default_state(self) -> np.ndarray:
+        """At rest: q = q⁰, ψ = 0, p = 0, L = 0."""
+        return np.concatenate([self._q0, np.zeros(9)])
+
+    def rotation(self, x) -> np.ndarray:
+        """R = R₀ exp(ψ̂), the world rotation of the surface frame (3, 3)."""
+        return self._R0 @ _exp3(np.asarray(x, dtype=float)[3:6])
+
+    def angular_velocity(self, x) -> np.ndarray:
+        """ω = R ω_b = R I⁻¹ L, world axes, rad/s."""
+        x = np.asarray(x, dtype=float)
+        return self.rotation(x) @ (self._Iinv @ x[9:12])
+
+    def surface_pose(self, x) -> np.ndarray:
+        """T_w,surface (4, 4): rotation R₀ exp(ψ̂), origin q."""
+        x = np.asarray(x, dtype=float)
+        T = np.eye(4)
+        T[:3, :3] = self.rotation(x)
+        T[:3, 3] = x[:3]
+        return T
+
+    # ------------------------------------------------------------------ PH structure
+    def hamiltonian(self, x, ctx: Context | None = None) -> float:
+        """½pᵀM⁻¹p + ½(q − q⁰)ᵀK(q − q⁰) + ½LᵀI⁻¹L + ½ψᵀK_rψ, J."""
+        x = np.asarray(x, dtype=float)
+        e, psi, p, L = x[:3] - self._q0, x[3:6], x[6:9], x[9:12]
+        return float(
+            0.5 * self._minv * (p @ p)
+            + 0.5 * e @ self._K @ e
+            + 0.5 * L @ self._Iinv @ L
+            + 0.5 * psi @ (self._Kr * psi)
+        )
+
+    def grad_hamiltonian(self, x, ctx: Context | None = None) -> np.ndarray:
+        """(K(q − q⁰), K_rψ, M⁻¹p, I⁻¹L)."""
+        x = np.asarray(x, dtype=float)
+        return np.concatenate(
+            [self._K @ (x[:3] - self._q0), self._Kr * x[3:6], self._minv * x[6:9], self._Iinv @ x[9:12]]
+        )
+
+    def structure(self, x, ctx: Context | None = None):
+        """J = [[0, 0, I, 0], [0, 0, 0, J_r⁻¹], [−I, 0, 0, 0], [0, −J_r⁻ᵀ, 0, L̂]],
+        R = blkdiag(0, 0, D, D_r), g = [0; 0; (I, 0); (0, Rᵀ)] (12×12, 12×12, 12×6)."""
+        x = np.asarray(x, dtype=float)
+        Jri = _right_jacobian3_inverse(x[3:6])
+        J = np.zeros((12, 12))
+        J[0:3, 6:9] = np.eye(3)
+        J[6:9, 0:3] = -np.eye(3)
+        J[3:6, 9:12] = Jri
+        J[9:12, 3:6] = -Jri.T
+        J[9:12, 9:12] = _hat3(x[9:12])
+        R = np.zeros((12, 12))
+        R[6:9, 6:9] = self._D
+        R[9:12, 9:12] = np.diag(self._Dr)
+        g = np.zeros((12, 6))
+        g[6:9, 0:3] = np.eye(3)
+        g[9:12, 3:6] = self.rotation(x).T
+        return J, R, g
+
+    def outputs(self, x, u=None, ctx: Context | None = None) -> np.ndarray:
+        """V_hum = (M⁻¹p, R I⁻¹L)."""
+        x = np.asarray(x, dtype=float)
+        return np.concatenate([self._minv * x[6:9], self.angular_velocity(x)])
+
+    def state_derivative(self, x, u, ctx: Context | None = None) -> np.ndarray:
+        """(q̇, ψ̇, ṗ, L̇); see the module docstring."""
+        x = np.asarray(x, dtype=float)
+        u = np.asarray(u, dtype=float)
+        psi, L = x[3:6], x[9:12]
+        v = self._minv * x[6:9]
+        w = self._Iinv @ L
+        Jri = _right_jacobian3_inverse(psi)
+        R = self._R0 @ _exp3(psi)
+        out = np.empty(12)
+        out[0:3] = v
+        out[3:6] = Jri @ w
+        out[6:9] = u[0:3] - self._K @ (x[:3] - self._q0) - self._D @ v
+        out[9:12] = -Jri.T @ (self._Kr * psi) + np.cross(L, w) - self._Dr * w + R.T @ u[3:6]
+        return out
+
+    def dissipated_power(self, x, u=None, ctx: Context | None = None) -> float:
+        """q̇ᵀDq̇ + ω_bᵀD_rω_b, W (≥ 0)."""
+        x = np.asarray(x, dtype=float)
+        v = self._minv * x[6:9]
+        w = self._Iinv @ x[9:12]
+        return float(v @ self._D @ v + w @ (self._Dr * w))

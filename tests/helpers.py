@@ -39,3 +39,21 @@ def finite_difference_jacobian(f, x, h: float = 1e-6) -> np.ndarray:
         dx[i] = h
         cols.append((np.asarray(f(x + dx)) - np.asarray(f(x - dx))) / (2 * h))
     return np.stack(cols, axis=-1)
+
+
+#: The report.json keys the tasks issue names (public API; spelled here, not imported from the library).
+REPORT_KEYS = (
+    "task",
+    "scenario",
+    "controller",
+    "duration_s",
+    "peak_normal_force_N",
+    "mean_normal_force_N",
+    "contact_fraction",
+    "energy_dissipated_J",
+    "ledger_residual_max_J",
+    "ledger_residual_rel",
+    "wall_time_s",
+    "coupled_stable",
+    "evidence",
+)

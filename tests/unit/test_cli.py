@@ -7,6 +7,7 @@ import subprocess
 import sys
 
 import pytest
+from tests.helpers import REPORT_KEYS
 
 from phmassage.cli import main
 from phmassage.tasks.run import RESULT_FILES
@@ -46,21 +47,7 @@ def test_short_run_writes_every_file(tmp_path):
     for name in RESULT_FILES:
         assert (out / name).is_file() and (out / name).stat().st_size > 0, name
     report = json.loads((out / "report.json").read_text())
-    for key in (
-        "task",
-        "scenario",
-        "controller",
-        "duration_s",
-        "peak_normal_force_N",
-        "mean_normal_force_N",
-        "contact_fraction",
-        "energy_dissipated_J",
-        "ledger_residual_max_J",
-        "ledger_residual_rel",
-        "wall_time_s",
-        "coupled_stable",
-        "evidence",
-    ):
+    for key in REPORT_KEYS:
         assert key in report, key
     assert report["task"] == "pressing" and report["scenario"] == "lying" and report["controller"] == "A"
     assert report["ledger_residual_rel"] <= 1e-6

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from tests.helpers import REPORT_KEYS
 
 from phmassage.tasks.report import analyze
 from phmassage.tasks.run import simulate_scenario
@@ -46,19 +47,5 @@ def test_negative_dissipation_and_robot_generation_are_caught(run):
 def test_report_json_has_the_required_keys(run):
     sc, res = run
     d = analyze(sc, res).report_dict()
-    for key in (
-        "task",
-        "scenario",
-        "controller",
-        "duration_s",
-        "peak_normal_force_N",
-        "mean_normal_force_N",
-        "contact_fraction",
-        "energy_dissipated_J",
-        "ledger_residual_max_J",
-        "ledger_residual_rel",
-        "wall_time_s",
-        "coupled_stable",
-        "evidence",
-    ):
+    for key in REPORT_KEYS:
         assert key in d

@@ -84,6 +84,7 @@ from .._validation import (
     require_spd,
 )
 from ..errors import ParameterError, SimulationError
+from ..linearization import LocalJacobian
 from ..ports import EFFORT_OUT, PortKind, PowerPort, SignalPort
 from ..system import AbstractPHSystem, Context
 from .references import AbstractReference, ConstantReference, SampledReference, as_reference
@@ -105,6 +106,8 @@ VARIANTS = ("A", "B", "C", "cartesian")
 STATIC_TOLERANCE = 1e-13
 
 _MAX_ITER = {"newton": 60, "fixed_point": 5000}
+#: Central-difference step scale of the references' second s-derivatives (local_jacobian with a tank).
+_CBRT_EPS = float(np.finfo(float).eps) ** (1.0 / 3.0)
 
 
 # ---------------------------------------------------------------------------------- records
@@ -658,8 +661,9 @@ class ImpedanceController(AbstractPHSystem):
         self._warm: dict[str, np.ndarray] = {}
         self._memo = None  # last (key, terms) of _terms, key = (t, joint_state bytes, x bytes)
         self._last: dict[str, tuple[bytes, np.ndarray]] = {}
-        # per kind, (q̄, θ, setpoint, (K + ∂l/∂q)⁻¹K, (K + ∂l/∂q)⁻¹K_q) of the last run-time solve:
-        # predictor and frozen Jacobian of _solve_chord (workspace)
+        # per kind, (q̄, θ, setpoint, (K + ∂l/∂q)⁻¹K, (K + ∂l/∂q)⁻¹K_q, K_q or None, factorized at
+        # this q̄?) of the last run-time solve: predictor and frozen Jacobian of _solve_chord, and the
+        # sensitivities of local_jacobian when factorized at q̄ (workspace)
         self._chord: dict[str, tuple] = {}
         self._ref_memo = None  # (s, q_d(s), dq_d/ds) of the last reference evaluation
         self._kq_memo = None  # (s, K_q(s), dK_q/ds) of the last stiffness evaluation
@@ -671,6 +675,23 @@ class ImpedanceController(AbstractPHSystem):
         self._one_minus_ratio = 1.0 - self._ratio
         self._ratio_ds = self._ratio * self._ds
         self._has_ds = bool(np.any(self._ds != 0.0))
+        # constant blocks of ∂y/∂(q, θ, q̇, θ̇) = −∂τ_m/∂(…) for local_jacobian (A, B; the θ block
+        # is filled per call): (I − BB_θ⁻¹)K, (I − BB_θ⁻¹)D_j − BB_θ⁻¹D_sK and
+        # BB_θ⁻¹D_θ − (I − BB_θ⁻¹)D_j + BB_θ⁻¹D_sK (PHYSICS.md §3.1)
+        self._jy_template = None
+        if variant in ("A", "B"):
+            jy = np.zeros((n, 4 * n))
+            idx = np.arange(n)
+            jy[idx, idx] = self._one_minus_ratio * k
+            jy[idx, 2 * n + idx] = self._one_minus_ratio * self._dj - self._ratio_ds * k
+            jy[idx, 3 * n + idx] = (
+                self._ratio * self._d - self._one_minus_ratio * self._dj + self._ratio_ds * k
+            )
+            jy.setflags(write=False)
+            self._jy_template = jy
+            self._diag_rows = idx
+            self._diag_theta = n + idx
+            self._ratio_k = self._ratio * k
 
         self.contraction = self._check_convergence(joint_range, int(n_samples))
 
@@ -905,7 +926,7 @@ class ImpedanceController(AbstractPHSystem):
         MK = MKq = None
         q = None
         if ws is not None:
-            q_prev, th_prev, sp_prev, MK, MKq, kq_prev = ws
+            q_prev, th_prev, sp_prev, MK, MKq, kq_prev, _ = ws
             dq = MK @ (theta - th_prev)
             if kind == "combined":
                 dq -= MKq @ (setpoint - sp_prev)
@@ -975,7 +996,8 @@ class ImpedanceController(AbstractPHSystem):
                     break
                 lam *= 0.5
             q, r, nr = q_new, r_new, nr_new
-        if MK is None or it >= 2:
+        fresh = MK is None or it >= 2
+        if fresh:
             # no factorization yet, or the frozen one needed two or more steps: factorize at q̄,
             # so that the next predictor is first-order accurate (cheap solves, such as the
             # columns of a finite-difference Jacobian, keep the frozen matrix)
@@ -986,7 +1008,9 @@ class ImpedanceController(AbstractPHSystem):
             MKq = Minv * kq if kind == "combined" else None
         q.setflags(write=False)
         sp = setpoint.copy() if kind == "combined" else None
-        self._chord[kind] = (q, theta.copy(), sp, MK, MKq, kq.copy() if variable else None)
+        # the last entry: MK, MKq were factorized at this q̄ (with this K_q), i.e. they are the exact
+        # sensitivities local_jacobian may reuse
+        self._chord[kind] = (q, theta.copy(), sp, MK, MKq, kq.copy() if variable else None, fresh)
         self._warm[kind] = q.copy()
         return StaticEquivalent(q, nr, it, "newton")
 
@@ -1177,7 +1201,7 @@ class ImpedanceController(AbstractPHSystem):
             dth_d_ds = r_s + (self.arm.gravity_derivative(r) @ r_s) / k
             et = th - th_d
             if self._kq_ref is None:
-                ktheta = self._ktheta
+                ktheta, ktheta_s = self._ktheta, None
                 dH_ds = -float(et @ (ktheta * dth_d_ds))
             else:  # K_θ(s) = (K_q⁻¹ − K⁻¹)⁻¹, K_θ' = K_θ²K_q⁻²K_q': + ½(θ − θ_d)ᵀK_θ'(θ − θ_d)
                 kq, kq_s = self._stiffness(s)
@@ -1189,6 +1213,8 @@ class ImpedanceController(AbstractPHSystem):
             P_c = float(dth @ (self._d * dth))
             out["theta_d"] = th_d
             out["ktheta"] = ktheta
+            out["theta_d_rate"] = dth_d_ds  # dθ_d/ds and dK_θ/ds (None: constant), for local_jacobian
+            out["ktheta_rate"] = ktheta_s
         elif v == "C":
             qb = self._solve("gravity", th, r).q_bar
             G = self.arm.gravity_derivative(qb)
@@ -1284,6 +1310,184 @@ class ImpedanceController(AbstractPHSystem):
         t = self._terms(x, ctx)
         xt_ = float(x[0])
         return np.array([(t["sigma"] * t["damping"] - t["h"] * t["dH_ds"]) / xt_, t["h"]])
+
+    # ------------------------------------------------------------------ linearization
+    def local_jacobian(
+        self, x, u, ctx: Context | None = None, signal_tangents: dict | None = None
+    ) -> LocalJacobian:
+        """Derivatives of ``(ẋ, y) = ((ẋ_t, ṡ), −τ_m)``, closed form for variants A and B.
+
+        The blocks of :class:`~phmassage.linearization.LocalJacobian`, with the shapes of
+        :func:`~phmassage.linearization.fd_local_jacobian` (zero-size without a tank).  Neither ẋ
+        nor y depends on the port input θ̇ (it is read from the signal): ``fu = 0``, ``yu = 0``.
+        The signal block is the full ``∂(ẋ, y)/∂(q, θ, q̇, θ̇)`` (4n columns) times the tangents of
+        ``joint_state``; without that entry ``fs`` and ``ys`` are empty.
+
+        * Inner loop (PHYSICS.md §3.1): ``∂τ_m/∂(q, θ, q̇, θ̇) = BB_θ⁻¹∂u/∂(…) + (I − BB_θ⁻¹)(−K,
+          K, −D_j, D_j) − BB_θ⁻¹D_sK(0, 0, −I, I)``; the motor-friction compensation changes the
+          power books only.
+        * Static equivalent (§3.2): ``∂q̄/∂θ = (K + ∂l/∂q)⁻¹K`` at q̄, ``∂l/∂q = ∂g/∂q (− K_q)``,
+          taken from the solver's workspace when it was factorized at this q̄, else factorized
+          here (and left there as the next predictor's matrix); for A with a tank also
+          ``∂q̄/∂s = (K + ∂l/∂q)⁻¹(K_q'(q̄ − q_d) − K_q q_d')``.
+        * Outer loop (§3.3): ``∂u/∂θ = K(I − ∂q̄/∂θ)`` (A) and ``−K_θ + ∂g/∂q ∂q̄_g/∂θ =
+          −K_θ + K(I − ∂q̄_g/∂θ)`` (B), ``∂u/∂θ̇ = −D_θ``; with a tank ``∂u/∂s = −K ∂q̄/∂s`` (A) and
+          ``K_θθ_d' − K_θ'(θ − θ_d)`` (B), ``' = d/ds``.
+        * Tank (§3.4): ``ẋ_t = (σ(T)P_c − h(T)∂H_c/∂s)/x_t``, ``ṡ = h(T)``, ``T = ½x_t²``: the
+          gates' slopes (right derivatives at their kinks, the side forward differences see),
+          ``∂P_c/∂θ̇ = 2D_θθ̇``, ``∂(∂H_c/∂s)/∂θ`` (A ``(∂q̄/∂θ)ᵀ(−K_q q_d' + K_q'(q̄ − q_d))``,
+          B ``−K_θθ_d' + K_θ'(θ − θ_d)``) and ``∂²H_c/∂s²``.  The references give values and first
+          derivatives only, so the second derivatives q_d'', K_q'' (and θ_d'' of B, which holds
+          ``∂g/∂q(q_d)``) inside ``∂²H_c/∂s²`` are central differences of the first ones in s
+          (step ``ε^{1/3} max(1, |s|)``), evaluated only while the setpoint moves (h > 0).
+
+        Variants C (``∂u/∂θ`` needs the derivative of ``∂q̄_g/∂θ``, third derivatives of U_g) and
+        cartesian (``∂J_v/∂q`` terms) use the forward differences of the base class.
+        Checked against central differences and :func:`~phmassage.linearization.fd_local_jacobian`
+        in ``tests/unit/test_controller_jacobian.py``.
+        """
+        v = self.variant
+        if v != "A" and v != "B":
+            return super().local_jacobian(x, u, ctx, signal_tangents)
+        if type(x) is not np.ndarray or x.dtype != np.float64:
+            x = np.asarray(x, dtype=float)
+        t = self._terms(x, ctx)
+        n = self.n
+        qb = t["q_bar"]
+        if v == "A":
+            kq = t.get("kq")
+            if kq is None:
+                kq = self._kq
+            MK, MKq = self._sensitivity("combined", qb, kq)
+            diag_theta = self._k
+        else:
+            kq = None
+            MK, MKq = self._sensitivity("gravity", qb, None)
+            diag_theta = self._k - self._ratio * t["ktheta"]
+        # ∂y/∂(q, θ, q̇, θ̇) = −∂τ_m/∂(…): constant blocks, θ block −K + BB_θ⁻¹K ∂q̄/∂θ (A)
+        # or −(K − BB_θ⁻¹K_θ) + BB_θ⁻¹K ∂q̄_g/∂θ (B)
+        jy = self._jy_template.copy()
+        jy[:, n : 2 * n] = self._ratio_k[:, None] * MK
+        jy[self._diag_rows, self._diag_theta] -= diag_theta
+        if self.tank is None:
+            nx, fx, yx, jf = 0, np.zeros((0, 0)), np.zeros((n, 0)), None
+        else:
+            nx = 2
+            fx, yx, jf = self._tank_jacobian(x, ctx, t, MK, MKq, kq)
+        fs, ys = {}, {}
+        if signal_tangents:
+            for name, tangents in signal_tangents.items():
+                if name == "joint_state":
+                    dS = np.asarray(tangents, dtype=float).reshape(4 * n, -1)
+                    ys[name] = jy @ dS
+                    fs[name] = jf @ dS if jf is not None else np.zeros((0, dS.shape[1]))
+                else:  # a signal the controller does not read
+                    size = np.asarray(ctx.signals[name]).size
+                    kk = np.asarray(tangents).reshape(size, -1).shape[1]
+                    fs[name], ys[name] = np.zeros((nx, kk)), np.zeros((n, kk))
+        return LocalJacobian(fx, np.zeros((nx, n)), yx, np.zeros((n, n)), fs, ys)
+
+    def _sensitivity(self, kind, qb, kq):
+        """``((K + ∂l/∂q)⁻¹K, (K + ∂l/∂q)⁻¹K_q or None)`` at q̄ = `qb` (PHYSICS.md §3.2).
+
+        Reused from the chord workspace when it was factorized at this very q̄ (the solve's own
+        array), else factorized here and stored there (it is then the exact frozen matrix).
+        """
+        ws = self._chord.get(kind)
+        same = ws is not None and ws[0] is qb
+        if same and ws[6]:
+            return ws[3], ws[4]
+        k = self._k
+        A = self.arm.gravity_derivative(qb)
+        A[np.diag_indices_from(A)] += k - kq if kind == "combined" else k
+        Minv = np.linalg.inv(A)
+        MK = Minv * k
+        MKq = Minv * kq if kind == "combined" else None
+        if same:
+            self._chord[kind] = (*ws[:3], MK, MKq, ws[5], True)
+        return MK, MKq
+
+    def _tank_jacobian(self, x, ctx, t, MK, MKq, kq):
+        """``(fx (2, 2), yx (n, 2), ∂ẋ/∂(q, θ, q̇, θ̇) (2, 4n))`` of the tank rows (PHYSICS.md §3.4).
+
+        See :meth:`local_jacobian`; `t` are the terms at the point, `MK`, `MKq` the sensitivities.
+        """
+        n, k = self.n, self._k
+        p = self.tank
+        xt_, s = float(x[0]), float(x[1])
+        T, sig, hg, Pc, dH = t["T"], t["sigma"], t["h"], t["damping"], t["dH_ds"]
+        tr = p.transition
+        dsig = dh = 0.0  # dσ/dT, dh/dT: right derivatives of the linear ramps
+        if tr > 0.0:
+            if p.max_energy - tr <= T < p.max_energy:
+                dsig = -1.0 / tr
+            if p.min_energy <= T < p.min_energy + tr:
+                dh = 1.0 / tr
+        js = self._joint_state(ctx)
+        th, dth = js[1], js[3]
+        ref = self.reference
+        moving = not ref.is_constant
+        hs = _CBRT_EPS * max(1.0, abs(s))
+        d2 = 0.0  # ∂²H_c/∂s², needed only while h > 0
+        if self.variant == "A":
+            r, r_s = self._reference(s)
+            kq_s = None if self._kq_ref is None else self._stiffness(s)[1]
+            qb = t["q_bar"]
+            e = qb - r
+            w = -kq * r_s  # ∂(∂H_c/∂s)/∂q̄
+            dqb_ds = -(MKq @ r_s)  # ∂q̄/∂q_d = −(K + ∂l/∂q)⁻¹K_q
+            if kq_s is not None:
+                w = w + kq_s * e
+                dqb_ds = dqb_ds + MK @ (kq_s * e * self._kinv)
+            grad_th = w @ MK
+            du_ds = -k * dqb_ds
+            if hg != 0.0:
+                de = dqb_ds - r_s
+                d2 = -float(de @ (kq * r_s))
+                if kq_s is not None:
+                    kref = self._kq_ref
+                    kq_ss = (kref.derivative(s + hs) - kref.derivative(s - hs)) / (2.0 * hs)
+                    d2 += float(de @ (kq_s * e) - e @ (kq_s * r_s) + 0.5 * e @ (kq_ss * e))
+                if moving:
+                    r_ss = (ref.derivative(s + hs) - ref.derivative(s - hs)) / (2.0 * hs)
+                    d2 -= float(e @ (kq * r_ss))
+        else:
+            et = th - t["theta_d"]
+            kth, kth_s, thd_s = t["ktheta"], t["ktheta_rate"], t["theta_d_rate"]
+            grad_th = -kth * thd_s
+            du_ds = kth * thd_s
+            if kth_s is not None:
+                grad_th = grad_th + kth_s * et
+                du_ds = du_ds - kth_s * et
+            if hg != 0.0:
+                d2 = float(thd_s @ (kth * thd_s))
+                if kth_s is not None:
+                    kq_, kq_s = self._stiffness(s)
+                    kref = self._kq_ref
+                    kq_ss = (kref.derivative(s + hs) - kref.derivative(s - hs)) / (2.0 * hs)
+                    kth_ss = (
+                        2.0 * kth * kth_s * kq_s / (kq_ * kq_)
+                        + kth * kth * kq_ss / (kq_ * kq_)
+                        - 2.0 * kth * kth * kq_s * kq_s / (kq_ * kq_ * kq_)
+                    )
+                    d2 += float(-2.0 * et @ (kth_s * thd_s) + 0.5 * et @ (kth_ss * et))
+                if moving:
+                    arm = self.arm
+
+                    def thd_rate(ss):
+                        rr, rr_s = ref.value_and_derivative(ss)
+                        return rr_s + (arm.gravity_derivative(rr) @ rr_s) / k
+
+                    thd_ss = (thd_rate(s + hs) - thd_rate(s - hs)) / (2.0 * hs)
+                    d2 -= float(et @ (kth * thd_ss))
+        xtdot = (sig * Pc - hg * dH) / xt_
+        fx = np.array([[dsig * Pc - dh * dH - xtdot / xt_, -hg * d2 / xt_], [dh * xt_, 0.0]])
+        yx = np.zeros((n, 2))
+        yx[:, 1] = -self._ratio * du_ds
+        jf = np.zeros((2, 4 * n))
+        jf[0, n : 2 * n] = (-hg / xt_) * grad_th
+        jf[0, 3 * n :] = (2.0 * sig / xt_) * (self._d * dth)
+        return fx, yx, jf
 
     def dissipated_power(self, x, u=None, ctx: Context | None = None) -> float:
         """Controller damping power, W (≥ 0): ``θ̇ᵀD_θθ̇`` (A, B), ``θ̇ᵀJ_vᵀD_xJ_vθ̇`` (cartesian), 0 (C).

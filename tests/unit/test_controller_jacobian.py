@@ -1,0 +1,260 @@
+"""Closed-form local Jacobian of the impedance controller (ImpedanceController.local_jacobian).
+
+Variants A and B have closed forms (PHYSICS.md §3.1–§3.4); each block is checked at seeded random
+joint states near the bundled arm's working configuration (q ≈ q_d, θ ≈ q + K⁻¹g(q)), with and
+without a tank (gates flat, on the h ramp and on the σ ramp), with a constant and a time-varying
+stiffness K_q(s), along identity (16 × 16) and random tangents, against two references:
+
+* central differences (step 1e-6) of the public ``outputs`` / ``state_derivative`` with the
+  ``joint_state`` signal of the Context (and the own state) perturbed: relative error ≤ 1e-6;
+* :func:`phmassage.linearization.fd_local_jacobian` (the forward-difference default): ≤ 1e-6.
+
+"Relative" is per block: max |closed − reference| ≤ 1e-6 · max |reference| (+ 1e-12 for blocks
+that vanish).  Variants C and cartesian fall back to the forward differences; that is checked too.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from phmassage.components.arm import ArmParams, FlexibleJointArm
+from phmassage.components.controller import ImpedanceController, TankParams
+from phmassage.components.references import FunctionReference
+from phmassage.linearization import fd_local_jacobian
+from phmassage.system import Context
+
+Q_D = np.array([0.2, 0.5, -0.3, 0.8])
+KQ0 = np.array([150.0, 150.0, 80.0, 80.0])
+KQ_AMP = np.array([60.0, 40.0, 30.0, 25.0])
+KQ_W = np.array([1.7, 2.3, 0.9, 3.1])
+D_THETA = np.array([8.0, 8.0, 3.0, 3.0])
+RTOL = 1e-6
+H = 1e-6  # central-difference step
+T_MIN, T_MAX, RAMP = 0.05, 2.0, 0.01
+#: tank energies: gates flat (σ = h = 1), on the h ramp (near empty), on the σ ramp (near full)
+TANK_ENERGIES = (1.0, T_MIN + 0.5 * RAMP, T_MAX - 0.5 * RAMP)
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return FlexibleJointArm.bundled(
+        replace(ArmParams.default(), motor_friction=np.array([0.3, 0.3, 0.1, 0.1]))
+    )
+
+
+def moving_reference():
+    w = np.array([1.3, 0.7, 2.1, 1.1])
+    a = np.array([0.2, 0.15, 0.3, 0.25])
+    return FunctionReference(lambda t: Q_D + a * np.sin(w * t), lambda t: a * w * np.cos(w * t))
+
+
+def varying_stiffness():
+    return FunctionReference(
+        lambda t: KQ0 + KQ_AMP * np.sin(KQ_W * t), lambda t: KQ_AMP * KQ_W * np.cos(KQ_W * t)
+    )
+
+
+def make(arm, variant, *, varying=False, energy=None, **kw):
+    tank = None if energy is None else TankParams(energy, T_MIN, T_MAX, RAMP)
+    if varying:
+        kw.update(stiffness=varying_stiffness(), stiffness_bounds=(KQ0 - KQ_AMP, KQ0 + KQ_AMP))
+    else:
+        kw.setdefault("stiffness", KQ0)
+    kw.setdefault("reference", moving_reference())
+    return ImpedanceController(arm, variant, damping=D_THETA, tank=tank, **kw)
+
+
+def joint_state(arm, rng):
+    """(q, θ, q̇, θ̇) near the working configuration: q ≈ q_d, θ ≈ q + K⁻¹g(q)."""
+    q = Q_D + rng.normal(0.0, 0.2, 4)
+    theta = q + arm.gravity(q) / arm.params.stiffness + rng.normal(0.0, 0.03, 4)
+    return np.concatenate([q, theta, rng.normal(0.0, 1.0, 4), rng.normal(0.0, 1.0, 4)])
+
+
+def central_differences(ctrl, x, ctx, dS, h=H):
+    """(fx, yx, fs, ys) of the controller by central differences of its public evaluations."""
+    js = np.asarray(ctx.signals["joint_state"], dtype=float)
+    nx, m = x.size, ctrl.n
+
+    def f(xx, signal):
+        c = Context(t=ctx.t, signals={"joint_state": signal})
+        xd = ctrl.state_derivative(xx, None, c) if nx else np.zeros(0)
+        return np.asarray(xd, dtype=float), np.asarray(ctrl.outputs(xx, None, c), dtype=float)
+
+    fx, yx = np.zeros((nx, nx)), np.zeros((m, nx))
+    for j in range(nx):
+        d = np.zeros(nx)
+        d[j] = h
+        (fp, yp), (fm, ym) = f(x + d, js), f(x - d, js)
+        fx[:, j], yx[:, j] = (fp - fm) / (2 * h), (yp - ym) / (2 * h)
+    fs, ys = np.zeros((nx, dS.shape[1])), np.zeros((m, dS.shape[1]))
+    for j in range(dS.shape[1]):
+        (fp, yp), (fm, ym) = f(x, js + h * dS[:, j]), f(x, js - h * dS[:, j])
+        fs[:, j], ys[:, j] = (fp - fm) / (2 * h), (yp - ym) / (2 * h)
+    return fx, yx, fs, ys
+
+
+def relative_error(actual, expected, scale):
+    """max |actual − expected| / scale (0 for empty blocks)."""
+    actual, expected = np.asarray(actual), np.asarray(expected)
+    assert actual.shape == expected.shape, (actual.shape, expected.shape)
+    if not expected.size:
+        return 0.0
+    return float(np.max(np.abs(actual - expected))) / scale
+
+
+def check_blocks(closed, reference, what):
+    """Every block of `closed` against `reference` (a LocalJacobian or a (fx, yx, fs, ys) tuple).
+
+    Relative per block (max |error| / max |reference block|).  fu and yu are exactly 0 in closed
+    form (θ̇ is read from the signal, not the port): the reference's are round-off noise of the
+    q̄ solves, compared relative to the largest entry of the same rows (ẋ or y).
+    """
+    if isinstance(reference, tuple):
+        fx, yx, fs, ys = reference
+        n = closed.yu.shape[0]
+        ref = {"fx": fx, "yx": yx, "fu": np.zeros((fx.shape[0], n)), "yu": np.zeros((n, n))}
+        ref.update(fs=fs, ys=ys)
+    else:
+        ref = {b: getattr(reference, b) for b in ("fx", "fu", "yx", "yu")}
+        ref.update(fs=reference.fs["joint_state"], ys=reference.ys["joint_state"])
+    got = {b: getattr(closed, b) for b in ("fx", "fu", "yx", "yu")}
+    got.update(fs=closed.fs["joint_state"], ys=closed.ys["joint_state"])
+    assert not np.any(got["fu"]) and not np.any(got["yu"])
+
+    def peak(*blocks):
+        return max([float(np.max(np.abs(ref[b]))) for b in blocks if ref[b].size] + [1e-300])
+
+    rows = {"f": peak("fx", "fu", "fs"), "y": peak("yx", "yu", "ys")}
+    errors = {}
+    for b in ref:
+        scale = rows[b[0]] if b in ("fu", "yu") or peak(b) == 1e-300 else peak(b)
+        errors[b] = relative_error(got[b], ref[b], scale)
+    worst = max(errors.values())
+    assert worst <= RTOL, f"{what}: relative errors {errors}"
+    return worst
+
+
+CASES = [
+    pytest.param(variant, varying, energy, id=f"{variant}-{'Kq(s)' if varying else 'Kq'}-tank{energy}")
+    for variant in ("A", "B")
+    for varying in (False, True)
+    for energy in (None, *TANK_ENERGIES)
+]
+
+
+@pytest.mark.parametrize(("variant", "varying", "energy"), CASES)
+def test_closed_form_matches_central_and_forward_differences(arm, rng, variant, varying, energy):
+    ds = [0.0, 0.0, 0.002, 0.004]  # the optional D_s term of §3.1 (the arm has motor friction)
+    ctrl = make(arm, variant, varying=varying, energy=energy, torque_derivative_damping=ds)
+    for i in range(4):
+        t = rng.uniform(0.0, 5.0)
+        x = ctrl.default_state(rng.uniform(0.0, 5.0)) if energy is not None else np.zeros(0)
+        js = joint_state(arm, rng)
+        ctx = Context(t=t, signals={"joint_state": js})
+        for dS in (np.eye(16), rng.normal(size=(16, 5))):
+            L = ctrl.local_jacobian(x, js[12:], ctx, {"joint_state": dS})
+            check_blocks(L, central_differences(ctrl, x, ctx, dS), f"point {i}, central differences")
+            fd = fd_local_jacobian(ctrl, x, js[12:], ctx, {"joint_state": dS})
+            check_blocks(L, fd, f"point {i}, fd_local_jacobian")
+
+
+@pytest.mark.parametrize("variant", ["A", "B"])
+def test_tank_gate_slopes_are_seen(arm, rng, variant):
+    """On the ramps the x_t column carries the gate slopes (not only the 1/x_t terms)."""
+    js = joint_state(arm, rng)
+    ctx = Context(t=0.3, signals={"joint_state": js})
+    dS = np.eye(16)
+    for energy in (T_MIN + 0.5 * RAMP, T_MAX - 0.5 * RAMP):
+        ctrl = make(arm, variant, energy=energy)
+        x = ctrl.default_state(1.1)
+        L = ctrl.local_jacobian(x, js[12:], ctx, {"joint_state": dS})
+        if energy < 1.0:  # ṡ = h(T) on its ramp: ∂ṡ/∂x_t = h'(T) x_t = x_t/transition
+            assert L.fx[1, 0] == pytest.approx(x[0] / RAMP, rel=1e-12)
+        else:  # σ(T) on its ramp: ∂ṡ/∂x_t = 0 and σ'(T)P_c = −P_c/transition dominates ∂ẋ_t/∂x_t
+            assert L.fx[1, 0] == 0.0
+            assert abs(L.fx[0, 0]) > 0.5 * ctrl.power_terms(x, ctx)["damping"] / RAMP
+        check_blocks(L, central_differences(ctrl, x, ctx, dS), f"T = {energy}")
+
+
+@pytest.mark.parametrize("energy", [None, 1.0])
+@pytest.mark.parametrize("variant", ["A", "B"])
+def test_shapes_and_empty_signal_blocks(arm, rng, variant, energy):
+    """Shapes are those of fd_local_jacobian (zero-size without a tank); fu = yu = 0."""
+    ctrl = make(arm, variant, energy=energy)
+    x = ctrl.default_state(0.0) if energy is not None else np.zeros(0)
+    js = joint_state(arm, rng)
+    ctx = Context(t=0.4, signals={"joint_state": js})
+    for tangents in (None, {}, {"joint_state": rng.normal(size=(16, 3))}):
+        L = ctrl.local_jacobian(x, js[12:], ctx, tangents)
+        F = fd_local_jacobian(ctrl, x, js[12:], ctx, tangents)
+        for b in ("fx", "fu", "yx", "yu"):
+            assert getattr(L, b).shape == getattr(F, b).shape, b
+        assert not np.any(L.fu) and not np.any(L.yu)
+        assert L.fs.keys() == F.fs.keys() and L.ys.keys() == F.ys.keys()
+        for name in L.fs:
+            assert L.fs[name].shape == F.fs[name].shape and L.ys[name].shape == F.ys[name].shape
+    assert ctrl.local_jacobian(x, js[12:], ctx).fs == {}
+
+
+@pytest.mark.parametrize("variant", ["A", "B"])
+def test_reused_and_refactorized_sensitivities_agree(arm, rng, variant):
+    """∂q̄/∂θ taken from the solver's workspace (factorized at q̄) and factorized anew agree.
+
+    Far steps refactorize the solver at q̄ (the workspace holds the exact sensitivity); tiny ones
+    keep the frozen matrix of an earlier point (local_jacobian factorizes, and leaves the result
+    in the workspace for the next call).  Solves after a Jacobian call keep the stopping rule.
+    """
+    dS = {"joint_state": np.eye(16)}
+    js = joint_state(arm, rng)
+    warm = make(arm, variant, varying=True)
+    kind = "combined" if variant == "A" else "gravity"
+    seen = set()
+    t = 0.2
+    for i in range(8):
+        js = js.copy()
+        far = i % 2 == 0
+        js[4:8] += (0.3 * rng.normal(size=4)) if far else 1e-7
+        t += 0.3 if far else 1e-9
+        ctx = Context(t=t, signals={"joint_state": js})
+        warm.outputs(np.zeros(0), None, ctx)
+        seen.add(bool(warm._chord[kind][6]))  # factorized at this q̄ by the solve?
+        a = warm.local_jacobian(np.zeros(0), js[12:], ctx, dS)
+        assert warm._chord[kind][6]
+        b = warm.local_jacobian(np.zeros(0), js[12:], ctx, dS)  # from the workspace now
+        c = make(arm, variant, varying=True).local_jacobian(np.zeros(0), js[12:], ctx, dS)  # cold
+        assert np.array_equal(a.ys["joint_state"], b.ys["joint_state"])
+        # warm and cold q̄ differ within the 1e-13 rad stopping rule only
+        np.testing.assert_allclose(a.ys["joint_state"], c.ys["joint_state"], rtol=1e-10, atol=1e-9)
+    assert seen == {True, False}, seen
+    for i in range(4):  # nearby run-time solves from the workspace local_jacobian left
+        ctx = Context(t=t + 1e-3 * i, signals={"joint_state": js + 1e-3 * i})
+        warm.outputs(np.zeros(0), None, ctx)
+        assert warm._last[kind][1].residual <= warm.tol
+
+
+def test_fixed_point_method_has_the_closed_form_too(arm, rng):
+    ctrl = make(arm, "A", method="fixed_point")
+    js = joint_state(arm, rng)
+    ctx = Context(t=0.9, signals={"joint_state": js})
+    L = ctrl.local_jacobian(np.zeros(0), js[12:], ctx, {"joint_state": np.eye(16)})
+    check_blocks(L, central_differences(ctrl, np.zeros(0), ctx, np.eye(16)), "fixed point")
+
+
+def test_variants_c_and_cartesian_fall_back_to_forward_differences(arm, rng):
+    js = joint_state(arm, rng)
+    ctx = Context(t=0.5, signals={"joint_state": js})
+    c = make(arm, "C")
+    head = c.arm.head_pose(Q_D)[:3, 3]
+    cart = ImpedanceController(
+        arm, "cartesian", stiffness=200.0, damping=20.0, reference=head, posture=Q_D, posture_stiffness=3.0
+    )
+    dS = {"joint_state": np.eye(16)}
+    for ctrl in (c, cart):
+        L = ctrl.local_jacobian(np.zeros(0), js[12:], ctx, dS)
+        F = fd_local_jacobian(ctrl, np.zeros(0), js[12:], ctx, dS)
+        check_blocks(L, F, f"{ctrl.variant} vs fd_local_jacobian")
+        check_blocks(L, central_differences(ctrl, np.zeros(0), ctx, np.eye(16)), ctrl.variant)

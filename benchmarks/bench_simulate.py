@@ -8,8 +8,10 @@ line ``{"missing": ...}`` and exits 0.
 Keys: ``solver``, ``wall_s`` (s), ``sim_s`` (simulated s), ``wall_over_sim``, ``rhs_calls``,
 ``rhs_us`` (µs inside the network's RHS per call), ``pinocchio_us_per_rhs`` (µs of Pinocchio calls
 per RHS, timed in the same run by wrapping the Pinocchio functions the arm uses),
-``rhs_over_pinocchio``, ``ledger_residual_rel``, plus ``jacobian``, ``nfev``, ``njev``, ``nlu``,
-``events`` and ``status``.  Timings are printed, never asserted.
+``rhs_over_pinocchio``, ``ledger_residual_rel``, plus ``jacobian`` (``network``: the composed
+closed-form Jacobian, ``fd``: whole-network differences, ``solver``: the solver's own),
+``jac_calls``, ``jac_us`` (µs per network Jacobian), ``nfev``, ``njev``, ``nlu``, ``events`` and
+``status``.  Timings are printed, never asserted.
 
 Usage::
 
@@ -23,7 +25,17 @@ import json
 import sys
 import time
 
-DEFAULT_SOLVERS = ("default", "LSODA", "RK45", "DOP853", "Radau", "BDF", "Radau+fd", "BDF+fd", "LSODA+fd")
+DEFAULT_SOLVERS = (
+    "default",
+    "LSODA",
+    "BDF",
+    "Radau",
+    "RK45",
+    "DOP853",
+    "LSODA+fd",
+    "BDF+fd",
+    "LSODA+solver",
+)
 _PIN_NAMES = (
     "crba",
     "computeCoriolisMatrix",
@@ -54,19 +66,26 @@ _ARM_ALIASES = (
 
 
 class _Clock:
-    def __init__(self):
+    """Accumulates the time spent in wrapped calls while ``active`` (and counts them)."""
+
+    def __init__(self, active=True):
         self.total = 0.0
+        self.calls = 0
+        self.active = active
 
     def wrap(self, fn):
         clock = self
         perf = time.perf_counter
 
         def timed(*args, **kwargs):
+            if not clock.active:
+                return fn(*args, **kwargs)
             t0 = perf()
             try:
                 return fn(*args, **kwargs)
             finally:
                 clock.total += perf() - t0
+                clock.calls += 1
 
         timed.__wrapped__ = fn
         return timed
@@ -101,12 +120,25 @@ def _instrument_pinocchio(clock):
 
 
 class _TimedNetwork:
-    """A proxy of a Network whose ``rhs_and_powers`` is timed."""
+    """A proxy of a Network whose ``rhs_and_powers`` and ``jacobian`` are timed.
 
-    def __init__(self, network, clock):
+    The Pinocchio clock runs only inside ``rhs_and_powers`` (so ``pinocchio_us_per_rhs`` counts
+    the Pinocchio calls of one right-hand side, not those of the Jacobians).
+    """
+
+    def __init__(self, network, clock, pin_clock, jac_clock):
         self._network = network
-        self._clock = clock
-        self.rhs_and_powers = clock.wrap(network.rhs_and_powers)
+        rhs = clock.wrap(network.rhs_and_powers)
+
+        def rhs_and_powers(*args):
+            pin_clock.active = True
+            try:
+                return rhs(*args)
+            finally:
+                pin_clock.active = False
+
+        self.rhs_and_powers = rhs_and_powers
+        self.jacobian = jac_clock.wrap(network.jacobian)
 
     def __getattr__(self, name):
         return getattr(self._network, name)
@@ -123,7 +155,7 @@ def main(argv=None) -> int:
     ap.add_argument(
         "--solvers",
         default=",".join(DEFAULT_SOLVERS),
-        help="comma-separated; '+fd' = jacobian='fd'; 'default' = the scenario's own settings",
+        help="comma-separated; '+fd' / '+solver' pick `jacobian`; 'default' = the scenario's own settings",
     )
     args = ap.parse_args(argv)
     try:
@@ -144,12 +176,13 @@ def main(argv=None) -> int:
         label = method
         if method == "default":  # the scenario's own settings: what `phmassage run` uses
             method = sim.method
-            jac = "fd" if sim.jacobian == "fd" else ""
+            jac = sim.jacobian
             label = f"default ({method})"
-        rhs_clock, pin_clock = _Clock(), _Clock()
+        jac = jac or ("network" if method in ("LSODA", "BDF", "Radau") else "")
+        rhs_clock, pin_clock, jac_clock = _Clock(), _Clock(active=False), _Clock()
         restore = _instrument_pinocchio(pin_clock)
         try:
-            net = _TimedNetwork(sc.network, rhs_clock)
+            net = _TimedNetwork(sc.network, rhs_clock, pin_clock, jac_clock)
             t0 = time.perf_counter()
             res = simulate(
                 net,
@@ -176,7 +209,7 @@ def main(argv=None) -> int:
             json.dumps(
                 {
                     "solver": label,
-                    "jacobian": jac or "solver",
+                    "jacobian": jac or "-",
                     "wall_s": round(wall, 4),
                     "sim_s": round(sim_s, 4),
                     "wall_over_sim": round(wall / sim_s, 5) if sim_s > 0 else None,
@@ -185,6 +218,8 @@ def main(argv=None) -> int:
                     "pinocchio_us_per_rhs": round(pin_us, 2),
                     "rhs_over_pinocchio": round(rhs_us / pin_us, 2) if pin_us > 0 else None,
                     "ledger_residual_rel": float(f"{res.ledger.residual_rel:.3e}"),
+                    "jac_calls": res.stats.jac_calls,
+                    "jac_us": round(1e6 * jac_clock.total / jac_clock.calls, 1) if jac_clock.calls else None,
                     "nfev": res.stats.nfev,
                     "njev": res.stats.njev,
                     "nlu": res.stats.nlu,

@@ -452,6 +452,11 @@ class Network:
         self._own_ctx = tuple((s._i, s.mode_pos, s.sig_in) for s in slots if s.mode_pos >= 0 or s.sig_in)
         self._publishers = tuple((s._i, s.comp.signals, s.xs, s.mode_pos) for s in slots if s.publishes)
         self._n_slots = len(slots)
+        # the publishers and contexts the switching functions need (a subset, for the event hot path)
+        feeds = {j for s in slots if s.mode_pos >= 0 for _, j, _ in s.sig_in}
+        self._switch_publishers = tuple(p for p in self._publishers if p[0] in feeds)
+        self._switch_ctx = tuple(c for c in self._own_ctx if slots[c[0]].mode_pos >= 0)
+        self._switch_memo = None  # one-entry memo of switching_functions (workspace)
 
         data = {}
         for name in self.switched_components:
@@ -523,16 +528,17 @@ class Network:
         return mode
 
     # ------------------------------------------------------------------ hot path
-    def _contexts(self, t, x, mode):
+    def _contexts(self, t, x, mode, publishers=None, own_ctx=None):
         ctx0 = Context(t, 0, _EMPTY_SIGNALS)
         ctxs = [ctx0] * self._n_slots
         published = None
-        if self._publishers:
+        publishers = self._publishers if publishers is None else publishers
+        if publishers:
             published = [None] * self._n_slots
-            for i, signals, xs, mpos in self._publishers:
+            for i, signals, xs, mpos in publishers:
                 ctx = ctx0 if mpos < 0 else Context(t, mode[mpos], _EMPTY_SIGNALS)
                 published[i] = signals(x[xs], ctx)
-        for i, mpos, sig_in in self._own_ctx:
+        for i, mpos, sig_in in self._own_ctx if own_ctx is None else own_ctx:
             sig = {iname: published[j][on] for iname, j, on in sig_in} if sig_in else _EMPTY_SIGNALS
             ctxs[i] = Context(t, mode[mpos] if mpos >= 0 else 0, sig)
         return ctxs, published
@@ -589,6 +595,77 @@ class Network:
             sl = self._port_index[p][0]
             powers[3 * nc + j] = U[sl] @ Y[sl]
         return xdot, powers
+
+    def jacobian(self, t: float, x: np.ndarray, mode=()) -> np.ndarray:
+        """∂ẋ/∂x (n_states, n_states) of the whole network in `mode`, by the chain rule.
+
+        Composed from each component's :meth:`~phmassage.system.AbstractPHSystem.local_jacobian`
+        (closed forms where a component has them, component-local forward differences otherwise)
+        and its publishers' ``signal_jacobians``, through the interconnection in evaluation order:
+        outputs of components without feedthrough, then those with feedthrough (whose inputs are
+        earlier outputs), then the state derivatives (``U = sign · Y[src]``, see :meth:`rhs`).
+        Signals enter along their publishers' tangent directions ``∂σ/∂x_pub``.  Exported ports'
+        sources depend on time only.  Checked against whole-network finite differences in
+        ``tests/unit/test_network_jacobian.py`` (and :func:`phmassage.simulate.check_jacobian`).
+        """
+        N = self.n_states
+        ctxs, _ = self._contexts(t, x, mode)
+        U, _ = self._inputs(t, x, ctxs)
+        slots = self._slots
+        # tangent directions of every published signal: (|σ|, k) and the global columns they span
+        tangents: dict[tuple[int, str], tuple[np.ndarray, np.ndarray]] = {}
+        for i, _, xs, _ in self._publishers:
+            s = slots[i]
+            for name, S in s.comp.signal_jacobians(x[xs], ctxs[i]).items():
+                S = np.asarray(S, dtype=float)
+                S = S.reshape(S.shape[0], -1) if S.ndim > 1 else S.reshape(-1, xs.stop - xs.start)
+                live = np.flatnonzero(np.any(S != 0.0, axis=0))
+                tangents[(i, name)] = (S[:, live], np.arange(xs.start, xs.stop)[live])
+        local = [None] * len(slots)
+        for s in slots:
+            n_x = s.xs.stop - s.xs.start
+            if n_x == 0 and s.n_u == 0:
+                continue
+            sig = {iname: tangents[(j, on)][0] for iname, j, on in s.sig_in if (j, on) in tangents}
+            local[s._i] = s.comp.local_jacobian(x[s.xs], U[s.us], ctxs[s._i], sig)
+
+        def add_signals(block, s, rows, which):
+            for iname, j, on in s.sig_in:
+                if (j, on) not in tangents:
+                    continue
+                cols = tangents[(j, on)][1]
+                d = getattr(local[s._i], which).get(iname)
+                if d is not None and cols.size:
+                    block[rows, cols] += d
+
+        dY = np.zeros((self._ny, N))
+        for s in slots:
+            if s.feedthrough or not s.n_u:
+                continue
+            L = local[s._i]
+            dY[s.ys, s.xs] = L.yx
+            add_signals(dY, s, s.ys, "ys")
+        src, sign = self._src, self._sign
+        for s in slots:
+            if not (s.feedthrough and s.n_u):
+                continue
+            L = local[s._i]
+            dU_s = dY[src[s.us]] * sign[s.us, None]
+            block = L.yu @ dU_s
+            block[:, s.xs] += L.yx
+            dY[s.ys] = block
+            add_signals(dY, s, s.ys, "ys")
+        dU = dY[src] * sign[:, None]
+        J = np.zeros((N, N))
+        for s in slots:
+            if s.xs.stop == s.xs.start:
+                continue
+            L = local[s._i]
+            block = L.fu @ dU[s.us] if s.n_u else np.zeros((s.xs.stop - s.xs.start, N))
+            block[:, s.xs] += L.fx
+            J[s.xs] = block
+            add_signals(J, s, s.xs, "fs")
+        return J
 
     def storages(self, t: float, x: np.ndarray, mode=()) -> np.ndarray:
         """Stored energy H of every component (in ``components`` order), J; no inputs needed.
@@ -648,11 +725,19 @@ class Network:
         """Switching-function values of the switched components (in ``switched_components`` order)."""
         if not self.switched_components:
             return np.zeros(0)
-        ctxs, _ = self._contexts(t, x, mode)
+        # one-entry memo: the make/break and penetration guards ask at the same (t, x, mode)
+        if type(x) is not np.ndarray or x.dtype != np.float64:
+            x = np.asarray(x, dtype=float)
+        key = (t, tuple(mode), x.tobytes())
+        memo = self._switch_memo
+        if memo is not None and memo[0] == key:
+            return memo[1].copy()
+        ctxs, _ = self._contexts(t, x, mode, self._switch_publishers, self._switch_ctx)
         out = np.empty(len(self.switched_components))
         for s in self._slots:
             if s.mode_pos >= 0:
                 out[s.mode_pos] = s.comp.switching_function(x[s.xs], ctxs[s._i])
+        self._switch_memo = (key, out.copy())
         return out
 
     def reset(self, t: float, x: np.ndarray, mode, new_mode):

@@ -20,7 +20,9 @@ Must define: ``state_layout`` (tuple of ``(name, size)``), ``ports`` (tuple of P
 are not of the plain ``(J, R, g)`` form (resistive feedthrough, elements whose storage depends on
 signals from other components): ``outputs``, ``state_derivative``, ``dissipated_power``,
 ``time_power``, ``nonpassive_power``, ``signals``, ``default_state``; switched elements define
-``modes``, ``switching_function`` and ``reset``.
+``modes``, ``switching_function`` and ``reset``.  ``local_jacobian`` and ``signal_jacobians``
+(the blocks of a network Jacobian, :mod:`phmassage.linearization`) default to component-local
+forward differences; components with closed forms override them.
 
 All methods are pure in their arguments: components keep parameters on ``self`` (frozen) and
 scratch workspace in private attributes, never state.  ``ctx`` carries the time, the discrete
@@ -34,6 +36,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .linearization import LocalJacobian, fd_local_jacobian, fd_signal_jacobians
 from .ports import PowerPort, SignalPort
 
 __all__ = ["AbstractPHSystem", "Context", "StateLayout"]
@@ -209,6 +212,22 @@ class AbstractPHSystem(ABC):
     def signals(self, x: np.ndarray, ctx: Context | None = None) -> dict[str, np.ndarray]:
         """Values of ``signal_outputs`` by name."""
         return {}
+
+    # ------------------------------------------------------------------ linearization
+    def local_jacobian(
+        self, x: np.ndarray, u: np.ndarray, ctx: Context | None = None, signal_tangents: dict | None = None
+    ) -> LocalJacobian:
+        """Derivatives of ``(ẋ, y)`` w.r.t. x, u and the input signals (along `signal_tangents`).
+
+        Default: component-local forward differences (:func:`phmassage.linearization.fd_local_jacobian`).
+        """
+        return fd_local_jacobian(self, x, u, ctx, signal_tangents)
+
+    def signal_jacobians(self, x: np.ndarray, ctx: Context | None = None) -> dict[str, np.ndarray]:
+        """``∂σ/∂x`` (|σ|, n_states) of each published signal; default forward differences."""
+        if not self.signal_outputs:
+            return {}
+        return fd_signal_jacobians(self, x, ctx)
 
     # ------------------------------------------------------------------ switching
     def switching_function(self, x: np.ndarray, ctx: Context) -> float:

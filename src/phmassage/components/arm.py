@@ -26,6 +26,7 @@ import pinocchio as pin
 
 from .._validation import as_diagonal, require_nonnegative, require_positive
 from ..errors import ParameterError
+from ..linearization import LocalJacobian
 from ..ports import FLOW_OUT, PortKind, PowerPort, SignalPort
 from ..system import AbstractPHSystem, Context
 
@@ -43,6 +44,12 @@ _gravity = pin.computeGeneralizedGravity
 _frame_jacobian = pin.getFrameJacobian
 _frame_placement = pin.updateFramePlacement
 _potential = pin.computePotentialEnergy
+_forward_kinematics = pin.forwardKinematics
+_minv = pin.cholesky.computeMinv
+_rnea_derivatives = pin.computeRNEADerivatives
+_gravity_derivatives = pin.computeGeneralizedGravityDerivatives
+_fk_derivatives = pin.computeForwardKinematicsDerivatives
+_frame_velocity_derivatives = pin.getFrameVelocityDerivatives
 
 _REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
 
@@ -245,6 +252,8 @@ class FlexibleJointArm(AbstractPHSystem):
         # one-entry memo of the x-only quantities (workspace, see _Kinematics); key = x.tobytes()
         self._memo_key: bytes | None = None
         self._memo: _Kinematics | None = None
+        self._jac_tpl = None  # constant blocks of local_jacobian (workspace, built on first use)
+        self._diag = np.diag_indices(n)
 
     # ------------------------------------------------------------------ constructors
     @classmethod
@@ -485,6 +494,9 @@ class FlexibleJointArm(AbstractPHSystem):
         k.dq = np.array(_chol_solve(m, d, k.x[2 * n : 3 * n]))
         k.dth = self._Binv * k.x[3 * n :]
         k.full = False
+        k.pose = None
+        k.js = None
+        k.Minv = None
         k.diss = None
         k.U = None
         self._memo_key, self._memo = key, k
@@ -501,7 +513,8 @@ class FlexibleJointArm(AbstractPHSystem):
         dq, dth = k.dq, k.dth
         C = _coriolis(m, d, q, dq)  # also fills the joint placements and Jacobians for q
         Jr = np.array(_frame_jacobian(m, d, fid, self._LWA))
-        pose = np.array(_frame_placement(m, d, fid).homogeneous)
+        if k.pose is None:
+            k.pose = np.array(_frame_placement(m, d, fid).homogeneous).reshape(16)
         g = np.array(_gravity(m, d, q))
         cq = dq @ C  # C(q, q̇)ᵀq̇
         tau = self._K * (xk[n : 2 * n] - q)
@@ -512,13 +525,23 @@ class FlexibleJointArm(AbstractPHSystem):
         y[:n] = dth
         y[n:] = Jr @ dq
         k.y = y
-        js = np.empty(4 * n)
-        js[: 2 * n] = xk[: 2 * n]
-        js[2 * n : 3 * n] = dq
-        js[3 * n :] = dth
-        k.js = js
-        k.pose = pose.reshape(16)
         k.full = True
+        return k
+
+    def _signals(self, x) -> _Kinematics:
+        """:meth:`_kin` plus the joint state and the head pose (forward kinematics only)."""
+        k = self._kin(x)
+        if k.js is None:
+            n = self._n
+            js = np.empty(4 * n)
+            js[: 2 * n] = k.x[: 2 * n]
+            js[2 * n : 3 * n] = k.dq
+            js[3 * n :] = k.dth
+            k.js = js
+        if k.pose is None:
+            m, d = self._model, self._data
+            _forward_kinematics(m, d, k.x[: self._n])
+            k.pose = np.array(_frame_placement(m, d, self._fid).homogeneous).reshape(16)
         return k
 
     # ------------------------------------------------------------------ state helpers
@@ -635,8 +658,141 @@ class FlexibleJointArm(AbstractPHSystem):
 
     def signals(self, x, ctx: Context | None = None) -> dict[str, np.ndarray]:
         """``joint_state`` (q, θ, q̇, θ̇) and ``head_pose`` (T_w,head, 16, row-major)."""
-        k = self._full(x)
+        k = self._signals(x)
         return {"joint_state": k.js.copy(), "head_pose": k.pose.copy()}
+
+    # ------------------------------------------------------------------ linearization
+    def _derivatives(self, x) -> _Kinematics:
+        """:meth:`_full` plus M⁻¹, ``D = [∂M/∂q_k q̇]_k`` and ∂(J_R q̇)/∂q|_q̇ (Pinocchio's derivatives).
+
+        ``D`` comes from ``computeRNEADerivatives(q, 0, a = q̇)``: ``∂τ/∂q = ∂(M(q)a)/∂q + ∂g/∂q``,
+        less ``computeGeneralizedGravityDerivatives``; the head-twist derivative from
+        ``computeForwardKinematicsDerivatives`` + ``getFrameVelocityDerivatives`` (LOCAL_WORLD_ALIGNED,
+        plus ``[ω]×J_v`` on the linear rows).
+        """
+        k = self._full(x)
+        if k.Minv is not None:
+            return k
+        m, d, n = self._model, self._data, self._n
+        q = k.x[:n]
+        dq = k.dq
+        zero = np.zeros(n)
+        _crba(m, d, q)
+        _chol_decompose(m, d)
+        k.Minv = np.array(_minv(m, d))
+        k.dg = np.array(_gravity_derivatives(m, d, q))
+        _rnea_derivatives(m, d, q, zero, dq)
+        k.D = np.array(d.dtau_dq) - k.dg
+        _fk_derivatives(m, d, q, dq, zero)
+        dV = np.array(_frame_velocity_derivatives(m, d, self._fid, self._LWA)[0])
+        # Pinocchio's LOCAL_WORLD_ALIGNED derivative leaves out the turning of the world-aligned
+        # axes' linear part: ∂(J_v q̇)/∂q = dv_dq[:3] + [ω]×J_v (checked against differences)
+        w = k.Jr[3:] @ dq
+        Jv = k.Jr[:3]
+        dV[0] += w[1] * Jv[2] - w[2] * Jv[1]
+        dV[1] += w[2] * Jv[0] - w[0] * Jv[2]
+        dV[2] += w[0] * Jv[1] - w[1] * Jv[0]
+        k.dV_dq = dV
+        return k
+
+    def _curvature(self, k, W) -> np.ndarray:
+        """∂/∂q of ``C(q, q̇)ᵀq̇ + J_R(q)ᵀW`` at fixed q̇ and W, by forward differences (h = 1e-7 rad).
+
+        The second-order terms (``½q̇ᵀ∂²M/∂q²q̇`` and the kinematic Hessian contracted with W),
+        which Pinocchio's Python API does not give in one call: n evaluations of the Coriolis
+        and frame-Jacobian kernels; relative accuracy ~1e-7 on these (small) terms.
+        """
+        m, d, n, fid, lwa = self._model, self._data, self._n, self._fid, self._LWA
+        q, dq = k.x[:n], k.dq
+        f0 = k.cq + W @ k.Jr
+        out = np.empty((n, n))
+        h = 1e-7
+        shifted = q + h * np.eye(n)
+        for j in range(n):
+            out[:, j] = dq @ _coriolis(m, d, shifted[j], dq) + W @ _frame_jacobian(m, d, fid, lwa)
+        out -= f0[:, None]
+        out *= 1.0 / h
+        return out
+
+    def local_jacobian(self, x, u, ctx: Context | None = None, signal_tangents=None) -> LocalJacobian:
+        """Closed-form derivatives of ``(ẋ, y)`` (PHYSICS.md §2), from Pinocchio's derivatives.
+
+        With ``q̇ = M⁻¹p``, ``D = [∂M/∂q_k q̇]_k``, ``∂q̇/∂q|_p = −M⁻¹D`` and
+        ``c = C(q,q̇)ᵀq̇ = ∂T/∂q|_q̇`` (so ``∂c/∂q̇ = Dᵀ``):
+
+        * ``∂ṗ/∂q = ∂(c + J_RᵀW)/∂q|_q̇ − DᵀM⁻¹D − K + D_jM⁻¹D − ∂g/∂q``,
+          ``∂ṗ/∂θ = K``, ``∂ṗ/∂p = (Dᵀ − D_j)M⁻¹``, ``∂ṗ/∂p_θ = D_jB⁻¹``, ``∂ṗ/∂W = J_Rᵀ``;
+        * ``∂ṗ_θ/∂q = K − D_jM⁻¹D``, ``∂ṗ_θ/∂θ = −K``, ``∂ṗ_θ/∂p = D_jM⁻¹``,
+          ``∂ṗ_θ/∂p_θ = −(D_j + D_m)B⁻¹``, ``∂ṗ_θ/∂τ_m = I``;
+        * ``∂V_head/∂q = ∂(J_R q̇)/∂q|_q̇ − J_RM⁻¹D``, ``∂V_head/∂p = J_RM⁻¹``.
+
+        The first term of ``∂ṗ/∂q`` (second derivatives of M and of J_R) is taken by forward
+        differences of Pinocchio kernels (:meth:`_curvature`); everything else is exact.
+        The arm reads no signals, so ``fs``/``ys`` are empty.
+        """
+        n = self._n
+        k = self._derivatives(x)
+        W = u[n:] if type(u) is np.ndarray else np.asarray(u, dtype=float)[n:]
+        Minv, D, Dj = k.Minv, k.D, self._Dj
+        MinvD = Minv @ D
+        fx, fu, yx, yu = self._jac_template()
+        i0, i2, i3 = slice(0, n), slice(2 * n, 3 * n), slice(3 * n, 4 * n)
+        fx[i0, i0] = -MinvD
+        fx[i0, i2] = Minv
+        DjMinvD = Dj[:, None] * MinvD
+        A = self._curvature(k, W) - D.T @ MinvD + DjMinvD - k.dg
+        A[self._diag] -= self._K
+        fx[i2, i0] = A
+        DjMinv = Dj[:, None] * Minv
+        fx[i2, i2] = D.T @ Minv - DjMinv
+        B = -DjMinvD
+        B[self._diag] += self._K
+        fx[i3, i0] = B
+        fx[i3, i2] = DjMinv
+        fu[i2, n:] = k.Jr.T
+        yx[n:, i0] = k.dV_dq - k.Jr @ MinvD
+        yx[n:, i2] = k.Jr @ Minv
+        return LocalJacobian(fx, fu, yx, yu, {}, {})
+
+    def _jac_template(self):
+        """Copies of the state-independent parts of :meth:`local_jacobian`'s blocks (built once)."""
+        tpl = self._jac_tpl
+        if tpl is None:
+            n = self._n
+            i1, i2, i3 = slice(n, 2 * n), slice(2 * n, 3 * n), slice(3 * n, 4 * n)
+            fx = np.zeros((4 * n, 4 * n))
+            fx[i1, i3] = np.diag(self._Binv)
+            fx[i2, i1] = np.diag(self._K)
+            fx[i2, i3] = np.diag(self._Dj * self._Binv)
+            fx[i3, i1] = -np.diag(self._K)
+            fx[i3, i3] = -np.diag((self._Dj + self._Dm) * self._Binv)
+            fu = np.zeros((4 * n, n + 6))
+            fu[i3, :n] = np.eye(n)
+            yx = np.zeros((n + 6, 4 * n))
+            yx[:n, i3] = np.diag(self._Binv)
+            tpl = self._jac_tpl = (fx, fu, yx, np.zeros((n + 6, n + 6)))
+        return tuple(a.copy() for a in tpl)
+
+    def signal_jacobians(self, x, ctx: Context | None = None) -> dict[str, np.ndarray]:
+        """∂σ/∂x of ``joint_state`` and ``head_pose``: ``∂q̇/∂q = −M⁻¹D``, ``∂q̇/∂p = M⁻¹``,
+        ``∂θ̇/∂p_θ = B⁻¹``; ``∂T/∂q_k = [[ω_k]×R, v_k; 0, 0]`` with ``(v_k, ω_k)`` column k of J_R."""
+        n = self._n
+        k = self._derivatives(x)
+        js = np.zeros((4 * n, 4 * n))
+        js[: 2 * n, : 2 * n] = np.eye(2 * n)
+        js[2 * n : 3 * n, :n] = -k.Minv @ k.D
+        js[2 * n : 3 * n, 2 * n : 3 * n] = k.Minv
+        js[3 * n :, 3 * n :] = np.diag(self._Binv)
+        R = k.pose.reshape(4, 4)[:3, :3]
+        w = k.Jr[3:]  # (3, n): column j is ω_j; row i of [ω]×R is ω × (column i of Rᵀ)
+        dT = np.zeros((4, 4, 4 * n))
+        for c in range(3):
+            r = R[:, c]  # ([ω]×R)[:, c] = ω × R[:, c]
+            dT[0, c, :n] = w[1] * r[2] - w[2] * r[1]
+            dT[1, c, :n] = w[2] * r[0] - w[0] * r[2]
+            dT[2, c, :n] = w[0] * r[1] - w[1] * r[0]
+        dT[:3, 3, :n] = k.Jr[:3]
+        return {"joint_state": js, "head_pose": dT.reshape(16, 4 * n)}
 
 
 class _Kinematics:
@@ -644,7 +800,9 @@ class _Kinematics:
 
     ``x`` (copy of the state), ``dq`` q̇, ``dth`` θ̇, ``diss`` and ``U`` (lazy); with ``full``:
     ``cq`` C(q,q̇)ᵀq̇, ``g``, ``tau`` K(θ − q), ``tau_j`` τ_J, ``Jr`` J_R(q), ``sd_base``
-    ``C ᵀq̇ + τ_J − g``, ``y`` the outputs, ``js`` the joint state, ``pose`` T_w,head (16).
+    ``C ᵀq̇ + τ_J − g``, ``y`` the outputs; lazily ``js`` the joint state and ``pose``
+    T_w,head (16) (:meth:`FlexibleJointArm._signals`); ``Minv``, ``dg``, ``D``, ``dV_dq`` for the
+    linearization (:meth:`FlexibleJointArm._derivatives`).
     """
 
     __slots__ = (
@@ -663,6 +821,10 @@ class _Kinematics:
         "y",
         "js",
         "pose",
+        "Minv",
+        "dg",
+        "D",
+        "dV_dq",
     )
 
 

@@ -36,6 +36,7 @@ import numpy as np
 from .._validation import as_diagonal, as_pose, require_nonnegative, require_positive, require_spd
 from ..errors import ParameterError
 from ..lie.so3 import _exp3, _hat3, _right_jacobian3_inverse
+from ..linearization import LocalJacobian
 from ..ports import FLOW_OUT, PortKind, PowerPort, SignalPort
 from ..system import AbstractPHSystem, Context
 
@@ -270,6 +271,7 @@ class HumanBody(AbstractPHSystem):
         self._q0 = params.rest_position
         self._T0 = params.support_pose.copy()
         self._surface = params.surface
+        self._jac_blocks = None  # constant blocks of local_jacobian (workspace, built on first use)
         self._ports = (PowerPort("surface", 6, FLOW_OUT, PortKind.SPATIAL, "world"),)
         self.signal_outputs = (
             SignalPort("surface_pose", 16, "T_w,surface: pose of the body-surface frame in world, row-major"),
@@ -386,6 +388,30 @@ class HumanBody(AbstractPHSystem):
         """``surface_pose`` (16, row-major)."""
         return {"surface_pose": self.surface_pose(x).reshape(16)}
 
+    # ------------------------------------------------------------------ linearization
+    def local_jacobian(self, x, u, ctx: Context | None = None, signal_tangents=None) -> LocalJacobian:
+        """Constant (the body is linear): ``∂(q̇, ṗ)/∂(q, p) = [[0, M⁻¹], [−K_I, −D_I M⁻¹]]``,
+        ``∂ṗ/∂f = I``, ``∂V_hum/∂p = [M⁻¹; 0]``; no feedthrough, no input signals."""
+        blocks = self._jac_blocks
+        if blocks is None:
+            m = self._minv
+            fx = np.zeros((6, 6))
+            fx[:3, 3:] = m * np.eye(3)
+            fx[3:, :3] = -self._K
+            fx[3:, 3:] = -m * self._D
+            fu = np.zeros((6, 6))
+            fu[3:, :3] = np.eye(3)
+            yx = np.zeros((6, 6))
+            yx[:3, 3:] = m * np.eye(3)
+            blocks = self._jac_blocks = (fx, fu, yx, np.zeros((6, 6)))
+        return LocalJacobian(*(b.copy() for b in blocks), {}, {})
+
+    def signal_jacobians(self, x, ctx: Context | None = None) -> dict[str, np.ndarray]:
+        """``∂T/∂q_I``: the translation entries (3, 7, 11 of the row-major pose) move one-to-one."""
+        S = np.zeros((16, 6))
+        S[3, 0] = S[7, 1] = S[11, 2] = 1.0
+        return {"surface_pose": S}
+
 
 class HumanBody6(HumanBody):
     """6-DOF human body: translation and rotation of the surface frame on a spring–damper support.
@@ -406,6 +432,10 @@ class HumanBody6(HumanBody):
     >>> body.n_states, float(np.abs(body.state_derivative(body.default_state(), np.zeros(6))).max())
     (12, 0.0)
     """
+
+    # the 6-DOF body is nonlinear (J_r⁻¹ kinematics, Euler term): component-local differences
+    local_jacobian = AbstractPHSystem.local_jacobian
+    signal_jacobians = AbstractPHSystem.signal_jacobians
 
     def __init__(self, params: HumanParams):
         super().__init__(params)

@@ -45,6 +45,8 @@ from .result import Event, SimulationResult, SimulationStats
 
 __all__ = ["simulate", "METHODS", "check_jacobian"]
 
+_JACOBIANS = ("network", "fd", "solver")
+
 #: Solvers by name (scipy.integrate.solve_ivp); implicit ones use a Jacobian.
 METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 _IMPLICIT = ("Radau", "BDF", "LSODA")
@@ -270,14 +272,17 @@ def _fd_jacobian(plant, t, y, mode):
 
 def _make_jac(jacobian, network, plant, method, stats):
     n, nq = plant.n, plant.nq
-    if jacobian is None:
-        jac_fn = getattr(network, "jacobian", None)
-        if jac_fn is None or method not in _IMPLICIT:
+    if method not in _IMPLICIT or jacobian == "solver":
+        return None
+    if jacobian is None or jacobian == "network":
+        source = getattr(network, "jacobian", None)
+        if source is None:
+            if jacobian == "network":
+                raise ParameterError(
+                    "`jacobian='network'`: this network has no `jacobian(t, x, mode)` method."
+                )
             return None
-        source = jac_fn
-    elif isinstance(jacobian, str):
-        if jacobian != "fd":
-            raise ParameterError(f"`jacobian` must be None, 'fd' or a callable; got {jacobian!r}.")
+    elif jacobian == "fd":
 
         def jac(t, y):
             stats.jac_calls += 1
@@ -288,6 +293,8 @@ def _make_jac(jacobian, network, plant, method, stats):
         source = jacobian
 
     def jac(t, y):
+        # the quadrature rows are left zero: they do not feed back, so a Newton iteration that
+        # treats them as explicit converges as the physical states do
         stats.jac_calls += 1
         Jx = np.asarray(source(t, y[:n], plant.mode), dtype=float)
         J = np.zeros((n + nq, n + nq))
@@ -380,6 +387,7 @@ def simulate(
     max_penetration: float | None = 0.1,
     guards=(),
     jacobian=None,
+    energy_atol: float | None = None,
     progress: bool | None = None,
     throw: bool = True,
 ) -> SimulationResult:
@@ -399,8 +407,8 @@ def simulate(
         scipy solver (LSODA by default: fastest on the pressing benchmark, see
         ``benchmarks/bench_simulate.py``).
     rtol, atol : float
-        Solver tolerances; they also govern the ledger quadratures. ``atol`` may be an array of
-        shape (n,) (the quadratures then use its smallest entry).
+        Solver tolerances of the state; ``atol`` may be an array of shape (n,).  The ledger
+        quadratures use ``rtol`` and `energy_atol`.
     max_step : float
         Largest step, s.
     t_eval : array_like, optional
@@ -417,10 +425,16 @@ def simulate(
         Depth −Δ, m, beyond which the run stops with an error instead of integrating through.
     guards : sequence of Guard
         Extra user guards (stop conditions, or switches with a ``reset``).
-    jacobian : None, "fd" or callable
-        For implicit solvers: None uses ``network.jacobian(t, x, mode)`` if the network has one,
-        else the solver's own differences (over all states, quadratures included); ``"fd"``
-        forward differences over the physical state only; a callable ``(t, x, mode) -> (n, n)``.
+    jacobian : None, "network", "fd", "solver" or callable
+        For implicit solvers: ``"network"`` is ``network.jacobian(t, x, mode)`` (for a
+        :class:`~phmassage.network.Network`, composed from the components' closed-form or
+        component-local Jacobians); None is ``"network"`` if the network has one, else
+        ``"solver"``; ``"fd"`` forward differences of the whole network over the physical state;
+        ``"solver"`` the solver's own differences (over all states, quadratures included); a
+        callable ``(t, x, mode) -> (n, n)``.
+    energy_atol : float or None
+        Absolute tolerance of the ledger's energy quadratures (dissipated, supplied, … energies),
+        J; default the smallest entry of ``atol``.
     progress : bool or None
         Progress bar (tqdm); None shows it only when stderr is a terminal.
     throw : bool
@@ -460,6 +474,10 @@ def simulate(
     elif atol_arr.shape != (n,) or not np.all(atol_arr > 0):
         raise ParameterError(f"`atol` must be a positive number or an array of shape ({n},).")
     max_step = _positive("max_step", max_step, allow_inf=True)
+    if energy_atol is None:
+        energy_atol = float(np.min(atol_arr))
+    else:
+        energy_atol = _positive("energy_atol", energy_atol)
     min_dwell = float(min_dwell)
     if not (min_dwell >= 0 and math.isfinite(min_dwell)):
         raise ParameterError(f"`min_dwell` must be non-negative and finite, s; got {min_dwell!r}.")
@@ -470,8 +488,9 @@ def simulate(
     for g in guards:
         if not isinstance(g, Guard):
             raise ParameterError(f"`guards` must contain Guard objects; got {g!r}.")
-    if jacobian is not None and not (jacobian == "fd" or callable(jacobian)):
-        raise ParameterError(f"`jacobian` must be None, 'fd' or a callable; got {jacobian!r}.")
+    if jacobian is not None and not (callable(jacobian) or jacobian in _JACOBIANS):
+        choices = ", ".join(map(repr, _JACOBIANS))
+        raise ParameterError(f"`jacobian` must be None, one of {choices} or a callable; got {jacobian!r}.")
     if jacobian is not None and method not in _IMPLICIT:
         raise ParameterError(
             f"`jacobian` has no effect with method '{method}'; use one of {', '.join(_IMPLICIT)}."
@@ -496,8 +515,7 @@ def simulate(
     stats = SimulationStats()
     plant = _Plant(network, t0, x0, mode)
     nq = plant.nq
-    atol_q = float(atol_arr) if atol_arr.ndim == 0 else float(np.min(atol_arr))
-    atol_full = atol_q if atol_arr.ndim == 0 else np.concatenate([atol_arr, np.full(nq, atol_q)])
+    atol_full = np.concatenate([np.broadcast_to(atol_arr, (n,)), np.full(nq, energy_atol)])
     jac = _make_jac(jacobian, network, plant, method, stats)
     show = progress if progress is not None else bool(getattr(sys.stderr, "isatty", lambda: False)())
     bar = _Progress(show, t0, t1)

@@ -68,7 +68,7 @@ def simulate_scenario(scenario, *, save_dt: float | None = None, progress=None, 
         "max_step": sim.max_step,
         "save_dt": sim.save_dt if save_dt is None else save_dt,
         "progress": progress,
-        "jacobian": "fd" if (implicit and sim.jacobian == "fd") else None,
+        "jacobian": sim.jacobian if implicit else None,
     }
     options.update(solver_options)
     return simulate(

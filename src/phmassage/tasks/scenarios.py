@@ -134,7 +134,9 @@ class SimulationParams:
     rtol: float = 1e-7
     atol: float = 1e-9
     max_step: float = 0.01  # s
-    jacobian: str = "fd"  # "fd": finite differences over the physical states only; "solver": the solver's own
+    # "network": composed from the components' closed-form / local Jacobians (Network.jacobian);
+    # "fd": whole-network finite differences over the physical states; "solver": the solver's own
+    jacobian: str = "network"
     save_dt: float = 0.01  # spacing of the saved samples, s
 
     def __post_init__(self):
@@ -143,7 +145,7 @@ class SimulationParams:
         require_positive("rtol", self.rtol)
         require_positive("atol", self.atol)
         require_positive("max_step", self.max_step)
-        require_choice("jacobian", self.jacobian, ("fd", "solver"))
+        require_choice("jacobian", self.jacobian, ("network", "fd", "solver"))
         require_positive("save_dt", self.save_dt)
 
 

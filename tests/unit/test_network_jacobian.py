@@ -1,0 +1,105 @@
+"""Network.jacobian (the chain rule over the components' local Jacobians) against whole-network differences.
+
+Oracle: central differences (h = 1e-7 per entry; the regularized slider curves too fast for
+1e-6) of ``Network.rhs`` — the function the solver integrates — at states in the contact and the
+separated modes of the scenario networks, for every controller variant, with the tank, and with
+the 6-DOF human (whose local Jacobian is the forward-difference default).  Then: ``simulate``
+uses the network Jacobian by default, and its trajectory agrees with the one obtained with
+whole-network forward differences.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from phmassage.simulate import check_jacobian, simulate
+from phmassage.tasks.scenarios import build_scenario
+
+
+def _central_rhs_jacobian(net, t, x, mode, h=1e-7):
+    J = np.zeros((x.size, x.size))
+    for j in range(x.size):
+        e = np.zeros(x.size)
+        e[j] = h * max(1.0, abs(x[j]))
+        J[:, j] = (net.rhs(t, x + e, mode) - net.rhs(t, x - e, mode)) / (2 * e[j])
+    return J
+
+
+def _contact_state(sc, rng, depth=0.003):
+    """x0 of the scenario with the human moved into the head by `depth` below contact, velocities jittered."""
+    net = sc.network
+    x = sc.x0.copy()
+    sl = net.component_slice("human")
+    delta0 = float(net.switching_functions(0.0, x, (0,))[0])
+    normal = net.components["human"].surface_pose(x[sl])[:3, 2]  # outward normal of the plane
+    x[sl.start : sl.start + 3] += (delta0 + depth) * normal  # the surface moves towards the head
+    assert float(net.switching_functions(0.0, x, (1,))[0]) == pytest.approx(-depth, abs=1e-9)
+    arm = net.component_slice("arm")
+    n = (arm.stop - arm.start) // 4
+    x[arm.start + 2 * n : arm.stop] += rng.normal(scale=0.05, size=2 * n)  # momenta
+    x[sl.start + 3 : sl.start + 6] += rng.normal(scale=0.05, size=3)
+    return x
+
+
+def _check(net, t, x, mode, rel=2e-6):
+    J = net.jacobian(t, x, mode)
+    ref = _central_rhs_jacobian(net, t, x, mode)
+    assert J.shape == ref.shape
+    scale = np.maximum(np.abs(ref).max(axis=1, keepdims=True), 1.0)  # row scale
+    err = np.abs(J - ref) / scale
+    i, j = np.unravel_index(np.argmax(err), err.shape)
+    names = net.layout.entry_names()
+    assert err.max() <= rel, (
+        f"∂ẋ[{names[i]}]/∂x[{names[j]}]: {J[i, j]:.6g} vs {ref[i, j]:.6g} (rel {err.max():.2e})"
+    )
+
+
+@pytest.mark.parametrize(
+    ("scenario", "task", "controller", "overrides"),
+    [
+        ("lying", "pressing", "A", ()),
+        ("lying", "pressing", "B", ()),
+        ("sitting", "kneading", "C", ()),
+        ("sitting", "plucking", "cartesian", ()),
+        ("lying", "kneading", "A", (("tank.enabled", True),)),
+        ("lying", "pressing", "A", (("human.rotational_inertia", 1.0),)),
+    ],
+)
+def test_network_jacobian_matches_central_differences(scenario, task, controller, overrides, rng):
+    try:
+        sc = build_scenario(scenario, task, controller=controller, duration=1.0, overrides=overrides)
+    except Exception as exc:  # an override this configuration does not have
+        pytest.skip(f"scenario option unavailable: {exc}")
+    net = sc.network
+    t = 0.37
+    x_contact = _contact_state(sc, rng)
+    if "controller.reference_time" in net.layout.names:  # tank: an interior reference time
+        x_contact[net.layout.slice("controller.reference_time")] = t
+    _check(net, t, x_contact, (1,))
+    x_free = x_contact.copy()
+    x_free[:] = sc.x0
+    if "controller.reference_time" in net.layout.names:
+        x_free[net.layout.slice("controller.reference_time")] = t
+    x_free[net.component_slice("arm")] += 1e-3 * rng.normal(size=net.component_slice("arm").stop)
+    _check(net, t, x_free, (0,))
+
+
+def test_check_jacobian_reports_small_error(rng):
+    """The public check (forward differences of the RHS) agrees with the composed Jacobian."""
+    sc = build_scenario("lying", "pressing", controller="A", duration=1.0)
+    err = check_jacobian(sc.network, 0.2, _contact_state(sc, rng), (1,))
+    assert err < 1e-5
+
+
+def test_simulate_uses_the_network_jacobian_and_agrees_with_differences():
+    """Default jacobian=None → Network.jacobian; the trajectory is the whole-network-FD one, to tolerance."""
+    sc = build_scenario("lying", "pressing", controller="A", duration=1.0)
+    kw = dict(mode0=sc.network.initial_mode(sc.x0, 0.0), method="LSODA", rtol=1e-9, atol=1e-11, save_dt=0.05)
+    a = simulate(sc.network, sc.t_span, sc.x0, **kw)
+    b = simulate(sc.network, sc.t_span, sc.x0, jacobian="fd", **kw)
+    assert a.stats.jac_calls > 0 and b.stats.jac_calls > 0
+    assert [e.guard for e in a.events] == [e.guard for e in b.events]
+    np.testing.assert_allclose(a.state("human.q"), b.state("human.q"), atol=1e-7)
+    np.testing.assert_allclose(a.state("arm.q"), b.state("arm.q"), atol=1e-6)
+    assert a.ledger.residual_rel < 1e-6

@@ -139,6 +139,7 @@ class _TimedNetwork:
 
         self.rhs_and_powers = rhs_and_powers
         self.jacobian = jac_clock.wrap(network.jacobian)
+        self.jacobian_and_powers = jac_clock.wrap(network.jacobian_and_powers)
 
     def __getattr__(self, name):
         return getattr(self._network, name)

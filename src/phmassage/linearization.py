@@ -7,7 +7,12 @@ order) and input signals σ (by name, read from ``ctx.signals``).  Its :class:`L
 * for each input signal ``name``, ``fs[name] = (∂ẋ/∂σ) dσ`` (n, k) and ``ys[name] = (∂y/∂σ) dσ``
   (m, k): derivatives along the k *tangent directions* ``dσ`` (|σ|, k) the network passes in, the
   columns of the publisher's ``∂σ/∂x_pub``.  Directional derivatives keep signals that live on a
-  manifold (poses) on it to first order, and cost k evaluations instead of |σ|.
+  manifold (poses) on it to first order, and cost k evaluations instead of |σ|;
+* the same for the three ledger powers ``P = (dissipated_power, time_power, nonpassive_power)``:
+  ``px`` (3, n), ``pu`` (3, m), ``ps[name]`` (3, k).  The ledger integrates them as quadrature
+  states; an implicit solver needs their rows too, or its Newton iterations leave the energy
+  lines one iteration behind the state (a ledger residual ten times larger in the kneading runs).
+  ``None`` means "not given": the network then differences that component's powers.
 
 A publisher's ``signal_jacobians(x, ctx)`` returns ``∂σ/∂x`` (|σ|, n) for each published signal.
 
@@ -27,7 +32,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["LocalJacobian", "fd_local_jacobian", "fd_signal_jacobians", "fd_step"]
+__all__ = [
+    "LocalJacobian",
+    "fd_local_jacobian",
+    "fd_power_jacobian",
+    "fd_signal_jacobians",
+    "fd_step",
+    "powers",
+]
 
 _SQRT_EPS = float(np.sqrt(np.finfo(float).eps))
 
@@ -43,6 +55,10 @@ class LocalJacobian:
     fs, ys : dict[str, ndarray]
         Per input signal, ``(∂ẋ/∂σ) dσ`` (n, k) and ``(∂y/∂σ) dσ`` (m, k) along the tangent
         directions that were passed in.
+    px, pu : ndarray or None
+        ``∂P/∂x`` (3, n) and ``∂P/∂u`` (3, m) of the powers ``P = (dissipated, time, nonpassive)``.
+    ps : dict[str, ndarray] or None
+        Per input signal, ``(∂P/∂σ) dσ`` (3, k).
     """
 
     fx: np.ndarray
@@ -51,6 +67,9 @@ class LocalJacobian:
     yu: np.ndarray
     fs: dict = field(default_factory=dict)
     ys: dict = field(default_factory=dict)
+    px: np.ndarray | None = None
+    pu: np.ndarray | None = None
+    ps: dict | None = None
 
 
 def fd_step(value: float) -> float:
@@ -87,34 +106,35 @@ def fd_local_jacobian(component, x, u, ctx, signal_tangents=None) -> LocalJacobi
     def f(xx, uu, cc):
         xd = np.asarray(component.state_derivative(xx, uu, cc), dtype=float) if n else np.zeros(0)
         y = np.asarray(component.outputs(xx, uu, cc), dtype=float) if m else np.zeros(0)
-        return xd, y
+        return xd, y, powers(component, xx, uu, cc)
 
-    xd0, y0 = f(x, u, ctx)
-    fx, yx = np.zeros((n, n)), np.zeros((m, n))
+    xd0, y0, p0 = f(x, u, ctx)
+    fx, yx, px = np.zeros((n, n)), np.zeros((m, n)), np.zeros((3, n))
     for j in range(n):
         xp = x.copy()
         xp[j] += fd_step(x[j])
         h = xp[j] - x[j]
-        xd, y = f(xp, u, ctx)
+        xd, y, p = f(xp, u, ctx)
         fx[:, j] = (xd - xd0) / h
         yx[:, j] = (y - y0) / h
-    fu, yu = np.zeros((n, m)), np.zeros((m, m))
-    if m and (n or component.has_feedthrough):
-        for j in range(m):
-            up = u.copy()
-            up[j] += fd_step(u[j])
-            h = up[j] - u[j]
-            xd, y = f(x, up, ctx)
-            fu[:, j] = (xd - xd0) / h
-            yu[:, j] = (y - y0) / h
-    fs, ys = {}, {}
+        px[:, j] = (p - p0) / h
+    fu, yu, pu = np.zeros((n, m)), np.zeros((m, m)), np.zeros((3, m))
+    for j in range(m):
+        up = u.copy()
+        up[j] += fd_step(u[j])
+        h = up[j] - u[j]
+        xd, y, p = f(x, up, ctx)
+        fu[:, j] = (xd - xd0) / h
+        yu[:, j] = (y - y0) / h
+        pu[:, j] = (p - p0) / h
+    fs, ys, ps = {}, {}, {}
     for name, tangents in (signal_tangents or {}).items():
         sigma = np.asarray(ctx.signals[name], dtype=float)
         shape = sigma.shape
         flat = sigma.reshape(-1)
         dS = np.asarray(tangents, dtype=float).reshape(flat.size, -1)
         k = dS.shape[1]
-        fs_k, ys_k = np.zeros((n, k)), np.zeros((m, k))
+        fs_k, ys_k, ps_k = np.zeros((n, k)), np.zeros((m, k)), np.zeros((3, k))
         scale = max(1.0, float(np.max(np.abs(flat)))) if flat.size else 1.0
         for j in range(k):
             d = dS[:, j]
@@ -122,11 +142,56 @@ def fd_local_jacobian(component, x, u, ctx, signal_tangents=None) -> LocalJacobi
             if size == 0.0:
                 continue
             h = _SQRT_EPS * scale / size
-            xd, y = f(x, u, _with_signal(ctx, name, (flat + h * d).reshape(shape)))
+            xd, y, p = f(x, u, _with_signal(ctx, name, (flat + h * d).reshape(shape)))
             fs_k[:, j] = (xd - xd0) / h
             ys_k[:, j] = (y - y0) / h
-        fs[name], ys[name] = fs_k, ys_k
-    return LocalJacobian(fx, fu, yx, yu, fs, ys)
+            ps_k[:, j] = (p - p0) / h
+        fs[name], ys[name], ps[name] = fs_k, ys_k, ps_k
+    return LocalJacobian(fx, fu, yx, yu, fs, ys, px, pu, ps)
+
+
+def powers(component, x, u, ctx) -> np.ndarray:
+    """The ledger powers ``(dissipated_power, time_power, nonpassive_power)`` of `component`, W."""
+    return np.array(
+        [
+            float(component.dissipated_power(x, u, ctx)),
+            float(component.time_power(x, ctx)),
+            float(component.nonpassive_power(x, u, ctx)),
+        ]
+    )
+
+
+def fd_power_jacobian(component, x, u, ctx, signal_tangents=None):
+    """``(px, pu, ps)`` of `component` by forward differences of :func:`powers` only."""
+    x = np.array(x, dtype=float)
+    u = np.array(u, dtype=float)
+    p0 = powers(component, x, u, ctx)
+    px = np.zeros((3, x.size))
+    for j in range(x.size):
+        xp = x.copy()
+        xp[j] += fd_step(x[j])
+        px[:, j] = (powers(component, xp, u, ctx) - p0) / (xp[j] - x[j])
+    pu = np.zeros((3, u.size))
+    for j in range(u.size):
+        up = u.copy()
+        up[j] += fd_step(u[j])
+        pu[:, j] = (powers(component, x, up, ctx) - p0) / (up[j] - u[j])
+    ps = {}
+    for name, tangents in (signal_tangents or {}).items():
+        flat = np.asarray(ctx.signals[name], dtype=float)
+        shape = flat.shape
+        flat = flat.reshape(-1)
+        dS = np.asarray(tangents, dtype=float).reshape(flat.size, -1)
+        ps[name] = np.zeros((3, dS.shape[1]))
+        scale = max(1.0, float(np.max(np.abs(flat)))) if flat.size else 1.0
+        for j in range(dS.shape[1]):
+            size = float(np.max(np.abs(dS[:, j]))) if flat.size else 0.0
+            if size == 0.0:
+                continue
+            h = _SQRT_EPS * scale / size
+            p = powers(component, x, u, _with_signal(ctx, name, (flat + h * dS[:, j]).reshape(shape)))
+            ps[name][:, j] = (p - p0) / h
+    return px, pu, ps
 
 
 def fd_signal_jacobians(component, x, ctx=None) -> dict[str, np.ndarray]:

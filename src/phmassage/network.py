@@ -26,6 +26,7 @@ would be an algebraic loop) → every ``state_derivative``.
 
 from __future__ import annotations
 
+import dataclasses
 import types
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -33,6 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import ParameterError, PortError
+from .linearization import fd_power_jacobian
 from .ports import FLOW_OUT, PortKind, PowerPort, split_full_name
 from .system import AbstractPHSystem, Context, StateLayout
 
@@ -605,12 +607,28 @@ class Network:
         outputs of components without feedthrough, then those with feedthrough (whose inputs are
         earlier outputs), then the state derivatives (``U = sign · Y[src]``, see :meth:`rhs`).
         Signals enter along their publishers' tangent directions ``∂σ/∂x_pub``.  Exported ports'
-        sources depend on time only.  Checked against whole-network finite differences in
+        sources depend on time only.  Checked against whole-network differences in
         ``tests/unit/test_network_jacobian.py`` (and :func:`phmassage.simulate.check_jacobian`).
         """
+        return self._jacobian(t, x, mode, False)[0]
+
+    def jacobian_and_powers(self, t: float, x: np.ndarray, mode=()):
+        """:meth:`jacobian` and ∂(powers)/∂x, the rows of :meth:`rhs_and_powers`' power vector.
+
+        Returns
+        -------
+        J : ndarray (n_states, n_states)
+        JP : ndarray (3 · n_components + n_exported, n_states)
+            Per component the dissipated, time and non-passive powers, then the supplied power
+            ``uᵀy`` of each exported port (``u`` from its time-only source), in the order of
+            :meth:`rhs_and_powers`.
+        """
+        return self._jacobian(t, x, mode, True)
+
+    def _jacobian(self, t, x, mode, with_powers):
         N = self.n_states
         ctxs, _ = self._contexts(t, x, mode)
-        U, _ = self._inputs(t, x, ctxs)
+        U, Y = self._inputs(t, x, ctxs)
         slots = self._slots
         # tangent directions of every published signal: (|σ|, k) and the global columns they span
         tangents: dict[tuple[int, str], tuple[np.ndarray, np.ndarray]] = {}
@@ -624,17 +642,22 @@ class Network:
         local = [None] * len(slots)
         for s in slots:
             n_x = s.xs.stop - s.xs.start
-            if n_x == 0 and s.n_u == 0:
+            if n_x == 0 and s.n_u == 0 and not (with_powers and s.sig_in):
                 continue
             sig = {iname: tangents[(j, on)][0] for iname, j, on in s.sig_in if (j, on) in tangents}
-            local[s._i] = s.comp.local_jacobian(x[s.xs], U[s.us], ctxs[s._i], sig)
+            L = s.comp.local_jacobian(x[s.xs], U[s.us], ctxs[s._i], sig)
+            if with_powers and (L.px is None or L.pu is None or (sig and L.ps is None)):
+                px, pu, ps = fd_power_jacobian(s.comp, x[s.xs], U[s.us], ctxs[s._i], sig)
+                L = dataclasses.replace(L, px=px, pu=pu, ps=ps)
+            local[s._i] = L
 
         def add_signals(block, s, rows, which):
+            blocks = getattr(local[s._i], which) or {}
             for iname, j, on in s.sig_in:
                 if (j, on) not in tangents:
                     continue
                 cols = tangents[(j, on)][1]
-                d = getattr(local[s._i], which).get(iname)
+                d = blocks.get(iname)
                 if d is not None and cols.size:
                     block[rows, cols] += d
 
@@ -665,7 +688,25 @@ class Network:
             block[:, s.xs] += L.fx
             J[s.xs] = block
             add_signals(J, s, s.xs, "fs")
-        return J
+        if not with_powers:
+            return J, None
+        nc = len(slots)
+        JP = np.zeros((3 * nc + len(self.exported), N))
+        rows = np.zeros((3, N))
+        for k, s in enumerate(slots):
+            L = local[k]
+            if L is None:
+                continue
+            rows[:] = 0.0
+            if s.n_u:
+                rows += L.pu @ dU[s.us]
+            rows[:, s.xs] += L.px
+            add_signals(rows, s, slice(0, 3), "ps")
+            JP[k], JP[nc + k], JP[2 * nc + k] = rows
+        for j, p in enumerate(self.exported):
+            sl = self._port_index[p][0]
+            JP[3 * nc + j] = U[sl] @ dY[sl] + Y[sl] @ dU[sl]
+        return J, JP
 
     def storages(self, t: float, x: np.ndarray, mode=()) -> np.ndarray:
         """Stored energy H of every component (in ``components`` order), J; no inputs needed.

@@ -85,6 +85,26 @@ def test_network_jacobian_matches_central_differences(scenario, task, controller
     _check(net, t, x_free, (0,))
 
 
+@pytest.mark.parametrize(("task", "controller"), [("pressing", "A"), ("kneading", "C")])
+def test_power_rows_match_central_differences(task, controller, rng):
+    """∂(ledger powers)/∂x of jacobian_and_powers vs central differences of rhs_and_powers' powers."""
+    sc = build_scenario("lying", task, controller=controller, duration=1.0)
+    net = sc.network
+    x, t = _contact_state(sc, rng), 0.41
+    J, JP = net.jacobian_and_powers(t, x, (1,))
+    np.testing.assert_array_equal(J, net.jacobian(t, x, (1,)))
+    ref = np.zeros_like(JP)
+    for j in range(x.size):
+        e = np.zeros(x.size)
+        e[j] = 1e-7 * max(1.0, abs(x[j]))
+        ref[:, j] = (net.rhs_and_powers(t, x + e, (1,))[1] - net.rhs_and_powers(t, x - e, (1,))[1]) / (
+            2 * e[j]
+        )
+    scale = np.maximum(np.abs(ref).max(axis=1, keepdims=True), 1.0)
+    err = np.abs(JP - ref) / scale
+    assert err.max() < 2e-6, f"power row {np.unravel_index(np.argmax(err), err.shape)}: {err.max():.2e}"
+
+
 def test_check_jacobian_reports_small_error(rng):
     """The public check (forward differences of the RHS) agrees with the composed Jacobian."""
     sc = build_scenario("lying", "pressing", controller="A", duration=1.0)

@@ -724,7 +724,9 @@ class FlexibleJointArm(AbstractPHSystem):
           ``∂ṗ/∂θ = K``, ``∂ṗ/∂p = (Dᵀ − D_j)M⁻¹``, ``∂ṗ/∂p_θ = D_jB⁻¹``, ``∂ṗ/∂W = J_Rᵀ``;
         * ``∂ṗ_θ/∂q = K − D_jM⁻¹D``, ``∂ṗ_θ/∂θ = −K``, ``∂ṗ_θ/∂p = D_jM⁻¹``,
           ``∂ṗ_θ/∂p_θ = −(D_j + D_m)B⁻¹``, ``∂ṗ_θ/∂τ_m = I``;
-        * ``∂V_head/∂q = ∂(J_R q̇)/∂q|_q̇ − J_RM⁻¹D``, ``∂V_head/∂p = J_RM⁻¹``.
+        * ``∂V_head/∂q = ∂(J_R q̇)/∂q|_q̇ − J_RM⁻¹D``, ``∂V_head/∂p = J_RM⁻¹``;
+        * the dissipated power ``P_d = rᵀD_jr + θ̇ᵀD_mθ̇`` (r = θ̇ − q̇): ``∂P_d/∂q = 2(D_jr)ᵀM⁻¹D``,
+          ``∂P_d/∂p = −2(D_jr)ᵀM⁻¹``, ``∂P_d/∂p_θ = 2(D_jr + D_mθ̇)ᵀB⁻¹``.
 
         The first term of ``∂ṗ/∂q`` (second derivatives of M and of J_R) is taken by forward
         differences of Pinocchio kernels (:meth:`_curvature`); everything else is exact.
@@ -752,7 +754,13 @@ class FlexibleJointArm(AbstractPHSystem):
         fu[i2, n:] = k.Jr.T
         yx[n:, i0] = k.dV_dq - k.Jr @ MinvD
         yx[n:, i2] = k.Jr @ Minv
-        return LocalJacobian(fx, fu, yx, yu, {}, {})
+        # powers: P_d = rᵀD_j r + θ̇ᵀD_mθ̇ with r = θ̇ − q̇ (time and non-passive powers are zero)
+        Djr = Dj * (k.dth - k.dq)
+        px = np.zeros((3, 4 * n))
+        px[0, i0] = 2.0 * (Djr @ MinvD)
+        px[0, i2] = -2.0 * (Djr @ Minv)
+        px[0, i3] = 2.0 * (Djr + self._Dm * k.dth) * self._Binv
+        return LocalJacobian(fx, fu, yx, yu, {}, {}, px, np.zeros((3, n + 6)), {})
 
     def _jac_template(self):
         """Copies of the state-independent parts of :meth:`local_jacobian`'s blocks (built once)."""

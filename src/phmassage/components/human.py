@@ -391,7 +391,8 @@ class HumanBody(AbstractPHSystem):
     # ------------------------------------------------------------------ linearization
     def local_jacobian(self, x, u, ctx: Context | None = None, signal_tangents=None) -> LocalJacobian:
         """Constant (the body is linear): ``∂(q̇, ṗ)/∂(q, p) = [[0, M⁻¹], [−K_I, −D_I M⁻¹]]``,
-        ``∂ṗ/∂f = I``, ``∂V_hum/∂p = [M⁻¹; 0]``; no feedthrough, no input signals."""
+        ``∂ṗ/∂f = I``, ``∂V_hum/∂p = [M⁻¹; 0]``; no feedthrough, no input signals.  Dissipated
+        power ``q̇ᵀD_I q̇``: ``∂/∂p = 2M⁻¹D_I q̇``."""
         blocks = self._jac_blocks
         if blocks is None:
             m = self._minv
@@ -404,7 +405,10 @@ class HumanBody(AbstractPHSystem):
             yx = np.zeros((6, 6))
             yx[:3, 3:] = m * np.eye(3)
             blocks = self._jac_blocks = (fx, fu, yx, np.zeros((6, 6)))
-        return LocalJacobian(*(b.copy() for b in blocks), {}, {})
+        px = np.zeros((3, 6))
+        m = self._minv
+        px[0, 3:] = 2.0 * m * (self._D @ (m * np.asarray(x, dtype=float)[3:]))
+        return LocalJacobian(*(b.copy() for b in blocks), {}, {}, px, np.zeros((3, 6)), {})
 
     def signal_jacobians(self, x, ctx: Context | None = None) -> dict[str, np.ndarray]:
         """``∂T/∂q_I``: the translation entries (3, 7, 11 of the row-major pose) move one-to-one."""

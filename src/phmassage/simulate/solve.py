@@ -94,6 +94,7 @@ class _Plant:
         self.network = network
         self.n = int(network.n_states)
         self.calls = 0
+        self.uses_network_powers = False  # powers in the order of Network.rhs_and_powers
         fast = getattr(network, "rhs_with_powers", None)
         labels = getattr(network, "power_labels", None)
         if fast is None and hasattr(network, "rhs_and_powers") and hasattr(network, "exported"):
@@ -102,6 +103,7 @@ class _Plant:
             fast = network.rhs_and_powers
             labels = [f"{kind}.{c}" for kind in ("dissipated", "time", "nonpassive") for c in comps]
             labels += [f"supplied.{p}" for p in network.exported]
+            self.uses_network_powers = True
         if fast is not None and labels is not None:
             self.labels = tuple(labels)
             self._fast = fast
@@ -278,10 +280,22 @@ def _make_jac(jacobian, network, plant, method, stats):
         source = getattr(network, "jacobian", None)
         if source is None:
             if jacobian == "network":
-                raise ParameterError(
-                    "`jacobian='network'`: this network has no `jacobian(t, x, mode)` method."
-                )
+                raise ParameterError("`jacobian='network'`: the network has no `jacobian(t, x, mode)`.")
             return None
+        with_powers = getattr(network, "jacobian_and_powers", None)
+        if with_powers is not None and plant.uses_network_powers:
+
+            def jac(t, y):
+                # the power rows too: without them each Newton iteration leaves the quadratures
+                # one iteration behind the state (docs/developer.md, "Jacobians")
+                stats.jac_calls += 1
+                Jx, JP = with_powers(t, y[:n], plant.mode)
+                J = np.zeros((n + nq, n + nq))
+                J[:n, :n] = Jx
+                J[n:, :n] = JP
+                return J
+
+            return jac
     elif jacobian == "fd":
 
         def jac(t, y):
@@ -293,8 +307,7 @@ def _make_jac(jacobian, network, plant, method, stats):
         source = jacobian
 
     def jac(t, y):
-        # the quadrature rows are left zero: they do not feed back, so a Newton iteration that
-        # treats them as explicit converges as the physical states do
+        # a user's Jacobian of ẋ only: the quadrature rows are left zero (they do not feed back)
         stats.jac_calls += 1
         Jx = np.asarray(source(t, y[:n], plant.mode), dtype=float)
         J = np.zeros((n + nq, n + nq))
@@ -434,7 +447,11 @@ def simulate(
         callable ``(t, x, mode) -> (n, n)``.
     energy_atol : float or None
         Absolute tolerance of the ledger's energy quadratures (dissipated, supplied, … energies),
-        J; default the smallest entry of ``atol``.
+        J; default ``rtol × 1 J``: an energy line needs no tighter control than the balance it is
+        checked against.  With the state's ``atol`` instead (1e-9 in the scenarios) the
+        quadratures, zero at the start, set the first steps' size for nothing (a third of the
+        right-hand sides of 4 s of lying pressing), while the residual stays ~1e-7 of the
+        dissipated energy either way.
     progress : bool or None
         Progress bar (tqdm); None shows it only when stderr is a terminal.
     throw : bool
@@ -474,10 +491,7 @@ def simulate(
     elif atol_arr.shape != (n,) or not np.all(atol_arr > 0):
         raise ParameterError(f"`atol` must be a positive number or an array of shape ({n},).")
     max_step = _positive("max_step", max_step, allow_inf=True)
-    if energy_atol is None:
-        energy_atol = float(np.min(atol_arr))
-    else:
-        energy_atol = _positive("energy_atol", energy_atol)
+    energy_atol = rtol * 1.0 if energy_atol is None else _positive("energy_atol", energy_atol)
     min_dwell = float(min_dwell)
     if not (min_dwell >= 0 and math.isfinite(min_dwell)):
         raise ParameterError(f"`min_dwell` must be non-negative and finite, s; got {min_dwell!r}.")

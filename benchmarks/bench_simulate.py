@@ -6,9 +6,11 @@ with the scenario's own rtol, atol and max_step.  If a piece is missing the scri
 line ``{"missing": ...}`` and exits 0.
 
 Keys: ``solver``, ``wall_s`` (s), ``sim_s`` (simulated s), ``wall_over_sim``, ``rhs_calls``,
-``rhs_us`` (µs inside the network's RHS per call), ``pinocchio_us_per_rhs`` (µs of Pinocchio calls
-per RHS, timed in the same run by wrapping the Pinocchio functions the arm uses),
-``rhs_over_pinocchio``, ``ledger_residual_rel``, plus ``jacobian`` (``network``: the composed
+``rhs_us`` (µs inside the network's RHS per call during the run), ``pinocchio_us_per_rhs`` (µs of
+the Pinocchio calls one RHS makes, in the same run: one RHS in ten has its Pinocchio calls
+recorded, which are replayed alone and timed after the run, so no wrapper inflates either
+side), ``rhs_over_pinocchio`` (their ratio),
+``ledger_residual_rel``, plus ``jacobian`` (``network``: the composed
 closed-form Jacobian, ``fd``: whole-network differences, ``solver``: the solver's own),
 ``jac_calls``, ``jac_us`` (µs per network Jacobian), ``nfev``, ``njev``, ``nlu``, ``events`` and
 ``status``.  Timings are printed, never asserted.
@@ -62,24 +64,25 @@ _ARM_ALIASES = (
     "_frame_jacobian",
     "_frame_placement",
     "_potential",
+    "_forward_kinematics",
 )
+
+#: One right-hand side in this many is recorded for the Pinocchio share (see _TimedNetwork).
+SAMPLE_EVERY = 10
 
 
 class _Clock:
-    """Accumulates the time spent in wrapped calls while ``active`` (and counts them)."""
+    """Accumulates the time spent in wrapped calls (and counts them)."""
 
-    def __init__(self, active=True):
+    def __init__(self):
         self.total = 0.0
         self.calls = 0
-        self.active = active
 
     def wrap(self, fn):
         clock = self
         perf = time.perf_counter
 
         def timed(*args, **kwargs):
-            if not clock.active:
-                return fn(*args, **kwargs)
             t0 = perf()
             try:
                 return fn(*args, **kwargs)
@@ -91,55 +94,80 @@ class _Clock:
         return timed
 
 
-def _instrument_pinocchio(clock):
-    """Wrap the Pinocchio entry points (module functions and the arm's aliases) with a clock."""
+def _record_pinocchio(log):
+    """Wrap the Pinocchio entry points (module functions and the arm's aliases) to append
+    ``(function, arguments)`` to `log` (arrays copied); returns the function that restores them."""
+    import numpy as np
     import pinocchio as pin
 
     import phmassage.components.arm as arm_module
 
+    def recording(fn):
+        def rec(*args):
+            log.append((fn, tuple(a.copy() if isinstance(a, np.ndarray) else a for a in args)))
+            return fn(*args)
+
+        return rec
+
     originals = {}
-    for name in _PIN_NAMES:
-        if hasattr(pin, name):
-            originals[("pin", name)] = getattr(pin, name)
-            setattr(pin, name, clock.wrap(getattr(pin, name)))
-    for name in ("decompose", "solve"):
-        if hasattr(pin, "cholesky") and hasattr(pin.cholesky, name):
-            originals[("chol", name)] = getattr(pin.cholesky, name)
-            setattr(pin.cholesky, name, clock.wrap(getattr(pin.cholesky, name)))
-    for name in _ARM_ALIASES:
-        if hasattr(arm_module, name):
-            originals[("arm", name)] = getattr(arm_module, name)
-            setattr(arm_module, name, clock.wrap(getattr(arm_module, name)))
+    targets = [(pin, n) for n in _PIN_NAMES] + [(arm_module, n) for n in _ARM_ALIASES]
+    targets += [(pin.cholesky, n) for n in ("decompose", "solve", "computeMinv")]
+    for target, name in targets:
+        if hasattr(target, name):
+            originals[(target, name)] = getattr(target, name)
+            setattr(target, name, recording(getattr(target, name)))
 
     def restore():
-        for (where, name), fn in originals.items():
-            target = {"pin": pin, "chol": getattr(pin, "cholesky", None), "arm": arm_module}[where]
+        for (target, name), fn in originals.items():
             setattr(target, name, fn)
 
     return restore
 
 
 class _TimedNetwork:
-    """A proxy of a Network whose ``rhs_and_powers`` and ``jacobian`` are timed.
+    """A proxy of a Network whose ``rhs_and_powers`` and Jacobians are timed (one wrapper each).
 
-    The Pinocchio clock runs only inside ``rhs_and_powers`` (so ``pinocchio_us_per_rhs`` counts
-    the Pinocchio calls of one right-hand side, not those of the Jacobians).
+    Every ``SAMPLE_EVERY``-th right-hand side of the run is *recorded* instead of timed: the
+    Pinocchio entry points are wrapped for the duration of that call only, and the calls it makes
+    (function and copied arguments) are kept, to be replayed alone after the run
+    (:meth:`pinocchio_us`).  The other calls give ``rhs_us``; so neither side carries a wrapper.
     """
 
-    def __init__(self, network, clock, pin_clock, jac_clock):
+    def __init__(self, network):
         self._network = network
-        rhs = clock.wrap(network.rhs_and_powers)
+        self._rhs = network.rhs_and_powers
+        self.rhs_total, self.rhs_timed, self.calls = 0.0, 0, 0
+        self.log, self.n_recorded = [], 0
+        self.jac_clock = _Clock()
+        self.jacobian = self.jac_clock.wrap(network.jacobian)
+        self.jacobian_and_powers = self.jac_clock.wrap(network.jacobian_and_powers)
 
-        def rhs_and_powers(*args):
-            pin_clock.active = True
+    def rhs_and_powers(self, t, x, mode):
+        self.calls += 1
+        if self.calls % SAMPLE_EVERY == 0:
+            restore = _record_pinocchio(self.log)
             try:
-                return rhs(*args)
+                return self._rhs(t, x, mode)
             finally:
-                pin_clock.active = False
+                restore()
+                self.n_recorded += 1
+        t0 = time.perf_counter()
+        out = self._rhs(t, x, mode)
+        self.rhs_total += time.perf_counter() - t0
+        self.rhs_timed += 1
+        return out
 
-        self.rhs_and_powers = rhs_and_powers
-        self.jacobian = jac_clock.wrap(network.jacobian)
-        self.jacobian_and_powers = jac_clock.wrap(network.jacobian_and_powers)
+    def rhs_us(self) -> float:
+        return 1e6 * self.rhs_total / max(self.rhs_timed, 1)
+
+    def pinocchio_us(self) -> float:
+        """µs of the recorded Pinocchio calls per recorded right-hand side, replayed alone."""
+        if not self.n_recorded:
+            return 0.0
+        t0 = time.perf_counter()
+        for fn, args in self.log:
+            fn(*args)
+        return 1e6 * (time.perf_counter() - t0) / self.n_recorded
 
     def __getattr__(self, name):
         return getattr(self._network, name)
@@ -180,32 +208,26 @@ def main(argv=None) -> int:
             jac = sim.jacobian
             label = f"default ({method})"
         jac = jac or ("network" if method in ("LSODA", "BDF", "Radau") else "")
-        rhs_clock, pin_clock, jac_clock = _Clock(), _Clock(active=False), _Clock()
-        restore = _instrument_pinocchio(pin_clock)
-        try:
-            net = _TimedNetwork(sc.network, rhs_clock, pin_clock, jac_clock)
-            t0 = time.perf_counter()
-            res = simulate(
-                net,
-                sc.t_span,
-                sc.x0,
-                mode0=sc.network.initial_mode(sc.x0, sc.t_span[0]),
-                method=method,
-                rtol=sim.rtol,
-                atol=sim.atol,
-                max_step=sim.max_step,
-                save_dt=sim.save_dt,
-                jacobian=jac or None,
-                progress=False,
-                throw=False,
-            )
-            wall = time.perf_counter() - t0
-        finally:
-            restore()
-        calls = max(res.stats.rhs_calls, 1)
+        net = _TimedNetwork(sc.network)
+        t0 = time.perf_counter()
+        res = simulate(
+            net,
+            sc.t_span,
+            sc.x0,
+            mode0=sc.network.initial_mode(sc.x0, sc.t_span[0]),
+            method=method,
+            rtol=sim.rtol,
+            atol=sim.atol,
+            max_step=sim.max_step,
+            save_dt=sim.save_dt,
+            jacobian=jac or None,
+            progress=False,
+            throw=False,
+        )
+        wall = time.perf_counter() - t0
         sim_s = float(res.t[-1] - res.t[0])
-        rhs_us = 1e6 * rhs_clock.total / calls
-        pin_us = 1e6 * pin_clock.total / calls
+        rhs_us, pin_us = net.rhs_us(), net.pinocchio_us()
+        jac_clock = net.jac_clock
         print(
             json.dumps(
                 {

@@ -11,6 +11,13 @@ stiffness K_q(s), along identity (16 × 16) and random tangents, against two ref
 
 "Relative" is per block: max |closed − reference| ≤ 1e-6 · max |reference| (+ 1e-12 for blocks
 that vanish).  Variants C and cartesian fall back to the forward differences; that is checked too.
+
+The ledger-power rows ``px``, ``pu``, ``ps`` of ``P = (dissipated_power, time_power,
+nonpassive_power)`` are checked in the same cases against central differences (step 1e-6) of those
+three public methods, written here (not :func:`phmassage.linearization.fd_power_jacobian`), and
+against the forward differences of ``fd_local_jacobian``; "relative" is per power (row): max
+|error| ≤ 1e-6 · max |reference row| over px, pu, ps, and a row that vanishes in the reference
+(the time power with a tank or a constant setpoint) must vanish to 1e-6 of the largest row.
 """
 
 from __future__ import annotations
@@ -97,6 +104,65 @@ def central_differences(ctrl, x, ctx, dS, h=H):
     return fx, yx, fs, ys
 
 
+def powers_of(ctrl, x, u, ctx):
+    """(dissipated_power, time_power, nonpassive_power) of the public methods, W."""
+    return np.array(
+        [ctrl.dissipated_power(x, u, ctx), ctrl.time_power(x, ctx), ctrl.nonpassive_power(x, u, ctx)]
+    )
+
+
+def central_power_differences(ctrl, x, u, ctx, dS, h=H):
+    """(px, pu, ps) of the three ledger powers by central differences of the public power methods.
+
+    The own state `x`, the port input `u` (θ̇ of the port) and the ``joint_state`` signal along the
+    columns of `dS` are perturbed by ±h.
+    """
+    js = np.asarray(ctx.signals["joint_state"], dtype=float)
+
+    def P(xx, uu, signal):
+        return powers_of(ctrl, xx, uu, Context(t=ctx.t, signals={"joint_state": signal}))
+
+    px, pu, ps = np.zeros((3, x.size)), np.zeros((3, u.size)), np.zeros((3, dS.shape[1]))
+    for j in range(x.size):
+        d = np.zeros(x.size)
+        d[j] = h
+        px[:, j] = (P(x + d, u, js) - P(x - d, u, js)) / (2 * h)
+    for j in range(u.size):
+        d = np.zeros(u.size)
+        d[j] = h
+        pu[:, j] = (P(x, u + d, js) - P(x, u - d, js)) / (2 * h)
+    for j in range(dS.shape[1]):
+        ps[:, j] = (P(x, u, js + h * dS[:, j]) - P(x, u, js - h * dS[:, j])) / (2 * h)
+    return px, pu, ps
+
+
+def check_power_rows(closed, reference, what, *, exact_pu=True):
+    """px, pu, ps of `closed` against `reference` (a LocalJacobian or a (px, pu, ps) tuple).
+
+    Relative per power (row): max |error| over the row's px, pu and ps entries divided by the
+    row's largest reference entry, or by the largest entry of all rows where the reference row
+    vanishes.  With `exact_pu`, ``pu`` must be exactly 0 (θ̇ is read from the signal, not the port).
+    """
+    if isinstance(reference, tuple):
+        rpx, rpu, rps = reference
+    else:
+        rpx, rpu, rps = reference.px, reference.pu, reference.ps["joint_state"]
+    assert closed.px is not None and closed.pu is not None and closed.ps is not None, what
+    if exact_pu:
+        assert not np.any(closed.pu), what
+    got = np.hstack([closed.px, closed.pu, closed.ps["joint_state"]])
+    ref = np.hstack([rpx, rpu, rps])
+    assert got.shape == ref.shape == (3, got.shape[1]), (got.shape, ref.shape)
+    overall = max(float(np.max(np.abs(ref))), 1e-300)
+    errors = {}
+    for r, name in enumerate(("dissipated", "time", "nonpassive")):
+        scale = float(np.max(np.abs(ref[r]))) or overall
+        errors[name] = float(np.max(np.abs(got[r] - ref[r]))) / scale
+    worst = max(errors.values())
+    assert worst <= RTOL, f"{what}: relative errors of the power rows {errors}"
+    return worst
+
+
 def relative_error(actual, expected, scale):
     """max |actual − expected| / scale (0 for empty blocks)."""
     actual, expected = np.asarray(actual), np.asarray(expected)
@@ -148,6 +214,7 @@ CASES = [
 
 @pytest.mark.parametrize(("variant", "varying", "energy"), CASES)
 def test_closed_form_matches_central_and_forward_differences(arm, rng, variant, varying, energy):
+    """Every block, the power rows included, against central differences and fd_local_jacobian."""
     ds = [0.0, 0.0, 0.002, 0.004]  # the optional D_s term of §3.1 (the arm has motor friction)
     ctrl = make(arm, variant, varying=varying, energy=energy, torque_derivative_damping=ds)
     for i in range(4):
@@ -158,13 +225,22 @@ def test_closed_form_matches_central_and_forward_differences(arm, rng, variant, 
         for dS in (np.eye(16), rng.normal(size=(16, 5))):
             L = ctrl.local_jacobian(x, js[12:], ctx, {"joint_state": dS})
             check_blocks(L, central_differences(ctrl, x, ctx, dS), f"point {i}, central differences")
+            cp = central_power_differences(ctrl, x, js[12:], ctx, dS)
+            check_power_rows(L, cp, f"point {i}, central differences")
             fd = fd_local_jacobian(ctrl, x, js[12:], ctx, {"joint_state": dS})
             check_blocks(L, fd, f"point {i}, fd_local_jacobian")
+            check_power_rows(L, fd, f"point {i}, fd_local_jacobian")
+        if energy is not None:  # with a tank the time power is 0 (drawn from the tank)
+            assert not np.any(L.px[1]) and not np.any(L.ps["joint_state"][1])
 
 
 @pytest.mark.parametrize("variant", ["A", "B"])
 def test_tank_gate_slopes_are_seen(arm, rng, variant):
-    """On the ramps the x_t column carries the gate slopes (not only the 1/x_t terms)."""
+    """On the ramps the x_t column carries the gate slopes (not only the 1/x_t terms).
+
+    The dissipated power (1 − σ(T))P_c has ∂/∂x_t = −σ'(T)x_tP_c = x_tP_c/transition on the σ ramp
+    and 0 elsewhere; oracle: central differences of the public power methods.
+    """
     js = joint_state(arm, rng)
     ctx = Context(t=0.3, signals={"joint_state": js})
     dS = np.eye(16)
@@ -172,18 +248,27 @@ def test_tank_gate_slopes_are_seen(arm, rng, variant):
         ctrl = make(arm, variant, energy=energy)
         x = ctrl.default_state(1.1)
         L = ctrl.local_jacobian(x, js[12:], ctx, {"joint_state": dS})
+        P_c = ctrl.power_terms(x, ctx)["damping"]
         if energy < 1.0:  # ṡ = h(T) on its ramp: ∂ṡ/∂x_t = h'(T) x_t = x_t/transition
             assert L.fx[1, 0] == pytest.approx(x[0] / RAMP, rel=1e-12)
+            assert L.px[0, 0] == 0.0  # σ = 1 flat: nothing dissipated
         else:  # σ(T) on its ramp: ∂ṡ/∂x_t = 0 and σ'(T)P_c = −P_c/transition dominates ∂ẋ_t/∂x_t
             assert L.fx[1, 0] == 0.0
-            assert abs(L.fx[0, 0]) > 0.5 * ctrl.power_terms(x, ctx)["damping"] / RAMP
+            assert abs(L.fx[0, 0]) > 0.5 * P_c / RAMP
+            assert L.px[0, 0] == pytest.approx(x[0] * P_c / RAMP, rel=1e-12)
+        assert not np.any(L.px[1:]) and not np.any(L.px[:, 1])  # nothing else depends on (x_t, s)
         check_blocks(L, central_differences(ctrl, x, ctx, dS), f"T = {energy}")
+        check_power_rows(L, central_power_differences(ctrl, x, js[12:], ctx, dS), f"T = {energy}")
 
 
 @pytest.mark.parametrize("energy", [None, 1.0])
 @pytest.mark.parametrize("variant", ["A", "B"])
 def test_shapes_and_empty_signal_blocks(arm, rng, variant, energy):
-    """Shapes are those of fd_local_jacobian (zero-size without a tank); fu = yu = 0."""
+    """Shapes are those of fd_local_jacobian (zero-size without a tank); fu = yu = pu = 0.
+
+    ps has an entry per tangent passed in (zero for a signal the controller does not read), none
+    without tangents.
+    """
     ctrl = make(arm, variant, energy=energy)
     x = ctrl.default_state(0.0) if energy is not None else np.zeros(0)
     js = joint_state(arm, rng)
@@ -191,13 +276,20 @@ def test_shapes_and_empty_signal_blocks(arm, rng, variant, energy):
     for tangents in (None, {}, {"joint_state": rng.normal(size=(16, 3))}):
         L = ctrl.local_jacobian(x, js[12:], ctx, tangents)
         F = fd_local_jacobian(ctrl, x, js[12:], ctx, tangents)
-        for b in ("fx", "fu", "yx", "yu"):
+        for b in ("fx", "fu", "yx", "yu", "px", "pu"):
             assert getattr(L, b).shape == getattr(F, b).shape, b
-        assert not np.any(L.fu) and not np.any(L.yu)
-        assert L.fs.keys() == F.fs.keys() and L.ys.keys() == F.ys.keys()
+        assert not np.any(L.fu) and not np.any(L.yu) and not np.any(L.pu)
+        assert L.fs.keys() == F.fs.keys() == L.ps.keys() == F.ps.keys() and L.ys.keys() == F.ys.keys()
         for name in L.fs:
             assert L.fs[name].shape == F.fs[name].shape and L.ys[name].shape == F.ys[name].shape
-    assert ctrl.local_jacobian(x, js[12:], ctx).fs == {}
+            assert L.ps[name].shape == F.ps[name].shape
+    L = ctrl.local_jacobian(x, js[12:], ctx)
+    assert L.fs == {} and L.ps == {}
+    # a signal the controller does not read gets zero blocks of the tangents' width
+    other = Context(t=0.4, signals={"joint_state": js, "other": np.ones(3)})
+    L = ctrl.local_jacobian(x, js[12:], other, {"joint_state": np.eye(16), "other": np.ones((3, 2))})
+    assert L.ps["other"].shape == (3, 2) and not np.any(L.ps["other"])
+    assert L.fs["other"].shape == (x.size, 2) and L.ys["other"].shape == (4, 2)
 
 
 @pytest.mark.parametrize("variant", ["A", "B"])
@@ -242,9 +334,14 @@ def test_fixed_point_method_has_the_closed_form_too(arm, rng):
     ctx = Context(t=0.9, signals={"joint_state": js})
     L = ctrl.local_jacobian(np.zeros(0), js[12:], ctx, {"joint_state": np.eye(16)})
     check_blocks(L, central_differences(ctrl, np.zeros(0), ctx, np.eye(16)), "fixed point")
+    check_power_rows(L, central_power_differences(ctrl, np.zeros(0), js[12:], ctx, np.eye(16)), "fixed point")
 
 
 def test_variants_c_and_cartesian_fall_back_to_forward_differences(arm, rng):
+    """C and cartesian: the forward differences of the base class, power rows included.
+
+    Oracles: fd_local_jacobian, and central differences of the public evaluations and powers.
+    """
     js = joint_state(arm, rng)
     ctx = Context(t=0.5, signals={"joint_state": js})
     c = make(arm, "C")
@@ -258,3 +355,33 @@ def test_variants_c_and_cartesian_fall_back_to_forward_differences(arm, rng):
         F = fd_local_jacobian(ctrl, np.zeros(0), js[12:], ctx, dS)
         check_blocks(L, F, f"{ctrl.variant} vs fd_local_jacobian")
         check_blocks(L, central_differences(ctrl, np.zeros(0), ctx, np.eye(16)), ctrl.variant)
+        check_power_rows(L, F, f"{ctrl.variant} vs fd_local_jacobian", exact_pu=False)
+        cp = central_power_differences(ctrl, np.zeros(0), js[12:], ctx, np.eye(16))
+        check_power_rows(L, cp, f"{ctrl.variant} power rows", exact_pu=False)
+
+
+OPTION_CASES = [
+    pytest.param(variant, varying, id=f"{variant}-{'Kq(s)' if varying else 'Kq'}")
+    for variant in ("A", "B")
+    for varying in (False, True)
+]
+
+
+@pytest.mark.parametrize(("variant", "varying"), OPTION_CASES)
+def test_power_rows_with_a_constant_setpoint_and_no_nonpassive_terms(arm, rng, variant, varying):
+    """A constant setpoint has no time power unless K_q(s) varies; no D_m, D_s: no non-passive power.
+
+    Oracle: central differences of the public power methods; the vanishing rows exactly 0.
+    """
+    plain = FlexibleJointArm.bundled(replace(ArmParams.default(), motor_friction=np.zeros(4)))
+    for a, ds in ((plain, 0.0), (arm, [0.0, 0.003, 0.0, 0.001])):
+        ctrl = make(a, variant, varying=varying, reference=Q_D, torque_derivative_damping=ds)
+        for _ in range(3):
+            js = joint_state(a, rng)
+            ctx = Context(t=rng.uniform(0.0, 5.0), signals={"joint_state": js})
+            dS = rng.normal(size=(16, 6))
+            L = ctrl.local_jacobian(np.zeros(0), js[12:], ctx, {"joint_state": dS})
+            cp = central_power_differences(ctrl, np.zeros(0), js[12:], ctx, dS)
+            check_power_rows(L, cp, f"constant setpoint, D_s = {ds}")
+            assert np.any(L.ps["joint_state"][1]) == varying
+            assert np.any(L.ps["joint_state"][2]) == (a is arm)

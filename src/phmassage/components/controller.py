@@ -692,6 +692,19 @@ class ImpedanceController(AbstractPHSystem):
             self._diag_rows = idx
             self._diag_theta = n + idx
             self._ratio_k = self._ratio * k
+            # the power rows ∂P/∂(q, θ, q̇, θ̇) without the time power are linear in v = (q̇, θ̇):
+            # flattened (3·4n,) = this (3·4n, 2n) @ v, with ∂P_c/∂θ̇ = 2D_θθ̇ and, for the friction
+            # compensation θ̇ᵀFθ̇ (F = (I − B_θB⁻¹)D_m) plus the torque-derivative term
+            # −θ̇ᵀD_sK(θ̇ − q̇), ∂/∂θ̇ = 2(F − D_sK)θ̇ + D_sKq̇, ∂/∂q̇ = D_sKθ̇ (PHYSICS.md §3.1)
+            ds_k = self._ds * k
+            pm = np.zeros((3, 4 * n, 2 * n))
+            pm[0, 3 * n + idx, n + idx] = 2.0 * self._d
+            pm[2, 3 * n + idx, n + idx] = 2.0 * (self._friction_comp - ds_k)
+            pm[2, 3 * n + idx, idx] = ds_k
+            pm[2, 2 * n + idx, n + idx] = ds_k
+            pm = pm.reshape(12 * n, 2 * n)
+            pm.setflags(write=False)
+            self._power_velocity_map = pm
 
         self.contraction = self._check_convergence(joint_range, int(n_samples))
 
@@ -1193,6 +1206,7 @@ class ImpedanceController(AbstractPHSystem):
                 e = qb - r
                 dH_ds = -float(e @ (kq * r_s)) + 0.5 * float(e @ (kq_s * e))
                 out["kq"] = kq
+                out["kq_rate"] = kq_s  # dK_q/ds, for local_jacobian
             u = k * (th - qb) - self._d * dth
             P_c = float(dth @ (self._d * dth))
         elif v == "B":
@@ -1340,6 +1354,14 @@ class ImpedanceController(AbstractPHSystem):
           derivatives only, so the second derivatives q_d'', K_q'' (and θ_d'' of B, which holds
           ``∂g/∂q(q_d)``) inside ``∂²H_c/∂s²`` are central differences of the first ones in s
           (step ``ε^{1/3} max(1, |s|)``), evaluated only while the setpoint moves (h > 0).
+        * Ledger powers ``P = (dissipated, time, nonpassive)`` (``px``, ``pu = 0``, ``ps``; ``ps`` has
+          an entry per tangent, zero for signals the controller does not read): ``∂/∂θ̇`` of
+          ``g P_c`` is ``2gD_θθ̇`` with ``g = 1 − σ(T)`` (tank) or 1, and ``∂/∂x_t = −σ'(T)x_tP_c``;
+          without a tank and with a moving setpoint or K_q(s), ``∂(∂H_c/∂s)/∂θ`` as above (the
+          time power is 0 with a tank or a constant reference); the friction compensation and the
+          torque-derivative term give ``∂/∂θ̇ = 2(F − D_sK)θ̇ + D_sKq̇``, ``∂/∂q̇ = D_sKθ̇``,
+          ``F = (I − B_θB⁻¹)D_m``.  No power depends on s with a tank (nor on t as a variable
+          without one), so no second s-derivative enters these rows.
 
         Variants C (``∂u/∂θ`` needs the derivative of ``∂q̄_g/∂θ``, third derivatives of U_g) and
         cartesian (``∂J_v/∂q`` terms) use the forward differences of the base class.
@@ -1371,21 +1393,56 @@ class ImpedanceController(AbstractPHSystem):
         jy[self._diag_rows, self._diag_theta] -= diag_theta
         if self.tank is None:
             nx, fx, yx, jf = 0, np.zeros((0, 0)), np.zeros((n, 0)), None
+            px = np.zeros((3, 0))
         else:
             nx = 2
-            fx, yx, jf = self._tank_jacobian(x, ctx, t, MK, MKq, kq)
-        fs, ys = {}, {}
+            fx, yx, jf, px = self._tank_jacobian(x, ctx, t, MK, MKq, kq)
+        fs, ys, ps = {}, {}, {}
         if signal_tangents:
             for name, tangents in signal_tangents.items():
                 if name == "joint_state":
                     dS = np.asarray(tangents, dtype=float).reshape(4 * n, -1)
                     ys[name] = jy @ dS
                     fs[name] = jf @ dS if jf is not None else np.zeros((0, dS.shape[1]))
+                    ps[name] = self._power_rows(ctx, t, MK, kq) @ dS
                 else:  # a signal the controller does not read
                     size = np.asarray(ctx.signals[name]).size
                     kk = np.asarray(tangents).reshape(size, -1).shape[1]
-                    fs[name], ys[name] = np.zeros((nx, kk)), np.zeros((n, kk))
-        return LocalJacobian(fx, np.zeros((nx, n)), yx, np.zeros((n, n)), fs, ys)
+                    fs[name], ys[name], ps[name] = np.zeros((nx, kk)), np.zeros((n, kk)), np.zeros((3, kk))
+        return LocalJacobian(fx, np.zeros((nx, n)), yx, np.zeros((n, n)), fs, ys, px, np.zeros((3, n)), ps)
+
+    def _power_rows(self, ctx, t, MK, kq):
+        """``∂P/∂(q, θ, q̇, θ̇)`` (3, 4n) of ``P = (dissipated, time, nonpassive)`` (variants A, B).
+
+        See :meth:`local_jacobian`; `t` are the terms at the point, `MK` = ∂q̄/∂θ, `kq` = K_q.
+        """
+        n = self.n
+        js = ctx.signals["joint_state"]  # present: the terms were computed from it
+        if type(js) is not np.ndarray or js.dtype != np.float64:
+            js = np.asarray(js, dtype=float)
+        # dissipated g θ̇ᵀD_θθ̇ (g = 1 − σ(T) with a tank), nonpassive θ̇ᵀFθ̇ − θ̇ᵀD_sK(θ̇ − q̇)
+        jp = (self._power_velocity_map @ js[2 * n :]).reshape(3, 4 * n)
+        if self.tank is not None:
+            g = 1.0 - t["sigma"]
+            if g != 1.0:
+                jp[0] *= g
+            return jp  # the time power is 0 with a tank (the setpoint power is drawn from it)
+        if self.reference.is_constant and self._kq_ref is None:
+            return jp
+        # θ gradient of the time power ∂H_c/∂s at s = t (h = 1: setpoint_rate = dq_d/ds); row 1 is 0
+        row = jp[1, n : 2 * n]
+        if self.variant == "A":
+            w = kq * t["setpoint_rate"]
+            kq_s = t.get("kq_rate")
+            if kq_s is not None:
+                w -= kq_s * (t["q_bar"] - t["setpoint"])
+            row -= w @ MK
+        else:
+            row -= t["ktheta"] * t["theta_d_rate"]
+            kth_s = t["ktheta_rate"]
+            if kth_s is not None:
+                row += kth_s * (js[n : 2 * n] - t["theta_d"])
+        return jp
 
     def _sensitivity(self, kind, qb, kq):
         """``((K + ∂l/∂q)⁻¹K, (K + ∂l/∂q)⁻¹K_q or None)`` at q̄ = `qb` (PHYSICS.md §3.2).
@@ -1408,7 +1465,7 @@ class ImpedanceController(AbstractPHSystem):
         return MK, MKq
 
     def _tank_jacobian(self, x, ctx, t, MK, MKq, kq):
-        """``(fx (2, 2), yx (n, 2), ∂ẋ/∂(q, θ, q̇, θ̇) (2, 4n))`` of the tank rows (PHYSICS.md §3.4).
+        """``(fx (2, 2), yx (n, 2), ∂ẋ/∂(q, θ, q̇, θ̇) (2, 4n), px (3, 2))`` of the tank (PHYSICS.md §3.4).
 
         See :meth:`local_jacobian`; `t` are the terms at the point, `MK`, `MKq` the sensitivities.
         """
@@ -1487,7 +1544,10 @@ class ImpedanceController(AbstractPHSystem):
         jf = np.zeros((2, 4 * n))
         jf[0, n : 2 * n] = (-hg / xt_) * grad_th
         jf[0, 3 * n :] = (2.0 * sig / xt_) * (self._d * dth)
-        return fx, yx, jf
+        # powers: only the dissipated (1 − σ(T))P_c depends on the own state, through T = ½x_t²
+        px = np.zeros((3, 2))
+        px[0, 0] = -dsig * xt_ * Pc
+        return fx, yx, jf, px
 
     def dissipated_power(self, x, u=None, ctx: Context | None = None) -> float:
         """Controller damping power, W (≥ 0): ``θ̇ᵀD_θθ̇`` (A, B), ``θ̇ᵀJ_vᵀD_xJ_vθ̇`` (cartesian), 0 (C).

@@ -387,6 +387,7 @@ class Network:
                 self._port_index[f"{name}.{p.name}"] = (slice(base + j, base + j + p.dim), p)
                 j += p.dim
 
+        self._exported_slices = tuple(self._port_index[p][0] for p in self.exported)
         # Y = [port outputs (n_inputs) | source values of exported ports | 0]; U = sign · Y[src].
         src = np.empty(i_u, dtype=np.intp)
         sign = np.ones(i_u)
@@ -454,6 +455,9 @@ class Network:
         self._own_ctx = tuple((s._i, s.mode_pos, s.sig_in) for s in slots if s.mode_pos >= 0 or s.sig_in)
         self._publishers = tuple((s._i, s.comp.signals, s.xs, s.mode_pos) for s in slots if s.publishes)
         self._n_slots = len(slots)
+        self._sdp_calls = tuple(
+            (s._i, s.comp.state_derivative_and_powers, s.xs, s.us, s.xs.stop > s.xs.start) for s in slots
+        )
         # the publishers and contexts the switching functions need (a subset, for the event hot path)
         feeds = {j for s in slots if s.mode_pos >= 0 for _, j, _ in s.sig_in}
         self._switch_publishers = tuple(p for p in self._publishers if p[0] in feeds)
@@ -584,17 +588,13 @@ class Network:
         ctxs, _ = self._contexts(t, x, mode)
         U, Y = self._inputs(t, x, ctxs)
         xdot = np.empty(self.n_states)
-        nc = len(self._slots)
+        nc = self._n_slots
         powers = np.empty(3 * nc + len(self.exported))
-        for k, s in enumerate(self._slots):
-            xc, uc, ctx = x[s.xs], U[s.us], ctxs[k]
-            if s.xs.stop > s.xs.start:
-                xdot[s.xs] = s.comp.state_derivative(xc, uc, ctx)
-            powers[k] = s.comp.dissipated_power(xc, uc, ctx)
-            powers[nc + k] = s.comp.time_power(xc, ctx)
-            powers[2 * nc + k] = s.comp.nonpassive_power(xc, uc, ctx)
-        for j, p in enumerate(self.exported):
-            sl = self._port_index[p][0]
+        for k, fn, xs, us, has_x in self._sdp_calls:
+            xd, powers[k], powers[nc + k], powers[2 * nc + k] = fn(x[xs], U[us], ctxs[k])
+            if has_x:
+                xdot[xs] = xd
+        for j, sl in enumerate(self._exported_slices):
             powers[3 * nc + j] = U[sl] @ Y[sl]
         return xdot, powers
 

@@ -213,6 +213,21 @@ class AbstractPHSystem(ABC):
         """Values of ``signal_outputs`` by name."""
         return {}
 
+    def state_derivative_and_powers(self, x: np.ndarray, u: np.ndarray, ctx: Context | None = None):
+        """``(ẋ, P_diss, P_time, P_nonpassive)`` in one call (the network's hot path).
+
+        The default calls :meth:`state_derivative` (only if the component has states),
+        :meth:`dissipated_power`, :meth:`time_power` and :meth:`nonpassive_power`; components
+        override it to share one evaluation.
+        """
+        xdot = self.state_derivative(x, u, ctx) if self.n_states else None
+        return (
+            xdot,
+            self.dissipated_power(x, u, ctx),
+            self.time_power(x, ctx),
+            self.nonpassive_power(x, u, ctx),
+        )
+
     # ------------------------------------------------------------------ linearization
     def local_jacobian(
         self, x: np.ndarray, u: np.ndarray, ctx: Context | None = None, signal_tangents: dict | None = None

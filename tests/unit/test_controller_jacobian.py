@@ -296,9 +296,10 @@ def test_shapes_and_empty_signal_blocks(arm, rng, variant, energy):
 def test_reused_and_refactorized_sensitivities_agree(arm, rng, variant):
     """∂q̄/∂θ taken from the solver's workspace (factorized at q̄) and factorized anew agree.
 
-    Far steps refactorize the solver at q̄ (the workspace holds the exact sensitivity); tiny ones
-    keep the frozen matrix of an earlier point (local_jacobian factorizes, and leaves the result
-    in the workspace for the next call).  Solves after a Jacobian call keep the stopping rule.
+    A cold solve (empty workspace) factorizes at q̄ (the workspace holds the exact sensitivity);
+    far and tiny steps keep a matrix of an earlier point or of the last Newton iterate
+    (local_jacobian factorizes, and leaves the result in the workspace for the next call).
+    Solves after a Jacobian call keep the stopping rule.
     """
     dS = {"joint_state": np.eye(16)}
     js = joint_state(arm, rng)
@@ -306,11 +307,21 @@ def test_reused_and_refactorized_sensitivities_agree(arm, rng, variant):
     kind = "combined" if variant == "A" else "gravity"
     seen = set()
     t = 0.2
+    js_prev, t_prev = js, t
     for i in range(8):
         js = js.copy()
         far = i % 2 == 0
         js[4:8] += (0.3 * rng.normal(size=4)) if far else 1e-7
         t += 0.3 if far else 1e-9
+        if i == 4:  # a solve that starts at its solution with an empty workspace factorizes at q̄
+            q_bar = warm._chord[kind][0].copy()
+            warm._chord.clear()
+            warm._last.clear()
+            warm._memo = None
+            warm._warm[kind] = q_bar
+            js = js_prev
+            t = t_prev
+        js_prev, t_prev = js, t
         ctx = Context(t=t, signals={"joint_state": js})
         warm.outputs(np.zeros(0), None, ctx)
         seen.add(bool(warm._chord[kind][6]))  # factorized at this q̄ by the solve?

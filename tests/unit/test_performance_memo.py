@@ -99,8 +99,9 @@ def test_controller_memo_equals_fresh_evaluation_after_inputs_change(rng):
     th = Q_D + arm.gravity(Q_D) / arm.params.stiffness
     js = np.concatenate([Q_D + 0.01, th, rng.normal(size=4), rng.normal(size=4)])
     ctx = Context(t=0.7, signals={"joint_state": js})
-    # q̄ depends on the warm start within the 1e-13 rad stopping rule: compare to 1e-12 relative
-    rtol = 1e-12
+    # q̄ depends on the warm start within the 1e-13 rad stopping rule, i.e. K·1e-13 ≈ 1e-10 N·m in
+    # the torques: compare to 1e-9 relative (a stale memo is off by O(1))
+    rtol = 1e-9
     first = _ctrl_outputs(ctrl, ctx)
     _assert_same(first, _ctrl_outputs(_controller(arm), ctx), "same inputs", rtol)
     # the time alone changes the (time-dependent) reference

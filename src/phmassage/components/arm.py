@@ -648,6 +648,10 @@ class FlexibleJointArm(AbstractPHSystem):
         out[3 * n :] = dpth
         return out
 
+    def state_derivative_and_powers(self, x, u, ctx: Context | None = None):
+        """``(ẋ, P_d, 0, 0)`` from one memo lookup (the network's hot path)."""
+        return self.state_derivative(x, u, ctx), self.dissipated_power(x), 0.0, 0.0
+
     def dissipated_power(self, x, u=None, ctx: Context | None = None) -> float:
         """(θ̇ − q̇)ᵀD_j(θ̇ − q̇) + θ̇ᵀD_mθ̇, W (≥ 0)."""
         k = self._kin(x)

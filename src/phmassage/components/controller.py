@@ -924,9 +924,11 @@ class ImpedanceController(AbstractPHSystem):
           current point (backtracking on the residual norm, as :meth:`_solve`), whose inverse
           becomes the new frozen matrix.  Only gravity is evaluated per step; ``∂g/∂q`` only
           when the frozen matrix stops contracting;
-        * once the tolerance is met, up to three more frozen-matrix steps while they halve the
-          residual (round-off accuracy, as the quadratic last step of a full Newton gives);
-        * after a solve that took two or more steps, refactorize at the new q̄.
+        * variant C only (whose Jacobian is differenced): once the tolerance is met, up to three
+          more frozen-matrix steps while they halve the residual (round-off accuracy, so that a
+          solve does not depend on its start);
+        * after a solve that took two or more steps with an old frozen matrix, refactorize at
+          the new q̄ (a matrix factorized during the solve is kept).
 
         With a time-varying K_q (`kq` not None) the predictor gains ``(K + ∂l/∂q)⁻¹ΔK_q(q̄ − q_d)``
         and the frozen matrix may be that of an earlier K_q (a simplified Newton all the same).
@@ -953,12 +955,14 @@ class ImpedanceController(AbstractPHSystem):
         r = self._residual(kind, q, theta, setpoint, kq)
         nr = math.sqrt(float(r @ r))
         it = 0
+        newton_here = False  # the frozen matrix was refactorized during this solve
+        # variant C's Jacobian is differenced (local_jacobian falls back to forward differences):
+        # its solves are polished to round-off, so that they do not depend on their start
+        polish = self.variant == "C"
         n_polish = 0
-        while nr > 0.01 * tol:
+        while nr > (0.01 * tol if polish else tol):
             if nr <= tol:
-                # converged; polish to round-off as Newton's quadratic last step would (a solve
-                # then does not depend on its start beyond round-off): frozen-matrix steps while
-                # they still halve the residual, at most 3
+                # converged: frozen-matrix steps while they still halve the residual, at most 3
                 if MK is None or n_polish >= 3:
                     break
                 q_new = q - MK @ r
@@ -999,6 +1003,7 @@ class ImpedanceController(AbstractPHSystem):
                 ) from exc
             MK = Minv * k
             MKq = Minv * kq if kind == "combined" else None
+            newton_here = True
             step = MK @ r
             lam = 1.0
             for _ in range(30):  # backtracking on the residual norm
@@ -1009,11 +1014,11 @@ class ImpedanceController(AbstractPHSystem):
                     break
                 lam *= 0.5
             q, r, nr = q_new, r_new, nr_new
-        fresh = MK is None or it >= 2
+        fresh = MK is None or (it >= 2 and not newton_here)
         if fresh:
-            # no factorization yet, or the frozen one needed two or more steps: factorize at q̄,
-            # so that the next predictor is first-order accurate (cheap solves, such as the
-            # columns of a finite-difference Jacobian, keep the frozen matrix)
+            # no factorization yet, or an old frozen one needed two or more steps: factorize at
+            # q̄, so that the next predictor is first-order accurate (a factorization made during
+            # this solve is at a point within the tolerance's reach of q̄ and is kept)
             A = self.arm.gravity_derivative(q)
             A[np.diag_indices_from(A)] += k - kq if kind == "combined" else k
             Minv = np.linalg.inv(A)
@@ -1548,6 +1553,17 @@ class ImpedanceController(AbstractPHSystem):
         px = np.zeros((3, 2))
         px[0, 0] = -dsig * xt_ * Pc
         return fx, yx, jf, px
+
+    def state_derivative_and_powers(self, x, u, ctx: Context | None = None):
+        """``(ẋ, P_diss, P_time, P_nonpassive)`` from one evaluation (the network's hot path)."""
+        t = self._terms(x, ctx)
+        nonpassive = t["friction_compensation"] + t["torque_derivative"] + t["variant_c"]
+        if self.tank is None:
+            constant = self.reference.is_constant and self._kq_ref is None
+            return None, t["damping"], (0.0 if constant else t["dH_ds"]), nonpassive
+        xt_ = float(x[0])
+        xdot = np.array([(t["sigma"] * t["damping"] - t["h"] * t["dH_ds"]) / xt_, t["h"]])
+        return xdot, (1.0 - t["sigma"]) * t["damping"], 0.0, nonpassive
 
     def dissipated_power(self, x, u=None, ctx: Context | None = None) -> float:
         """Controller damping power, W (≥ 0): ``θ̇ᵀD_θθ̇`` (A, B), ``θ̇ᵀJ_vᵀD_xJ_vθ̇`` (cartesian), 0 (C).

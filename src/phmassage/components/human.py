@@ -388,6 +388,10 @@ class HumanBody(AbstractPHSystem):
         """``surface_pose`` (16, row-major)."""
         return {"surface_pose": self.surface_pose(x).reshape(16)}
 
+    def state_derivative_and_powers(self, x, u, ctx: Context | None = None):
+        """``(ẋ, P_d, 0, 0)`` (the network's hot path)."""
+        return self.state_derivative(x, u, ctx), self.dissipated_power(x), 0.0, 0.0
+
     # ------------------------------------------------------------------ linearization
     def local_jacobian(self, x, u, ctx: Context | None = None, signal_tangents=None) -> LocalJacobian:
         """Constant (the body is linear): ``∂(q̇, ṗ)/∂(q, p) = [[0, M⁻¹], [−K_I, −D_I M⁻¹]]``,

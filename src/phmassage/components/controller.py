@@ -948,7 +948,7 @@ class ImpedanceController(AbstractPHSystem):
                 if variable and kq_prev is not None:
                     # Minv = MK K⁻¹ (columns): + (K + ∂l/∂q)⁻¹ ΔK_q (q̄ − q_d)
                     dq += (MK * self._kinv) @ ((kq - kq_prev) * (q_prev - sp_prev))
-            if float(np.max(np.abs(dq))) <= 0.05:  # rad: the linear predictor is trustworthy
+            if float(dq @ dq) <= 0.0025:  # ‖Δq̄‖ ≤ 0.05 rad: the linear predictor is trustworthy
                 q = q_prev + dq
         if q is None:
             q = self._warm.get(kind, theta).copy()
@@ -992,7 +992,7 @@ class ImpedanceController(AbstractPHSystem):
                     q, r, nr = q_new, r_new, nr_new
             # Newton step with the Jacobian at q; its inverse is the next frozen matrix
             A = self.arm.gravity_derivative(q)
-            A[np.diag_indices_from(A)] += k - kq if kind == "combined" else k
+            A.flat[:: self.n + 1] += k - kq if kind == "combined" else k
             try:
                 Minv = np.linalg.inv(A)
             except np.linalg.LinAlgError as exc:
@@ -1020,7 +1020,7 @@ class ImpedanceController(AbstractPHSystem):
             # q̄, so that the next predictor is first-order accurate (a factorization made during
             # this solve is at a point within the tolerance's reach of q̄ and is kept)
             A = self.arm.gravity_derivative(q)
-            A[np.diag_indices_from(A)] += k - kq if kind == "combined" else k
+            A.flat[:: self.n + 1] += k - kq if kind == "combined" else k
             Minv = np.linalg.inv(A)
             MK = Minv * k
             MKq = Minv * kq if kind == "combined" else None

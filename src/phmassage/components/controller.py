@@ -669,6 +669,7 @@ class ImpedanceController(AbstractPHSystem):
         self._kq_memo = None  # (s, K_q(s), dK_q/ds) of the last stiffness evaluation
         # constant coefficients of the per-call terms (parameters)
         self._kinv = 1.0 / k
+        self._eye = np.eye(self.n)  # workspace constant of the chord solver
         self._b_shaped_minus_b = b_theta - b
         self._friction_comp = (1.0 - b_theta / b) * self._dm
         self._has_friction_comp = bool(np.any(self._friction_comp != 0.0))
@@ -911,6 +912,36 @@ class ImpedanceController(AbstractPHSystem):
             lq = lq - (self._kq if kq is None else kq) * (q - setpoint)
         return q + lq / self._k - theta
 
+    def _inverse(self, A, MK, theta):
+        """``(A⁻¹, exact)`` for the Newton matrix ``A = K + ∂l/∂q`` of the chord solver.
+
+        With a previous frozen matrix ``MK = A_old⁻¹K`` close to A⁻¹ (‖I − A A_old⁻¹‖∞ < 0.25),
+        Newton–Schulz steps ``X ← X + X(I − AX)`` (the residual squares each time; stop below
+        1e-12), two 4×4 products instead of a factorization; ``exact`` is then False (the
+        workspace flag local_jacobian reads).  Otherwise ``np.linalg.inv``.
+        """
+        if MK is not None:
+            X = MK * self._kinv
+            R = self._eye - A @ X
+            nR = float(np.max(np.abs(R)))
+            if nR < 0.25:
+                for _ in range(6):
+                    if nR <= 1e-12:
+                        break
+                    X = X + X @ R
+                    R = self._eye - A @ X
+                    nR = float(np.max(np.abs(R)))
+                if nR <= 1e-12:
+                    return X, False
+        try:
+            return np.linalg.inv(A), True
+        except np.linalg.LinAlgError as exc:
+            raise SimulationError(
+                "static equivalent: singular Newton matrix K + ∂l/∂q (PHYSICS.md §3.2).",
+                x=theta.copy(),
+                hint="the potential is not convex here; lower the controller stiffness.",
+            ) from exc
+
     def _solve_chord(self, kind, theta, setpoint, kq=None) -> StaticEquivalent:
         """Run-time Newton solve of ``θ = q̄ + K⁻¹l(q̄)`` (gravity-only or combined, PHYSICS.md §3.2).
 
@@ -993,14 +1024,7 @@ class ImpedanceController(AbstractPHSystem):
             # Newton step with the Jacobian at q; its inverse is the next frozen matrix
             A = self.arm.gravity_derivative(q)
             A.flat[:: self.n + 1] += k - kq if kind == "combined" else k
-            try:
-                Minv = np.linalg.inv(A)
-            except np.linalg.LinAlgError as exc:
-                raise SimulationError(
-                    "static equivalent: singular Newton matrix K + ∂l/∂q (PHYSICS.md §3.2).",
-                    x=theta.copy(),
-                    hint="the potential is not convex here; lower the controller stiffness.",
-                ) from exc
+            Minv, _ = self._inverse(A, MK, theta)
             MK = Minv * k
             MKq = Minv * kq if kind == "combined" else None
             newton_here = True
@@ -1014,14 +1038,14 @@ class ImpedanceController(AbstractPHSystem):
                     break
                 lam *= 0.5
             q, r, nr = q_new, r_new, nr_new
-        fresh = MK is None or (it >= 2 and not newton_here)
-        if fresh:
-            # no factorization yet, or an old frozen one needed two or more steps: factorize at
+        fresh = False
+        if MK is None or (it >= 2 and not newton_here):
+            # no factorization yet, or an old frozen one needed two or more steps: refresh it at
             # q̄, so that the next predictor is first-order accurate (a factorization made during
             # this solve is at a point within the tolerance's reach of q̄ and is kept)
             A = self.arm.gravity_derivative(q)
             A.flat[:: self.n + 1] += k - kq if kind == "combined" else k
-            Minv = np.linalg.inv(A)
+            Minv, fresh = self._inverse(A, MK, theta)
             MK = Minv * k
             MKq = Minv * kq if kind == "combined" else None
         q.setflags(write=False)

@@ -42,6 +42,7 @@ from ..contact.kinematics import _signed_distance
 from ..contact.surfaces import AbstractSurface, Plane, Sphere
 from ..dirac.switched import ContactJunction
 from ..errors import ParameterError
+from ..linearization import LocalJacobian
 from ..ports import EFFORT_OUT, PortKind, PowerPort, SignalPort
 from ..system import AbstractPHSystem, Context
 from .springs import TangentialSpringSlider, TangentialTissueParams
@@ -50,6 +51,131 @@ from .tissue import HuntCrossleyContact, HuntCrossleyParams, KelvinVoigtContact,
 __all__ = ["ContactInterface", "ContactState"]
 
 SEPARATED, CONTACT = 0, 1
+_SQRT_EPS = float(np.sqrt(np.finfo(float).eps))
+_POSE_NAMES = ("head_pose", "surface_pose")
+
+
+def _cross(a, b):
+    """``a × b`` of two float 3-tuples."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _inner_geometry_rows(c_xi, d_delta, xc, yc, nc, v, wh, wu) -> np.ndarray:
+    """``∂ζ/∂g`` (5, 16) at fixed u: ``ζ = (ξ₀..ξ₃, d)``, ``g = (Δ, x_c, y_c, z_c, h, s)``.
+
+    ``ξ_B = c B·v`` with ``∂/∂h = c B × ω_h``, ``∂/∂s = −c B × ω_u``; ``ξ₃ = c z_c·(ω_h − ω_u)``.
+    """
+    vx, vy, vz = v
+    hx, hy, hz = wh
+    ux, uy, uz = wu
+    (ax, ay, az), (bx, by, bz), (nx, ny, nz) = xc, yc, nc
+    D = np.array(
+        (
+            # ξ₀: (0, v, 0, 0, x_c × ω_h, −x_c × ω_u)
+            *(0.0, vx, vy, vz, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+            *(ay * hz - az * hy, az * hx - ax * hz, ax * hy - ay * hx),
+            *(az * uy - ay * uz, ax * uz - az * ux, ay * ux - ax * uy),
+            # ξ₁: (0, 0, v, 0, y_c × ω_h, −y_c × ω_u)
+            *(0.0, 0.0, 0.0, 0.0, vx, vy, vz, 0.0, 0.0, 0.0),
+            *(by * hz - bz * hy, bz * hx - bx * hz, bx * hy - by * hx),
+            *(bz * uy - by * uz, bx * uz - bz * ux, by * ux - bx * uy),
+            # ξ₂: (0, 0, 0, v, z_c × ω_h, −z_c × ω_u)
+            *(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, vx, vy, vz),
+            *(ny * hz - nz * hy, nz * hx - nx * hz, nx * hy - ny * hx),
+            *(nz * uy - ny * uz, nx * uz - nz * ux, ny * ux - nx * uy),
+            # ξ₃: (0, 0, 0, ω_h − ω_u, 0, 0)
+            *(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, hx - ux, hy - uy, hz - uz, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+            # d: ∂d/∂Δ
+            *(d_delta, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        ),
+        dtype=float,
+    ).reshape(5, 16)
+    if c_xi != 1.0:
+        D[:4] *= c_xi
+    return D
+
+
+def _port_geometry_rows(a, r, F, wtx, wty, wtz, f, lever):
+    """Rows (6 × 16, flat) of ``∂y_port/∂g`` at fixed ``(w_R, f)``, ``y_port = −a (F, τ + r × F)``.
+
+    ``g = (Δ, x_c, y_c, z_c, h, s)``; ``F = w_x x_c + w_y y_c − f z_c``, ``τ = w_φ z_c``; the
+    lever ``r`` is h (``lever = 0``) or s (``lever = 1``), with ``∂(r × F)/∂r = −[F]×``.
+    """
+    rx, ry, rz = r
+    Fx, Fy, Fz = F
+    m = -a
+    mx, my, mf, mz = m * wtx, m * wty, -m * f, m * wtz
+    # force rows: −a (w_x e_i, w_y e_i, −f e_i)
+    # torque rows: −a (w_x [r]×, w_y [r]×, w_φ I − f [r]×) and, at the lever, a [F]×
+    if lever:
+        h0 = h1 = h2 = (0.0, 0.0, 0.0)
+        s0, s1, s2 = (0.0, m * Fz, -m * Fy), (-m * Fz, 0.0, m * Fx), (m * Fy, -m * Fx, 0.0)
+    else:
+        h0, h1, h2 = (0.0, m * Fz, -m * Fy), (-m * Fz, 0.0, m * Fx), (m * Fy, -m * Fx, 0.0)
+        s0 = s1 = s2 = (0.0, 0.0, 0.0)
+    return (
+        *(0.0, mx, 0.0, 0.0, my, 0.0, 0.0, mf, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        *(0.0, 0.0, mx, 0.0, 0.0, my, 0.0, 0.0, mf, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        *(0.0, 0.0, 0.0, mx, 0.0, 0.0, my, 0.0, 0.0, mf, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        *(0.0, 0.0, -mx * rz, mx * ry, 0.0, -my * rz, my * ry, mz, -mf * rz, mf * ry, *h0, *s0),
+        *(0.0, mx * rz, 0.0, -mx * rx, my * rz, 0.0, -my * rx, mf * rz, mz, -mf * rx, *h1, *s1),
+        *(0.0, -mx * ry, mx * rx, 0.0, -my * ry, my * rx, 0.0, -mf * ry, mf * rx, mz, *h2, *s2),
+    )
+
+
+def _plane_geometry_map(dist, nc, H, S) -> np.ndarray:
+    """``∂g/∂(c, σ_s)`` (16, 13) of the Sphere–Plane geometry (``ContactInterface._frame_compute``).
+
+    Columns: c, the head centre (head-pose entries 3, 7, 11), then the surface-pose entries 2…11
+    (the normal n = column z and the origin o of T_w,surface, raw entries; 4, 5, 8, 9 do not
+    enter).  With ``rel = c − o``: ``dist = n·rel``, ``Δ = dist − r``, ``p_c = c − dist n``, lever
+    arms ``h = p_c − c``, ``s = p_c − o``; ``x_c = (1 + σn_x²a, σn_x n_y a, −σn_x)``,
+    ``y_c = (n_x n_y a, σ + n_y²a, −n_y)`` with ``a = −1/(σ + n_z)`` (``∂a/∂n_z = a²``) and
+    σ = ±1 fixed on the branch taken.
+    """
+    nx, ny, nz = nc
+    rx, ry, rz = H[3] - S[3], H[7] - S[7], H[11] - S[11]
+    sg = 1.0 if nz > -0.5 else -1.0
+    a = -1.0 / (sg + nz)
+    aa = a * a
+    xx, xy, xz, yy, yz, zz = nx * nx, nx * ny, nx * nz, ny * ny, ny * nz, nz * nz
+    b = -dist
+    # ∂(x_c, y_c)/∂n, rows
+    x0, x1, x2 = (
+        (sg * 2.0 * nx * a, 0.0, sg * xx * aa),
+        (sg * ny * a, sg * nx * a, sg * xy * aa),
+        (-sg, 0.0, 0.0),
+    )
+    y0, y1, y2 = (ny * a, nx * a, xy * aa), (0.0, 2.0 * ny * a, yy * aa), (0.0, -1.0, 0.0)
+    # −n_i rel_j − dist δ_ij: ∂h/∂n = ∂s/∂n
+    m00, m01, m02 = -nx * rx + b, -nx * ry, -nx * rz
+    m10, m11, m12 = -ny * rx, -ny * ry + b, -ny * rz
+    m20, m21, m22 = -nz * rx, -nz * ry, -nz * rz + b
+    L = np.array(
+        (
+            # columns: c_x, c_y, c_z | n_x, o_x, ·, ·, n_y, o_y, ·, ·, n_z, o_z
+            *(nx, ny, nz, rx, -nx, 0.0, 0.0, ry, -ny, 0.0, 0.0, rz, -nz),  # Δ: d(dist)
+            *(0.0, 0.0, 0.0, x0[0], 0.0, 0.0, 0.0, x0[1], 0.0, 0.0, 0.0, x0[2], 0.0),  # x_c
+            *(0.0, 0.0, 0.0, x1[0], 0.0, 0.0, 0.0, x1[1], 0.0, 0.0, 0.0, x1[2], 0.0),
+            *(0.0, 0.0, 0.0, x2[0], 0.0, 0.0, 0.0, x2[1], 0.0, 0.0, 0.0, x2[2], 0.0),
+            *(0.0, 0.0, 0.0, y0[0], 0.0, 0.0, 0.0, y0[1], 0.0, 0.0, 0.0, y0[2], 0.0),  # y_c
+            *(0.0, 0.0, 0.0, y1[0], 0.0, 0.0, 0.0, y1[1], 0.0, 0.0, 0.0, y1[2], 0.0),
+            *(0.0, 0.0, 0.0, y2[0], 0.0, 0.0, 0.0, y2[1], 0.0, 0.0, 0.0, y2[2], 0.0),
+            *(0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),  # z_c = n
+            *(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+            *(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0),
+            # h = p_c − c: dh = −n d(dist) − dist dn
+            *(-xx, -xy, -xz, m00, xx, 0.0, 0.0, m01, xy, 0.0, 0.0, m02, xz),
+            *(-xy, -yy, -yz, m10, xy, 0.0, 0.0, m11, yy, 0.0, 0.0, m12, yz),
+            *(-xz, -yz, -zz, m20, xz, 0.0, 0.0, m21, yz, 0.0, 0.0, m22, zz),
+            # s = p_c − o: ds = dc − do − n d(dist) − dist dn
+            *(1.0 - xx, -xy, -xz, m00, xx - 1.0, 0.0, 0.0, m01, xy, 0.0, 0.0, m02, xz),
+            *(-xy, 1.0 - yy, -yz, m10, xy, 0.0, 0.0, m11, yy - 1.0, 0.0, 0.0, m12, yz),
+            *(-xz, -yz, 1.0 - zz, m20, xz, 0.0, 0.0, m21, yz, 0.0, 0.0, m22, zz - 1.0),
+        ),
+        dtype=float,
+    )
+    return L.reshape(16, 13)
 
 
 class ContactState(NamedTuple):
@@ -206,6 +332,12 @@ class ContactInterface(AbstractPHSystem):
         key = (hp.tobytes(), sp.tobytes())
         if key == self._geo_key:
             return self._geo_val
+        val = self._frame_compute(hp, sp)
+        self._geo_key, self._geo_val = key, val
+        return val
+
+    def _frame_compute(self, hp: np.ndarray, sp: np.ndarray):
+        """:meth:`_frame_floats` without the memo (also for perturbed poses in :meth:`local_jacobian`)."""
         if self._is_plane:
             H = hp.tolist()
             S = sp.tolist()
@@ -231,7 +363,6 @@ class ContactInterface(AbstractPHSystem):
                 (F[0][2], F[1][2], F[2][2]),
                 (F[0][3], F[1][3], F[2][3]),
             )
-        self._geo_key, self._geo_val = key, val
         return val
 
     @staticmethod
@@ -351,6 +482,225 @@ class ContactInterface(AbstractPHSystem):
     def dissipated_power(self, x, u, ctx: Context | None = None) -> float:
         st = self.evaluate(x, u, ctx)
         return st.p_normal + st.p_slip
+
+    # ------------------------------------------------------------------ linearization
+    def local_jacobian(self, x, u, ctx: Context | None = None, signal_tangents=None) -> LocalJacobian:
+        """Structured :class:`~phmassage.linearization.LocalJacobian`, power rows included.
+
+        *Separated*: ``y``, ``ẋ`` and the powers vanish identically, so every block is exactly
+        zero (nothing is evaluated).  *Contact*: the chain rule through the few scalars of
+        :meth:`evaluate`, in closed form except the geometry of curved surfaces.  Rows are
+        ``O = (ẋ, y, P)``; they depend on
+
+        * the inner variables ``ζ = (ξ₀, ξ₁, ξ₂, ξ₃, d)`` (ḋ = −ξ₂): ẋ through the slider
+          (closed-form partials, ``TangentialSpringSlider._derivatives_floats``) and through
+          ``f(d, ḋ)``, y through f only, P through the normal law and f (closed-form partials of
+          the branch taken at the clamps ``f ≥ 0``, ``d = max(0, −Δ)``:
+          ``_force_and_power_derivatives``);
+        * the state directly (slider; ``w_R`` linear in q);
+        * the geometry ``g = (Δ, x_c, y_c, z_c, h, s)`` (h, s the lever arms from the head
+          centre and the surface origin to p_c): ζ through ``ξ = c (B·v, z_c·Δω)`` with
+          ``v = v_h + ω_h × h − v_u − ω_u × s``, and y directly through the contact wrench and
+          its moments at fixed f.
+
+        ``∂ζ/∂u`` is closed form (ξ is linear in u: rows ``c (B, h × B, −B, B × s)`` for
+        ``B = x_c, y_c, z_c`` and ``c (0, z_c, 0, −z_c)``), so ``∂O/∂u = (∂O/∂ζ)(∂ζ/∂u)`` with 4
+        inner columns instead of 12.  Along the pose tangents ``dσ`` the geometry tangent ``dg``
+        is closed form for a Plane (``dg = L (dc, dn, do)`` with c the head centre, n and o the
+        normal column and the origin of T_w,surface: signed distance, foot point and the
+        branch-free tangent basis of :meth:`_frame_compute`, as functions of the raw pose
+        entries); for any other surface ``(dΔ, dx_c, dy_c, dz_c, dp_c)`` is one forward
+        difference of the unmemoized geometry per tangent column (the step of
+        :func:`~phmassage.linearization.fd_local_jacobian`) and the rest is closed form.
+
+        The time and non-passive power rows are zero (the interface has neither).  The memo of
+        :meth:`evaluate` is not touched, and the geometry memo ends at the point's poses, as an
+        evaluation there leaves it (perturbed geometries bypass it).  Checked in
+        ``tests/unit/test_interface_jacobian.py`` against central differences of
+        ``state_derivative``/``outputs``/``dissipated_power`` and against
+        :func:`~phmassage.linearization.fd_local_jacobian`.
+        """
+        if type(x) is not np.ndarray or x.dtype != np.float64:
+            x = np.asarray(x, dtype=float)
+        if type(u) is not np.ndarray or u.dtype != np.float64:
+            u = np.asarray(u, dtype=float)
+        n = self.n_states
+        R = n + 15  # rows of O = (ẋ, y, P)
+        hp, sp = self._flat_poses(ctx)
+        tangents = {}
+        for name, T in (signal_tangents or {}).items():
+            tangents[name] = np.asarray(T, dtype=float).reshape(np.size(ctx.signals[name]), -1)
+        mode = ctx.mode
+        if mode == SEPARATED:
+            O_x, O_u = np.zeros((R, n)), np.zeros((R, 12))
+            O_s = {name: np.zeros((R, T.shape[1])) for name, T in tangents.items()}
+            return self._split(n, O_x, O_u, O_s)
+        a_hum, a_head, c_xi = self._junction_coeffs[mode]
+        delta, xc, yc, nc, pc = self._frame_floats(hp, sp)
+        vhx, vhy, vhz, whx, why, whz, vux, vuy, vuz, wux, wuy, wuz = u.tolist()
+        H = hp.tolist()
+        S = sp.tolist()
+        h = (pc[0] - H[3], pc[1] - H[7], pc[2] - H[11])
+        s = (pc[0] - S[3], pc[1] - S[7], pc[2] - S[11])
+        hx, hy, hz = h
+        sx, sy, sz = s
+        v = (
+            (vhx + (why * hz - whz * hy)) - (vux + (wuy * sz - wuz * sy)),
+            (vhy + (whz * hx - whx * hz)) - (vuy + (wuz * sx - wux * sz)),
+            (vhz + (whx * hy - why * hx)) - (vuz + (wux * sy - wuy * sx)),
+        )
+        n0, n1, n2 = nc
+        xi2 = c_xi * (n0 * v[0] + n1 * v[1] + n2 * v[2])
+        xi3 = c_xi * (n0 * (whx - wux) + n1 * (why - wuy) + n2 * (whz - wuz))
+        d = -delta if delta < 0.0 else 0.0
+        d_delta = -1.0 if delta < 0.0 else 0.0  # ∂d/∂Δ of the branch taken
+        f, _, f_d, f_v, pn_d, pn_v = self.normal._force_and_power_derivatives(d, -xi2)
+        f_2, pn_2 = -f_v, -pn_v  # ∂/∂ξ₂ = −∂/∂ḋ
+        hX, hY, hN = _cross(h, xc), _cross(h, yc), _cross(h, nc)  # h × B
+        sX, sY, sN = _cross(s, xc), _cross(s, yc), _cross(s, nc)  # s × B
+        # ∂O/∂ζ (R, 5), columns (ξ₀, ξ₁, ξ₂, ξ₃, d); y depends on ζ through f only, with
+        # ∂y/∂f = (a_head (z_c, h × z_c), a_hum (z_c, s × z_c))
+        if self.tangential is not None:
+            q0, q1, q2 = x.tolist()
+            w_q, qd_q, qd_xi, qd_f, ps_q, ps_f = self.tangential._derivatives_floats(q0, q1, q2, xi3, f)
+            kt, _, kp = w_q
+            wtx, wty, wtz = kt * q0, kt * q1, kp * q2  # w_R = (k_t x, k_t y, k_φφ)
+            a, b = qd_xi, qd_f
+            z = [
+                *(a[0][0], a[0][1], b[0] * f_2, a[0][2], b[0] * f_d),
+                *(a[1][0], a[1][1], b[1] * f_2, a[1][2], b[1] * f_d),
+                *(a[2][0], a[2][1], b[2] * f_2, a[2][2], b[2] * f_d),
+            ]
+        else:
+            wtx = wty = wtz = ps_f = 0.0
+            z = []
+        for yk in (
+            *(a_head * n0, a_head * n1, a_head * n2, a_head * hN[0], a_head * hN[1], a_head * hN[2]),
+            *(a_hum * n0, a_hum * n1, a_hum * n2, a_hum * sN[0], a_hum * sN[1], a_hum * sN[2]),
+        ):
+            z += (0.0, 0.0, yk * f_2, 0.0, yk * f_d)
+        z += (0.0, 0.0, pn_2 + ps_f * f_2, 0.0, pn_d + ps_f * f_d, *(0.0,) * 10)
+        O_z = np.array(z, dtype=float).reshape(R, 5)
+        # ∂ξ/∂u = c (B, h × B, −B, B × s) for B = x_c, y_c, z_c, and c (0, z_c, 0, −z_c)
+        X_u = np.array(
+            [
+                *(*xc, *hX, -xc[0], -xc[1], -xc[2], -sX[0], -sX[1], -sX[2]),
+                *(*yc, *hY, -yc[0], -yc[1], -yc[2], -sY[0], -sY[1], -sY[2]),
+                *(*nc, *hN, -n0, -n1, -n2, -sN[0], -sN[1], -sN[2]),
+                *(0.0, 0.0, 0.0, n0, n1, n2, 0.0, 0.0, 0.0, -n0, -n1, -n2),
+            ],
+            dtype=float,
+        ).reshape(4, 12)
+        if c_xi != 1.0:
+            X_u *= c_xi
+        O_u = O_z[:, :4] @ X_u
+        if n:
+            # ẋ: the slider; y = −a (F, τ + r × F) at the ports (r = h, s) with the contact
+            # wrench F = w_x x_c + w_y y_c − f z_c, τ = w_φ z_c at p_c; P: the slider
+            ah, au = -a_head, -a_hum
+            O_x = np.array(
+                [
+                    *qd_q[0],
+                    *qd_q[1],
+                    *qd_q[2],
+                    *(ah * kt * xc[0], ah * kt * yc[0], 0.0),
+                    *(ah * kt * xc[1], ah * kt * yc[1], 0.0),
+                    *(ah * kt * xc[2], ah * kt * yc[2], 0.0),
+                    *(ah * kt * hX[0], ah * kt * hY[0], ah * kp * n0),
+                    *(ah * kt * hX[1], ah * kt * hY[1], ah * kp * n1),
+                    *(ah * kt * hX[2], ah * kt * hY[2], ah * kp * n2),
+                    *(au * kt * xc[0], au * kt * yc[0], 0.0),
+                    *(au * kt * xc[1], au * kt * yc[1], 0.0),
+                    *(au * kt * xc[2], au * kt * yc[2], 0.0),
+                    *(au * kt * sX[0], au * kt * sY[0], au * kp * n0),
+                    *(au * kt * sX[1], au * kt * sY[1], au * kp * n1),
+                    *(au * kt * sX[2], au * kt * sY[2], au * kp * n2),
+                    *ps_q,
+                    *(0.0,) * 6,
+                ],
+                dtype=float,
+            ).reshape(R, 3)
+        else:
+            O_x = np.zeros((R, 0))
+        O_s = {}
+        if tangents:
+            # ∂O/∂g, g = (Δ, x_c, y_c, z_c, h, s): through ζ, plus y directly at fixed (w_R, f)
+            O_g = O_z @ _inner_geometry_rows(c_xi, d_delta, xc, yc, nc, v, (whx, why, whz), (wux, wuy, wuz))
+            F = (
+                wtx * xc[0] + wty * yc[0] - f * n0,
+                wtx * xc[1] + wty * yc[1] - f * n1,
+                wtx * xc[2] + wty * yc[2] - f * n2,
+            )
+            O_g[n : n + 12] += np.array(
+                _port_geometry_rows(a_head, h, F, wtx, wty, wtz, f, 0)
+                + _port_geometry_rows(a_hum, s, F, wtx, wty, wtz, f, 1),
+                dtype=float,
+            ).reshape(12, 16)
+            if self._is_plane:
+                O_13 = O_g @ _plane_geometry_map(delta + self.head_radius, nc, H, S)
+                for name, T in tangents.items():
+                    if name == "head_pose":  # the centre: entries 3, 7, 11
+                        O_s[name] = O_13[:, 0:3] @ T[3:12:4]
+                    elif name == "surface_pose":  # entries 2…11
+                        O_s[name] = O_13[:, 3:13] @ T[2:12]
+                    else:
+                        O_s[name] = np.zeros((R, T.shape[1]))
+            else:
+                base = (delta, xc, yc, nc, pc)
+                for name, T in tangents.items():
+                    if name in _POSE_NAMES:
+                        O_s[name] = O_g @ self._fd_geometry_tangent(hp, sp, base, name, T)
+                    else:
+                        O_s[name] = np.zeros((R, T.shape[1]))
+        return self._split(n, O_x, O_u, O_s)
+
+    @staticmethod
+    def _split(n, O_x, O_u, O_s) -> LocalJacobian:
+        """The :class:`LocalJacobian` of the stacked rows ``O = (ẋ (n), y (12), P (3))``."""
+        m = n + 12
+        return LocalJacobian(
+            O_x[:n],
+            O_u[:n],
+            O_x[n:m],
+            O_u[n:m],
+            {k: v[:n] for k, v in O_s.items()},
+            {k: v[n:m] for k, v in O_s.items()},
+            O_x[m:],
+            O_u[m:],
+            {k: v[m:] for k, v in O_s.items()},
+        )
+
+    def _fd_geometry_tangent(self, hp, sp, base, name, T) -> np.ndarray:
+        """``dg`` (16, k) along the tangents `T` of pose `name`: one forward difference per column.
+
+        ``(dΔ, dx_c, dy_c, dz_c, dp_c)`` from :meth:`_frame_compute` at the perturbed pose (not
+        memoized, so the base memo survives; the step of ``fd_local_jacobian``); the lever arms
+        ``dh = dp_c − dc``, ``ds = dp_c − do`` with the centre/origin tangents read off `T`.
+        """
+        k = T.shape[1]
+        flat = hp if name == "head_pose" else sp
+        scale = max(1.0, float(np.max(np.abs(flat))))
+        sizes = np.max(np.abs(T), axis=0).tolist() if k else []
+        steps = [_SQRT_EPS * scale / size if size > 0.0 else 0.0 for size in sizes]
+        # the perturbed poses, one row per column (zero columns: no evaluation)
+        P = flat + T.T * np.array(steps)[:, None]
+        g0 = (base[0], *base[1], *base[2], *base[3], *base[4])
+        rows = []
+        for j, step in enumerate(steps):
+            if step == 0.0:
+                rows.append(g0)
+                continue
+            g = self._frame_compute(P[j], sp) if name == "head_pose" else self._frame_compute(hp, P[j])
+            rows.append((g[0], *g[1], *g[2], *g[3], *g[4]))
+        G = np.empty((16, k))
+        inv = np.array([1.0 / step if step else 0.0 for step in steps])
+        G[:13] = (np.array(rows, dtype=float).reshape(k, 13) - np.array(g0)).T * inv
+        G[13:16] = G[10:13]
+        if name == "head_pose":
+            G[10:13] -= T[3:12:4]
+        else:
+            G[13:16] -= T[3:12:4]
+        return G
 
     # ------------------------------------------------------------------ storage
     def normal_energy(self, ctx: Context) -> float:

@@ -500,6 +500,63 @@ class TangentialSpringSlider(AbstractPHSystem):
             ct * a2 + cp * tau * tau,
         )
 
+    def _derivatives_floats(self, x, y, p, wz, normal_force):
+        """Partial derivatives of :meth:`_evaluate_floats`, closed form, on plain floats (Jacobians).
+
+        With ``w_R = (k_t x, k_t y, k_φφ)`` and ``|w_L| = |w_R|`` (translation), the outputs read
+
+            q̇ = (v_x − ω_z y − c_t k_t x,  v_y + ω_z x − c_t k_t y,  ω_z − c_φ k_φφ),
+            P_slip = c_t k_t²(x² + y²) + c_φ k_φ²φ²,
+
+        ``c_t = ε_v/√D_t(Y² − |w_t|²)``, ``c_φ = ε_ω/√D_φ(Y_φ² − τ²)``, and the smooth max
+        ``D = ½(g + r)``, ``r = √(g² + ε⁴)`` has ``dD/dg = D/r``, so ``dc/dg = −c/(2r)``.
+        ``Y = μ max(0, f_n)``: the f_n-derivatives are those of the branch taken (0 for f_n ≤ 0).
+
+        Returns
+        -------
+        w_q : tuple (3,)
+            ``∂w_R/∂q``, diagonal: ``(k_t, k_t, k_φ)``.
+        qd_q : tuple (3, 3)
+            ``∂q̇/∂(x, y, φ)``, rows.
+        qd_xi : tuple (3, 3)
+            ``∂q̇/∂(v_x, v_y, ω_z)``, rows (q̇ is affine in ξ).
+        qd_f : tuple (3,)
+            ``∂q̇/∂f_n``.
+        p_q : tuple (3,)
+            ``∂P_slip/∂(x, y, φ)``.
+        p_f : float
+            ``∂P_slip/∂f_n``.
+        """
+        kt, kp, mu = self._kt, self._kp, self._mu
+        wx, wy, tau = kt * x, kt * y, kp * p
+        a2 = wx * wx + wy * wy
+        t2 = tau * tau
+        fn = normal_force if normal_force > 0.0 else 0.0
+        Y = mu * fn
+        Yp = Y * self._rc
+        g_t, g_p = Y * Y - a2, Yp * Yp - t2
+        r_t = math.sqrt(g_t * g_t + self._ef2 * self._ef2)
+        r_p = math.sqrt(g_p * g_p + self._et2 * self._et2)
+        ct = self._ev / math.sqrt(_smooth_gap(g_t, self._ef2))
+        cp = self._ew / math.sqrt(_smooth_gap(g_p, self._et2))
+        ct_g, cp_g = -0.5 * ct / r_t, -0.5 * cp / r_p  # dc/dgap
+        # ∂g_t/∂(x, y) = −2k_t (w_x, w_y), ∂g_φ/∂φ = −2k_φτ, ∂g_t/∂f_n = 2Yμ, ∂g_φ/∂f_n = 2Yμ r_c²
+        gf_t = 2.0 * Y * mu if normal_force > 0.0 else 0.0
+        gf_p = gf_t * self._rc * self._rc
+        e = 2.0 * kt * ct_g  # ∂c_t/∂(x, y) = −e (w_x, w_y)
+        exy = e * wx * wy
+        qd_q = (
+            (-kt * ct + e * wx * wx, -wz + exy, 0.0),
+            (wz + exy, -kt * ct + e * wy * wy, 0.0),
+            (0.0, 0.0, -kp * cp + 2.0 * kp * cp_g * t2),
+        )
+        qd_xi = ((1.0, 0.0, -y), (0.0, 1.0, x), (0.0, 0.0, 1.0))
+        qd_f = (-wx * ct_g * gf_t, -wy * ct_g * gf_t, -tau * cp_g * gf_p)
+        s_t = 2.0 * kt * (ct - a2 * ct_g)
+        p_q = (s_t * wx, s_t * wy, 2.0 * kp * (cp - t2 * cp_g) * tau)
+        p_f = a2 * ct_g * gf_t + t2 * cp_g * gf_p
+        return (kt, kt, kp), qd_q, qd_xi, qd_f, p_q, p_f
+
     # -- PH element -------------------------------------------------------------------------
     @property
     def state_layout(self):

@@ -501,6 +501,33 @@ class HuntCrossleyContact(_NormalLaw):
             return (f if f > 0.0 else 0.0), self._lam * dn * d_dot * d_dot
         return (f if f > 0.0 else 0.0), -self._k * dn * d_dot
 
+    def _force_and_power_derivatives(self, d: float, d_dot: float) -> tuple[float, ...]:
+        """``(f, P, ∂f/∂d, ∂f/∂ḋ, ∂P/∂d, ∂P/∂ḋ)`` of :meth:`_force_and_power` for floats (Jacobians).
+
+        Derivatives of the branch ``(d, ḋ)`` belongs to, by the tests of :meth:`_force_and_power`
+        (one-sided at the clamps): 0 for d ≤ 0; unclamped (``k + λḋ > 0``)
+        ``∂f = (n dⁿ⁻¹(k + λḋ), λdⁿ)``, ``∂P = (λ n dⁿ⁻¹ ḋ², 2λdⁿḋ)``; clamped ``∂f = 0``,
+        ``∂P = (−k n dⁿ⁻¹ ḋ, −k dⁿ)``.
+        """
+        if d <= 0.0:
+            return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        dn = d**self._n
+        dn1 = self._n * dn / d  # n dⁿ⁻¹
+        s = self._k + self._lam * d_dot
+        if s > 0.0:
+            lam = self._lam
+            f = dn * s
+            return (
+                f if f > 0.0 else 0.0,
+                lam * dn * d_dot * d_dot,
+                dn1 * s,
+                lam * dn,
+                lam * dn1 * d_dot * d_dot,
+                2.0 * lam * dn * d_dot,
+            )
+        k = self._k
+        return 0.0, -k * dn * d_dot, 0.0, 0.0, -k * dn1 * d_dot, -k * dn
+
     def is_clamped(self, d, d_dot) -> bool:
         """True if the no-adhesion clamp is active (d > 0 and ḋ ≤ −k/λ)."""
         return d > 0.0 and self._k + self._lam * d_dot <= 0.0
@@ -561,6 +588,20 @@ class KelvinVoigtContact(_NormalLaw):
         if f > 0.0:
             return f, self._c * d_dot * d_dot
         return 0.0, -self._k * d * d_dot
+
+    def _force_and_power_derivatives(self, d: float, d_dot: float) -> tuple[float, ...]:
+        """``(f, P, ∂f/∂d, ∂f/∂ḋ, ∂P/∂d, ∂P/∂ḋ)`` of :meth:`_force_and_power` for floats (Jacobians).
+
+        Derivatives of the branch ``(d, ḋ)`` belongs to (one-sided at the clamps): 0 for d ≤ 0; unclamped
+        ``∂f = (k, c)``, ``∂P = (0, 2cḋ)``; clamped ``∂f = 0``, ``∂P = (−kḋ, −kd)``.
+        """
+        if d <= 0.0:
+            return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        k, c = self._k, self._c
+        f = k * d + c * d_dot
+        if f > 0.0:
+            return f, c * d_dot * d_dot, k, c, 0.0, 2.0 * c * d_dot
+        return 0.0, -k * d * d_dot, 0.0, 0.0, -k * d_dot, -k * d
 
     def dissipated_power(self, d, d_dot, ctx=None):
         """``P = c ḋ²`` unclamped, ``−k d ḋ`` clamped (W, ≥ 0)."""

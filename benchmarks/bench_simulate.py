@@ -208,6 +208,10 @@ def main(argv=None) -> int:
             jac = sim.jacobian
             label = f"default ({method})"
         jac = jac or ("network" if method in ("LSODA", "BDF", "Radau") else "")
+        # a fresh scenario per row: the components' warm starts (static-equivalent solver) would
+        # otherwise carry one run's end into the next, and LSODA's step sequence is sensitive to
+        # round-off (its Adams/BDF switching)
+        sc = build_scenario("lying", "pressing", controller="A", duration=args.duration)
         net = _TimedNetwork(sc.network)
         t0 = time.perf_counter()
         res = simulate(

@@ -1,4 +1,4 @@
-"""phmassage.contact: surfaces, signed distance and contact kinematics (PHYSICS.md §5)."""
+"""phmassage.contact: surfaces, signed distance, contact kinematics, Montana's Δ = 0 form (PHYSICS.md §5)."""
 
 from .kinematics import (
     ContactGeometry,
@@ -7,11 +7,23 @@ from .kinematics import (
     relative_twist,
     signed_distance,
 )
-from .surfaces import AbstractSurface, Capsule, ClosestPoint, Ellipsoid, Plane, Sphere
+from .montana import MontanaRates, contact_pose, montana_rates
+from .surfaces import (
+    AbstractSurface,
+    Capsule,
+    ChartForms,
+    ChartPoint,
+    ClosestPoint,
+    Ellipsoid,
+    Plane,
+    Sphere,
+)
 
 __all__ = [
     "AbstractSurface",
     "ClosestPoint",
+    "ChartPoint",
+    "ChartForms",
     "Plane",
     "Sphere",
     "Ellipsoid",
@@ -21,4 +33,7 @@ __all__ = [
     "signed_distance",
     "contact_velocities",
     "relative_twist",
+    "MontanaRates",
+    "montana_rates",
+    "contact_pose",
 ]

@@ -42,6 +42,8 @@ from ..system import AbstractPHSystem, Context
 
 __all__ = ["HumanParams", "HumanBody", "HumanBody6", "damping_for_ratio"]
 
+_F64 = np.dtype(np.float64)  # the canonical float64 dtype (a fast `is` test; others take np.asarray)
+
 
 def damping_for_ratio(ratio, stiffness, mass: float) -> np.ndarray:
     """Viscous damping ``c = 2ζ√(k m)`` per axis, N·s/m, for damping ratio ζ (PHYSICS.md §9.3).
@@ -222,6 +224,16 @@ def _same_optional(a, b) -> bool:
     return np.array_equal(a, b)
 
 
+def _six_floats(x) -> list:
+    """The 6 entries of a 3-DOF body state as Python floats (a float array takes ``tolist``)."""
+    if type(x) is np.ndarray and x.dtype is _F64 and x.shape == (6,):
+        return x.tolist()
+    x = np.asarray(x, dtype=float)
+    if x.shape != (6,):
+        x = x.reshape(-1)[:6]
+    return x.tolist()
+
+
 class HumanBody(AbstractPHSystem):
     """3-DOF translational human body on a spring–damper support (PHYSICS.md §2, erratum 15).
 
@@ -270,6 +282,7 @@ class HumanBody(AbstractPHSystem):
         self._minv = 1.0 / params.mass
         self._q0 = params.rest_position
         self._T0 = params.support_pose.copy()
+        self._T0_flat = self._T0.reshape(16).copy()  # row-major; signals() copies it and sets q
         self._surface = params.surface
         self._jac_blocks = None  # constant blocks of local_jacobian (workspace, built on first use)
         self._ports = (PowerPort("surface", 6, FLOW_OUT, PortKind.SPATIAL, "world"),)
@@ -325,10 +338,14 @@ class HumanBody(AbstractPHSystem):
     # ------------------------------------------------------------------ PH structure
     def hamiltonian(self, x, ctx: Context | None = None) -> float:
         """H_I = ½p_IᵀM_I⁻¹p_I + ½(q_I − q_I⁰)ᵀK_I(q_I − q_I⁰), J."""
-        x = np.asarray(x, dtype=float)
-        e = x[:3] - self._q0
-        p = x[3:]
-        return float(0.5 * self._minv * (p @ p) + 0.5 * e @ self._K @ e)
+        q0, q1, q2, p0, p1, p2 = _six_floats(x)
+        a, b, c = self._q0_floats
+        e0, e1, e2 = q0 - a, q1 - b, q2 - c
+        (k00, k01, k02), (k10, k11, k12), (k20, k21, k22) = self._K_rows
+        eKe = (e0 * k00 + e1 * k10 + e2 * k20) * e0
+        eKe += (e0 * k01 + e1 * k11 + e2 * k21) * e1
+        eKe += (e0 * k02 + e1 * k12 + e2 * k22) * e2
+        return 0.5 * self._minv * (p0 * p0 + p1 * p1 + p2 * p2) + 0.5 * eKe
 
     def grad_hamiltonian(self, x, ctx: Context | None = None) -> np.ndarray:
         """(K_I(q_I − q_I⁰), M_I⁻¹p_I)."""
@@ -348,13 +365,17 @@ class HumanBody(AbstractPHSystem):
 
     def outputs(self, x, u=None, ctx: Context | None = None) -> np.ndarray:
         """V_hum = J_I q̇_I = (q̇_I, 0, 0, 0)."""
-        out = np.zeros(6)
-        out[:3] = self._minv * np.asarray(x, dtype=float)[3:]
+        _, _, _, p0, p1, p2 = _six_floats(x)
+        m = self._minv
+        out = np.zeros(6)  # (cheaper than np.array of a 6-tuple)
+        out[0] = m * p0
+        out[1] = m * p1
+        out[2] = m * p2
         return out
 
     def state_derivative(self, x, u, ctx: Context | None = None) -> np.ndarray:
         """(q̇_I, ṗ_I) = (M_I⁻¹p_I, −K_I(q_I − q_I⁰) − D_I q̇_I + f)."""
-        q0, q1, q2, p0, p1, p2 = (x.tolist() if isinstance(x, np.ndarray) else [float(v) for v in x])[:6]
+        q0, q1, q2, p0, p1, p2 = _six_floats(x)
         m = self._minv
         v0, v1, v2 = m * p0, m * p1, m * p2
         a, b, c = self._q0_floats
@@ -375,8 +396,9 @@ class HumanBody(AbstractPHSystem):
 
     def dissipated_power(self, x, u=None, ctx: Context | None = None) -> float:
         """q̇_IᵀD_I q̇_I, W (≥ 0)."""
+        _, _, _, p0, p1, p2 = _six_floats(x)
         m = self._minv
-        v0, v1, v2 = m * float(x[3]), m * float(x[4]), m * float(x[5])
+        v0, v1, v2 = m * p0, m * p1, m * p2
         (d00, d01, d02), (d10, d11, d12), (d20, d21, d22) = self._D_rows
         return (
             v0 * (d00 * v0 + d01 * v1 + d02 * v2)
@@ -385,12 +407,42 @@ class HumanBody(AbstractPHSystem):
         )
 
     def signals(self, x, ctx: Context | None = None) -> dict[str, np.ndarray]:
-        """``surface_pose`` (16, row-major)."""
-        return {"surface_pose": self.surface_pose(x).reshape(16)}
+        """``surface_pose`` (16, row-major): :meth:`surface_pose` on the flat support pose."""
+        q0, q1, q2, _, _, _ = _six_floats(x)
+        T = self._T0_flat.copy()
+        T[3] = q0
+        T[7] = q1
+        T[11] = q2
+        return {"surface_pose": T}
 
     def state_derivative_and_powers(self, x, u, ctx: Context | None = None):
-        """``(ẋ, P_d, 0, 0)`` (the network's hot path)."""
-        return self.state_derivative(x, u, ctx), self.dissipated_power(x), 0.0, 0.0
+        """``(ẋ, P_d, 0, 0)`` (the network's hot path): :meth:`state_derivative` and
+        :meth:`dissipated_power` sharing q̇."""
+        q0, q1, q2, p0, p1, p2 = _six_floats(x)
+        m = self._minv
+        v0, v1, v2 = m * p0, m * p1, m * p2
+        a, b, c = self._q0_floats
+        e0, e1, e2 = q0 - a, q1 - b, q2 - c
+        (k00, k01, k02), (k10, k11, k12), (k20, k21, k22) = self._K_rows
+        (d00, d01, d02), (d10, d11, d12), (d20, d21, d22) = self._D_rows
+        if type(u) is np.ndarray and u.shape == (6,):
+            f0, f1, f2, _, _, _ = u.tolist()
+        else:
+            f0, f1, f2 = float(u[0]), float(u[1]), float(u[2])
+        Dv0 = d00 * v0 + d01 * v1 + d02 * v2
+        Dv1 = d10 * v0 + d11 * v1 + d12 * v2
+        Dv2 = d20 * v0 + d21 * v1 + d22 * v2
+        xdot = np.array(
+            (
+                v0,
+                v1,
+                v2,
+                f0 - (k00 * e0 + k01 * e1 + k02 * e2) - Dv0,
+                f1 - (k10 * e0 + k11 * e1 + k12 * e2) - Dv1,
+                f2 - (k20 * e0 + k21 * e1 + k22 * e2) - Dv2,
+            )
+        )
+        return xdot, v0 * Dv0 + v1 * Dv1 + v2 * Dv2, 0.0, 0.0
 
     # ------------------------------------------------------------------ linearization
     def local_jacobian(self, x, u, ctx: Context | None = None, signal_tangents=None) -> LocalJacobian:
@@ -559,3 +611,11 @@ class HumanBody6(HumanBody):
         v = self._minv * x[6:9]
         w = self._Iinv @ x[9:12]
         return float(v @ self._D @ v + w @ (self._Dr * w))
+
+    def signals(self, x, ctx: Context | None = None) -> dict[str, np.ndarray]:
+        """``surface_pose`` (16, row-major)."""
+        return {"surface_pose": self.surface_pose(x).reshape(16)}
+
+    def state_derivative_and_powers(self, x, u, ctx: Context | None = None):
+        """``(ẋ, P_d, 0, 0)`` (the network's hot path)."""
+        return self.state_derivative(x, u, ctx), self.dissipated_power(x), 0.0, 0.0

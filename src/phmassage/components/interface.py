@@ -53,6 +53,12 @@ __all__ = ["ContactInterface", "ContactState"]
 SEPARATED, CONTACT = 0, 1
 _SQRT_EPS = float(np.sqrt(np.finfo(float).eps))
 _POSE_NAMES = ("head_pose", "surface_pose")
+_NDARRAY = np.ndarray
+_F64 = np.dtype(np.float64)  # the canonical float64 dtype (a fast `is` test; others take np.asarray)
+# the separated mode's values (immutable: the memo shares them)
+_Y0, _Q0, _Z4 = (0.0,) * 12, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0)
+_U0 = np.zeros(12)
+_U0.setflags(write=False)
 
 
 def _cross(a, b):
@@ -280,6 +286,9 @@ class ContactInterface(AbstractPHSystem):
         self._cache_val = None
         self._geo_key = None  # (head_pose, surface_pose) bytes of the last contact geometry
         self._geo_val = None  # (delta, x_c, y_c, n, p_c) as floats
+        self._geo_ext = None  # (_geo_val, (p_c − c, p_c − o) as a flat 6-tuple) of the same poses
+        self._state_of = None  # the memo value the last ContactState of evaluate was built from
+        self._state_val = None
 
     def __repr__(self) -> str:
         return (
@@ -328,23 +337,37 @@ class ContactInterface(AbstractPHSystem):
         `hp`, `sp` are the row-major 16-vectors of T_w,head and T_w,surface.  Sphere against a
         Plane in closed form (PHYSICS.md §5; the basis of :func:`phmassage.lie.split.contact_frame`
         written out), any other surface through :func:`~phmassage.contact.kinematics._signed_distance`.
+        The memo also keeps the lever arms ``p_c − c`` (head centre) and ``p_c − o`` (surface
+        origin) that :meth:`evaluate` needs.
         """
         key = (hp.tobytes(), sp.tobytes())
-        if key == self._geo_key:
-            return self._geo_val
-        val = self._frame_compute(hp, sp)
-        self._geo_key, self._geo_val = key, val
-        return val
+        if key != self._geo_key:
+            self._geo_fill(key, hp, sp)
+        return self._geo_val
+
+    def _geo_fill(self, key, hp: np.ndarray, sp: np.ndarray) -> None:
+        """Fill the geometry memo for the poses `hp`, `sp` whose bytes are `key`."""
+        self._geo_ext = ext = self._frame_and_arms(hp, sp)
+        self._geo_val = ext[0]
+        self._geo_key = key
 
     def _frame_compute(self, hp: np.ndarray, sp: np.ndarray):
         """:meth:`_frame_floats` without the memo (also for perturbed poses in :meth:`local_jacobian`)."""
+        return self._frame_and_arms(hp, sp)[0]
+
+    def _frame_and_arms(self, hp: np.ndarray, sp: np.ndarray):
+        """``((Δ, x_c, y_c, z_c, p_c), (h, s))``: the frame floats and the lever arms, flat.
+
+        ``h = p_c − c`` from the head centre, ``s = p_c − o`` from the surface-frame origin
+        (world axes), as one 6-tuple.
+        """
+        H = hp.tolist()
+        S = sp.tolist()
         if self._is_plane:
-            H = hp.tolist()
-            S = sp.tolist()
             nx, ny, nz = S[2], S[6], S[10]  # z axis of the surface frame: the outward normal
             cx, cy, cz = H[3], H[7], H[11]  # head-sphere centre
             dist = nx * (cx - S[3]) + ny * (cy - S[7]) + nz * (cz - S[11])
-            pc = (cx - dist * nx, cy - dist * ny, cz - dist * nz)
+            pcx, pcy, pcz = cx - dist * nx, cy - dist * ny, cz - dist * nz
             delta = dist - self.head_radius
             # lie.split._contact_frame: the branch-free tangent basis of the normal
             sign = 1.0 if nz > -0.5 else -1.0
@@ -352,26 +375,28 @@ class ContactInterface(AbstractPHSystem):
             b = nx * ny * a
             xc = (1.0 + sign * nx * nx * a, sign * b, -sign * nx)
             yc = (b, sign + ny * ny * a, -ny)
-            val = (delta, xc, yc, (nx, ny, nz), pc)
+            val = (delta, xc, yc, (nx, ny, nz), (pcx, pcy, pcz))
         else:
             geom = _signed_distance(self.head, hp.reshape(4, 4), self.surface, sp.reshape(4, 4))
             F = geom.frame.tolist()
+            pcx, pcy, pcz = F[0][3], F[1][3], F[2][3]
             val = (
                 float(geom.delta),
                 (F[0][0], F[1][0], F[2][0]),
                 (F[0][1], F[1][1], F[2][1]),
                 (F[0][2], F[1][2], F[2][2]),
-                (F[0][3], F[1][3], F[2][3]),
+                (pcx, pcy, pcz),
             )
-        return val
+        arms = (pcx - H[3], pcy - H[7], pcz - H[11], pcx - S[3], pcy - S[7], pcz - S[11])
+        return val, arms
 
     @staticmethod
     def _flat_poses(ctx):
         s = ctx.signals
         hp, sp = s["head_pose"], s["surface_pose"]
-        if type(hp) is not np.ndarray or hp.dtype != np.float64 or hp.ndim != 1:
+        if type(hp) is not _NDARRAY or hp.dtype is not _F64 or hp.ndim != 1:
             hp = np.asarray(hp, dtype=float).reshape(16)
-        if type(sp) is not np.ndarray or sp.dtype != np.float64 or sp.ndim != 1:
+        if type(sp) is not _NDARRAY or sp.dtype is not _F64 or sp.ndim != 1:
             sp = np.asarray(sp, dtype=float).reshape(16)
         return hp, sp
 
@@ -386,6 +411,103 @@ class ContactInterface(AbstractPHSystem):
             ]
         )
 
+    def _evaluate_raw(self, x, u, ctx: Context):
+        """The memoized pass of :meth:`evaluate` on plain floats (the hot path's workspace).
+
+        Returns the tuple ``(y (12), q̇ (3 or 0), P_diss, Δ, d, ḋ, f, ξ (4), w_c (4), P_HC,
+        P_slip, geometry)``, ``geometry`` the :meth:`_frame_floats` value of the poses.  The memo
+        key holds copies (bytes) of every input (t, mode, x, u and both poses); the value is
+        reused only for identical inputs and is never handed out (callers get new arrays).
+        """
+        s = ctx.signals
+        hp, sp = s["head_pose"], s["surface_pose"]
+        if type(hp) is not _NDARRAY or hp.dtype is not _F64 or hp.ndim != 1:
+            hp = np.asarray(hp, dtype=float).reshape(16)
+        if type(sp) is not _NDARRAY or sp.dtype is not _F64 or sp.ndim != 1:
+            sp = np.asarray(sp, dtype=float).reshape(16)
+        if type(x) is not _NDARRAY or x.dtype is not _F64:
+            x = np.asarray(x, dtype=float)
+        if type(u) is not _NDARRAY or u.dtype is not _F64:
+            u = np.asarray(u, dtype=float)
+        hb, sb = hp.tobytes(), sp.tobytes()
+        mode = ctx.mode
+        key = (ctx.t, mode, x.tobytes(), u.tobytes(), hb, sb)
+        if key == self._cache_key:
+            return self._cache_val
+        gk = (hb, sb)
+        if gk != self._geo_key:
+            self._geo_fill(gk, hp, sp)
+        geo, arms = self._geo_ext
+        delta, xc, yc, nc, _ = geo
+        if mode == SEPARATED:
+            val = (_Y0, _Q0, 0.0, delta, 0.0, 0.0, 0.0, _Z4, _Z4, 0.0, 0.0, geo)
+        else:
+            a_hum, a_head, c_xi = self._junction_coeffs[mode]
+            vhx, vhy, vhz, whx, why, whz, vux, vuy, vuz, wux, wuy, wuz = u.tolist()
+            # lever arms from the port points (head centre, surface-frame origin) to p_c
+            hx, hy, hz, sx, sy, sz = arms
+            xc0, xc1, xc2 = xc
+            yc0, yc1, yc2 = yc
+            n0, n1, n2 = nc
+            # relative velocity of the head w.r.t. the human at p_c, world axes (v + ω × r)
+            vx = (vhx + (why * hz - whz * hy)) - (vux + (wuy * sz - wuz * sy))
+            vy = (vhy + (whz * hx - whx * hz)) - (vuy + (wuz * sx - wux * sz))
+            vz = (vhz + (whx * hy - why * hx)) - (vuz + (wux * sy - wuy * sx))
+            xi0 = c_xi * (xc0 * vx + xc1 * vy + xc2 * vz)
+            xi1 = c_xi * (yc0 * vx + yc1 * vy + yc2 * vz)
+            xi2 = c_xi * (n0 * vx + n1 * vy + n2 * vz)
+            xi3 = c_xi * (n0 * (whx - wux) + n1 * (why - wuy) + n2 * (whz - wuz))
+            d = -delta if delta < 0.0 else 0.0
+            d_dot = -xi2
+            f, p_n = self.normal._force_and_power(d, d_dot)
+            tangential = self.tangential
+            if tangential is not None:
+                q0, q1, q2 = x.tolist()
+                wtx, wty, wtz, qd0, qd1, qd2, _, _, _, p_s = tangential._evaluate_floats(
+                    q0, q1, q2, xi0, xi1, xi3, f
+                )
+                q_dot = (qd0, qd1, qd2)
+            else:
+                wtx = wty = wtz = p_s = 0.0
+                q_dot = ()
+            # Gᵀw_c: force and torque at p_c in world axes
+            fx = wtx * xc0 + wty * yc0 - f * n0
+            fy = wtx * xc1 + wty * yc1 - f * n1
+            fz = wtx * xc2 + wty * yc2 - f * n2
+            tx, ty, tz = wtz * n0, wtz * n1, wtz * n2
+            # y = −W at the port points (power into the interface): W_head = a_head Gᵀw_c, W_hum = a_hum Gᵀw_c
+            ah, au = -a_head, -a_hum
+            y = (
+                ah * fx,
+                ah * fy,
+                ah * fz,
+                ah * (tx + (hy * fz - hz * fy)),
+                ah * (ty + (hz * fx - hx * fz)),
+                ah * (tz + (hx * fy - hy * fx)),
+                au * fx,
+                au * fy,
+                au * fz,
+                au * (tx + (sy * fz - sz * fy)),
+                au * (ty + (sz * fx - sx * fz)),
+                au * (tz + (sx * fy - sy * fx)),
+            )
+            val = (
+                y,
+                q_dot,
+                p_n + p_s,
+                delta,
+                d,
+                d_dot,
+                f,
+                (xi0, xi1, xi2, xi3),
+                (wtx, wty, -f, wtz),
+                p_n,
+                p_s,
+                geo,
+            )
+        self._cache_key, self._cache_val = key, val
+        return val
+
     def evaluate(self, x, u, ctx: Context) -> ContactState:
         """One pass over geometry, junction and tissue laws (memoized on t, mode, x, u and the poses).
 
@@ -396,92 +518,65 @@ class ContactInterface(AbstractPHSystem):
         ``v_c = v_p + ω × (p_c − p)``); the wrenches ``Gᵀw_c`` are ``f = w_x x_c + w_y y_c − f_n z_c``
         and the torque ``τ_z z_c`` at p_c, moved to the port points (``τ_p = τ_c + (p_c − p) × f``).
         The memo is workspace: its key holds copies (bytes) of every input, its value is reused
-        only for identical inputs.
+        only for identical inputs.  The hot path (:meth:`outputs`,
+        :meth:`state_derivative_and_powers`) reads the same memo on plain floats; the
+        :class:`ContactState` (arrays, the frame T_wc) is built only when asked for, once per
+        memo entry.
         """
-        hp, sp = self._flat_poses(ctx)
-        mode = ctx.mode
-        if type(x) is not np.ndarray or x.dtype != np.float64:
-            x = np.asarray(x, dtype=float)
-        if type(u) is not np.ndarray or u.dtype != np.float64:
-            u = np.asarray(u, dtype=float)
-        key = (ctx.t, mode, x.tobytes(), u.tobytes(), hp.tobytes(), sp.tobytes())
-        if key == self._cache_key:
-            return self._cache_val
-        delta, xc, yc, nc, pc = self._frame_floats(hp, sp)
-        frame = self._frame_matrix(xc, yc, nc, pc)
-        if mode == SEPARATED:
-            z3 = np.zeros(3)
-            val = ContactState(
-                delta, 0.0, 0.0, 0.0, np.zeros(4), np.zeros(4), z3, 0.0, 0.0, np.zeros(12), frame
-            )
+        val = self._evaluate_raw(x, u, ctx)
+        if self._state_of is val:
+            return self._state_val
+        y, q_dot, _, delta, d, d_dot, f, xi, w_c, p_n, p_s, geo = val
+        _, xc, yc, nc, pc = geo
+        if ctx.mode == SEPARATED:
+            q_dot = np.zeros(3)
         else:
-            a_hum, a_head, c_xi = self._junction_coeffs[mode]
-            vhx, vhy, vhz, whx, why, whz, vux, vuy, vuz, wux, wuy, wuz = u.tolist()
-            H = hp.tolist()
-            S = sp.tolist()
-            # lever arms from the port points (head centre, surface-frame origin) to p_c
-            hx, hy, hz = pc[0] - H[3], pc[1] - H[7], pc[2] - H[11]
-            sx, sy, sz = pc[0] - S[3], pc[1] - S[7], pc[2] - S[11]
-            # relative velocity of the head w.r.t. the human at p_c, world axes (v + ω × r)
-            vx = (vhx + (why * hz - whz * hy)) - (vux + (wuy * sz - wuz * sy))
-            vy = (vhy + (whz * hx - whx * hz)) - (vuy + (wuz * sx - wux * sz))
-            vz = (vhz + (whx * hy - why * hx)) - (vuz + (wux * sy - wuy * sx))
-            xi0 = c_xi * (xc[0] * vx + xc[1] * vy + xc[2] * vz)
-            xi1 = c_xi * (yc[0] * vx + yc[1] * vy + yc[2] * vz)
-            xi2 = c_xi * (nc[0] * vx + nc[1] * vy + nc[2] * vz)
-            xi3 = c_xi * (nc[0] * (whx - wux) + nc[1] * (why - wuy) + nc[2] * (whz - wuz))
-            d = -delta if delta < 0.0 else 0.0
-            d_dot = -xi2
-            f, p_n = self.normal._force_and_power(d, d_dot)
-            if self.tangential is not None:
-                wtx, wty, wtz, qd0, qd1, qd2, _, _, _, p_s = self.tangential._evaluate_floats(
-                    float(x[0]), float(x[1]), float(x[2]), xi0, xi1, xi3, f
-                )
-                q_dot = np.array([qd0, qd1, qd2])
-            else:
-                wtx = wty = wtz = 0.0
-                q_dot, p_s = np.zeros(0), 0.0
-            # Gᵀw_c: force and torque at p_c in world axes
-            fx = wtx * xc[0] + wty * yc[0] - f * nc[0]
-            fy = wtx * xc[1] + wty * yc[1] - f * nc[1]
-            fz = wtx * xc[2] + wty * yc[2] - f * nc[2]
-            tx, ty, tz = wtz * nc[0], wtz * nc[1], wtz * nc[2]
-            # y = −W at the port points (power into the interface): W_head = a_head Gᵀw_c, W_hum = a_hum Gᵀw_c
-            y = np.array(
-                [
-                    -a_head * fx,
-                    -a_head * fy,
-                    -a_head * fz,
-                    -a_head * (tx + (hy * fz - hz * fy)),
-                    -a_head * (ty + (hz * fx - hx * fz)),
-                    -a_head * (tz + (hx * fy - hy * fx)),
-                    -a_hum * fx,
-                    -a_hum * fy,
-                    -a_hum * fz,
-                    -a_hum * (tx + (sy * fz - sz * fy)),
-                    -a_hum * (ty + (sz * fx - sx * fz)),
-                    -a_hum * (tz + (sx * fy - sy * fx)),
-                ]
-            )
-            xi = np.array([xi0, xi1, xi2, xi3])
-            w_c = np.array([wtx, wty, -f, wtz])
-            val = ContactState(delta, d, d_dot, f, xi, w_c, q_dot, p_n, p_s, y, frame)
-        self._cache_key, self._cache_val = key, val
-        return val
+            q_dot = np.array(q_dot, dtype=float)
+        st = ContactState(
+            delta,
+            d,
+            d_dot,
+            f,
+            np.array(xi),
+            np.array(w_c),
+            q_dot,
+            p_n,
+            p_s,
+            np.array(y),
+            self._frame_matrix(xc, yc, nc, pc),
+        )
+        self._state_of, self._state_val = val, st
+        return st
 
     def outputs(self, x, u=None, ctx: Context | None = None):
+        if ctx.mode == SEPARATED:  # no force: nothing to evaluate
+            return np.zeros(12)
         if u is None:
-            u = np.zeros(12)
-        return self.evaluate(x, u, ctx).y.copy()
+            u = _U0
+        return np.array(self._evaluate_raw(x, u, ctx)[0])
 
     def state_derivative(self, x, u, ctx: Context | None = None):
         if self.tangential is None:
             return np.zeros(0)
-        return self.evaluate(x, u, ctx).q_dot.copy()
+        if ctx.mode == SEPARATED:  # the deformation is frozen
+            return np.zeros(3)
+        return np.array(self._evaluate_raw(x, u, ctx)[1])
 
     def dissipated_power(self, x, u, ctx: Context | None = None) -> float:
-        st = self.evaluate(x, u, ctx)
-        return st.p_normal + st.p_slip
+        if ctx.mode == SEPARATED:
+            return 0.0
+        return self._evaluate_raw(x, u, ctx)[2]
+
+    def state_derivative_and_powers(self, x, u, ctx: Context | None = None):
+        """``(ẋ, P_HC + P_slip, 0, 0)`` from one memo lookup (the network's hot path).
+
+        Separated: ``(0, 0, 0, 0)`` without evaluating anything.  ẋ is None without a
+        tangential element (no state), as in :meth:`AbstractPHSystem.state_derivative_and_powers`.
+        """
+        if ctx.mode == SEPARATED:
+            return (None if self.tangential is None else np.zeros(3)), 0.0, 0.0, 0.0
+        val = self._evaluate_raw(x, u, ctx)
+        return (None if self.tangential is None else np.array(val[1])), val[2], 0.0, 0.0
 
     # ------------------------------------------------------------------ linearization
     def local_jacobian(self, x, u, ctx: Context | None = None, signal_tangents=None) -> LocalJacobian:
@@ -707,7 +802,7 @@ class ContactInterface(AbstractPHSystem):
         """``U(d)`` of the geometric penetration (J), 0 in the separated mode (PHYSICS.md §4, §6)."""
         if ctx.mode == SEPARATED:
             return 0.0
-        delta = self._frame_floats(*self._flat_poses(ctx))[0]
+        delta = self._delta(ctx)
         return float(self.normal.stored_energy(-delta)) if delta < 0.0 else 0.0
 
     def tangential_energy(self, x) -> float:
@@ -716,7 +811,12 @@ class ContactInterface(AbstractPHSystem):
 
     def hamiltonian(self, x, ctx: Context | None = None) -> float:
         """``H = U(d) + P(g)`` (J)."""
-        return self.normal_energy(ctx) + self.tangential_energy(x)
+        if ctx.mode == SEPARATED:
+            U = 0.0
+        else:
+            delta = self._delta(ctx)
+            U = float(self.normal.stored_energy(-delta)) if delta < 0.0 else 0.0
+        return U if self.tangential is None else U + self.tangential.stored_energy(x)
 
     def grad_hamiltonian(self, x, ctx: Context | None = None):
         """``∂H/∂(x, y, φ) = (k_t x, k_t y, k_φφ)`` (U does not depend on the own state)."""
@@ -754,7 +854,31 @@ class ContactInterface(AbstractPHSystem):
     # ------------------------------------------------------------------ switching
     def switching_function(self, x, ctx: Context) -> float:
         """Δ (m), the signed distance head–surface (PHYSICS.md §5)."""
-        return float(self._frame_floats(*self._flat_poses(ctx))[0])
+        return self._delta(ctx)
+
+    def _delta(self, ctx: Context) -> float:
+        """Δ of the poses in `ctx`: the geometry memo's if it holds them, else computed.
+
+        For a Plane only Δ is computed (the guards and the save points rarely ask at poses an
+        evaluation saw, and the frame is not needed); the memo is left as it was.  Other
+        surfaces fill the memo (:meth:`_frame_floats`): the distance query gives the frame anyway.
+        """
+        s = ctx.signals
+        hp, sp = s["head_pose"], s["surface_pose"]
+        if type(hp) is not _NDARRAY or hp.dtype is not _F64 or hp.ndim != 1:
+            hp = np.asarray(hp, dtype=float).reshape(16)
+        if type(sp) is not _NDARRAY or sp.dtype is not _F64 or sp.ndim != 1:
+            sp = np.asarray(sp, dtype=float).reshape(16)
+        key = (hp.tobytes(), sp.tobytes())
+        if key == self._geo_key:
+            return self._geo_val[0]
+        if self._is_plane:  # the Δ of _frame_and_arms, the same floats
+            H = hp.tolist()
+            S = sp.tolist()
+            dist = S[2] * (H[3] - S[3]) + S[6] * (H[7] - S[7]) + S[10] * (H[11] - S[11])
+            return dist - self.head_radius
+        self._geo_fill(key, hp, sp)
+        return self._geo_val[0]
 
     def mode_for(self, value: float) -> int:
         """0 (separated) if Δ > 0, else 1 (contact): Δ = 0 is contact (erratum 9)."""

@@ -27,6 +27,8 @@ from ..errors import ParameterError
 from ..ports import EFFORT_OUT, PortKind, PowerPort, SignalPort
 from ..system import AbstractPHSystem, Context
 
+_sqrt, _cos, _sin = math.sqrt, math.cos, math.sin
+
 __all__ = [
     "SpatialSpring",
     "SpatialDamper",
@@ -413,6 +415,20 @@ class TangentialSpringSlider(AbstractPHSystem):
         self._ew = params.angular_regularization
         self._ef2 = params.force_regularization**2
         self._et2 = params.torque_regularization**2
+        # the constants of _evaluate_floats in one tuple (one lookup on the hot path); ε⁴ and ½ε⁴
+        # as _smooth_gap computes them
+        self._hot = (
+            self._kt,
+            self._kp,
+            self._mu,
+            self._rc,
+            self._ev,
+            self._ew,
+            self._ef2 * self._ef2,
+            0.5 * self._ef2 * self._ef2,
+            self._et2 * self._et2,
+            0.5 * self._et2 * self._et2,
+        )
 
     def __repr__(self) -> str:
         return f"TangentialSpringSlider({self.params!r})"
@@ -420,7 +436,10 @@ class TangentialSpringSlider(AbstractPHSystem):
     # -- energy and wrenches ----------------------------------------------------------------
     def stored_energy(self, q) -> float:
         """``P(g) = ½k_t(x² + y²) + ½k_φφ²`` (J) (PHYSICS.md §6)."""
-        x, y, p = float(q[0]), float(q[1]), float(q[2])
+        if type(q) is np.ndarray and q.shape == (3,):
+            x, y, p = q.tolist()
+        else:
+            x, y, p = float(q[0]), float(q[1]), float(q[2])
         return 0.5 * self._kt * (x * x + y * y) + 0.5 * self._kp * p * p
 
     def wrench_right(self, q) -> np.ndarray:
@@ -474,18 +493,27 @@ class TangentialSpringSlider(AbstractPHSystem):
         return np.array([wx, wy, tau]), np.array([qd0, qd1, qd2]), np.array([ex, ey, ep]), p_slip
 
     def _evaluate_floats(self, x, y, p, vx, vy, wz, normal_force):
-        """:meth:`evaluate` on and to plain floats: ``(w_R (3), q̇ (3), η (3), P_slip)`` flattened."""
-        kt, kp = self._kt, self._kp
-        c, s = math.cos(p), math.sin(p)
+        """:meth:`evaluate` on and to plain floats: ``(w_R (3), q̇ (3), η (3), P_slip)`` flattened.
+
+        The hot path of the contact interface: :func:`_smooth_gap` written out (the same
+        expressions, so the same floats).
+        """
+        kt, kp, mu, rc, ev, ew, ef4, ef4h, et4, et4h = self._hot
+        c, s = _cos(p), _sin(p)
         wx, wy = kt * x, kt * y
         lx, ly = wx * c + wy * s, -wx * s + wy * c  # w_L (translation)
         tau = kp * p
         fn = normal_force if normal_force > 0.0 else 0.0
-        Y = self._mu * fn
-        Yp = Y * self._rc
+        Y = mu * fn
+        Yp = Y * rc
         a2 = lx * lx + ly * ly
-        ct = self._ev / math.sqrt(_smooth_gap(Y * Y - a2, self._ef2))
-        cp = self._ew / math.sqrt(_smooth_gap(Yp * Yp - tau * tau, self._et2))
+        t2 = tau * tau
+        g = Y * Y - a2  # D_t = smoothmax(g, 0; ε_f²)
+        r = _sqrt(g * g + ef4)
+        ct = ev / _sqrt(0.5 * (g + r) if g >= 0.0 else ef4h / (r - g))
+        g = Yp * Yp - t2  # D_φ = smoothmax(g, 0; ε_τ²)
+        r = _sqrt(g * g + et4)
+        cp = ew / _sqrt(0.5 * (g + r) if g >= 0.0 else et4h / (r - g))
         ex, ey, ep = ct * lx, ct * ly, cp * tau  # η (left basis)
         return (
             wx,

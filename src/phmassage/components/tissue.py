@@ -442,6 +442,7 @@ class HuntCrossleyContact(_NormalLaw):
         self._k = params.stiffness
         self._n = params.exponent
         self._lam = params.damping
+        self._knl = (self._k, self._n, self._lam)  # one lookup on the hot path
 
     def __repr__(self) -> str:
         return f"HuntCrossleyContact({self.params!r})"
@@ -494,12 +495,13 @@ class HuntCrossleyContact(_NormalLaw):
         """``(force(d, ḋ), dissipated_power(d, ḋ))`` for floats, dⁿ computed once (hot path)."""
         if d <= 0.0:
             return 0.0, 0.0
-        dn = d**self._n
-        s = self._k + self._lam * d_dot
-        f = dn * s
+        k, n, lam = self._knl
+        dn = d**n
+        s = k + lam * d_dot
         if s > 0.0:
-            return (f if f > 0.0 else 0.0), self._lam * dn * d_dot * d_dot
-        return (f if f > 0.0 else 0.0), -self._k * dn * d_dot
+            f = dn * s
+            return (f if f > 0.0 else 0.0), lam * dn * d_dot * d_dot
+        return 0.0, -k * dn * d_dot  # clamped: dⁿ s ≤ 0 (or NaN), so f = 0
 
     def _force_and_power_derivatives(self, d: float, d_dot: float) -> tuple[float, ...]:
         """``(f, P, ∂f/∂d, ∂f/∂ḋ, ∂P/∂d, ∂P/∂ḋ)`` of :meth:`_force_and_power` for floats (Jacobians).

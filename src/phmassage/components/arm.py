@@ -36,6 +36,8 @@ __all__ = ["ArmParams", "FlexibleJointArm", "BUNDLED_URDF"]
 BUNDLED_URDF = "arm4.urdf"
 
 # Module-level aliases: one attribute lookup less per call in the hot loop (state_derivative).
+_ndarray = np.ndarray
+_F64 = np.dtype(np.float64)
 _crba = pin.crba
 _chol_decompose = pin.cholesky.decompose
 _chol_solve = pin.cholesky.solve
@@ -252,6 +254,13 @@ class FlexibleJointArm(AbstractPHSystem):
         # one-entry memo of the x-only quantities (workspace, see _Kinematics); key = x.tobytes()
         self._memo_key: bytes | None = None
         self._memo: _Kinematics | None = None
+        self._js_scale = np.concatenate([np.ones(2 * n), np.zeros(n), self._Binv])  # x ↦ (q, θ, 0, θ̇)
+        # joint state ↦ (θ − q, θ̇ − q̇) (each column one +1 and one −1: exact differences)
+        self._diff_map = np.zeros((4 * n, 2 * n))
+        self._diff_map[n : 2 * n, :n] = self._diff_map[3 * n :, n:] = np.eye(n)
+        self._diff_map[:n, :n] = self._diff_map[2 * n : 3 * n, n:] = -np.eye(n)
+        self._KDj = np.concatenate([self._K, self._Dj])
+        self._copy_results = self._results_are_views()
         self._jac_tpl = None  # constant blocks of local_jacobian (workspace, built on first use)
         self._diag = np.diag_indices(n)
 
@@ -476,73 +485,94 @@ class FlexibleJointArm(AbstractPHSystem):
 
         A network evaluation asks the arm for its signals, outputs, state derivative and
         dissipation at the same x; the Pinocchio passes run once (``crba`` + Cholesky here,
-        the rest in :meth:`_full`).  The memo holds copies only (never views of the Pinocchio
-        Data, which the controller's gravity calls overwrite) and is keyed on the bytes of x,
-        so a caller mutating its array in place gets a fresh evaluation.
+        the rest in :meth:`_fill`).  The memo holds arrays of its own only (never views of the
+        Pinocchio Data, which the controller's gravity calls overwrite) and is keyed on the bytes
+        of x, so a caller mutating its array in place gets a fresh evaluation.  The hot-path
+        methods (:meth:`signals`, :meth:`outputs`, :meth:`state_derivative_and_powers`,
+        :meth:`hamiltonian`) inline this lookup.
         """
-        if type(x) is not np.ndarray or x.dtype != np.float64:
+        if type(x) is not _ndarray or x.dtype is not _F64:
             x = np.asarray(x, dtype=float)
         key = x.tobytes()
         if key == self._memo_key:
             return self._memo
+        return self._evaluate(x, key)
+
+    def _evaluate(self, x, key: bytes) -> _Kinematics:
+        """A new memo entry for `x` (float64 array, bytes `key`): q̇ = M⁻¹p, θ̇ = B⁻¹p_θ, joint state."""
         m, d, n = self._model, self._data, self._n
-        k = _Kinematics()
-        k.x = x.copy()
-        q = k.x[:n]
-        _crba(m, d, q)
+        js = x * self._js_scale  # (q, θ, 0, B⁻¹p_θ): a copy of its own, q̇ goes in below
+        _crba(m, d, js[:n])
         _chol_decompose(m, d)
-        k.dq = np.array(_chol_solve(m, d, k.x[2 * n : 3 * n]))
-        k.dth = self._Binv * k.x[3 * n :]
+        dq = _chol_solve(m, d, x[2 * n : 3 * n])
+        if self._copy_results:
+            dq = dq.copy()
+        js[2 * n : 3 * n] = dq
+        k = _Kinematics()
+        k.js, k.dq, k.dth = js, dq, js[3 * n :]
         k.full = False
-        k.pose = None
-        k.js = None
-        k.Minv = None
-        k.diss = None
-        k.U = None
+        k.pose = k.diss = k.U = k.H = k.Minv = None
         self._memo_key, self._memo = key, k
         return k
 
     def _full(self, x) -> _Kinematics:
         """:meth:`_kin` plus the Coriolis, gravity, Jacobian and head-pose quantities (PHYSICS.md §2)."""
         k = self._kin(x)
-        if k.full:
-            return k
-        m, d, n, fid = self._model, self._data, self._n, self._fid
-        xk = k.x
-        q = xk[:n]
-        dq, dth = k.dq, k.dth
-        C = _coriolis(m, d, q, dq)  # also fills the joint placements and Jacobians for q
-        Jr = np.array(_frame_jacobian(m, d, fid, self._LWA))
-        if k.pose is None:
-            k.pose = np.array(_frame_placement(m, d, fid).homogeneous).reshape(16)
-        g = np.array(_gravity(m, d, q))
-        cq = dq @ C  # C(q, q̇)ᵀq̇
-        tau = self._K * (xk[n : 2 * n] - q)
-        tau_j = tau + self._Dj * (dth - dq)
-        k.cq, k.g, k.tau, k.tau_j, k.Jr = cq, g, tau, tau_j, Jr
-        k.sd_base = cq + tau_j - g  # ṗ without the tool wrench
-        y = np.empty(n + 6)
-        y[:n] = dth
-        y[n:] = Jr @ dq
-        k.y = y
-        k.full = True
+        if not k.full:
+            self._fill(k)
         return k
 
-    def _signals(self, x) -> _Kinematics:
-        """:meth:`_kin` plus the joint state and the head pose (forward kinematics only)."""
-        k = self._kin(x)
-        if k.js is None:
-            n = self._n
-            js = np.empty(4 * n)
-            js[: 2 * n] = k.x[: 2 * n]
-            js[2 * n : 3 * n] = k.dq
-            js[3 * n :] = k.dth
-            k.js = js
+    def _fill(self, k: _Kinematics) -> None:
+        """Complete the memo entry `k`: C(q,q̇)ᵀq̇, g, τ, τ_J, J_R, the pose, ṗ without W, P_d."""
+        m, d, n, fid = self._model, self._data, self._n, self._fid
+        js, dq, dth = k.js, k.dq, k.dth
+        q = js[:n]
+        C = _coriolis(m, d, q, dq)  # also fills the joint placements and Jacobians for q
+        Jr = _frame_jacobian(m, d, fid, self._LWA)
         if k.pose is None:
-            m, d = self._model, self._data
-            _forward_kinematics(m, d, k.x[: self._n])
-            k.pose = np.array(_frame_placement(m, d, self._fid).homogeneous).reshape(16)
-        return k
+            pose = _frame_placement(m, d, fid).homogeneous.reshape(16)
+            k.pose = pose.copy() if self._copy_results else pose
+        g = _gravity(m, d, q)
+        if self._copy_results:
+            Jr, g = Jr.copy(), g.copy()
+        cq = dq.dot(C)  # C(q, q̇)ᵀq̇
+        diff = js.dot(self._diff_map)  # (θ − q, θ̇ − q̇), exactly (one ±1 pair per column)
+        td = diff * self._KDj  # (τ, D_j r) = (K(θ − q), D_j(θ̇ − q̇))
+        tau, djr = td[:n], td[n:]
+        tau_j = tau + djr
+        if self._has_motor_friction:
+            k.fric = self._Dm * dth
+            k.diss = float(diff[n:].dot(djr) + dth.dot(k.fric))
+        else:
+            k.diss = float(diff[n:].dot(djr))
+        k.cq, k.g, k.tau, k.tau_j, k.Jr = cq, g, tau, tau_j, Jr
+        k.sd_base = cq + tau_j - g  # ṗ without the tool wrench
+        k.full = True
+
+    def _pose(self, k: _Kinematics) -> np.ndarray:
+        """T_w,head (16, row-major) of the memo entry `k` (forward kinematics only)."""
+        m, d = self._model, self._data
+        _forward_kinematics(m, d, k.js[: self._n])
+        pose = _frame_placement(m, d, self._fid).homogeneous.reshape(16)
+        k.pose = pose = pose.copy() if self._copy_results else pose
+        return pose
+
+    def _results_are_views(self) -> bool:
+        """Whether a Pinocchio result the memo keeps (q̇, J_R, g, the head pose) may be a view.
+
+        The bindings of this Pinocchio return copies (numpy owns them); a binding that returned
+        views of the Data (which the controller's gravity calls overwrite) makes the memo copy them.
+        """
+        m, d, n = self._model, self._data, self._n
+        q, v = np.zeros(n), np.zeros(n)
+        _crba(m, d, q)
+        _chol_decompose(m, d)
+        kept = [_chol_solve(m, d, v)]
+        _coriolis(m, d, q, v)
+        kept.append(_frame_jacobian(m, d, self._fid, self._LWA))
+        kept.append(_frame_placement(m, d, self._fid).homogeneous)
+        kept.append(_gravity(m, d, q))
+        return not all(type(a) is _ndarray and a.flags.owndata for a in kept)
 
     # ------------------------------------------------------------------ state helpers
     def velocities(self, x) -> tuple[np.ndarray, np.ndarray]:
@@ -589,14 +619,27 @@ class FlexibleJointArm(AbstractPHSystem):
     # ------------------------------------------------------------------ PH structure
     def hamiltonian(self, x, ctx: Context | None = None) -> float:
         """H = ½pᵀM⁻¹p + ½p_θᵀB⁻¹p_θ + ½(θ − q)ᵀK(θ − q) + U_g(q), J (PHYSICS.md §2)."""
-        n = self._n
-        k = self._kin(x)
-        xk = k.x
-        q, p, pth = xk[:n], xk[2 * n : 3 * n], xk[3 * n :]
-        if k.U is None:
-            k.U = float(_potential(self._model, self._data, q))
-        delta = xk[n : 2 * n] - q
-        return float(0.5 * p @ k.dq + 0.5 * pth @ (self._Binv * pth) + 0.5 * delta @ (self._K * delta) + k.U)
+        if type(x) is not _ndarray or x.dtype is not _F64:
+            x = np.asarray(x, dtype=float)
+        key = x.tobytes()
+        k = self._memo if key == self._memo_key else self._evaluate(x, key)
+        H = k.H
+        if H is None:
+            n = self._n
+            js = k.js
+            q = js[:n]
+            if k.U is None:
+                k.U = float(_potential(self._model, self._data, q))
+            delta = js[n : 2 * n] - q
+            tau = k.tau if k.full else self._K * delta  # K(θ − q)
+            # ½aᵀb = ½(aᵀb) exactly; B⁻¹p_θ = θ̇ (the memo's)
+            H = k.H = (
+                0.5 * float(x[2 * n : 3 * n].dot(k.dq))
+                + 0.5 * float(x[3 * n :].dot(k.dth))
+                + 0.5 * float(delta.dot(tau))
+                + k.U
+            )
+        return H
 
     def grad_hamiltonian(self, x, ctx: Context | None = None) -> np.ndarray:
         """∂H/∂x = (−C(q,q̇)ᵀq̇ − τ + g(q), τ, q̇, θ̇), τ = K(θ − q) (PHYSICS.md §2)."""
@@ -625,45 +668,63 @@ class FlexibleJointArm(AbstractPHSystem):
     # ------------------------------------------------------------------ evaluation
     def outputs(self, x, u=None, ctx: Context | None = None) -> np.ndarray:
         """y = (θ̇, V_head), V_head = J_R(q)q̇ (LOCAL_WORLD_ALIGNED, linear first)."""
-        return self._full(x).y.copy()
+        if type(x) is not _ndarray or x.dtype is not _F64:
+            x = np.asarray(x, dtype=float)
+        key = x.tobytes()
+        k = self._memo if key == self._memo_key else self._evaluate(x, key)
+        if not k.full:
+            self._fill(k)
+        return np.concatenate((k.dth, k.Jr.dot(k.dq)))
 
     def state_derivative(self, x, u, ctx: Context | None = None) -> np.ndarray:
         """ẋ = (J − R)∂H/∂x + G_m τ_m + G_e(q)W, evaluated in component form (PHYSICS.md §2).
 
         ``q̇ = M⁻¹p``, ``θ̇ = B⁻¹p_θ``, ``ṗ = C(q,q̇)ᵀq̇ + τ_J − g(q) + J_RᵀW``,
         ``ṗ_θ = τ_m − τ_J − D_mθ̇``.  Pinocchio calls on the private Data, once per distinct x
-        (:meth:`_kin`, :meth:`_full`): ``crba``, the sparse Cholesky of M (decompose, solve),
+        (:meth:`_kin`, :meth:`_fill`): ``crba``, the sparse Cholesky of M (decompose, solve),
         ``computeCoriolisMatrix``, ``getFrameJacobian`` and ``updateFramePlacement`` (joint
         Jacobians and placements from the Coriolis pass), ``computeGeneralizedGravity``.
         """
-        n = self._n
-        k = self._full(x)
-        out = np.empty(4 * n)
-        out[:n] = k.dq
-        out[n : 2 * n] = k.dth
-        out[2 * n : 3 * n] = k.sd_base + u[n:] @ k.Jr  # + J_Rᵀ W
-        dpth = u[:n] - k.tau_j
-        if self._has_motor_friction:
-            dpth -= self._Dm * k.dth
-        out[3 * n :] = dpth
-        return out
+        return self.state_derivative_and_powers(x, u, ctx)[0]
 
     def state_derivative_and_powers(self, x, u, ctx: Context | None = None):
         """``(ẋ, P_d, 0, 0)`` from one memo lookup (the network's hot path)."""
-        return self.state_derivative(x, u, ctx), self.dissipated_power(x), 0.0, 0.0
+        if type(x) is not _ndarray or x.dtype is not _F64:
+            x = np.asarray(x, dtype=float)
+        key = x.tobytes()
+        k = self._memo if key == self._memo_key else self._evaluate(x, key)
+        if not k.full:
+            self._fill(k)
+        if type(u) is not _ndarray:
+            u = np.asarray(u, dtype=float)
+        n = self._n
+        dpth = u[:n] - k.tau_j
+        if self._has_motor_friction:
+            dpth -= k.fric
+        # (q̇, θ̇) = js[2n:]; ṗ = Cᵀq̇ + τ_J − g + J_RᵀW; ṗ_θ = τ_m − τ_J − D_mθ̇
+        return np.concatenate((k.js[2 * n :], k.sd_base + u[n:].dot(k.Jr), dpth)), k.diss, 0.0, 0.0
 
     def dissipated_power(self, x, u=None, ctx: Context | None = None) -> float:
         """(θ̇ − q̇)ᵀD_j(θ̇ − q̇) + θ̇ᵀD_mθ̇, W (≥ 0)."""
         k = self._kin(x)
-        if k.diss is None:
+        if k.diss is None:  # as in _fill
             r = k.dth - k.dq
-            k.diss = float(r @ (self._Dj * r) + k.dth @ (self._Dm * k.dth))
+            diss = r.dot(self._Dj * r)
+            if self._has_motor_friction:
+                diss = diss + k.dth.dot(self._Dm * k.dth)
+            k.diss = float(diss)
         return k.diss
 
     def signals(self, x, ctx: Context | None = None) -> dict[str, np.ndarray]:
         """``joint_state`` (q, θ, q̇, θ̇) and ``head_pose`` (T_w,head, 16, row-major)."""
-        k = self._signals(x)
-        return {"joint_state": k.js.copy(), "head_pose": k.pose.copy()}
+        if type(x) is not _ndarray or x.dtype is not _F64:
+            x = np.asarray(x, dtype=float)
+        key = x.tobytes()
+        k = self._memo if key == self._memo_key else self._evaluate(x, key)
+        pose = k.pose
+        if pose is None:
+            pose = self._pose(k)
+        return {"joint_state": k.js.copy(), "head_pose": pose.copy()}
 
     # ------------------------------------------------------------------ linearization
     def _derivatives(self, x) -> _Kinematics:
@@ -678,7 +739,7 @@ class FlexibleJointArm(AbstractPHSystem):
         if k.Minv is not None:
             return k
         m, d, n = self._model, self._data, self._n
-        q = k.x[:n]
+        q = k.js[:n]
         dq = k.dq
         zero = np.zeros(n)
         _crba(m, d, q)
@@ -707,7 +768,7 @@ class FlexibleJointArm(AbstractPHSystem):
         and frame-Jacobian kernels; relative accuracy ~1e-7 on these (small) terms.
         """
         m, d, n, fid, lwa = self._model, self._data, self._n, self._fid, self._LWA
-        q, dq = k.x[:n], k.dq
+        q, dq = k.js[:n], k.dq
         f0 = k.cq + W @ k.Jr
         out = np.empty((n, n))
         h = 1e-7
@@ -810,29 +871,30 @@ class FlexibleJointArm(AbstractPHSystem):
 class _Kinematics:
     """Input-free quantities of one arm state (private workspace of :meth:`FlexibleJointArm._kin`).
 
-    ``x`` (copy of the state), ``dq`` q̇, ``dth`` θ̇, ``diss`` and ``U`` (lazy); with ``full``:
-    ``cq`` C(q,q̇)ᵀq̇, ``g``, ``tau`` K(θ − q), ``tau_j`` τ_J, ``Jr`` J_R(q), ``sd_base``
-    ``C ᵀq̇ + τ_J − g``, ``y`` the outputs; lazily ``js`` the joint state and ``pose``
-    T_w,head (16) (:meth:`FlexibleJointArm._signals`); ``Minv``, ``dg``, ``D``, ``dV_dq`` for the
-    linearization (:meth:`FlexibleJointArm._derivatives`).
+    ``js`` the joint state (q, θ, q̇, θ̇) (q and θ copied from x), ``dq`` q̇, ``dth`` θ̇ (a view of
+    ``js``), lazily ``pose`` T_w,head (16), ``U`` U_g, ``H`` and ``diss``; with ``full``
+    (:meth:`FlexibleJointArm._fill`): ``cq`` C(q,q̇)ᵀq̇, ``g``, ``tau`` K(θ − q), ``tau_j`` τ_J,
+    ``Jr`` J_R(q), ``sd_base`` ``Cᵀq̇ + τ_J − g`` (ṗ without the tool wrench), ``diss``, ``fric``
+    D_mθ̇ (with motor friction); ``Minv``, ``dg``, ``D``, ``dV_dq`` for the linearization
+    (:meth:`FlexibleJointArm._derivatives`).  Nothing here is handed out without a copy.
     """
 
     __slots__ = (
-        "x",
+        "js",
         "dq",
         "dth",
         "full",
-        "diss",
+        "pose",
         "U",
+        "H",
+        "diss",
         "cq",
         "g",
         "tau",
         "tau_j",
         "Jr",
         "sd_base",
-        "y",
-        "js",
-        "pose",
+        "fric",
         "Minv",
         "dg",
         "D",

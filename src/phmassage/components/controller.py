@@ -462,6 +462,67 @@ def _stiffness_reference(stiffness, bounds, n: int, variant: str):
 
 
 # ---------------------------------------------------------------------------------- controller
+class _Solved:
+    """A run-time static-equivalent solve: the fields of :class:`StaticEquivalent` (workspace
+    record, cheaper to make per right-hand side than the frozen dataclass)."""
+
+    __slots__ = ("q_bar", "residual", "iterations", "method")
+
+    def __init__(self, q_bar, residual, iterations, method):
+        self.q_bar = q_bar
+        self.residual = residual
+        self.iterations = iterations
+        self.method = method
+
+
+class _Terms:
+    """Every quantity of one controller evaluation (workspace of ImpedanceController._terms).
+
+    A slots record instead of a dict rebuilt per call: each variant's branch of
+    ``_compute_terms`` sets the attributes it has; ``t["name"]`` and ``t.get("name", default)``
+    read them like a mapping (an attribute that was not set: KeyError, or the default).
+    ``u`` is None for variant A until :meth:`ImpedanceController.control_input` asks for it, and
+    ``potential`` until :meth:`ImpedanceController.hamiltonian` does; ``_js`` is a copy of the
+    joint state the terms were computed from.
+    """
+
+    __slots__ = (
+        "T",
+        "sigma",
+        "h",
+        "setpoint",
+        "setpoint_rate",
+        "q_bar",
+        "u",
+        "tau_m",
+        "potential",
+        "kinetic",
+        "dH_ds",
+        "damping",
+        "variant_c",
+        "friction_compensation",
+        "torque_derivative",
+        "nonpassive",
+        "kq",
+        "kq_rate",
+        "theta_d",
+        "ktheta",
+        "theta_d_rate",
+        "ktheta_rate",
+        "head_error",
+        "_js",
+    )
+
+    def __getitem__(self, name):
+        try:
+            return getattr(self, name)
+        except AttributeError:
+            raise KeyError(name) from None
+
+    def get(self, name, default=None):
+        return getattr(self, name, default)
+
+
 class ImpedanceController(AbstractPHSystem):
     """Flexible-joint impedance controller with motor-inertia shaping (PHYSICS.md §3).
 
@@ -672,10 +733,45 @@ class ImpedanceController(AbstractPHSystem):
         self._eye = np.eye(self.n)  # workspace constant of the chord solver
         self._b_shaped_minus_b = b_theta - b
         self._friction_comp = (1.0 - b_theta / b) * self._dm
-        self._has_friction_comp = bool(np.any(self._friction_comp != 0.0))
         self._one_minus_ratio = 1.0 - self._ratio
         self._ratio_ds = self._ratio * self._ds
         self._has_ds = bool(np.any(self._ds != 0.0))
+        self._ratio_k = self._ratio * k
+        # τ_m = BB_θ⁻¹u + L js with the inner-loop map L (n, 4n) of js = (q, θ, q̇, θ̇):
+        # (I − BB_θ⁻¹)(K(θ − q) + D_j(θ̇ − q̇)) − BB_θ⁻¹D_sK(θ̇ − q̇) (PHYSICS.md §3.1); variant A's
+        # u = K(θ − q̄) − D_θθ̇ gives τ_m = BB_θ⁻¹K(θ − q̄) + L_A js, L_A = L − BB_θ⁻¹D_θ on θ̇
+        idx = np.arange(n)
+        inner = np.zeros((n, 4 * n))
+        omr = self._one_minus_ratio
+        inner[idx, idx] = -omr * k
+        inner[idx, n + idx] = omr * k
+        inner[idx, 2 * n + idx] = -omr * self._dj + self._ratio_ds * k
+        inner[idx, 3 * n + idx] = omr * self._dj - self._ratio_ds * k
+        inner.setflags(write=False)
+        self._inner_map = inner
+        if variant == "A":
+            inner_a = inner.copy()
+            inner_a[idx, 3 * n + idx] -= self._ratio * self._d
+            inner_a.setflags(write=False)
+            self._tau_map = inner_a
+        # (P_c, friction compensation, kinetic part of H_ctrl) = this (3, n) · θ̇² (elementwise):
+        # θ̇ᵀD_θθ̇ (A, B; the others book P_c apart), θ̇ᵀ(I − B_θB⁻¹)D_mθ̇, ½θ̇ᵀ(B_θ − B)θ̇
+        pw = np.zeros((3, n))
+        if variant in ("A", "B"):
+            pw[0] = self._d
+        pw[1] = self._friction_comp
+        pw[2] = 0.5 * self._b_shaped_minus_b
+        pw.setflags(write=False)
+        self._quadratic_powers = pw
+        # the chord solver (_residual_terms, _chord_matrices): r(q) = q + K⁻¹l(q) − θ = a∘q +
+        # K⁻¹g(q) + c, for the combined load a = 1 − K⁻¹K_q, and the diagonal K (− K_q) of the
+        # Newton matrix K + ∂l/∂q, for the constant K_q (K_q(0) with a time-varying one: the
+        # public helpers' constant)
+        self._diag_k = np.diag(k)
+        if variant != "cartesian":
+            self._kqk = self._kq * self._kinv
+            self._one_minus_kqk = 1.0 - self._kqk
+            self._diag_k_minus_kq = np.diag(k - self._kq)
         # constant blocks of ∂y/∂(q, θ, q̇, θ̇) = −∂τ_m/∂(…) for local_jacobian (A, B; the θ block
         # is filled per call): (I − BB_θ⁻¹)K, (I − BB_θ⁻¹)D_j − BB_θ⁻¹D_sK and
         # BB_θ⁻¹D_θ − (I − BB_θ⁻¹)D_j + BB_θ⁻¹D_sK (PHYSICS.md §3.1)
@@ -692,7 +788,6 @@ class ImpedanceController(AbstractPHSystem):
             self._jy_template = jy
             self._diag_rows = idx
             self._diag_theta = n + idx
-            self._ratio_k = self._ratio * k
             # the power rows ∂P/∂(q, θ, q̇, θ̇) without the time power are linear in v = (q̇, θ̇):
             # flattened (3·4n,) = this (3·4n, 2n) @ v, with ∂P_c/∂θ̇ = 2D_θθ̇ and, for the friction
             # compensation θ̇ᵀFθ̇ (F = (I − B_θB⁻¹)D_m) plus the torque-derivative term
@@ -840,21 +935,44 @@ class ImpedanceController(AbstractPHSystem):
     def _solve(
         self, kind, theta, setpoint, *, method=None, tol=None, initial_guess=None, kq=None
     ) -> StaticEquivalent:
-        """q̄ of `kind`; `kq` is K_q of a time-varying stiffness (None: the constant K_q)."""
+        """q̄ of `kind`; `kq` is K_q of a time-varying stiffness (None: the constant K_q).
+
+        With the controller's own method and tolerance and no `initial_guess`, the run-time solve
+        (:meth:`_solve_runtime`, memoized).
+        """
         method = self.method if method is None else method
         tol = self.tol if tol is None else tol
-        k = self._k
-        key = theta.tobytes() + (b"" if kind == "gravity" else setpoint.tobytes())
-        if kq is not None and kind == "combined":
-            key += kq.tobytes()
         if initial_guess is None and method == self.method and tol == self.tol:
-            last = self._last.get(kind)
-            if last is not None and last[0] == key:
-                return last[1]
-            if method == "newton" and kind != "cartesian":
-                result = self._solve_chord(kind, theta, setpoint, kq)
-                self._last[kind] = (key, result)
-                return result
+            res = self._solve_runtime(kind, theta, setpoint, kq)
+        else:
+            res = self._solve_iterate(kind, theta, setpoint, method, tol, initial_guess, kq)
+        return StaticEquivalent(res.q_bar, res.residual, res.iterations, res.method)
+
+    def _solve_runtime(self, kind, theta, setpoint, kq=None) -> _Solved:
+        """The run-time q̄ solve (the controller's method and tolerance, warm-started).
+
+        Memoized on (θ, setpoint, K_q) (one entry per kind, ``_last``); Newton by
+        :meth:`_solve_chord` (joint loads), else :meth:`_solve_iterate`.
+        """
+        if kind == "gravity":
+            key = theta.tobytes()
+        elif kq is None or kind != "combined":
+            key = theta.tobytes() + setpoint.tobytes()
+        else:
+            key = theta.tobytes() + setpoint.tobytes() + kq.tobytes()
+        last = self._last.get(kind)
+        if last is not None and last[0] == key:
+            return last[1]
+        if self.method == "newton" and kind != "cartesian":
+            result = self._solve_chord(kind, theta, setpoint, kq)
+        else:
+            result = self._solve_iterate(kind, theta, setpoint, self.method, self.tol, None, kq)
+        self._last[kind] = (key, result)
+        return result
+
+    def _solve_iterate(self, kind, theta, setpoint, method, tol, initial_guess, kq) -> _Solved:
+        """Newton (with backtracking) or the fixed point from `initial_guess` or the warm start."""
+        k = self._k
         l = self._load(kind, setpoint, kq)
         if initial_guess is not None:
             q = as_vector("initial_guess", initial_guess, self.n).copy()
@@ -899,40 +1017,44 @@ class ImpedanceController(AbstractPHSystem):
                 r = q + lq / k - theta
                 nr = float(np.linalg.norm(r))
         q.setflags(write=False)
-        result = StaticEquivalent(q, nr, it, method)
-        self._warm[kind] = q.copy()
-        if initial_guess is None and method == self.method and tol == self.tol:
-            self._last[kind] = (key, result)
-        return result
+        self._warm[kind] = q
+        return _Solved(q, nr, it, method)
 
-    def _residual(self, kind, q, theta, setpoint, kq=None) -> np.ndarray:
-        """``q + K⁻¹l(q) − θ`` for the gravity-only or combined load (PHYSICS.md §3.2)."""
-        lq = self.arm.gravity(q)
-        if kind == "combined":
-            lq = lq - (self._kq if kq is None else kq) * (q - setpoint)
-        return q + lq / self._k - theta
+    def _residual_terms(self, kind, theta, setpoint, kq=None):
+        """``(a, c)`` of ``q + K⁻¹l(q) − θ = a∘q + K⁻¹g(q) + c`` (PHYSICS.md §3.2).
+
+        Combined load ``l = g − K_q(q − q_d)``: ``a = 1 − K⁻¹K_q``, ``c = K⁻¹K_q q_d − θ``;
+        gravity only: ``a = None`` (1), ``c = −θ``.  `kq` None: the constant K_q.
+        """
+        if kind != "combined":
+            return None, -theta
+        if kq is None:
+            return self._one_minus_kqk, self._kqk * setpoint - theta
+        kqk = kq * self._kinv
+        return 1.0 - kqk, kqk * setpoint - theta
 
     def _inverse(self, A, MK, theta):
         """``(A⁻¹, exact)`` for the Newton matrix ``A = K + ∂l/∂q`` of the chord solver.
 
-        With a previous frozen matrix ``MK = A_old⁻¹K`` close to A⁻¹ (‖I − A A_old⁻¹‖∞ < 0.25),
-        Newton–Schulz steps ``X ← X + X(I − AX)`` (the residual squares each time; stop below
-        1e-12), two 4×4 products instead of a factorization; ``exact`` is then False (the
+        With a previous frozen matrix ``MK = A_old⁻¹K`` close to A⁻¹ (``R = I − A A_old⁻¹`` with
+        ‖R‖_F < 0.25), Newton–Schulz steps ``X ← X + XR``: the residual of the new X is exactly
+        R², so after j steps ``‖I − AX‖_F ≤ ‖R‖_F^(2^j)`` and the steps are taken until that bound
+        is below 1e-12 (two for the usual ‖R‖_F ~ 1e-5; at most five), each one 4×4 product for X
+        and one for the next R, cheaper than a factorization; ``exact`` is then False (the
         workspace flag local_jacobian reads).  Otherwise ``np.linalg.inv``.
         """
         if MK is not None:
             X = MK * self._kinv
-            R = self._eye - A @ X
-            nR = float(np.max(np.abs(R)))
-            if nR < 0.25:
-                for _ in range(6):
-                    if nR <= 1e-12:
-                        break
-                    X = X + X @ R
-                    R = self._eye - A @ X
-                    nR = float(np.max(np.abs(R)))
-                if nR <= 1e-12:
-                    return X, False
+            R = self._eye - A.dot(X)
+            rf = R.ravel()
+            bound = float(rf.dot(rf))  # ‖I − AX‖_F² of the current X
+            if bound < 0.0625:
+                while bound > 1e-24:
+                    X = X + X.dot(R)
+                    bound *= bound
+                    if bound > 1e-24:
+                        R = R.dot(R)
+                return X, False
         try:
             return np.linalg.inv(A), True
         except np.linalg.LinAlgError as exc:
@@ -942,14 +1064,19 @@ class ImpedanceController(AbstractPHSystem):
                 hint="the potential is not convex here; lower the controller stiffness.",
             ) from exc
 
-    def _solve_chord(self, kind, theta, setpoint, kq=None) -> StaticEquivalent:
+    def _solve_chord(self, kind, theta, setpoint, kq=None) -> _Solved:
         """Run-time Newton solve of ``θ = q̄ + K⁻¹l(q̄)`` (gravity-only or combined, PHYSICS.md §3.2).
 
         The same stopping rule as :meth:`_solve` (``‖q̄ + K⁻¹l(q̄) − θ‖₂ ≤ tol``), cheaper per
         right-hand side:
 
-        * start from the first-order predictor ``q̄_prev + (∂q̄/∂θ)Δθ − (K + ∂l/∂q)⁻¹K_q Δq_d``
-          with the last factorization (``∂q̄/∂θ = (K + ∂l/∂q)⁻¹K``), when the step is small;
+        * the residual as ``r(q) = a∘q + K⁻¹g(q) + c`` (:meth:`_residual_terms`: ``a``, ``c``
+          once per solve), one gravity evaluation and four elementwise operations per point;
+        * start from the first-order predictor, one chord step from the last solution q̄_prev
+          with the last factorization (``(K + ∂l/∂q)⁻¹K``) for the new (θ, q_d, K_q): as
+          ``r_prev(q̄_prev) ≈ 0``, ``r(q̄_prev) ≈ c − c_prev (+ (a − a_prev)∘q̄_prev)``, i.e.
+          ``q̄_prev + (∂q̄/∂θ)Δθ − (K + ∂l/∂q)⁻¹K_q Δq_d (+ (K + ∂l/∂q)⁻¹ΔK_q(q̄_prev − q_d))``,
+          when the step is small (‖Δq̄‖₂ ≤ 0.05 rad);
         * simplified Newton: steps ``−(K + ∂l/∂q)⁻¹K r`` with that frozen matrix as long as
           each reduces the residual tenfold; otherwise a Newton step with ``∂l/∂q`` at the
           current point (backtracking on the residual norm, as :meth:`_solve`), whose inverse
@@ -961,30 +1088,45 @@ class ImpedanceController(AbstractPHSystem):
         * after a solve that took two or more steps with an old frozen matrix, refactorize at
           the new q̄ (a matrix factorized during the solve is kept).
 
-        With a time-varying K_q (`kq` not None) the predictor gains ``(K + ∂l/∂q)⁻¹ΔK_q(q̄ − q_d)``
-        and the frozen matrix may be that of an earlier K_q (a simplified Newton all the same).
+        With a time-varying K_q (`kq` not None) the frozen matrix may be that of an earlier K_q
+        (a simplified Newton all the same).  Workspace ``_chord[kind]``: ``(q̄, c, a or None,
+        (K + ∂l/∂q)⁻¹K, (K + ∂l/∂q)⁻¹K_q or None, K_q or None, factorized at this q̄?)`` (None:
+        constant K_q).
         """
-        k, tol = self._k, self.tol
-        variable = kq is not None and kind == "combined"
-        if kq is None:
+        tol = self.tol
+        kinv = self._kinv
+        combined = kind == "combined"
+        variable = kq is not None and combined
+        if kq is None and combined:
             kq = self._kq
+        a, c = self._residual_terms(kind, theta, setpoint, kq if variable else None)
+        gravity = self.arm.gravity
+
+        def residual(q):  # q + K⁻¹l(q) − θ
+            r = kinv * gravity(q)
+            r += c
+            r += q if a is None else a * q
+            return r
+
         ws = self._chord.get(kind)
         MK = MKq = None
         q = None
         if ws is not None:
-            q_prev, th_prev, sp_prev, MK, MKq, kq_prev, _ = ws
-            dq = MK @ (theta - th_prev)
-            if kind == "combined":
-                dq -= MKq @ (setpoint - sp_prev)
-                if variable and kq_prev is not None:
-                    # Minv = MK K⁻¹ (columns): + (K + ∂l/∂q)⁻¹ ΔK_q (q̄ − q_d)
-                    dq += (MK * self._kinv) @ ((kq - kq_prev) * (q_prev - sp_prev))
-            if float(dq @ dq) <= 0.0025:  # ‖Δq̄‖ ≤ 0.05 rad: the linear predictor is trustworthy
-                q = q_prev + dq
+            q_prev, c_prev, a_prev, MK, MKq, _, _ = ws
+            # r(q̄_prev) = r_prev(q̄_prev) + (a − a_prev)∘q̄_prev + c − c_prev, the first term within
+            # the tolerance
+            dr = c - c_prev
+            if variable and a_prev is not None:
+                dr += (a - a_prev) * q_prev
+            dq = MK.dot(dr)
+            if dq.dot(dq) <= 0.0025:  # ‖Δq̄‖ ≤ 0.05 rad: the linear predictor is trustworthy
+                q = q_prev - dq
         if q is None:
             q = self._warm.get(kind, theta).copy()
-        r = self._residual(kind, q, theta, setpoint, kq)
-        nr = math.sqrt(float(r @ r))
+        r = kinv * gravity(q)  # residual(q), written out on the hot path
+        r += c
+        r += q if a is None else a * q
+        nr = math.sqrt(r.dot(r))
         it = 0
         newton_here = False  # the frozen matrix was refactorized during this solve
         # variant C's Jacobian is differenced (local_jacobian falls back to forward differences):
@@ -996,9 +1138,9 @@ class ImpedanceController(AbstractPHSystem):
                 # converged: frozen-matrix steps while they still halve the residual, at most 3
                 if MK is None or n_polish >= 3:
                     break
-                q_new = q - MK @ r
-                r_new = self._residual(kind, q_new, theta, setpoint, kq)
-                nr_new = math.sqrt(float(r_new @ r_new))
+                q_new = q - MK.dot(r)
+                r_new = residual(q_new)
+                nr_new = math.sqrt(r_new.dot(r_new))
                 if not nr_new < 0.5 * nr:
                     break
                 q, r, nr = q_new, r_new, nr_new
@@ -1013,27 +1155,25 @@ class ImpedanceController(AbstractPHSystem):
                 )
             it += 1
             if MK is not None:
-                q_new = q - MK @ r
-                r_new = self._residual(kind, q_new, theta, setpoint, kq)
-                nr_new = math.sqrt(float(r_new @ r_new))
+                q_new = q - MK.dot(r)
+                r_new = kinv * gravity(q_new)  # residual(q_new), written out on the hot path
+                r_new += c
+                r_new += q_new if a is None else a * q_new
+                nr_new = math.sqrt(r_new.dot(r_new))
                 if nr_new <= 0.1 * nr or nr_new <= tol:
                     q, r, nr = q_new, r_new, nr_new
                     continue
                 if nr_new < nr:
                     q, r, nr = q_new, r_new, nr_new
             # Newton step with the Jacobian at q; its inverse is the next frozen matrix
-            A = self.arm.gravity_derivative(q)
-            A.flat[:: self.n + 1] += k - kq if kind == "combined" else k
-            Minv, _ = self._inverse(A, MK, theta)
-            MK = Minv * k
-            MKq = Minv * kq if kind == "combined" else None
+            MK, MKq, _ = self._chord_matrices(combined, q, kq, variable, MK, theta)
             newton_here = True
-            step = MK @ r
+            step = MK.dot(r)
             lam = 1.0
             for _ in range(30):  # backtracking on the residual norm
                 q_new = q - lam * step
-                r_new = self._residual(kind, q_new, theta, setpoint, kq)
-                nr_new = math.sqrt(float(r_new @ r_new))
+                r_new = residual(q_new)
+                nr_new = math.sqrt(r_new.dot(r_new))
                 if nr_new < nr or nr_new <= tol:
                     break
                 lam *= 0.5
@@ -1043,18 +1183,26 @@ class ImpedanceController(AbstractPHSystem):
             # no factorization yet, or an old frozen one needed two or more steps: refresh it at
             # q̄, so that the next predictor is first-order accurate (a factorization made during
             # this solve is at a point within the tolerance's reach of q̄ and is kept)
-            A = self.arm.gravity_derivative(q)
-            A.flat[:: self.n + 1] += k - kq if kind == "combined" else k
-            Minv, fresh = self._inverse(A, MK, theta)
-            MK = Minv * k
-            MKq = Minv * kq if kind == "combined" else None
+            MK, MKq, fresh = self._chord_matrices(combined, q, kq, variable, MK, theta)
         q.setflags(write=False)
-        sp = setpoint.copy() if kind == "combined" else None
         # the last entry: MK, MKq were factorized at this q̄ (with this K_q), i.e. they are the exact
         # sensitivities local_jacobian may reuse
-        self._chord[kind] = (q, theta.copy(), sp, MK, MKq, kq.copy() if variable else None, fresh)
-        self._warm[kind] = q.copy()
-        return StaticEquivalent(q, nr, it, "newton")
+        self._chord[kind] = (q, c, a if variable else None, MK, MKq, kq.copy() if variable else None, fresh)
+        self._warm[kind] = q  # read-only; the solves copy their start
+        return _Solved(q, nr, it, "newton")
+
+    def _chord_matrices(self, combined, q, kq, variable, MK, theta):
+        """``((K + ∂l/∂q)⁻¹K, (K + ∂l/∂q)⁻¹K_q or None, exact)`` at `q` for the chord solver
+        (``exact``: the inverse was factorized, not refreshed; see :meth:`_inverse`)."""
+        A = self.arm.gravity_derivative(q)
+        if not combined:
+            A += self._diag_k
+        elif variable:
+            A.flat[:: self.n + 1] += self._k - kq
+        else:
+            A += self._diag_k_minus_kq
+        Minv, exact = self._inverse(A, MK, theta)
+        return Minv * self._k, (Minv * kq if combined else None), exact
 
     def _setpoint_arg(self, setpoint) -> np.ndarray:
         size = 3 if self.variant == "cartesian" else self.n
@@ -1135,48 +1283,58 @@ class ImpedanceController(AbstractPHSystem):
 
     def _potential_of(self, th, q, sp, kq=None) -> float:
         d = th - q
-        val = self.arm.potential_energy(q) + 0.5 * d @ (self._k * d)
+        val = self.arm.potential_energy(q) + 0.5 * float(d.dot(self._k * d))
         if self.variant == "A":
             e = q - sp
-            val -= 0.5 * e @ ((self._kq if kq is None else kq) * e)
+            val -= 0.5 * float(e.dot((self._kq if kq is None else kq) * e))
         elif self.variant == "cartesian":
             xt = self.arm.head_pose(q)[:3, 3] - sp
             e = q - self._qn
-            val -= 0.5 * xt @ self._kx @ xt + 0.5 * e @ (self._kn * e)
-        return float(val)
+            val -= 0.5 * float(xt.dot(self._kx.dot(xt))) + 0.5 * float(e.dot(self._kn * e))
+        return val
 
     # ------------------------------------------------------------------ evaluation
-    def _joint_state(self, ctx: Context | None):
-        if ctx is None or "joint_state" not in ctx.signals:
+    def _joint_state_vector(self, ctx: Context | None) -> np.ndarray:
+        """The signal ``joint_state`` (q, θ, q̇, θ̇) as a float array (4n,)."""
+        js = ctx.signals.get("joint_state") if ctx is not None else None
+        if js is None:
             raise ParameterError(
                 "the controller needs the signal `joint_state` (q, θ, q̇, θ̇) in `ctx.signals`; "
                 "connect `arm.joint_state` to `controller.joint_state`."
             )
-        js = np.asarray(ctx.signals["joint_state"], dtype=float)
+        if type(js) is not np.ndarray or js.dtype != np.float64:
+            js = np.asarray(js, dtype=float)
+        return js
+
+    def _joint_state(self, ctx: Context | None):
+        js = self._joint_state_vector(ctx)
         n = self.n
         return js[:n], js[n : 2 * n], js[2 * n : 3 * n], js[3 * n : 4 * n]
 
-    def _terms(self, x, ctx) -> dict:
+    def _terms(self, x, ctx) -> _Terms:
         """Every quantity of one evaluation (PHYSICS.md §3.1, §3.3, §3.4).
 
-        Memoized on (t, joint state, own state), keyed on their bytes (copies): a network
-        evaluation asks for the outputs, the dissipation, the setpoint and the non-passive
-        power at the same point, and all of them come from this one computation. The memo is
-        workspace, not state; the shaped potential is filled in on demand (:meth:`hamiltonian`).
+        Memoized on (t, joint state) and, with a tank, the own state, keyed on their bytes
+        (copies): a network evaluation asks for the outputs, the dissipation, the setpoint and the
+        non-passive power at the same point, and all of them come from this one computation.
+        Without a tank the controller has no state, so x does not enter.  The memo is workspace,
+        not state; the shaped potential is filled in on demand (:meth:`hamiltonian`).
         """
-        t = ctx.t if ctx is not None else 0.0
-        js_in = ctx.signals.get("joint_state") if ctx is not None else None
-        if js_in is None:
+        js = ctx.signals.get("joint_state") if ctx is not None else None
+        if js is None:
             return self._compute_terms(x, ctx)
-        if type(js_in) is not np.ndarray or js_in.dtype != np.float64:
-            js_in = np.asarray(js_in, dtype=float)
-        if type(x) is not np.ndarray or x.dtype != np.float64:
-            x = np.asarray(x, dtype=float)
-        key = (t, js_in.tobytes(), x.tobytes())
+        if type(js) is not np.ndarray or js.dtype != np.float64:
+            js = np.asarray(js, dtype=float)
+        if self.tank is None:
+            key = (ctx.t, js.tobytes())
+        else:
+            if type(x) is not np.ndarray or x.dtype != np.float64:
+                x = np.asarray(x, dtype=float)
+            key = (ctx.t, js.tobytes(), x.tobytes())
         memo = self._memo
         if memo is not None and memo[0] == key:
             return memo[1]
-        out = self._compute_terms(x, ctx)
+        out = self._compute_terms(x, ctx, js)
         self._memo = (key, out)
         return out
 
@@ -1209,10 +1367,15 @@ class ImpedanceController(AbstractPHSystem):
         self._kq_memo = (s, kq, kq_s)
         return kq, kq_s
 
-    def _compute_terms(self, x, ctx) -> dict:
-        q, th, dq, dth = self._joint_state(ctx)
+    def _compute_terms(self, x, ctx, js=None) -> _Terms:
+        if js is None:
+            js = self._joint_state_vector(ctx)
+        n = self.n
+        th = js[n : 2 * n]
+        dth = js[3 * n :]
         k = self._k
         tank = self.tank
+        out = _Terms()
         if tank is None:
             s, gate_h, sigma, T = (ctx.t if ctx is not None else 0.0), 1.0, 1.0, 0.0
         else:
@@ -1220,117 +1383,129 @@ class ImpedanceController(AbstractPHSystem):
             T = 0.5 * xt_ * xt_
             gate_h, sigma = tank.motion_gate(T), tank.storage_gate(T)
         r, r_s = self._reference(s)  # r_s = d r / d s
-        out: dict = {"T": T, "sigma": sigma, "h": gate_h, "setpoint": r, "setpoint_rate": gate_h * r_s}
+        out.T, out.sigma, out.h, out.setpoint = T, sigma, gate_h, r
+        out.setpoint_rate = r_s if gate_h == 1.0 else gate_h * r_s
+        out._js = js.copy()
+        out.potential = None  # −W(θ) (+ …) of the variant; filled in on demand, see hamiltonian()
+        out.kq = out.kq_rate = None
+        P_C = 0.0
         v = self.variant
-        P_c, P_C = 0.0, 0.0
-        potential = None  # −W(θ) (+ …) of the variant; filled in on demand, see hamiltonian()
+        # (P_c of A and B, friction compensation, kinetic part of H_ctrl), one product
+        P_c, fc, kinetic = self._quadratic_powers.dot(dth * dth).tolist()
         if v == "A":
             if self._kq_ref is None:
-                qb = self._solve("combined", th, r).q_bar
+                kq = self._kq
+                qb = self._solve_runtime("combined", th, r).q_bar
                 e = qb - r
-                dH_ds = -float(e @ (self._kq * r_s))
+                dH_ds = -float(e.dot(kq * r_s))
             else:  # time-varying K_q(s): ∂H_c/∂s = −eᵀK_q q_d' + ½eᵀK_q'e (PHYSICS.md §3.3)
                 kq, kq_s = self._stiffness(s)
-                qb = self._solve("combined", th, r, kq=kq).q_bar
+                qb = self._solve_runtime("combined", th, r, kq).q_bar
                 e = qb - r
-                dH_ds = -float(e @ (kq * r_s)) + 0.5 * float(e @ (kq_s * e))
-                out["kq"] = kq
-                out["kq_rate"] = kq_s  # dK_q/ds, for local_jacobian
-            u = k * (th - qb) - self._d * dth
-            P_c = float(dth @ (self._d * dth))
-        elif v == "B":
-            qb = self._solve("gravity", th, r).q_bar
-            th_d = r + self.arm.gravity(r) / k
-            dth_d_ds = r_s + (self.arm.gravity_derivative(r) @ r_s) / k
-            et = th - th_d
-            if self._kq_ref is None:
-                ktheta, ktheta_s = self._ktheta, None
-                dH_ds = -float(et @ (ktheta * dth_d_ds))
-            else:  # K_θ(s) = (K_q⁻¹ − K⁻¹)⁻¹, K_θ' = K_θ²K_q⁻²K_q': + ½(θ − θ_d)ᵀK_θ'(θ − θ_d)
-                kq, kq_s = self._stiffness(s)
-                ktheta = 1.0 / (1.0 / kq - self._kinv)
-                ktheta_s = ktheta * ktheta * kq_s / (kq * kq)
-                dH_ds = -float(et @ (ktheta * dth_d_ds)) + 0.5 * float(et @ (ktheta_s * et))
-                out["kq"] = kq
-            u = -ktheta * et - self._d * dth + self.arm.gravity(qb)
-            P_c = float(dth @ (self._d * dth))
-            out["theta_d"] = th_d
-            out["ktheta"] = ktheta
-            out["theta_d_rate"] = dth_d_ds  # dθ_d/ds and dK_θ/ds (None: constant), for local_jacobian
-            out["ktheta_rate"] = ktheta_s
-        elif v == "C":
-            qb = self._solve("gravity", th, r).q_bar
-            G = self.arm.gravity_derivative(qb)
-            S = np.linalg.solve(np.diag(k) + G, np.diag(k))  # ∂q̄_g/∂θ
-            e = qb - r
-            dqb = S @ dth
-            u = -self._kq * e - self._d * dqb + self.arm.gravity(qb)
-            potential = -self._potential_of(th, qb, r) + 0.5 * e @ (self._kq * e)
-            dH_ds = -float(e @ (self._kq * r_s))
-            P_C = float(dth @ (S.T @ (self._kq * e)) - dth @ (self._kq * e) - dth @ (self._d * dqb))
+                dH_ds = float(e.dot(0.5 * kq_s * e - kq * r_s))
+                out.kq = kq
+                out.kq_rate = kq_s  # dK_q/ds, for local_jacobian
+            out.u = None  # K(θ − q̄) − D_θθ̇, on demand (control_input)
+            # τ_m = BB_θ⁻¹(K(θ − q̄) − D_θθ̇) + inner loop = BB_θ⁻¹K(θ − q̄) + L_A js
+            tau_m = self._ratio_k * (th - qb)
+            tau_m += self._tau_map.dot(js)
         else:
-            qb = self._solve("cartesian", th, r).q_bar
-            Jv = self.arm.head_jacobian(qb)[:3]
-            xt = self.arm.head_pose(qb)[:3, 3] - r
-            vJ = Jv @ dth
-            u = k * (th - qb) - Jv.T @ (self._dx @ vJ)
-            dH_ds = -float(xt @ (self._kx @ r_s))
-            P_c = float(vJ @ self._dx @ vJ)
-            out["head_error"] = xt
-        tau_J = k * (th - q) + self._dj * (dth - dq)
-        ratio = self._ratio
-        tau_m = ratio * u + self._one_minus_ratio * tau_J
+            if v == "B":
+                arm = self.arm
+                qb = self._solve_runtime("gravity", th, r).q_bar
+                th_d = r + arm.gravity(r) * self._kinv
+                dth_d_ds = r_s + arm.gravity_derivative(r).dot(r_s) * self._kinv
+                et = th - th_d
+                if self._kq_ref is None:
+                    ktheta, ktheta_s = self._ktheta, None
+                    dH_ds = -float(et.dot(ktheta * dth_d_ds))
+                else:  # K_θ(s) = (K_q⁻¹ − K⁻¹)⁻¹, K_θ' = K_θ²K_q⁻²K_q': + ½(θ − θ_d)ᵀK_θ'(θ − θ_d)
+                    kq, kq_s = self._stiffness(s)
+                    ktheta = 1.0 / (1.0 / kq - self._kinv)
+                    ktheta_s = ktheta * ktheta * kq_s / (kq * kq)
+                    dH_ds = -float(et.dot(ktheta * dth_d_ds)) + 0.5 * float(et.dot(ktheta_s * et))
+                    out.kq = kq
+                u = arm.gravity(qb) - ktheta * et - self._d * dth
+                out.theta_d = th_d
+                out.ktheta = ktheta
+                out.theta_d_rate = dth_d_ds  # dθ_d/ds and dK_θ/ds (None: constant), for local_jacobian
+                out.ktheta_rate = ktheta_s
+            elif v == "C":
+                qb = self._solve_runtime("gravity", th, r).q_bar
+                G = self.arm.gravity_derivative(qb)
+                S = np.linalg.solve(np.diag(k) + G, np.diag(k))  # ∂q̄_g/∂θ
+                e = qb - r
+                dqb = S @ dth
+                kqe = self._kq * e
+                u = self.arm.gravity(qb) - kqe - self._d * dqb
+                out.potential = -self._potential_of(th, qb, r) + 0.5 * float(e.dot(kqe))
+                dH_ds = -float(e.dot(self._kq * r_s))
+                P_C = float(dth.dot(S.T @ kqe) - dth.dot(kqe) - dth.dot(self._d * dqb))
+            else:
+                qb = self._solve_runtime("cartesian", th, r).q_bar
+                Jv = self.arm.head_jacobian(qb)[:3]
+                xt = self.arm.head_pose(qb)[:3, 3] - r
+                vJ = Jv @ dth
+                u = k * (th - qb) - Jv.T @ (self._dx @ vJ)
+                dH_ds = -float(xt @ (self._kx @ r_s))
+                P_c = float(vJ @ self._dx @ vJ)
+                out.head_error = xt
+            out.u = u
+            tau_m = self._ratio * u
+            tau_m += self._inner_map.dot(js)
         if self._has_ds:
-            tau_dot = k * (dth - dq)
-            tau_m -= self._ratio_ds * tau_dot
-            torque_derivative = -float(dth @ (self._ds * tau_dot))
+            torque_derivative = -float(dth.dot(self._ds * k * (dth - js[2 * n : 3 * n])))
         else:
             torque_derivative = 0.0
-        fc = float(dth @ (self._friction_comp * dth)) if self._has_friction_comp else 0.0
-        out.update(
-            q_bar=qb,
-            u=u,
-            tau_m=tau_m,
-            potential=potential,
-            kinetic=0.5 * float(dth @ (self._b_shaped_minus_b * dth)),
-            dH_ds=dH_ds,
-            damping=P_c,
-            variant_c=P_C,
-            friction_compensation=fc,
-            torque_derivative=torque_derivative,
-            _theta=th.copy(),
-        )
+        out.q_bar = qb
+        out.tau_m = tau_m
+        out.kinetic = kinetic
+        out.dH_ds = dH_ds
+        out.damping = P_c
+        out.variant_c = P_C
+        out.friction_compensation = fc
+        out.torque_derivative = torque_derivative
+        out.nonpassive = fc + torque_derivative + P_C
         return out
 
-    def _potential_term(self, t: dict) -> float:
+    def _potential_term(self, t: _Terms) -> float:
         """The shaped-potential part of H_ctrl for the terms `t` (computed once, on demand)."""
-        if t["potential"] is None:
-            th, qb, r = t["_theta"], t["q_bar"], t["setpoint"]
-            val = -self._potential_of(th, qb, r, t.get("kq"))
+        if t.potential is None:
+            n = self.n
+            th, qb, r = t._js[n : 2 * n], t.q_bar, t.setpoint
+            val = -self._potential_of(th, qb, r, t.kq)
             if self.variant == "B":
-                et = th - t["theta_d"]
-                val += 0.5 * et @ (t["ktheta"] * et)
-            t["potential"] = float(val)
-        return t["potential"]
+                et = th - t.theta_d
+                val += 0.5 * float(et.dot(t.ktheta * et))
+            t.potential = val
+        return t.potential
+
+    def _control_input(self, t: _Terms) -> np.ndarray:
+        """The outer-loop input u of the terms `t` (variant A's computed once, on demand)."""
+        if t.u is None:
+            n = self.n
+            js = t._js
+            t.u = self._k * (js[n : 2 * n] - t.q_bar) - self._d * js[3 * n :]
+        return t.u
 
     def motor_torque(self, x, ctx: Context) -> np.ndarray:
         """τ_m = BB_θ⁻¹u + (I − BB_θ⁻¹)τ_J − BB_θ⁻¹D_sτ̇ (PHYSICS.md §3.1), N·m (link side)."""
-        return self._terms(x, ctx)["tau_m"].copy()
+        return self._terms(x, ctx).tau_m.copy()
 
     def control_input(self, x, ctx: Context) -> np.ndarray:
         """The outer-loop input u of the variant (PHYSICS.md §3.3), N·m."""
-        return self._terms(x, ctx)["u"].copy()
+        return self._control_input(self._terms(x, ctx)).copy()
 
     def hamiltonian(self, x, ctx: Context | None = None) -> float:
         """H_ctrl = H_c − H_arm (+ T with a tank), J; e.g. ``½θ̇ᵀ(B_θ − B)θ̇ − W(θ)`` for A."""
         t = self._terms(x, ctx)
-        return t["kinetic"] + self._potential_term(t) + t["T"]
+        return t.kinetic + self._potential_term(t) + t.T
 
     def grad_hamiltonian(self, x, ctx: Context | None = None) -> np.ndarray:
         """∂H_ctrl/∂(x_t, s) = (x_t, ∂H_c/∂s) with a tank; empty without."""
         if self.tank is None:
             return np.zeros(0)
-        return np.array([float(x[0]), self._terms(x, ctx)["dH_ds"]])
+        return np.array([float(x[0]), self._terms(x, ctx).dH_ds])
 
     def structure(self, x, ctx: Context | None = None):
         """Zero (J, R, g) of the controller's own state.
@@ -1344,7 +1519,7 @@ class ImpedanceController(AbstractPHSystem):
 
     def outputs(self, x, u=None, ctx: Context | None = None) -> np.ndarray:
         """Effort of the ``motor`` port: ``−τ_m`` (the arm receives +τ_m; see "Port sign")."""
-        return -self._terms(x, ctx)["tau_m"]
+        return -self._terms(x, ctx).tau_m
 
     def state_derivative(self, x, u=None, ctx: Context | None = None) -> np.ndarray:
         """``(ẋ_t, ṡ) = ((σP_c − h ∂H_c/∂s)/x_t, h)`` with a tank (PHYSICS.md §3.4); empty without."""
@@ -1352,7 +1527,7 @@ class ImpedanceController(AbstractPHSystem):
             return np.zeros(0)
         t = self._terms(x, ctx)
         xt_ = float(x[0])
-        return np.array([(t["sigma"] * t["damping"] - t["h"] * t["dH_ds"]) / xt_, t["h"]])
+        return np.array([(t.sigma * t.damping - t.h * t.dH_ds) / xt_, t.h])
 
     # ------------------------------------------------------------------ linearization
     def local_jacobian(
@@ -1404,9 +1579,9 @@ class ImpedanceController(AbstractPHSystem):
             x = np.asarray(x, dtype=float)
         t = self._terms(x, ctx)
         n = self.n
-        qb = t["q_bar"]
+        qb = t.q_bar
         if v == "A":
-            kq = t.get("kq")
+            kq = t.kq
             if kq is None:
                 kq = self._kq
             MK, MKq = self._sensitivity("combined", qb, kq)
@@ -1414,7 +1589,7 @@ class ImpedanceController(AbstractPHSystem):
         else:
             kq = None
             MK, MKq = self._sensitivity("gravity", qb, None)
-            diag_theta = self._k - self._ratio * t["ktheta"]
+            diag_theta = self._k - self._ratio * t.ktheta
         # ∂y/∂(q, θ, q̇, θ̇) = −∂τ_m/∂(…): constant blocks, θ block −K + BB_θ⁻¹K ∂q̄/∂θ (A)
         # or −(K − BB_θ⁻¹K_θ) + BB_θ⁻¹K ∂q̄_g/∂θ (B)
         jy = self._jy_template.copy()
@@ -1452,7 +1627,7 @@ class ImpedanceController(AbstractPHSystem):
         # dissipated g θ̇ᵀD_θθ̇ (g = 1 − σ(T) with a tank), nonpassive θ̇ᵀFθ̇ − θ̇ᵀD_sK(θ̇ − q̇)
         jp = (self._power_velocity_map @ js[2 * n :]).reshape(3, 4 * n)
         if self.tank is not None:
-            g = 1.0 - t["sigma"]
+            g = 1.0 - t.sigma
             if g != 1.0:
                 jp[0] *= g
             return jp  # the time power is 0 with a tank (the setpoint power is drawn from it)
@@ -1461,16 +1636,16 @@ class ImpedanceController(AbstractPHSystem):
         # θ gradient of the time power ∂H_c/∂s at s = t (h = 1: setpoint_rate = dq_d/ds); row 1 is 0
         row = jp[1, n : 2 * n]
         if self.variant == "A":
-            w = kq * t["setpoint_rate"]
-            kq_s = t.get("kq_rate")
+            w = kq * t.setpoint_rate
+            kq_s = t.kq_rate
             if kq_s is not None:
-                w -= kq_s * (t["q_bar"] - t["setpoint"])
+                w -= kq_s * (t.q_bar - t.setpoint)
             row -= w @ MK
         else:
-            row -= t["ktheta"] * t["theta_d_rate"]
-            kth_s = t["ktheta_rate"]
+            row -= t.ktheta * t.theta_d_rate
+            kth_s = t.ktheta_rate
             if kth_s is not None:
-                row += kth_s * (js[n : 2 * n] - t["theta_d"])
+                row += kth_s * (js[n : 2 * n] - t.theta_d)
         return jp
 
     def _sensitivity(self, kind, qb, kq):
@@ -1501,7 +1676,7 @@ class ImpedanceController(AbstractPHSystem):
         n, k = self.n, self._k
         p = self.tank
         xt_, s = float(x[0]), float(x[1])
-        T, sig, hg, Pc, dH = t["T"], t["sigma"], t["h"], t["damping"], t["dH_ds"]
+        T, sig, hg, Pc, dH = t.T, t.sigma, t.h, t.damping, t.dH_ds
         tr = p.transition
         dsig = dh = 0.0  # dσ/dT, dh/dT: right derivatives of the linear ramps
         if tr > 0.0:
@@ -1518,7 +1693,7 @@ class ImpedanceController(AbstractPHSystem):
         if self.variant == "A":
             r, r_s = self._reference(s)
             kq_s = None if self._kq_ref is None else self._stiffness(s)[1]
-            qb = t["q_bar"]
+            qb = t.q_bar
             e = qb - r
             w = -kq * r_s  # ∂(∂H_c/∂s)/∂q̄
             dqb_ds = -(MKq @ r_s)  # ∂q̄/∂q_d = −(K + ∂l/∂q)⁻¹K_q
@@ -1538,8 +1713,8 @@ class ImpedanceController(AbstractPHSystem):
                     r_ss = (ref.derivative(s + hs) - ref.derivative(s - hs)) / (2.0 * hs)
                     d2 -= float(e @ (kq * r_ss))
         else:
-            et = th - t["theta_d"]
-            kth, kth_s, thd_s = t["ktheta"], t["ktheta_rate"], t["theta_d_rate"]
+            et = th - t.theta_d
+            kth, kth_s, thd_s = t.ktheta, t.ktheta_rate, t.theta_d_rate
             grad_th = -kth * thd_s
             du_ds = kth * thd_s
             if kth_s is not None:
@@ -1581,13 +1756,13 @@ class ImpedanceController(AbstractPHSystem):
     def state_derivative_and_powers(self, x, u, ctx: Context | None = None):
         """``(ẋ, P_diss, P_time, P_nonpassive)`` from one evaluation (the network's hot path)."""
         t = self._terms(x, ctx)
-        nonpassive = t["friction_compensation"] + t["torque_derivative"] + t["variant_c"]
         if self.tank is None:
-            constant = self.reference.is_constant and self._kq_ref is None
-            return None, t["damping"], (0.0 if constant else t["dH_ds"]), nonpassive
+            if self._kq_ref is None and self.reference.is_constant:
+                return None, t.damping, 0.0, t.nonpassive
+            return None, t.damping, t.dH_ds, t.nonpassive
         xt_ = float(x[0])
-        xdot = np.array([(t["sigma"] * t["damping"] - t["h"] * t["dH_ds"]) / xt_, t["h"]])
-        return xdot, (1.0 - t["sigma"]) * t["damping"], 0.0, nonpassive
+        xdot = np.array([(t.sigma * t.damping - t.h * t.dH_ds) / xt_, t.h])
+        return xdot, (1.0 - t.sigma) * t.damping, 0.0, t.nonpassive
 
     def dissipated_power(self, x, u=None, ctx: Context | None = None) -> float:
         """Controller damping power, W (≥ 0): ``θ̇ᵀD_θθ̇`` (A, B), ``θ̇ᵀJ_vᵀD_xJ_vθ̇`` (cartesian), 0 (C).
@@ -1595,7 +1770,7 @@ class ImpedanceController(AbstractPHSystem):
         With a tank only ``(1 − σ)P_c`` is dissipated; ``σP_c`` is stored in the tank.
         """
         t = self._terms(x, ctx)
-        return (1.0 - t["sigma"]) * t["damping"] if self.tank is not None else t["damping"]
+        return (1.0 - t.sigma) * t.damping if self.tank is not None else t.damping
 
     def time_power(self, x, ctx: Context | None = None) -> float:
         """∂H_c/∂t, W: the setpoint power of PHYSICS.md §3.3.
@@ -1606,7 +1781,7 @@ class ImpedanceController(AbstractPHSystem):
         """
         if self.tank is not None or (self.reference.is_constant and self._kq_ref is None):
             return 0.0
-        return self._terms(x, ctx)["dH_ds"]
+        return self._terms(x, ctx).dH_ds
 
     def nonpassive_power(self, x, u=None, ctx: Context | None = None) -> float:
         """Power that is neither stored, dissipated nor port power, W (PHYSICS.md §3.1, §3.3).
@@ -1615,8 +1790,7 @@ class ImpedanceController(AbstractPHSystem):
         torque-derivative term ``−θ̇ᵀD_sK(θ̇ − q̇)`` and, for variant C,
         ``P_C = θ̇ᵀ[(∂q̄_g/∂θ)ᵀ − I]K_q(q̄_g − q_d) − θ̇ᵀD_q(∂q̄_g/∂θ)θ̇``.
         """
-        t = self._terms(x, ctx)
-        return t["friction_compensation"] + t["torque_derivative"] + t["variant_c"]
+        return self._terms(x, ctx).nonpassive
 
     def power_terms(self, x, ctx: Context) -> dict[str, float]:
         """Every ledger line of the controller, W, by name.
@@ -1629,19 +1803,19 @@ class ImpedanceController(AbstractPHSystem):
         t = self._terms(x, ctx)
         dth = self._joint_state(ctx)[3]
         has_tank = self.tank is not None
-        nonpassive = t["friction_compensation"] + t["torque_derivative"] + t["variant_c"]
+        nonpassive = t.nonpassive
         constant = self.reference.is_constant and self._kq_ref is None
-        setpoint = t["h"] * t["dH_ds"] if has_tank else (0.0 if constant else t["dH_ds"])
+        setpoint = t.h * t.dH_ds if has_tank else (0.0 if constant else t.dH_ds)
         return {
-            "port": -float(dth @ t["tau_m"]),
-            "damping": t["damping"],
-            "dissipated": (1.0 - t["sigma"]) * t["damping"] if has_tank else t["damping"],
-            "tank_transfer": t["sigma"] * t["damping"] if has_tank else 0.0,
+            "port": -float(dth.dot(t.tau_m)),
+            "damping": t.damping,
+            "dissipated": (1.0 - t.sigma) * t.damping if has_tank else t.damping,
+            "tank_transfer": t.sigma * t.damping if has_tank else 0.0,
             "setpoint": setpoint,
             "time": 0.0 if has_tank else setpoint,
-            "friction_compensation": t["friction_compensation"],
-            "torque_derivative": t["torque_derivative"],
-            "variant_c": t["variant_c"],
+            "friction_compensation": t.friction_compensation,
+            "torque_derivative": t.torque_derivative,
+            "variant_c": t.variant_c,
             "nonpassive": nonpassive,
         }
 

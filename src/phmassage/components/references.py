@@ -219,9 +219,23 @@ class SampledReference(AbstractReference):
         self._breaks = np.asarray(spline.x, dtype=float)
         self._breaks_list = self._breaks.tolist()
         self._c = np.ascontiguousarray(np.moveaxis(np.asarray(spline.c, dtype=float), 1, 0))  # (N-1, 4, size)
+        # value and derivative of piece i in one product (τ³, τ², τ, 1) · _cvd[i] (4, 2·size): the
+        # value columns (c0, c1, c2, c3), the derivative columns (0, 3c0, 2c1, c2)
+        c = self._c
+        size = vals.shape[1]
+        cvd = np.zeros((c.shape[0], 4, 2 * size))
+        cvd[:, :, :size] = c
+        cvd[:, 1, size:] = 3.0 * c[:, 0]
+        cvd[:, 2, size:] = 2.0 * c[:, 1]
+        cvd[:, 3, size:] = c[:, 2]
+        cvd.setflags(write=False)
+        self._cvd = list(cvd)  # per piece (4, 2·size); a list: indexing it makes no new view
+        self._last_piece = c.shape[0] - 1
         self._t0, self._t1 = float(tt[0]), float(tt[-1])
         self._hold = extrapolate == "hold"
-        self._size = vals.shape[1]
+        self._size = size
+        # the held end values (the pieces evaluated at the ends, as inside)
+        self._ends = (self._evaluate(self._t0)[:size].copy(), self._evaluate(self._t1)[:size].copy())
 
     @property
     def size(self) -> int:
@@ -232,37 +246,39 @@ class SampledReference(AbstractReference):
         """First and last sample time, s."""
         return self._t0, self._t1
 
-    def _clip(self, t: float) -> tuple[float, bool]:
-        if self._hold and (t < self._t0 or t > self._t1):
-            return min(max(t, self._t0), self._t1), True
-        return t, False
-
-    def _piece(self, t: float):
+    def _evaluate(self, t: float) -> np.ndarray:
+        """``(r(t), ṙ(t))`` of the spline's piece at `t` (not held), concatenated, shape (2·size,)."""
         b = self._breaks_list
         i = bisect.bisect_right(b, t) - 1  # = searchsorted(side="right") − 1, without numpy's call cost
-        i = min(max(i, 0), len(b) - 2)
-        return self._c[i], t - b[i]
+        if i < 0:
+            i = 0
+        elif i > self._last_piece:
+            i = self._last_piece
+        tau = t - b[i]
+        tau2 = tau * tau
+        return np.array((tau2 * tau, tau2, tau, 1.0)).dot(self._cvd[i])
 
     def value_and_derivative(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """``(r(t), ṙ(t))`` with one piece lookup (the arithmetic of :meth:`value`, :meth:`derivative`)."""
-        tc, held = self._clip(float(t))
-        c, tau = self._piece(tc)
-        val = ((c[0] * tau + c[1]) * tau + c[2]) * tau + c[3]
-        if held:
-            return val, np.zeros(self._size)
-        return val, (3.0 * c[0] * tau + 2.0 * c[1]) * tau + c[2]
+        """``(r(t), ṙ(t))`` with one piece lookup and one product (the arithmetic of :meth:`value`,
+        :meth:`derivative`)."""
+        t = float(t)
+        if self._hold and (t < self._t0 or t > self._t1):
+            return self._ends[0 if t < self._t0 else 1].copy(), np.zeros(self._size)
+        vd = self._evaluate(t)
+        n = self._size
+        return vd[:n], vd[n:]
 
     def value(self, t: float) -> np.ndarray:
-        tc, _ = self._clip(float(t))
-        c, tau = self._piece(tc)
-        return ((c[0] * tau + c[1]) * tau + c[2]) * tau + c[3]
+        t = float(t)
+        if self._hold and (t < self._t0 or t > self._t1):
+            return self._ends[0 if t < self._t0 else 1].copy()
+        return self._evaluate(t)[: self._size]
 
     def derivative(self, t: float) -> np.ndarray:
-        tc, held = self._clip(float(t))
-        if held:
+        t = float(t)
+        if self._hold and (t < self._t0 or t > self._t1):
             return np.zeros(self._size)
-        c, tau = self._piece(tc)
-        return (3.0 * c[0] * tau + 2.0 * c[1]) * tau + c[2]
+        return self._evaluate(t)[self._size :]
 
     def __repr__(self) -> str:
         return f"SampledReference(size={self._size}, t_span=({self._t0:g}, {self._t1:g}))"

@@ -143,36 +143,42 @@ class MassageMotion:
         self.start = as_vector("start", start, 3)
         self.ramp_time = float(require_positive("ramp_time", ramp_time))
         self._R = self.T_ws[:3, :3].copy()
+        self._RT = self._R.T.copy()
         self._p = self.T_ws[:3, 3].copy()
 
     # motion in the tangent frame ------------------------------------------------
-    def local(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """Head-centre position and velocity of the motion in the tangent frame S."""
+    def _local_floats(self, t: float):
+        """:meth:`local` as two tuples of floats (position, velocity) in the tangent frame S."""
         p = self.params
         w = 2.0 * math.pi * p.frequency
         r = self.head_radius
         if self.task == "pressing":
             depth = p.preload + p.amplitude * (1.0 - math.cos(w * t)) / 2.0
             ddepth = p.amplitude * w * math.sin(w * t) / 2.0
-            return np.array([0.0, 0.0, r - depth]), np.array([0.0, 0.0, -ddepth])
+            return (0.0, 0.0, r - depth), (0.0, 0.0, -ddepth)
         if self.task == "kneading":
             c, s = math.cos(w * t), math.sin(w * t)
-            pos = np.array([p.radius * (c - 1.0), p.radius * s, r - p.preload])
-            vel = np.array([-p.radius * w * s, p.radius * w * c, 0.0])
-            return pos, vel
+            pos = (p.radius * (c - 1.0), p.radius * s, r - p.preload)
+            return pos, (-p.radius * w * s, p.radius * w * c, 0.0)
         half = p.stroke / 2.0
-        pos = np.array([half * math.sin(w * t), 0.0, r - p.preload])
-        vel = np.array([half * w * math.cos(w * t), 0.0, 0.0])
-        return pos, vel
+        return (half * math.sin(w * t), 0.0, r - p.preload), (half * w * math.cos(w * t), 0.0, 0.0)
+
+    def local(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Head-centre position and velocity of the motion in the tangent frame S."""
+        pl, vl = self._local_floats(t)
+        return np.array(pl), np.array(vl)
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """World position x_d(t) and velocity ẋ_d(t) of the head centre, m and m/s."""
-        pl, vl = self.local(t)
-        xm = self._p + self._R @ pl
-        vm = self._R @ vl
+        # rows R p_l and R v_l in one product (the rows of (p_l; v_l) times Rᵀ)
+        rot = np.array(self._local_floats(t)).dot(self._RT)
+        xm = rot[0] + self._p
+        vm = rot[1]
         s, ds, _ = smoothstep(t / self.ramp_time)
+        if s == 1.0 and ds == 0.0:  # after the ramp: (1 − s) start + s x_m = x_m exactly
+            return xm, vm
         pos = (1.0 - s) * self.start + s * xm
-        vel = (1.0 - s) * np.zeros(3) + s * vm + (ds / self.ramp_time) * (xm - self.start)
+        vel = s * vm + (ds / self.ramp_time) * (xm - self.start)
         return pos, vel
 
     def position(self, t: float) -> np.ndarray:
@@ -217,22 +223,39 @@ class CompensatedMotion:
         self._ps = motion.T_ws[:3, 3].copy()
         C = np.asarray(compliance, float).reshape(3, 3)
         self.b = float(support_compliance) * n + C @ n
+        self._memo = None  # (t, x_cmd, ẋ_cmd) of the last evaluation (workspace)
 
     def indentation(self, t: float) -> tuple[float, float]:
         """The commanded tissue indentation d(t) and its rate, m and m/s (negative = gap)."""
         x, v = self.motion(t)
-        return self.motion.head_radius - float(self._n @ (x - self._ps)), -float(self._n @ v)
+        return self._indentation(x, v)
+
+    def _indentation(self, x, v) -> tuple[float, float]:
+        n = self._n
+        return self.motion.head_radius - float(n.dot(x - self._ps)), -float(n.dot(v))
+
+    def _evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(x_cmd(t), ẋ_cmd(t))``, memoized on t: the controller asks for the position and the
+        velocity at the same t one after the other (a FunctionReference of the two).  The memo is
+        workspace (the motion is pure in t); callers get copies."""
+        memo = self._memo
+        if memo is not None and memo[0] == t:
+            return memo[1], memo[2]
+        x, v = self.motion(t)
+        d, dd = self._indentation(x, v)
+        if d > 0.0:
+            f, df = self.elastic_force(d)
+            x = x - self.b * f
+            v = v - self.b * (df * dd)
+        self._memo = (t, x, v)
+        return x, v
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        x, v = self.motion(t)
-        d, dd = self.indentation(t)
-        if d <= 0.0:
-            return x, v
-        f, df = self.elastic_force(d)
-        return x - self.b * f, v - self.b * (df * dd)
+        x, v = self._evaluate(t)
+        return x.copy(), v.copy()
 
     def position(self, t: float) -> np.ndarray:
-        return self(t)[0]
+        return self._evaluate(t)[0].copy()
 
     def velocity(self, t: float) -> np.ndarray:
-        return self(t)[1]
+        return self._evaluate(t)[1].copy()

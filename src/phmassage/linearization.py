@@ -42,6 +42,7 @@ __all__ = [
 ]
 
 _SQRT_EPS = float(np.sqrt(np.finfo(float).eps))
+_X, _U = ("state",), ("input",)  # block keys of the state and input columns
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,13 +84,48 @@ def _with_signal(ctx, name, value):
     return dataclasses.replace(ctx, signals=signals)
 
 
+def _directions(x, u, ctx, signal_tangents):
+    """Forward-difference columns: ``(block, j, x', u', ctx', h)`` for each entry of x and u, then
+    for each signal tangent direction (zero directions are skipped)."""
+    for j in range(x.size):
+        xp = x.copy()
+        xp[j] += fd_step(x[j])
+        yield _X, j, xp, u, ctx, xp[j] - x[j]
+    for j in range(u.size):
+        up = u.copy()
+        up[j] += fd_step(u[j])
+        yield _U, j, x, up, ctx, up[j] - u[j]
+    for name, tangents in (signal_tangents or {}).items():
+        sigma = np.asarray(ctx.signals[name], dtype=float)
+        flat = sigma.reshape(-1)
+        dS = np.asarray(tangents, dtype=float).reshape(flat.size, -1)
+        scale = max(1.0, float(np.max(np.abs(flat)))) if flat.size else 1.0
+        for j in range(dS.shape[1]):
+            d = dS[:, j]
+            size = float(np.max(np.abs(d))) if d.size else 0.0
+            if size == 0.0:
+                continue
+            h = _SQRT_EPS * scale / size
+            yield ("signal", name), j, x, u, _with_signal(ctx, name, (flat + h * d).reshape(sigma.shape)), h
+
+
+def _signal_columns(signal_tangents):
+    """Number of tangent directions per signal, keyed ``("signal", name)``."""
+    out = {}
+    for name, T in (signal_tangents or {}).items():
+        T = np.asarray(T)
+        out[("signal", name)] = T.reshape(T.shape[0], -1).shape[1]
+    return out
+
+
 def fd_local_jacobian(component, x, u, ctx, signal_tangents=None) -> LocalJacobian:
     """:class:`LocalJacobian` of `component` at ``(x, u, ctx)`` by forward differences.
 
     Parameters
     ----------
     component : AbstractPHSystem
-        Evaluated through its ``state_derivative(x, u, ctx)`` and ``outputs(x, u, ctx)`` only.
+        Evaluated through its ``state_derivative(x, u, ctx)``, ``outputs(x, u, ctx)`` and the
+        three power methods only.
     x : ndarray (n,)
         Own state.
     u : ndarray (m,)
@@ -108,45 +144,16 @@ def fd_local_jacobian(component, x, u, ctx, signal_tangents=None) -> LocalJacobi
         y = np.asarray(component.outputs(xx, uu, cc), dtype=float) if m else np.zeros(0)
         return xd, y, powers(component, xx, uu, cc)
 
-    xd0, y0, p0 = f(x, u, ctx)
-    fx, yx, px = np.zeros((n, n)), np.zeros((m, n)), np.zeros((3, n))
-    for j in range(n):
-        xp = x.copy()
-        xp[j] += fd_step(x[j])
-        h = xp[j] - x[j]
-        xd, y, p = f(xp, u, ctx)
-        fx[:, j] = (xd - xd0) / h
-        yx[:, j] = (y - y0) / h
-        px[:, j] = (p - p0) / h
-    fu, yu, pu = np.zeros((n, m)), np.zeros((m, m)), np.zeros((3, m))
-    for j in range(m):
-        up = u.copy()
-        up[j] += fd_step(u[j])
-        h = up[j] - u[j]
-        xd, y, p = f(x, up, ctx)
-        fu[:, j] = (xd - xd0) / h
-        yu[:, j] = (y - y0) / h
-        pu[:, j] = (p - p0) / h
-    fs, ys, ps = {}, {}, {}
-    for name, tangents in (signal_tangents or {}).items():
-        sigma = np.asarray(ctx.signals[name], dtype=float)
-        shape = sigma.shape
-        flat = sigma.reshape(-1)
-        dS = np.asarray(tangents, dtype=float).reshape(flat.size, -1)
-        k = dS.shape[1]
-        fs_k, ys_k, ps_k = np.zeros((n, k)), np.zeros((m, k)), np.zeros((3, k))
-        scale = max(1.0, float(np.max(np.abs(flat)))) if flat.size else 1.0
-        for j in range(k):
-            d = dS[:, j]
-            size = float(np.max(np.abs(d))) if d.size else 0.0
-            if size == 0.0:
-                continue
-            h = _SQRT_EPS * scale / size
-            xd, y, p = f(x, u, _with_signal(ctx, name, (flat + h * d).reshape(shape)))
-            fs_k[:, j] = (xd - xd0) / h
-            ys_k[:, j] = (y - y0) / h
-            ps_k[:, j] = (p - p0) / h
-        fs[name], ys[name], ps[name] = fs_k, ys_k, ps_k
+    base = f(x, u, ctx)
+    cols = {_X: n, _U: m, **_signal_columns(signal_tangents)}
+    blocks = {b: (np.zeros((n, k)), np.zeros((m, k)), np.zeros((3, k))) for b, k in cols.items()}
+    for block, j, xx, uu, cc, h in _directions(x, u, ctx, signal_tangents):
+        for out, value, value0 in zip(blocks[block], f(xx, uu, cc), base):
+            out[:, j] = (value - value0) / h
+    (fx, yx, px), (fu, yu, pu) = blocks.pop(_X), blocks.pop(_U)
+    fs = {key[1]: b[0] for key, b in blocks.items()}
+    ys = {key[1]: b[1] for key, b in blocks.items()}
+    ps = {key[1]: b[2] for key, b in blocks.items()}
     return LocalJacobian(fx, fu, yx, yu, fs, ys, px, pu, ps)
 
 
@@ -166,32 +173,12 @@ def fd_power_jacobian(component, x, u, ctx, signal_tangents=None):
     x = np.array(x, dtype=float)
     u = np.array(u, dtype=float)
     p0 = powers(component, x, u, ctx)
-    px = np.zeros((3, x.size))
-    for j in range(x.size):
-        xp = x.copy()
-        xp[j] += fd_step(x[j])
-        px[:, j] = (powers(component, xp, u, ctx) - p0) / (xp[j] - x[j])
-    pu = np.zeros((3, u.size))
-    for j in range(u.size):
-        up = u.copy()
-        up[j] += fd_step(u[j])
-        pu[:, j] = (powers(component, x, up, ctx) - p0) / (up[j] - u[j])
-    ps = {}
-    for name, tangents in (signal_tangents or {}).items():
-        flat = np.asarray(ctx.signals[name], dtype=float)
-        shape = flat.shape
-        flat = flat.reshape(-1)
-        dS = np.asarray(tangents, dtype=float).reshape(flat.size, -1)
-        ps[name] = np.zeros((3, dS.shape[1]))
-        scale = max(1.0, float(np.max(np.abs(flat)))) if flat.size else 1.0
-        for j in range(dS.shape[1]):
-            size = float(np.max(np.abs(dS[:, j]))) if flat.size else 0.0
-            if size == 0.0:
-                continue
-            h = _SQRT_EPS * scale / size
-            p = powers(component, x, u, _with_signal(ctx, name, (flat + h * dS[:, j]).reshape(shape)))
-            ps[name][:, j] = (p - p0) / h
-    return px, pu, ps
+    cols = {_X: x.size, _U: u.size, **_signal_columns(signal_tangents)}
+    out = {b: np.zeros((3, k)) for b, k in cols.items()}
+    for block, j, xx, uu, cc, h in _directions(x, u, ctx, signal_tangents):
+        out[block][:, j] = (powers(component, xx, uu, cc) - p0) / h
+    px, pu = out.pop(_X), out.pop(_U)
+    return px, pu, {key[1]: b for key, b in out.items()}
 
 
 def fd_signal_jacobians(component, x, ctx=None) -> dict[str, np.ndarray]:

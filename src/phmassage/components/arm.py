@@ -616,13 +616,17 @@ class FlexibleJointArm(AbstractPHSystem):
         """:meth:`rest_state` at q = 0 (the bundled arm: horizontal along +x)."""
         return self.rest_state(np.zeros(self._n))
 
-    # ------------------------------------------------------------------ PH structure
-    def hamiltonian(self, x, ctx: Context | None = None) -> float:
-        """H = ½pᵀM⁻¹p + ½p_θᵀB⁻¹p_θ + ½(θ − q)ᵀK(θ − q) + U_g(q), J (PHYSICS.md §2)."""
+    def _lookup(self, x):
+        """``(x as a float array, its memo entry)`` (keyed on the bytes, evaluated if new)."""
         if type(x) is not _ndarray or x.dtype is not _F64:
             x = np.asarray(x, dtype=float)
         key = x.tobytes()
-        k = self._memo if key == self._memo_key else self._evaluate(x, key)
+        return x, (self._memo if key == self._memo_key else self._evaluate(x, key))
+
+    # ------------------------------------------------------------------ PH structure
+    def hamiltonian(self, x, ctx: Context | None = None) -> float:
+        """H = ½pᵀM⁻¹p + ½p_θᵀB⁻¹p_θ + ½(θ − q)ᵀK(θ − q) + U_g(q), J (PHYSICS.md §2)."""
+        x, k = self._lookup(x)
         H = k.H
         if H is None:
             n = self._n
@@ -668,10 +672,7 @@ class FlexibleJointArm(AbstractPHSystem):
     # ------------------------------------------------------------------ evaluation
     def outputs(self, x, u=None, ctx: Context | None = None) -> np.ndarray:
         """y = (θ̇, V_head), V_head = J_R(q)q̇ (LOCAL_WORLD_ALIGNED, linear first)."""
-        if type(x) is not _ndarray or x.dtype is not _F64:
-            x = np.asarray(x, dtype=float)
-        key = x.tobytes()
-        k = self._memo if key == self._memo_key else self._evaluate(x, key)
+        x, k = self._lookup(x)
         if not k.full:
             self._fill(k)
         return np.concatenate((k.dth, k.Jr.dot(k.dq)))
@@ -689,10 +690,7 @@ class FlexibleJointArm(AbstractPHSystem):
 
     def state_derivative_and_powers(self, x, u, ctx: Context | None = None):
         """``(ẋ, P_d, 0, 0)`` from one memo lookup (the network's hot path)."""
-        if type(x) is not _ndarray or x.dtype is not _F64:
-            x = np.asarray(x, dtype=float)
-        key = x.tobytes()
-        k = self._memo if key == self._memo_key else self._evaluate(x, key)
+        x, k = self._lookup(x)
         if not k.full:
             self._fill(k)
         if type(u) is not _ndarray:
@@ -717,10 +715,7 @@ class FlexibleJointArm(AbstractPHSystem):
 
     def signals(self, x, ctx: Context | None = None) -> dict[str, np.ndarray]:
         """``joint_state`` (q, θ, q̇, θ̇) and ``head_pose`` (T_w,head, 16, row-major)."""
-        if type(x) is not _ndarray or x.dtype is not _F64:
-            x = np.asarray(x, dtype=float)
-        key = x.tobytes()
-        k = self._memo if key == self._memo_key else self._evaluate(x, key)
+        x, k = self._lookup(x)
         pose = k.pose
         if pose is None:
             pose = self._pose(k)

@@ -106,6 +106,17 @@ VARIANTS = ("A", "B", "C", "cartesian")
 STATIC_TOLERANCE = 1e-13
 
 _MAX_ITER = {"newton": 60, "fixed_point": 5000}
+
+
+def _singular_newton(theta) -> SimulationError:
+    """The error of a singular Newton matrix ``K + ∂l/∂q`` in a static-equivalent solve."""
+    return SimulationError(
+        "static equivalent: singular Newton matrix K + ∂l/∂q (PHYSICS.md §3.2).",
+        x=np.array(theta, dtype=float),
+        hint="the potential is not convex here; lower the controller stiffness.",
+    )
+
+
 #: Central-difference step scale of the references' second s-derivatives (local_jacobian with a tank).
 _CBRT_EPS = float(np.finfo(float).eps) ** (1.0 / 3.0)
 
@@ -996,11 +1007,7 @@ class ImpedanceController(AbstractPHSystem):
                 try:
                     step = np.linalg.solve(np.diag(k) + dl, k * r)
                 except np.linalg.LinAlgError as exc:
-                    raise SimulationError(
-                        "static equivalent: singular Newton matrix K + ∂l/∂q (PHYSICS.md §3.2).",
-                        x=theta.copy(),
-                        hint="the potential is not convex here; lower the controller stiffness.",
-                    ) from exc
+                    raise _singular_newton(theta) from exc
                 lam = 1.0
                 for _ in range(30):  # backtracking on the residual norm
                     q_new = q - lam * step
@@ -1058,11 +1065,7 @@ class ImpedanceController(AbstractPHSystem):
         try:
             return np.linalg.inv(A), True
         except np.linalg.LinAlgError as exc:
-            raise SimulationError(
-                "static equivalent: singular Newton matrix K + ∂l/∂q (PHYSICS.md §3.2).",
-                x=theta.copy(),
-                hint="the potential is not convex here; lower the controller stiffness.",
-            ) from exc
+            raise _singular_newton(theta) from exc
 
     def _solve_chord(self, kind, theta, setpoint, kq=None) -> _Solved:
         """Run-time Newton solve of ``θ = q̄ + K⁻¹l(q̄)`` (gravity-only or combined, PHYSICS.md §3.2).

@@ -375,24 +375,7 @@ class HumanBody(AbstractPHSystem):
 
     def state_derivative(self, x, u, ctx: Context | None = None) -> np.ndarray:
         """(q̇_I, ṗ_I) = (M_I⁻¹p_I, −K_I(q_I − q_I⁰) − D_I q̇_I + f)."""
-        q0, q1, q2, p0, p1, p2 = _six_floats(x)
-        m = self._minv
-        v0, v1, v2 = m * p0, m * p1, m * p2
-        a, b, c = self._q0_floats
-        e0, e1, e2 = q0 - a, q1 - b, q2 - c
-        (k00, k01, k02), (k10, k11, k12), (k20, k21, k22) = self._K_rows
-        (d00, d01, d02), (d10, d11, d12), (d20, d21, d22) = self._D_rows
-        f0, f1, f2 = float(u[0]), float(u[1]), float(u[2])
-        return np.array(
-            [
-                v0,
-                v1,
-                v2,
-                f0 - (k00 * e0 + k01 * e1 + k02 * e2) - (d00 * v0 + d01 * v1 + d02 * v2),
-                f1 - (k10 * e0 + k11 * e1 + k12 * e2) - (d10 * v0 + d11 * v1 + d12 * v2),
-                f2 - (k20 * e0 + k21 * e1 + k22 * e2) - (d20 * v0 + d21 * v1 + d22 * v2),
-            ]
-        )
+        return self.state_derivative_and_powers(x, u, ctx)[0]
 
     def dissipated_power(self, x, u=None, ctx: Context | None = None) -> float:
         """q̇_IᵀD_I q̇_I, W (≥ 0)."""

@@ -419,12 +419,7 @@ class ContactInterface(AbstractPHSystem):
         key holds copies (bytes) of every input (t, mode, x, u and both poses); the value is
         reused only for identical inputs and is never handed out (callers get new arrays).
         """
-        s = ctx.signals
-        hp, sp = s["head_pose"], s["surface_pose"]
-        if type(hp) is not _NDARRAY or hp.dtype is not _F64 or hp.ndim != 1:
-            hp = np.asarray(hp, dtype=float).reshape(16)
-        if type(sp) is not _NDARRAY or sp.dtype is not _F64 or sp.ndim != 1:
-            sp = np.asarray(sp, dtype=float).reshape(16)
+        hp, sp = self._flat_poses(ctx)
         if type(x) is not _NDARRAY or x.dtype is not _F64:
             x = np.asarray(x, dtype=float)
         if type(u) is not _NDARRAY or u.dtype is not _F64:

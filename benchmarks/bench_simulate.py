@@ -9,7 +9,11 @@ Keys: ``solver``, ``wall_s`` (s), ``sim_s`` (simulated s), ``wall_over_sim``, ``
 ``rhs_us`` (µs inside the network's RHS per call during the run), ``pinocchio_us_per_rhs`` (µs of
 the Pinocchio calls one RHS makes, in the same run: one RHS in ten has its Pinocchio calls
 recorded, which are replayed alone and timed after the run, so no wrapper inflates either
-side), ``rhs_over_pinocchio`` (their ratio),
+side), ``rhs_over_pinocchio`` (their ratio), and the same timed in place instead
+(``pinocchio_us_per_rhs_in_situ``, ``rhs_over_pinocchio_in_situ``: another RHS in ten with each
+Pinocchio call timed where it runs, the timer's overhead — calibrated on a no-op — subtracted;
+replayed calls run with warm caches, so the replay gives the smaller Pinocchio time and the
+larger, conservative ratio),
 ``ledger_residual_rel``, plus ``jacobian`` (``network``: the composed
 closed-form Jacobian, ``fd``: whole-network differences, ``solver``: the solver's own),
 ``jac_calls``, ``jac_us`` (µs per network Jacobian), ``nfev``, ``njev``, ``nlu``, ``events`` and
@@ -94,20 +98,12 @@ class _Clock:
         return timed
 
 
-def _record_pinocchio(log):
-    """Wrap the Pinocchio entry points (module functions and the arm's aliases) to append
-    ``(function, arguments)`` to `log` (arrays copied); returns the function that restores them."""
-    import numpy as np
+def _wrap_pinocchio(make_wrapper):
+    """Replace the Pinocchio entry points (module functions and the arm's aliases) by
+    ``make_wrapper(fn)``; returns the function that restores them."""
     import pinocchio as pin
 
     import phmassage.components.arm as arm_module
-
-    def recording(fn):
-        def rec(*args):
-            log.append((fn, tuple(a.copy() if isinstance(a, np.ndarray) else a for a in args)))
-            return fn(*args)
-
-        return rec
 
     originals = {}
     targets = [(pin, n) for n in _PIN_NAMES] + [(arm_module, n) for n in _ARM_ALIASES]
@@ -115,7 +111,7 @@ def _record_pinocchio(log):
     for target, name in targets:
         if hasattr(target, name):
             originals[(target, name)] = getattr(target, name)
-            setattr(target, name, recording(getattr(target, name)))
+            setattr(target, name, make_wrapper(getattr(target, name)))
 
     def restore():
         for (target, name), fn in originals.items():
@@ -124,13 +120,48 @@ def _record_pinocchio(log):
     return restore
 
 
+def _record_pinocchio(log):
+    """Append ``(function, arguments)`` (arrays copied) of every Pinocchio call to `log`."""
+    import numpy as np
+
+    def recording(fn):
+        def rec(*args):
+            log.append((fn, tuple(a.copy() if isinstance(a, np.ndarray) else a for a in args)))
+            return fn(*args)
+
+        return rec
+
+    return _wrap_pinocchio(recording)
+
+
+def _time_pinocchio(clock):
+    """Time every Pinocchio call in place (``clock.total`` s over ``clock.calls`` calls)."""
+    return _wrap_pinocchio(clock.wrap)
+
+
+def _timer_overhead() -> float:
+    """Seconds a `_Clock` wrapper adds to the interval it measures (a no-op call, median of 21)."""
+    clock = _Clock()
+    noop = clock.wrap(lambda *a: None)
+    runs = []
+    for _ in range(21):
+        clock.total, clock.calls = 0.0, 0
+        for _ in range(2000):
+            noop(0)
+        runs.append(clock.total / clock.calls)
+    runs.sort()
+    return runs[10]
+
+
 class _TimedNetwork:
     """A proxy of a Network whose ``rhs_and_powers`` and Jacobians are timed (one wrapper each).
 
-    Every ``SAMPLE_EVERY``-th right-hand side of the run is *recorded* instead of timed: the
-    Pinocchio entry points are wrapped for the duration of that call only, and the calls it makes
-    (function and copied arguments) are kept, to be replayed alone after the run
-    (:meth:`pinocchio_us`).  The other calls give ``rhs_us``; so neither side carries a wrapper.
+    One right-hand side in ``SAMPLE_EVERY`` is *recorded* instead of timed: the Pinocchio entry
+    points are wrapped for the duration of that call only, and the calls it makes (function and
+    copied arguments) are kept, to be replayed alone after the run (:meth:`pinocchio_us`).
+    Another one in ``SAMPLE_EVERY`` has its Pinocchio calls *timed in place* (each interval less
+    the timer's own overhead, calibrated on a no-op: :meth:`pinocchio_us_in_situ`).  The other
+    calls give ``rhs_us``; so neither side of a ratio carries a wrapper.
     """
 
     def __init__(self, network):
@@ -138,19 +169,28 @@ class _TimedNetwork:
         self._rhs = network.rhs_and_powers
         self.rhs_total, self.rhs_timed, self.calls = 0.0, 0, 0
         self.log, self.n_recorded = [], 0
+        self.pin_clock, self.n_in_situ = _Clock(), 0
         self.jac_clock = _Clock()
         self.jacobian = self.jac_clock.wrap(network.jacobian)
         self.jacobian_and_powers = self.jac_clock.wrap(network.jacobian_and_powers)
 
     def rhs_and_powers(self, t, x, mode):
         self.calls += 1
-        if self.calls % SAMPLE_EVERY == 0:
+        phase = self.calls % SAMPLE_EVERY
+        if phase == 0:
             restore = _record_pinocchio(self.log)
             try:
                 return self._rhs(t, x, mode)
             finally:
                 restore()
                 self.n_recorded += 1
+        if phase == SAMPLE_EVERY // 2:
+            restore = _time_pinocchio(self.pin_clock)
+            try:
+                return self._rhs(t, x, mode)
+            finally:
+                restore()
+                self.n_in_situ += 1
         t0 = time.perf_counter()
         out = self._rhs(t, x, mode)
         self.rhs_total += time.perf_counter() - t0
@@ -168,6 +208,13 @@ class _TimedNetwork:
         for fn, args in self.log:
             fn(*args)
         return 1e6 * (time.perf_counter() - t0) / self.n_recorded
+
+    def pinocchio_us_in_situ(self) -> float:
+        """µs of Pinocchio per in-place-timed right-hand side, the timer overhead subtracted."""
+        if not self.n_in_situ:
+            return 0.0
+        clock = self.pin_clock
+        return 1e6 * (clock.total - clock.calls * _timer_overhead()) / self.n_in_situ
 
     def __getattr__(self, name):
         return getattr(self._network, name)
@@ -230,7 +277,7 @@ def main(argv=None) -> int:
         )
         wall = time.perf_counter() - t0
         sim_s = float(res.t[-1] - res.t[0])
-        rhs_us, pin_us = net.rhs_us(), net.pinocchio_us()
+        rhs_us, pin_us, pin_situ = net.rhs_us(), net.pinocchio_us(), net.pinocchio_us_in_situ()
         jac_clock = net.jac_clock
         print(
             json.dumps(
@@ -244,6 +291,8 @@ def main(argv=None) -> int:
                     "rhs_us": round(rhs_us, 2),
                     "pinocchio_us_per_rhs": round(pin_us, 2),
                     "rhs_over_pinocchio": round(rhs_us / pin_us, 2) if pin_us > 0 else None,
+                    "pinocchio_us_per_rhs_in_situ": round(pin_situ, 2),
+                    "rhs_over_pinocchio_in_situ": round(rhs_us / pin_situ, 2) if pin_situ > 0 else None,
                     "ledger_residual_rel": float(f"{res.ledger.residual_rel:.3e}"),
                     "jac_calls": res.stats.jac_calls,
                     "jac_us": round(1e6 * jac_clock.total / jac_clock.calls, 1) if jac_clock.calls else None,

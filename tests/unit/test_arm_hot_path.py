@@ -169,3 +169,27 @@ def test_memo_copies_pinocchio_results_that_are_views(monkeypatch, rng):
     for key, val in ref.items():
         assert np.array_equal(got[key], val), key
     assert np.array_equal(later, ref["grad"])
+
+
+def test_gravity_unchecked_is_gravity_in_an_array_of_its_own(rng, monkeypatch):
+    """The controller's lean path to g(q): bitwise equal to :meth:`gravity`, never a view of the Data."""
+    arm = _arm(False)
+    q = rng.uniform(-1.0, 1.0, 4)
+    g = arm._gravity_unchecked(q)
+    assert np.array_equal(g, arm.gravity(q))
+    arm._gravity_unchecked(q + 0.3)  # a later call does not overwrite the first result
+    assert np.array_equal(g, arm.gravity(q))
+    real = arm_module._gravity
+    shared = {}
+
+    def gravity_view(model, data, qq):
+        buf = shared.setdefault(id(data), np.zeros(model.nv))
+        buf[:] = real(model, data, qq)
+        return buf[:]
+
+    monkeypatch.setattr(arm_module, "_gravity", gravity_view)
+    viewing = _arm(False)
+    assert viewing._copy_results
+    g1 = viewing._gravity_unchecked(q)
+    viewing._gravity_unchecked(q + 0.3)
+    assert np.array_equal(g1, g)

@@ -237,3 +237,25 @@ def test_memo_ignores_the_empty_state_but_keys_the_tank_state(arm, rng):
     assert tanked._terms(x.copy(), ctx) is a
     b = tanked._terms(x + np.array([0.1, 0.0]), ctx)
     assert b is not a and b["T"] != a["T"]
+
+
+def test_chord_solver_uses_the_arms_unchecked_gravity(arm, rng):
+    """The chord solver evaluates g(q) through the arm's lean path, with the same solutions."""
+    ctrl = _controller(arm)
+    assert ctrl._gravity_fast == arm._gravity_unchecked
+    calls = []
+    real = arm._gravity_unchecked
+
+    def counting(q):
+        calls.append(q)
+        return real(q)
+
+    ctrl._gravity_fast = counting
+    js = _joint_state(arm, rng)
+    for i in range(10):
+        js = js + rng.normal(0, 1e-3, 16)
+        ctx = Context(t=0.1 + 1e-3 * i, signals={"joint_state": js.copy()})
+        q_bar = ctrl._terms(np.zeros(0), ctx)["q_bar"]
+        r = ctrl.reference.value(ctx.t)
+        assert _true_residual(ctrl, q_bar, js[4:8], r, KQ) <= ctrl.tol * (1 + 1e-9)
+    assert calls and all(type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (4,) for q in calls)

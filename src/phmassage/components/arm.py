@@ -448,6 +448,15 @@ class FlexibleJointArm(AbstractPHSystem):
         """g(q) = ∂U_g/∂q, N·m (sign of ``Mq̈ + Cq̇ + g = τ``)."""
         return pin.computeGeneralizedGravity(self._model, self._data, np.asarray(q, dtype=float)).copy()
 
+    def _gravity_unchecked(self, q: np.ndarray) -> np.ndarray:
+        """:meth:`gravity` without the conversion: internal, for hot loops (the controller's chord
+        solver).  `q` must be a float64 array of shape (n,); the result is an array of its own.
+
+        Runs Pinocchio on the private Data (as :meth:`gravity` does); the memo keeps no views of it.
+        """
+        g = _gravity(self._model, self._data, q)
+        return g.copy() if self._copy_results else g
+
     def gravity_derivative(self, q) -> np.ndarray:
         """∂g/∂q (n, n), N·m/rad, symmetric (the Hessian of U_g)."""
         dg = pin.computeGeneralizedGravityDerivatives(self._model, self._data, np.asarray(q, dtype=float))

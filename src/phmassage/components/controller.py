@@ -652,6 +652,9 @@ class ImpedanceController(AbstractPHSystem):
         n = k.size
         b = _param_diagonal(P.rotor_inertia, n)
         self.arm = arm
+        # the chord solver's gravity: the arm's unchecked path when it has one (q is always a
+        # float64 (n,) array there)
+        self._gravity_fast = getattr(arm, "_gravity_unchecked", None) or arm.gravity
         self.variant = variant
         self.n = n
         self.method = method
@@ -1100,13 +1103,20 @@ class ImpedanceController(AbstractPHSystem):
         kinv = self._kinv
         combined = kind == "combined"
         variable = kq is not None and combined
-        if kq is None and combined:
+        if not combined:
+            a, c = None, -theta
+        elif variable:
+            a, c = self._residual_terms(kind, theta, setpoint, kq)
+        else:  # as _residual_terms, inlined
             kq = self._kq
-        a, c = self._residual_terms(kind, theta, setpoint, kq if variable else None)
-        gravity = self.arm.gravity
+            a = self._one_minus_kqk
+            c = self._kqk * setpoint
+            c -= theta
+        gravity = self._gravity_fast
 
         def residual(q):  # q + K⁻¹l(q) − θ
-            r = kinv * gravity(q)
+            r = gravity(q)
+            r *= kinv
             r += c
             r += q if a is None else a * q
             return r
@@ -1126,7 +1136,8 @@ class ImpedanceController(AbstractPHSystem):
                 q = q_prev - dq
         if q is None:
             q = self._warm.get(kind, theta).copy()
-        r = kinv * gravity(q)  # residual(q), written out on the hot path
+        r = gravity(q)  # residual(q), written out on the hot path (g is an array of its own)
+        r *= kinv
         r += c
         r += q if a is None else a * q
         nr = math.sqrt(r.dot(r))
@@ -1159,7 +1170,8 @@ class ImpedanceController(AbstractPHSystem):
             it += 1
             if MK is not None:
                 q_new = q - MK.dot(r)
-                r_new = kinv * gravity(q_new)  # residual(q_new), written out on the hot path
+                r_new = gravity(q_new)  # residual(q_new), written out on the hot path
+                r_new *= kinv
                 r_new += c
                 r_new += q_new if a is None else a * q_new
                 nr_new = math.sqrt(r_new.dot(r_new))

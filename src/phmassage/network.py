@@ -36,7 +36,7 @@ import numpy as np
 from .errors import ParameterError, PortError
 from .linearization import fd_power_jacobian
 from .ports import FLOW_OUT, PortKind, PowerPort, split_full_name
-from .system import AbstractPHSystem, Context, StateLayout
+from .system import AbstractPHSystem, StateLayout, _make_context
 
 __all__ = ["NetworkBuilder", "Network", "NetworkEvaluation"]
 
@@ -408,6 +408,7 @@ class Network:
                 sources.append((slice(j, j + port.dim), fn))
                 j += port.dim
         self._ny = j + 1
+        self._zero_pad = bool(np.any(src < 0))  # some input reads the trailing zero of Y
         src[src < 0] = j
         self._src = src
         self._sign = sign
@@ -439,29 +440,37 @@ class Network:
             s.publishes = name in published
             slots.append(s)
         self._slots = tuple(slots)
-        # Hot-path call tables (bound methods and slices, resolved once).
-        self._plain_calls = tuple(
-            (s.comp.outputs, s.xs, s.ys, s._i) for s in slots if not s.feedthrough and s.n_u
-        )
-        self._ft_calls = tuple(
-            (s.comp.outputs, s.xs, s.ys, s._i, src[s.us].copy(), sign[s.us].copy())
-            for s in slots
-            if s.feedthrough and s.n_u
-        )
-        self._sd_calls = tuple(
-            (s.comp.state_derivative, s.xs, s.us, s._i) for s in slots if s.xs.stop > s.xs.start
-        )
+        # Hot-path call tables (bound methods, slot indices and slices, resolved once).  The hot
+        # path slices the state once per component (``xv[i] = x[xs_i]``) and indexes by slot.
+        self._x_slices = tuple(s.xs for s in slots)
+        self._plain_calls = tuple((s.comp.outputs, s._i, s.ys) for s in slots if not s.feedthrough and s.n_u)
+        ft_calls = []
+        for s in slots:
+            if s.feedthrough and s.n_u:
+                sg = sign[s.us].copy()
+                # an all-(+1) sign is left out: Y[src] * 1.0 is Y[src], bit for bit
+                ft_calls.append(
+                    (s.comp.outputs, s._i, s.ys, src[s.us].copy(), None if np.all(sg == 1.0) else sg)
+                )
+        self._ft_calls = tuple(ft_calls)
+        self._sd_calls = tuple((s.comp.state_derivative, s._i, s.us) for s in slots if s.xs.stop > s.xs.start)
         # Components that need their own Context (switched or reading signals); the rest share one.
         self._own_ctx = tuple((s._i, s.mode_pos, s.sig_in) for s in slots if s.mode_pos >= 0 or s.sig_in)
         self._publishers = tuple((s._i, s.comp.signals, s.xs, s.mode_pos) for s in slots if s.publishes)
         self._n_slots = len(slots)
-        self._sdp_calls = tuple(
-            (s._i, s.comp.state_derivative_and_powers, s.xs, s.us, s.xs.stop > s.xs.start) for s in slots
-        )
+        self._sdp_calls = tuple((s._i, s.comp.state_derivative_and_powers, s.us) for s in slots)
+        self._x_owners = tuple(s._i for s in slots if s.xs.stop > s.xs.start)  # slots whose ẋ is kept
+        self._hamiltonians = tuple(s.comp.hamiltonian for s in slots)
+        self._n_powers = 3 * len(slots) + len(self.exported)
         # the publishers and contexts the switching functions need (a subset, for the event hot path)
         feeds = {j for s in slots if s.mode_pos >= 0 for _, j, _ in s.sig_in}
         self._switch_publishers = tuple(p for p in self._publishers if p[0] in feeds)
         self._switch_ctx = tuple(c for c in self._own_ctx if slots[c[0]].mode_pos >= 0)
+        self._switch_calls = tuple(
+            (s.comp.switching_function, s.xs, s._i)
+            for s in sorted(slots, key=lambda s: s.mode_pos)
+            if s.mode_pos >= 0
+        )
         self._switch_memo = None  # one-entry memo of switching_functions (workspace)
 
         data = {}
@@ -534,30 +543,37 @@ class Network:
         return mode
 
     # ------------------------------------------------------------------ hot path
-    def _contexts(self, t, x, mode, publishers=None, own_ctx=None):
-        ctx0 = Context(t, 0, _EMPTY_SIGNALS)
+    def _views(self, x):
+        """``x[xs]`` of every component, in slot order (one slice each per evaluation)."""
+        return [x[xs] for xs in self._x_slices]
+
+    def _contexts(self, t, x, mode, publishers=None, own_ctx=None, xv=None):
+        ctx0 = _make_context(t, 0, _EMPTY_SIGNALS)
         ctxs = [ctx0] * self._n_slots
         published = None
         publishers = self._publishers if publishers is None else publishers
         if publishers:
             published = [None] * self._n_slots
             for i, signals, xs, mpos in publishers:
-                ctx = ctx0 if mpos < 0 else Context(t, mode[mpos], _EMPTY_SIGNALS)
-                published[i] = signals(x[xs], ctx)
+                ctx = ctx0 if mpos < 0 else _make_context(t, mode[mpos], _EMPTY_SIGNALS)
+                published[i] = signals(x[xs] if xv is None else xv[i], ctx)
         for i, mpos, sig_in in self._own_ctx if own_ctx is None else own_ctx:
             sig = {iname: published[j][on] for iname, j, on in sig_in} if sig_in else _EMPTY_SIGNALS
-            ctxs[i] = Context(t, mode[mpos] if mpos >= 0 else 0, sig)
+            ctxs[i] = _make_context(t, mode[mpos] if mpos >= 0 else 0, sig)
         return ctxs, published
 
-    def _inputs(self, t, x, ctxs):
+    def _inputs(self, t, x, ctxs, xv=None):
+        if xv is None:
+            xv = self._views(x)
         Y = np.empty(self._ny)
-        Y[-1] = 0.0
+        if self._zero_pad:
+            Y[-1] = 0.0
         for sl, fn in self._sources:
             Y[sl] = fn(t)
-        for out, xs, ys, i in self._plain_calls:
-            Y[ys] = out(x[xs], None, ctxs[i])
-        for out, xs, ys, i, src, sign in self._ft_calls:
-            Y[ys] = out(x[xs], Y[src] * sign, ctxs[i])
+        for out, i, ys in self._plain_calls:
+            Y[ys] = out(xv[i], None, ctxs[i])
+        for out, i, ys, src, sign in self._ft_calls:
+            Y[ys] = out(xv[i], Y[src] if sign is None else Y[src] * sign, ctxs[i])
         U = Y[self._src]
         U *= self._sign
         return U, Y
@@ -568,12 +584,48 @@ class Network:
         Inputs are assumed valid (this runs ~10⁵ times per simulation); use :meth:`evaluate` for a
         checked, named evaluation.
         """
-        ctxs, _ = self._contexts(t, x, mode)
-        U, _ = self._inputs(t, x, ctxs)
+        xv = self._views(x)
+        ctxs, _ = self._contexts(t, x, mode, xv=xv)
+        U, _ = self._inputs(t, x, ctxs, xv)
         xdot = np.empty(self.n_states)
-        for sd, xs, us, i in self._sd_calls:
-            xdot[xs] = sd(x[xs], U[us], ctxs[i])
+        xsl = self._x_slices
+        for sd, i, us in self._sd_calls:
+            xdot[xsl[i]] = sd(xv[i], U[us], ctxs[i])
         return xdot
+
+    def _sdp(self, t, x, mode):
+        """Per component ``(ẋ, P_diss, P_time, P_nonpassive)``, the powers as a list, in one pass."""
+        xv = self._views(x)
+        ctxs, _ = self._contexts(t, x, mode, xv=xv)
+        U, Y = self._inputs(t, x, ctxs, xv)
+        res = [fn(xv[k], U[us], ctxs[k]) for k, fn, us in self._sdp_calls]
+        _, diss, tp, npow = zip(*res)
+        powers = [*diss, *tp, *npow]
+        for sl in self._exported_slices:
+            powers.append(U[sl] @ Y[sl])
+        return res, powers
+
+    def _xdot_from(self, res, tail=None):
+        """ẋ (with `tail` appended) from the per-component results of :meth:`_sdp`."""
+        parts = [res[k][0] for k in self._x_owners]
+        n = self.n_states
+        if tail is not None:
+            parts.append(tail)
+            n += tail.shape[0]
+        try:
+            v = np.concatenate(parts) if parts else np.empty(0)
+            if v.dtype == np.float64 and v.shape == (n,):
+                return v
+        except ValueError:
+            pass
+        # unusual component results (scalars, lists, other dtypes): assign, which casts and checks
+        v = np.empty(n)
+        xsl = self._x_slices
+        for k in self._x_owners:
+            v[xsl[k]] = res[k][0]
+        if tail is not None:
+            v[self.n_states :] = tail
+        return v
 
     def rhs_and_powers(self, t: float, x: np.ndarray, mode=()):
         """ẋ and the ledger powers in one pass (for quadrature states of a ledger).
@@ -585,18 +637,15 @@ class Network:
             Per component (in ``components`` order) the dissipated, time and non-passive powers,
             then per exported port (in ``exported`` order) the supplied power ``uᵀy``, W.
         """
-        ctxs, _ = self._contexts(t, x, mode)
-        U, Y = self._inputs(t, x, ctxs)
-        xdot = np.empty(self.n_states)
-        nc = self._n_slots
-        powers = np.empty(3 * nc + len(self.exported))
-        for k, fn, xs, us, has_x in self._sdp_calls:
-            xd, powers[k], powers[nc + k], powers[2 * nc + k] = fn(x[xs], U[us], ctxs[k])
-            if has_x:
-                xdot[xs] = xd
-        for j, sl in enumerate(self._exported_slices):
-            powers[3 * nc + j] = U[sl] @ Y[sl]
-        return xdot, powers
+        res, powers = self._sdp(t, x, mode)
+        return self._xdot_from(res), np.array(powers, dtype=float)
+
+    def _rhs_and_powers_flat(self, t, x, mode=()):
+        """``np.concatenate(rhs_and_powers(t, x, mode))`` in one array (``simulate``'s hot path)."""
+        res, powers = self._sdp(t, x, mode)
+        return self._xdot_from(res, np.array(powers, dtype=float))
+
+    _rhs_and_powers_flat.stacks = rhs_and_powers  # what `simulate` checks before using it
 
     def jacobian(self, t: float, x: np.ndarray, mode=()) -> np.ndarray:
         """∂ẋ/∂x (n_states, n_states) of the whole network in `mode`, by the chain rule.
@@ -714,11 +763,9 @@ class Network:
         The cheap path for ledgers that sample storages at many save points: only the contexts
         (signals) and each component's ``hamiltonian`` are evaluated.
         """
-        ctxs, _ = self._contexts(t, x, mode)
-        out = np.empty(len(self._slots))
-        for k, s in enumerate(self._slots):
-            out[k] = s.comp.hamiltonian(x[s.xs], ctxs[k])
-        return out
+        xv = self._views(x)
+        ctxs, _ = self._contexts(t, x, mode, xv=xv)
+        return np.array([h(xv[k], ctxs[k]) for k, h in enumerate(self._hamiltonians)], dtype=float)
 
     # ------------------------------------------------------------------ named evaluation
     def evaluate(self, t: float, x: np.ndarray, mode=()) -> NetworkEvaluation:
@@ -774,10 +821,7 @@ class Network:
         if memo is not None and memo[0] == key:
             return memo[1].copy()
         ctxs, _ = self._contexts(t, x, mode, self._switch_publishers, self._switch_ctx)
-        out = np.empty(len(self.switched_components))
-        for s in self._slots:
-            if s.mode_pos >= 0:
-                out[s.mode_pos] = s.comp.switching_function(x[s.xs], ctxs[s._i])
+        out = np.array([sf(x[xs], ctxs[i]) for sf, xs, i in self._switch_calls], dtype=float)
         self._switch_memo = (key, out.copy())
         return out
 

@@ -61,6 +61,26 @@ class Context:
     signals: dict = field(default_factory=dict)
 
 
+_new_object = object.__new__
+_set_t = Context.t.__set__
+_set_mode = Context.mode.__set__
+_set_signals = Context.signals.__set__
+
+
+def _make_context(t, mode, signals) -> Context:
+    """``Context(t, mode, signals)`` without the frozen dataclass ``__init__`` (the network's hot path).
+
+    Sets the three slots through their member descriptors (what ``object.__setattr__`` in the
+    generated ``__init__`` ends in), about half the cost; the result is an ordinary, equal, frozen
+    :class:`Context`.
+    """
+    ctx = _new_object(Context)
+    _set_t(ctx, t)
+    _set_mode(ctx, mode)
+    _set_signals(ctx, signals)
+    return ctx
+
+
 class StateLayout:
     """Names and slices of the entries of a flat state vector.
 

@@ -104,6 +104,12 @@ class _Plant:
             labels = [f"{kind}.{c}" for kind in ("dissipated", "time", "nonpassive") for c in comps]
             labels += [f"supplied.{p}" for p in network.exported]
             self.uses_network_powers = True
+        # Network's (ẋ, powers) already stacked in one array, for `f`; only while `rhs_and_powers`
+        # is the one it stacks (not overridden by a subclass or replaced on the instance)
+        flat = getattr(network, "_rhs_and_powers_flat", None) if self.uses_network_powers else None
+        if flat is not None and getattr(fast, "__func__", None) is not getattr(flat, "stacks", False):
+            flat = None
+        self._flat = flat
         if fast is not None and labels is not None:
             self.labels = tuple(labels)
             self._fast = fast
@@ -134,11 +140,17 @@ class _Plant:
     def f(self, t, y):
         n = self.n
         x = y[:n]
-        xdot, p = self.powers(t, x, self.mode)
-        out = np.empty(n + self.nq)
-        out[:n] = xdot
-        out[n:] = p
-        if not math.isfinite(float(np.sum(out))):
+        flat = self._flat
+        if flat is not None:
+            self.calls += 1
+            out = flat(t, x, self.mode)
+        else:
+            xdot, p = self.powers(t, x, self.mode)
+            out = np.empty(n + self.nq)
+            out[:n] = xdot
+            out[n:] = p
+        # out·out is finite iff every entry is, unless it overflows (|entries| > 1e154): then look
+        if not math.isfinite(out.dot(out)):
             if not np.all(np.isfinite(out)):
                 raise _NonFinite(t, x.copy(), out)
         pr = self.progress
@@ -760,14 +772,15 @@ def simulate(
     storage = {c: np.zeros(T.size) for c in names_comp}
     with np.errstate(all="ignore") if failure is not None else contextlib.nullcontext():
         fast_storage = getattr(network, "storages", None)  # Network.storages: components order
-        for k in range(T.size):
-            if fast_storage is not None:
-                for c, v in zip(names_comp, fast_storage(T[k], X[k], samples_mode[k])):
-                    storage[c][k] = v
-                continue
-            st = _storage(network.evaluate(T[k], X[k], samples_mode[k]))
-            for c, v in st.items():
-                storage.setdefault(c, np.zeros(T.size))[k] = v
+        if fast_storage is not None and T.size:
+            S = np.array([fast_storage(T[k], X[k], samples_mode[k]) for k in range(T.size)], dtype=float)
+            for j, c in enumerate(names_comp[: S.shape[1]]):
+                storage[c] = S[:, j].copy()
+        else:
+            for k in range(T.size):
+                st = _storage(network.evaluate(T[k], X[k], samples_mode[k]))
+                for c, v in st.items():
+                    storage.setdefault(c, np.zeros(T.size))[k] = v
     lines = {f"storage.{c}": v for c, v in storage.items()}
     for j, label in enumerate(plant.labels):
         lines[label] = Q[:, j]

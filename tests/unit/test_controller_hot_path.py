@@ -259,3 +259,22 @@ def test_chord_solver_uses_the_arms_unchecked_gravity(arm, rng):
         r = ctrl.reference.value(ctx.t)
         assert _true_residual(ctrl, q_bar, js[4:8], r, KQ) <= ctrl.tol * (1 + 1e-9)
     assert calls and all(type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (4,) for q in calls)
+
+
+@pytest.mark.parametrize("varying", [False, True])
+def test_hamiltonian_only_path_equals_the_terms_path(arm, rng, varying):
+    """Variant A's H (the storages' path, no full terms) is bit-identical to the terms' H and
+    leaves the terms' memo alone; from the memo when it holds the point."""
+    lean, full = _controller(arm, varying), _controller(arm, varying)
+    js = _joint_state(arm, rng)
+    for i in range(12):
+        js = js + rng.normal(0, 1e-3 if i % 4 else 0.1, 16)
+        ctx = Context(t=0.05 + 0.2 * i, signals={"joint_state": js.copy()})
+        memo = lean._memo
+        h = lean.hamiltonian(np.zeros(0), ctx)
+        assert lean._memo is memo  # the terms were not computed
+        t = full._terms(np.zeros(0), ctx)
+        assert h == t.kinetic + full._potential_term(t) + t.T
+        assert np.array_equal(lean._solve_runtime("combined", js[4:8], t.setpoint, t.kq).q_bar, t.q_bar)
+        lean._terms(np.zeros(0), ctx)
+        assert lean.hamiltonian(np.zeros(0), ctx) == h  # through the memo

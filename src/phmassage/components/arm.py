@@ -457,6 +457,11 @@ class FlexibleJointArm(AbstractPHSystem):
         g = _gravity(self._model, self._data, q)
         return g.copy() if self._copy_results else g
 
+    def _potential_unchecked(self, q: np.ndarray) -> float:
+        """:meth:`potential_energy` without the conversion: internal, for hot paths (the
+        controller's storage).  `q` must be a float64 array of shape (n,)."""
+        return float(_potential(self._model, self._data, q))
+
     def gravity_derivative(self, q) -> np.ndarray:
         """∂g/∂q (n, n), N·m/rad, symmetric (the Hessian of U_g)."""
         dg = pin.computeGeneralizedGravityDerivatives(self._model, self._data, np.asarray(q, dtype=float))

@@ -1513,8 +1513,44 @@ class ImpedanceController(AbstractPHSystem):
 
     def hamiltonian(self, x, ctx: Context | None = None) -> float:
         """H_ctrl = H_c − H_arm (+ T with a tank), J; e.g. ``½θ̇ᵀ(B_θ − B)θ̇ − W(θ)`` for A."""
+        if self.variant == "A" and self.tank is None and ctx is not None:
+            js = ctx.signals.get("joint_state")
+            if js is not None:
+                return self._hamiltonian_a(ctx.t, js)
         t = self._terms(x, ctx)
         return t.kinetic + self._potential_term(t) + t.T
+
+    def _hamiltonian_a(self, s: float, js) -> float:
+        """H_ctrl of variant A without a tank at (t = s, joint state `js`): the storages' path.
+
+        From the memo of :meth:`_terms` when it holds this point; otherwise only what H needs (the
+        kinetic part, q̄ by the run-time solve, the shaped potential), by the same operations as
+        :meth:`_compute_terms` and :meth:`_potential_term` (the same value, bit for bit), and
+        without touching that memo (the q̄ solve keeps its own, as in any evaluation).
+        """
+        if type(js) is not np.ndarray or js.dtype != np.float64:
+            js = np.asarray(js, dtype=float)
+        memo = self._memo
+        if memo is not None and memo[0] == (s, js.tobytes()):
+            t = memo[1]
+            return t.kinetic + self._potential_term(t) + t.T
+        n = self.n
+        th = js[n : 2 * n]
+        dth = js[3 * n :]
+        kinetic = float(self._quadratic_powers.dot(dth * dth)[2])
+        r = self._reference(s)[0]
+        if self._kq_ref is None:
+            kq = self._kq
+            qb = self._solve_runtime("combined", th, r).q_bar
+        else:
+            kq = self._stiffness(s)[0]
+            qb = self._solve_runtime("combined", th, r, kq).q_bar
+        # −W(θ) as _potential_of (variant A), with the arm's potential without its conversions
+        d = th - qb
+        e = qb - r
+        val = self.arm._potential_unchecked(qb) + 0.5 * float(d.dot(self._k * d))
+        val -= 0.5 * float(e.dot(kq * e))
+        return kinetic + -val + 0.0
 
     def grad_hamiltonian(self, x, ctx: Context | None = None) -> np.ndarray:
         """∂H_ctrl/∂(x_t, s) = (x_t, ∂H_c/∂s) with a tank; empty without."""

@@ -318,6 +318,29 @@ class _Slot:
     )
 
 
+def _signal_getter(comp, names: tuple):
+    """``f(x, ctx)``: a dict holding (at least) the signals `names` of `comp`.
+
+    ``comp.signals`` itself unless the component overrides :meth:`AbstractPHSystem.signal`;
+    then one ``signal`` call per name.
+    """
+    if getattr(type(comp), "signal", None) in (None, AbstractPHSystem.signal):
+        return comp.signals
+    signal = comp.signal
+    if len(names) == 1:
+        (name,) = names
+
+        def one(x, ctx):
+            return {name: signal(name, x, ctx)}
+
+        return one
+
+    def some(x, ctx):
+        return {name: signal(name, x, ctx) for name in names}
+
+    return some
+
+
 class Network:
     """A frozen network of PH components (build it with :class:`NetworkBuilder`).
 
@@ -463,8 +486,19 @@ class Network:
         self._hamiltonians = tuple(s.comp.hamiltonian for s in slots)
         self._n_powers = 3 * len(slots) + len(self.exported)
         # the publishers and contexts the switching functions need (a subset, for the event hot path)
-        feeds = {j for s in slots if s.mode_pos >= 0 for _, j, _ in s.sig_in}
-        self._switch_publishers = tuple(p for p in self._publishers if p[0] in feeds)
+        # (each publisher asked only for the signals the switched components read, through
+        # `signal` when the component overrides it)
+        feeds: dict[int, list] = {}
+        for s in slots:
+            if s.mode_pos >= 0:
+                for _, j, on in s.sig_in:
+                    if on not in feeds.setdefault(j, []):
+                        feeds[j].append(on)
+        self._switch_publishers = tuple(
+            (i, _signal_getter(slots[i].comp, tuple(feeds[i])), xs, mpos)
+            for i, _, xs, mpos in self._publishers
+            if i in feeds
+        )
         self._switch_ctx = tuple(c for c in self._own_ctx if slots[c[0]].mode_pos >= 0)
         self._switch_calls = tuple(
             (s.comp.switching_function, s.xs, s._i)

@@ -19,7 +19,8 @@ Must define: ``state_layout`` (tuple of ``(name, size)``), ``ports`` (tuple of P
 ``hamiltonian``, ``grad_hamiltonian``, ``structure``.  May override for speed or for elements that
 are not of the plain ``(J, R, g)`` form (resistive feedthrough, elements whose storage depends on
 signals from other components): ``outputs``, ``state_derivative``, ``dissipated_power``,
-``time_power``, ``nonpassive_power``, ``signals``, ``default_state``; switched elements define
+``time_power``, ``nonpassive_power``, ``signals`` (and ``signal``, one of them),
+``default_state``; switched elements define
 ``modes``, ``switching_function`` and ``reset``.  ``local_jacobian`` and ``signal_jacobians``
 (the blocks of a network Jacobian, :mod:`phmassage.linearization`) default to component-local
 forward differences; components with closed forms override them.
@@ -232,6 +233,14 @@ class AbstractPHSystem(ABC):
     def signals(self, x: np.ndarray, ctx: Context | None = None) -> dict[str, np.ndarray]:
         """Values of ``signal_outputs`` by name."""
         return {}
+
+    def signal(self, name: str, x: np.ndarray, ctx: Context | None = None) -> np.ndarray:
+        """The value of one of ``signal_outputs``, `name` (``signals(x, ctx)[name]`` by default).
+
+        Components override it when one signal is much cheaper than all of them (the network's
+        switching functions ask only for the signals the switched components read).
+        """
+        return self.signals(x, ctx)[name]
 
     def state_derivative_and_powers(self, x: np.ndarray, u: np.ndarray, ctx: Context | None = None):
         """``(ẋ, P_diss, P_time, P_nonpassive)`` in one call (the network's hot path).

@@ -193,3 +193,26 @@ def test_gravity_unchecked_is_gravity_in_an_array_of_its_own(rng, monkeypatch):
     g1 = viewing._gravity_unchecked(q)
     viewing._gravity_unchecked(q + 0.3)
     assert np.array_equal(g1, g)
+
+
+def test_lean_head_pose_signal_matches_signals_and_keeps_the_memo(rng):
+    """``signal("head_pose")``: bitwise the signals' pose, fresh or memoized, the memo untouched."""
+    arm, fresh = _arm(False), _arm(False)
+    x, y = _state(arm, rng), _state(arm, rng)
+    ref_x, ref_y = fresh.signals(x), _arm(False).signals(y)
+    u = rng.normal(size=arm.n_inputs)
+    xdot = _arm(False).state_derivative(x, u)
+    arm.signals(x)  # memo at x
+    key, memo = arm._memo_key, arm._memo
+    pose = arm.signal("head_pose", y)  # not in the memo: FK only, memo kept
+    assert np.array_equal(pose, ref_y["head_pose"])
+    assert arm._memo_key == key and arm._memo is memo
+    assert np.array_equal(arm.state_derivative(x, u), xdot)  # the memo's entry is still x's
+    pose[:] = 9.0
+    assert np.array_equal(arm.signal("head_pose", y), ref_y["head_pose"])
+    for name in ("head_pose", "joint_state"):
+        got = arm.signal(name, x)
+        assert np.array_equal(got, ref_x[name])
+        got[:] = 9.0  # the caller's own
+        assert np.array_equal(arm.signal(name, x), ref_x[name])
+    assert np.array_equal(arm.signal("head_pose", list(y)), ref_y["head_pose"])

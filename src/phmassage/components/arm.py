@@ -735,6 +735,24 @@ class FlexibleJointArm(AbstractPHSystem):
             pose = self._pose(k)
         return {"joint_state": k.js.copy(), "head_pose": pose.copy()}
 
+    def signal(self, name: str, x, ctx: Context | None = None) -> np.ndarray:
+        """One signal; ``head_pose`` of a state not in the memo by forward kinematics and the frame
+        placement only (no crba, Cholesky or q̇; the memo is left as it is)."""
+        if name != "head_pose":
+            return self.signals(x, ctx)[name]
+        if type(x) is not _ndarray or x.dtype is not _F64:
+            x = np.asarray(x, dtype=float)
+        key = x.tobytes()
+        if key == self._memo_key:
+            k = self._memo
+            pose = k.pose
+            if pose is None:
+                pose = self._pose(k)
+            return pose.copy()
+        m, d = self._model, self._data
+        _forward_kinematics(m, d, x[: self._n])
+        return _frame_placement(m, d, self._fid).homogeneous.reshape(16).copy()
+
     # ------------------------------------------------------------------ linearization
     def _derivatives(self, x) -> _Kinematics:
         """:meth:`_full` plus M⁻¹, ``D = [∂M/∂q_k q̇]_k`` and ∂(J_R q̇)/∂q|_q̇ (Pinocchio's derivatives).

@@ -802,6 +802,23 @@ class Network:
         return np.array([h(xv[k], ctxs[k]) for k, h in enumerate(self._hamiltonians)], dtype=float)
 
     # ------------------------------------------------------------------ named evaluation
+    def port_values(self, t: float, x: np.ndarray, mode=(), ports=None) -> dict[str, tuple]:
+        """``{"comp.port": (input, output)}`` of the named ports (all if None), at one state.
+
+        The cheap part of :meth:`evaluate` (signals and port outputs only, no storages or
+        powers), for reports that need a few port quantities at many samples.
+        """
+        t = float(t)
+        x = self._check_state(x)
+        mode = self._check_mode(mode)
+        names = list(self._port_index) if ports is None else list(ports)
+        for p in names:
+            if p not in self._port_index:
+                raise PortError(f"unknown port `{p}`; known: {', '.join(self._port_index)}.")
+        ctxs, _ = self._contexts(t, x, mode)
+        U, Y = self._inputs(t, x, ctxs)
+        return {p: (U[self._port_index[p][0]].copy(), Y[self._port_index[p][0]].copy()) for p in names}
+
     def evaluate(self, t: float, x: np.ndarray, mode=()) -> NetworkEvaluation:
         """A checked evaluation with every power, input and output by name (see NetworkEvaluation)."""
         t = float(t)

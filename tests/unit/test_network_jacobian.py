@@ -123,3 +123,18 @@ def test_simulate_uses_the_network_jacobian_and_agrees_with_differences():
     np.testing.assert_allclose(a.state("human.q"), b.state("human.q"), atol=1e-7)
     np.testing.assert_allclose(a.state("arm.q"), b.state("arm.q"), atol=1e-6)
     assert a.ledger.residual_rel < 1e-6
+
+
+def test_port_values_equal_the_named_evaluation(rng):
+    """Network.port_values (signals and outputs only) equals evaluate()'s inputs and outputs."""
+    sc = build_scenario("lying", "pressing", controller="A", duration=1.0)
+    net = sc.network
+    x = _contact_state(sc, rng)
+    ev = net.evaluate(0.3, x, (1,))
+    values = net.port_values(0.3, x, (1,))
+    assert set(values) == set(ev.inputs)
+    for name, (u, y) in values.items():
+        np.testing.assert_array_equal(u, ev.inputs[name])
+        np.testing.assert_array_equal(y, ev.outputs[name])
+    with pytest.raises(Exception, match="unknown port"):
+        net.port_values(0.3, x, (1,), ("arm.nope",))

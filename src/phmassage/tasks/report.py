@@ -172,12 +172,14 @@ def _check(name, value, passed, criterion, *, stability=True) -> dict:
 def analyze(scenario, result) -> TaskAnalysis:
     """Per-sample forces, Δ, sensor wrench, metrics and stability evidence of a scenario run."""
     net = result.network if getattr(result, "network", None) is not None else scenario.network
-    ev = result.evaluate(net)
-    t = np.asarray(ev["t"], float)
+    t = np.asarray(result.t, float)
     x = np.asarray(result.x, float)
     modes = np.asarray(result.mode).reshape(len(t), -1)
     arm = net.components["arm"]
-    W = np.asarray(ev["inputs.arm.tool"], float)  # wrench on the head at its centre, world axes
+    # wrench on the head at its centre, world axes (the input of the arm's tool port)
+    W = np.array(
+        [net.port_values(t[i], x[i], tuple(modes[i]), ("arm.tool",))["arm.tool"][0] for i in range(len(t))]
+    ).reshape(len(t), 6)
     sl_q = net.component_slice("arm")
     delta = np.array(
         [float(np.atleast_1d(net.switching_functions(t[i], x[i], tuple(modes[i])))[0]) for i in range(len(t))]

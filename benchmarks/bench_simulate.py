@@ -5,7 +5,9 @@ Scenario: ``phmassage.tasks.scenarios.build_scenario("lying", "pressing", contro
 with the scenario's own rtol, atol and max_step.  If a piece is missing the script prints one JSON
 line ``{"missing": ...}`` and exits 0.
 
-Keys: ``solver``, ``wall_s`` (s), ``sim_s`` (simulated s), ``wall_over_sim``, ``rhs_calls``,
+Keys: ``solver``, ``wall_s`` (s), ``sim_s`` (simulated s), ``wall_over_sim``, ``cpu_over_sim``
+(process CPU time over simulated time: equal to ``wall_over_sim`` on an idle machine, smaller
+when other processes compete; a VM whose own speed drifts moves both), ``rhs_calls``,
 ``rhs_us`` (µs inside the network's RHS per call during the run), ``pinocchio_us_per_rhs`` (µs of
 the Pinocchio calls one RHS makes, in the same run: one RHS in ten has its Pinocchio calls
 recorded, which are replayed alone and timed after the run, so no wrapper inflates either
@@ -261,6 +263,7 @@ def main(argv=None) -> int:
         sc = build_scenario("lying", "pressing", controller="A", duration=args.duration)
         net = _TimedNetwork(sc.network)
         t0 = time.perf_counter()
+        c0 = time.process_time()
         res = simulate(
             net,
             sc.t_span,
@@ -276,6 +279,7 @@ def main(argv=None) -> int:
             throw=False,
         )
         wall = time.perf_counter() - t0
+        cpu = time.process_time() - c0
         sim_s = float(res.t[-1] - res.t[0])
         rhs_us, pin_us, pin_situ = net.rhs_us(), net.pinocchio_us(), net.pinocchio_us_in_situ()
         jac_clock = net.jac_clock
@@ -287,6 +291,7 @@ def main(argv=None) -> int:
                     "wall_s": round(wall, 4),
                     "sim_s": round(sim_s, 4),
                     "wall_over_sim": round(wall / sim_s, 5) if sim_s > 0 else None,
+                    "cpu_over_sim": round(cpu / sim_s, 5) if sim_s > 0 else None,
                     "rhs_calls": res.stats.rhs_calls,
                     "rhs_us": round(rhs_us, 2),
                     "pinocchio_us_per_rhs": round(pin_us, 2),

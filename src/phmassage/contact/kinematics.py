@@ -61,6 +61,16 @@ def _cross(a, b):
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
+def _inverse_2x2(A, message: str) -> np.ndarray:
+    """Inverse of a 2×2 matrix by its adjugate; ParameterError(`message`) if it is singular
+    (|det| ≤ 1e-14 max|A|²)."""
+    det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
+    scale = max(1e-300, float(np.max(np.abs(A))) ** 2)
+    if abs(det) <= 1e-14 * scale:
+        raise ParameterError(message)
+    return np.array([[A[1, 1], -A[0, 1]], [-A[1, 0], A[0, 0]]]) / det
+
+
 def _check_pair(surface_1, surface_2):
     if not isinstance(surface_1, Sphere):
         raise ParameterError(
@@ -261,16 +271,11 @@ def _contact_velocities(surface_1, T_w1, surface_2, T_w2, V, geometry) -> Contac
     A = S2 + S1 @ (eye + delta * S2)
     b = -(eye + delta * S1) @ wxN - S1 @ PiU
     E = _contact_frame(np.zeros(3), N2)[:3, :2]  # tangent basis (t₁, t₂) in frame 1
-    A2 = E.T @ A @ E
-    det = A2[0, 0] * A2[1, 1] - A2[0, 1] * A2[1, 0]
-    scale = max(1e-300, float(np.max(np.abs(A2))) ** 2)
-    if abs(det) <= 1e-14 * scale:
-        raise ParameterError(
-            "the contact velocity v₂ is undetermined: `surface_1` and `surface_2` are both flat "
-            "at the contact."
-        )
-    b2 = E.T @ b
-    y = np.array([A2[1, 1] * b2[0] - A2[0, 1] * b2[1], A2[0, 0] * b2[1] - A2[1, 0] * b2[0]]) / det
+    A2_inv = _inverse_2x2(
+        E.T @ A @ E,
+        "the contact velocity v₂ is undetermined: `surface_1` and `surface_2` are both flat at the contact.",
+    )
+    y = A2_inv @ (E.T @ b)
     v2 = E @ y
     p1_dot = PiU + (eye + delta * S2) @ v2 + delta * wxN
     return ContactVelocities(delta_dot=delta_dot, v2=v2, p1_dot=p1_dot, p2_dot=R12.T @ v2)

@@ -29,6 +29,7 @@ import numpy as np
 from .._validation import as_vector, require_finite
 from ..errors import ParameterError
 from ..lie.se3 import _adjoint, _inverse
+from .kinematics import _inverse_2x2
 from .surfaces import AbstractSurface
 
 __all__ = ["MontanaRates", "contact_pose", "montana_rates"]
@@ -212,15 +213,11 @@ def _montana_rates(surface_1, alpha_1, surface_2, alpha_2, psi, V) -> MontanaRat
     c, s = math.cos(psi), math.sin(psi)
     R_psi = np.array([[c, -s], [-s, -c]])
     K2t = R_psi @ K2 @ R_psi
-    A = K1 + K2t
-    det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
-    scale = max(1e-300, float(np.max(np.abs(A))) ** 2)
-    if abs(det) <= 1e-14 * scale:
-        raise ParameterError(
-            "Montana's rates are undetermined: K₁ + K̃₂ is singular (`surface_1` and `surface_2` are "
-            "both flat at the contact)."
-        )
-    A_inv = np.array([[A[1, 1], -A[0, 1]], [-A[1, 0], A[0, 0]]]) / det
+    A_inv = _inverse_2x2(
+        K1 + K2t,
+        "Montana's rates are undetermined: K₁ + K̃₂ is singular (`surface_1` and `surface_2` are "
+        "both flat at the contact).",
+    )
     rot = np.array([-w[1], w[0]])
     a1 = A_inv @ (rot - K2t @ v_t)  # M₁α̇₁
     a2 = R_psi @ (A_inv @ (rot + K1 @ v_t))  # M₂α̇₂

@@ -366,6 +366,18 @@ class Plane(AbstractSurface):
         return np.array([p[0], p[1]])
 
 
+def _latitude_longitude_jet(a, b, c, alpha):
+    """``(f, f_u, f_v, f_uu, f_uv, f_vv)`` of ``f(u, v) = (a cos u cos v, −b cos u sin v, c sin u)``."""
+    cu, su = math.cos(alpha[0]), math.sin(alpha[0])
+    cv, sv = math.cos(alpha[1]), math.sin(alpha[1])
+    f = np.array([a * cu * cv, -b * cu * sv, c * su])
+    fu = np.array([-a * su * cv, b * su * sv, c * cu])
+    fv = np.array([-a * cu * sv, -b * cu * cv, 0.0])
+    fuv = np.array([a * su * sv, b * su * cv, 0.0])
+    fvv = np.array([-a * cu * cv, b * cu * sv, 0.0])
+    return f, fu, fv, -f, fuv, fvv
+
+
 @dataclass(frozen=True)
 class Sphere(AbstractSurface):
     """Sphere of the given radius centred at the origin of its frame.
@@ -406,14 +418,7 @@ class Sphere(AbstractSurface):
 
     def _chart_jet(self, alpha):
         r = self.radius
-        cu, su = math.cos(alpha[0]), math.sin(alpha[0])
-        cv, sv = math.cos(alpha[1]), math.sin(alpha[1])
-        f = np.array([r * cu * cv, -r * cu * sv, r * su])
-        fu = np.array([-r * su * cv, r * su * sv, r * cu])
-        fv = np.array([-r * cu * sv, -r * cu * cv, 0.0])
-        fuv = np.array([r * su * sv, r * su * cv, 0.0])
-        fvv = np.array([-r * cu * cv, r * cu * sv, 0.0])
-        return f, fu, fv, -f, fuv, fvv
+        return _latitude_longitude_jet(r, r, r, alpha)
 
     def _chart_coordinates(self, p):
         rho = math.hypot(float(p[0]), float(p[1]))
@@ -518,15 +523,7 @@ class Ellipsoid(AbstractSurface):
     _chart_domain = "|u| < π/2, any v"
 
     def _chart_jet(self, alpha):
-        a, b, c = self.semi_axes
-        cu, su = math.cos(alpha[0]), math.sin(alpha[0])
-        cv, sv = math.cos(alpha[1]), math.sin(alpha[1])
-        f = np.array([a * cu * cv, -b * cu * sv, c * su])
-        fu = np.array([-a * su * cv, b * su * sv, c * cu])
-        fv = np.array([-a * cu * sv, -b * cu * cv, 0.0])
-        fuv = np.array([a * su * sv, b * su * cv, 0.0])
-        fvv = np.array([-a * cu * cv, b * cu * sv, 0.0])
-        return f, fu, fv, -f, fuv, fvv
+        return _latitude_longitude_jet(*self.semi_axes, alpha)
 
     def _chart_coordinates(self, p):
         a, b, c = self.semi_axes

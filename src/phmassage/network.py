@@ -708,87 +708,134 @@ class Network:
         """
         return self._jacobian(t, x, mode, True)
 
+    def _jac_plan(self):
+        """State-independent data of :meth:`_jacobian`, per slot (built once, on first use)."""
+        plan = self.__dict__.get("_jac_plan_cache")
+        if plan is not None:
+            return plan
+        src, sign = self._src, self._sign
+
+        def signs(sl):
+            sg = sign[sl]
+            return None if np.all(sg == 1.0) else sg[:, None].copy()
+
+        entries = []
+        for s in self._slots:
+            n_x = s.xs.stop - s.xs.start
+            sig_keys = tuple((iname, (j, on)) for iname, j, on in s.sig_in)
+            entries.append((s, s._i, s.xs, s.us, n_x, sig_keys, src[s.us].copy(), signs(s.us)))
+        plain = tuple(e for e in entries if not e[0].feedthrough and e[0].n_u)
+        ft = tuple(e for e in entries if e[0].feedthrough and e[0].n_u)
+        owners = tuple(e for e in entries if e[4])
+        exports = tuple(self._port_index[p][0] for p in self.exported)
+        plan = (tuple(entries), plain, ft, owners, exports, signs(slice(None)))
+        self.__dict__["_jac_plan_cache"] = plan
+        return plan
+
     def _jacobian(self, t, x, mode, with_powers):
         N = self.n_states
+        entries, plain, ft, owners, exports, sign_all = self._jac_plan()
         ctxs, _ = self._contexts(t, x, mode)
         U, Y = self._inputs(t, x, ctxs)
         slots = self._slots
         # tangent directions of every published signal: (|σ|, k) and the global columns they span
-        tangents: dict[tuple[int, str], tuple[np.ndarray, np.ndarray]] = {}
+        # (a slice when contiguous, as they mostly are)
+        tangents: dict[tuple[int, str], tuple[np.ndarray, object]] = {}
         for i, _, xs, _ in self._publishers:
             s = slots[i]
+            n_xs = xs.stop - xs.start
             for name, S in s.comp.signal_jacobians(x[xs], ctxs[i]).items():
                 S = np.asarray(S, dtype=float)
-                S = S.reshape(S.shape[0], -1) if S.ndim > 1 else S.reshape(-1, xs.stop - xs.start)
-                live = np.flatnonzero(np.any(S != 0.0, axis=0))
-                tangents[(i, name)] = (S[:, live], np.arange(xs.start, xs.stop)[live])
-        local = [None] * len(slots)
-        for s in slots:
-            n_x = s.xs.stop - s.xs.start
-            if n_x == 0 and s.n_u == 0 and not (with_powers and s.sig_in):
-                continue
-            sig = {iname: tangents[(j, on)][0] for iname, j, on in s.sig_in if (j, on) in tangents}
-            L = s.comp.local_jacobian(x[s.xs], U[s.us], ctxs[s._i], sig)
-            if with_powers and (L.px is None or L.pu is None or (sig and L.ps is None)):
-                px, pu, ps = fd_power_jacobian(s.comp, x[s.xs], U[s.us], ctxs[s._i], sig)
-                L = dataclasses.replace(L, px=px, pu=pu, ps=ps)
-            local[s._i] = L
-
-        def add_signals(block, s, rows, which):
-            blocks = getattr(local[s._i], which) or {}
-            for iname, j, on in s.sig_in:
-                if (j, on) not in tangents:
+                S = S.reshape(S.shape[0], -1) if S.ndim > 1 else S.reshape(-1, n_xs)
+                live = np.flatnonzero(S.any(axis=0))
+                nl = live.size
+                if nl == n_xs:
+                    tangents[(i, name)] = (S, xs)
                     continue
-                cols = tangents[(j, on)][1]
-                d = blocks.get(iname)
-                if d is not None and cols.size:
-                    block[rows, cols] += d
+                if nl and live[-1] - live[0] + 1 == nl:
+                    a = xs.start + int(live[0])
+                    tangents[(i, name)] = (S[:, live[0] : live[-1] + 1], slice(a, a + nl))
+                else:
+                    tangents[(i, name)] = (S[:, live], live + xs.start)
+        local = [None] * len(slots)
+        # per slot: its signal inputs that have tangents, as (name, columns)
+        sig_cols = [()] * len(slots)
+        for s, i, xs, us, n_x, sig_keys, _, _ in entries:
+            if n_x == 0 and s.n_u == 0 and not (with_powers and sig_keys):
+                continue
+            sig = {}
+            if sig_keys:
+                cols = []
+                for iname, key in sig_keys:
+                    tg = tangents.get(key)
+                    if tg is not None:
+                        sig[iname] = tg[0]
+                        cols.append((iname, tg[1]))
+                sig_cols[i] = cols
+            xi, ui = x[xs], U[us]
+            L = s.comp.local_jacobian(xi, ui, ctxs[i], sig)
+            if with_powers and (L.px is None or L.pu is None or (sig and L.ps is None)):
+                px, pu, ps = fd_power_jacobian(s.comp, xi, ui, ctxs[i], sig)
+                L = dataclasses.replace(L, px=px, pu=pu, ps=ps)
+            local[i] = L
+
+        def add_signals(block, i, blocks):
+            if blocks:
+                for iname, cols in sig_cols[i]:
+                    d = blocks.get(iname)
+                    if d is not None:
+                        block[:, cols] += d
 
         dY = np.zeros((self._ny, N))
-        for s in slots:
-            if s.feedthrough or not s.n_u:
-                continue
-            L = local[s._i]
-            dY[s.ys, s.xs] = L.yx
-            add_signals(dY, s, s.ys, "ys")
-        src, sign = self._src, self._sign
-        for s in slots:
-            if not (s.feedthrough and s.n_u):
-                continue
-            L = local[s._i]
-            dU_s = dY[src[s.us]] * sign[s.us, None]
-            block = L.yu @ dU_s
-            block[:, s.xs] += L.yx
-            dY[s.ys] = block
-            add_signals(dY, s, s.ys, "ys")
-        dU = dY[src] * sign[:, None]
-        J = np.zeros((N, N))
-        for s in slots:
-            if s.xs.stop == s.xs.start:
-                continue
-            L = local[s._i]
-            block = L.fu @ dU[s.us] if s.n_u else np.zeros((s.xs.stop - s.xs.start, N))
-            block[:, s.xs] += L.fx
-            J[s.xs] = block
-            add_signals(J, s, s.xs, "fs")
+        for _, i, xs, us, _, _, _, _ in plain:
+            L = local[i]
+            dY[us, xs] = L.yx
+            if sig_cols[i]:
+                add_signals(dY[us], i, L.ys)
+        for _, i, xs, us, _, _, src_s, sign_s in ft:
+            L = local[i]
+            dU_s = dY[src_s]
+            if sign_s is not None:
+                dU_s *= sign_s
+            block = dY[us]
+            L.yu.dot(dU_s, out=block)
+            block[:, xs] += L.yx
+            if sig_cols[i]:
+                add_signals(block, i, L.ys)
+        dU = dY[self._src]
+        if sign_all is not None:
+            dU *= sign_all
+        J = np.empty((N, N))
+        for s, i, xs, us, _, _, _, _ in owners:
+            L = local[i]
+            block = J[xs]
+            if s.n_u:
+                L.fu.dot(dU[us], out=block)
+            else:
+                block[:] = 0.0
+            block[:, xs] += L.fx
+            if sig_cols[i]:
+                add_signals(block, i, L.fs)
         if not with_powers:
             return J, None
         nc = len(slots)
-        JP = np.zeros((3 * nc + len(self.exported), N))
-        rows = np.zeros((3, N))
-        for k, s in enumerate(slots):
-            L = local[k]
+        JP = np.empty((3 * nc + len(exports), N))
+        rows3 = JP[: 3 * nc].reshape(3, nc, N)
+        for s, i, xs, us, _, _, _, _ in entries:
+            L = local[i]
+            rows = rows3[:, i]
             if L is None:
+                rows[:] = 0.0
                 continue
-            rows[:] = 0.0
             if s.n_u:
-                rows += L.pu @ dU[s.us]
-            rows[:, s.xs] += L.px
-            add_signals(rows, s, slice(0, 3), "ps")
-            JP[k], JP[nc + k], JP[2 * nc + k] = rows
-        for j, p in enumerate(self.exported):
-            sl = self._port_index[p][0]
-            JP[3 * nc + j] = U[sl] @ dY[sl] + Y[sl] @ dU[sl]
+                rows[:] = L.pu.dot(dU[us])
+            else:
+                rows[:] = 0.0
+            rows[:, xs] += L.px
+            if sig_cols[i]:
+                add_signals(rows, i, L.ps)
+        for j, sl in enumerate(exports):
+            JP[3 * nc + j] = U[sl].dot(dY[sl]) + Y[sl].dot(dU[sl])
         return J, JP
 
     def storages(self, t: float, x: np.ndarray, mode=()) -> np.ndarray:

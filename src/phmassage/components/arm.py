@@ -779,7 +779,7 @@ class FlexibleJointArm(AbstractPHSystem):
         dV = np.array(_frame_velocity_derivatives(m, d, self._fid, self._LWA)[0])
         # Pinocchio's LOCAL_WORLD_ALIGNED derivative leaves out the turning of the world-aligned
         # axes' linear part: ∂(J_v q̇)/∂q = dv_dq[:3] + [ω]×J_v (checked against differences)
-        w = k.Jr[3:] @ dq
+        w = k.Jr[3:].dot(dq)
         Jv = k.Jr[:3]
         dV[0] += w[1] * Jv[2] - w[2] * Jv[1]
         dV[1] += w[2] * Jv[0] - w[0] * Jv[2]
@@ -796,15 +796,17 @@ class FlexibleJointArm(AbstractPHSystem):
         """
         m, d, n, fid, lwa = self._model, self._data, self._n, self._fid, self._LWA
         q, dq = k.js[:n], k.dq
-        f0 = k.cq + W @ k.Jr
-        out = np.empty((n, n))
+        f0 = k.cq + W.dot(k.Jr)
         h = 1e-7
         shifted = q + h * np.eye(n)
+        # row j: the shifted f at q + h e_j (transposed at the end)
+        out = np.empty((n, n))
         for j in range(n):
-            out[:, j] = dq @ _coriolis(m, d, shifted[j], dq) + W @ _frame_jacobian(m, d, fid, lwa)
-        out -= f0[:, None]
+            out[j] = dq.dot(_coriolis(m, d, shifted[j], dq))
+            out[j] += W.dot(_frame_jacobian(m, d, fid, lwa))
+        out -= f0
         out *= 1.0 / h
-        return out
+        return out.T
 
     def local_jacobian(self, x, u, ctx: Context | None = None, signal_tangents=None) -> LocalJacobian:
         """Closed-form derivatives of ``(ẋ, y)`` (PHYSICS.md §2), from Pinocchio's derivatives.
@@ -828,29 +830,31 @@ class FlexibleJointArm(AbstractPHSystem):
         k = self._derivatives(x)
         W = u[n:] if type(u) is np.ndarray else np.asarray(u, dtype=float)[n:]
         Minv, D, Dj = k.Minv, k.D, self._Dj
-        MinvD = Minv @ D
+        MinvD = Minv.dot(D)
+        DT = D.T
+        Jr = k.Jr
         fx, fu, yx, yu = self._jac_template()
         i0, i2, i3 = slice(0, n), slice(2 * n, 3 * n), slice(3 * n, 4 * n)
         fx[i0, i0] = -MinvD
         fx[i0, i2] = Minv
         DjMinvD = Dj[:, None] * MinvD
-        A = self._curvature(k, W) - D.T @ MinvD + DjMinvD - k.dg
+        A = self._curvature(k, W) - DT.dot(MinvD) + DjMinvD - k.dg
         A[self._diag] -= self._K
         fx[i2, i0] = A
         DjMinv = Dj[:, None] * Minv
-        fx[i2, i2] = D.T @ Minv - DjMinv
+        fx[i2, i2] = DT.dot(Minv) - DjMinv
         B = -DjMinvD
         B[self._diag] += self._K
         fx[i3, i0] = B
         fx[i3, i2] = DjMinv
-        fu[i2, n:] = k.Jr.T
-        yx[n:, i0] = k.dV_dq - k.Jr @ MinvD
-        yx[n:, i2] = k.Jr @ Minv
+        fu[i2, n:] = Jr.T
+        yx[n:, i0] = k.dV_dq - Jr.dot(MinvD)
+        yx[n:, i2] = Jr.dot(Minv)
         # powers: P_d = rᵀD_j r + θ̇ᵀD_mθ̇ with r = θ̇ − q̇ (time and non-passive powers are zero)
         Djr = Dj * (k.dth - k.dq)
         px = np.zeros((3, 4 * n))
-        px[0, i0] = 2.0 * (Djr @ MinvD)
-        px[0, i2] = -2.0 * (Djr @ Minv)
+        px[0, i0] = 2.0 * Djr.dot(MinvD)
+        px[0, i2] = -2.0 * Djr.dot(Minv)
         px[0, i3] = 2.0 * (Djr + self._Dm * k.dth) * self._Binv
         return LocalJacobian(fx, fu, yx, yu, {}, {}, px, np.zeros((3, n + 6)), {})
 
@@ -870,27 +874,33 @@ class FlexibleJointArm(AbstractPHSystem):
             fu[i3, :n] = np.eye(n)
             yx = np.zeros((n + 6, 4 * n))
             yx[:n, i3] = np.diag(self._Binv)
-            tpl = self._jac_tpl = (fx, fu, yx, np.zeros((n + 6, n + 6)))
-        return tuple(a.copy() for a in tpl)
+            js = np.zeros((4 * n, 4 * n))
+            js[: 2 * n, : 2 * n] = np.eye(2 * n)
+            js[3 * n :, 3 * n :] = np.diag(self._Binv)
+            # ε[k] = [e_k]×: ([ω]×R) = Σ_k ω_k ε[k]R, stacked (3k·3i, 3c) for one product with R
+            eps = np.zeros((3, 3, 3))
+            for a, b, c in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+                eps[a, c, b], eps[a, b, c] = 1.0, -1.0
+            tpl = self._jac_tpl = (fx, fu, yx, np.zeros((n + 6, n + 6)), js, eps.reshape(9, 3))
+        return tuple(a.copy() for a in tpl[:4])
 
     def signal_jacobians(self, x, ctx: Context | None = None) -> dict[str, np.ndarray]:
         """∂σ/∂x of ``joint_state`` and ``head_pose``: ``∂q̇/∂q = −M⁻¹D``, ``∂q̇/∂p = M⁻¹``,
         ``∂θ̇/∂p_θ = B⁻¹``; ``∂T/∂q_k = [[ω_k]×R, v_k; 0, 0]`` with ``(v_k, ω_k)`` column k of J_R."""
         n = self._n
         k = self._derivatives(x)
-        js = np.zeros((4 * n, 4 * n))
-        js[: 2 * n, : 2 * n] = np.eye(2 * n)
-        js[2 * n : 3 * n, :n] = -k.Minv @ k.D
+        if self._jac_tpl is None:
+            self._jac_template()
+        tpl = self._jac_tpl
+        js = tpl[4].copy()
+        js[2 * n : 3 * n, :n] = -k.Minv.dot(k.D)
         js[2 * n : 3 * n, 2 * n : 3 * n] = k.Minv
-        js[3 * n :, 3 * n :] = np.diag(self._Binv)
         R = k.pose.reshape(4, 4)[:3, :3]
-        w = k.Jr[3:]  # (3, n): column j is ω_j; row i of [ω]×R is ω × (column i of Rᵀ)
+        w = k.Jr[3:]  # (3, n): column j is ω_j
+        # ([ω_j]×R)[i, c] = Σ_k ω_kj (ε[k]R)[i, c]: one (9, 3)·(3, n) product
+        ER = tpl[5].dot(R).reshape(3, 3, 3).transpose(1, 2, 0).reshape(9, 3)  # (i·c, k)
         dT = np.zeros((4, 4, 4 * n))
-        for c in range(3):
-            r = R[:, c]  # ([ω]×R)[:, c] = ω × R[:, c]
-            dT[0, c, :n] = w[1] * r[2] - w[2] * r[1]
-            dT[1, c, :n] = w[2] * r[0] - w[0] * r[2]
-            dT[2, c, :n] = w[0] * r[1] - w[1] * r[0]
+        dT[:3, :3, :n] = ER.dot(w).reshape(3, 3, n)
         dT[:3, 3, :n] = k.Jr[:3]
         return {"joint_state": js, "head_pose": dT.reshape(16, 4 * n)}
 

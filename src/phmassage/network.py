@@ -774,6 +774,18 @@ class Network:
                 sig_cols[i] = cols
             xi, ui = x[xs], U[us]
             L = s.comp.local_jacobian(xi, ui, ctxs[i], sig)
+            if not all(
+                type(b) is np.ndarray and b.dtype == np.float64 for b in (L.fu, L.yu, L.pu) if b is not None
+            ):
+                # the in-place products below need float arrays: a component may return lists or ints
+                L = dataclasses.replace(
+                    L,
+                    **{
+                        k: np.asarray(getattr(L, k), dtype=float)
+                        for k in ("fu", "yu", "pu")
+                        if getattr(L, k) is not None
+                    },
+                )
             if with_powers and (L.px is None or L.pu is None or (sig and L.ps is None)):
                 px, pu, ps = fd_power_jacobian(s.comp, xi, ui, ctxs[i], sig)
                 L = dataclasses.replace(L, px=px, pu=pu, ps=ps)

@@ -138,3 +138,39 @@ def test_port_values_equal_the_named_evaluation(rng):
         np.testing.assert_array_equal(y, ev.outputs[name])
     with pytest.raises(Exception, match="unknown port"):
         net.port_values(0.3, x, (1,), ("arm.nope",))
+
+
+def test_chain_with_a_driven_port_and_list_blocks():
+    """A 1-D chain with an exported, driven port: J and the power rows (supplied power included) vs central
+    differences; a component whose local_jacobian returns nested lists gives the same Jacobian."""
+    import dataclasses
+
+    from tests.unit.test_network import chain_builder
+
+    b = chain_builder()
+    b.export("s2.right", source=lambda t: np.array([0.5 * np.sin(3.0 * t) + 0.2]))  # a driven wall velocity
+    net = b.build()
+    x = np.array([0.01, 0.3, -0.02, 0.005])
+    t = 0.4
+    J, JP = net.jacobian_and_powers(t, x, ())
+    np.testing.assert_allclose(J, _central_rhs_jacobian(net, t, x, ()), rtol=1e-6, atol=1e-8)
+    refP = np.zeros_like(JP)
+    for j in range(x.size):
+        e = np.zeros(x.size)
+        e[j] = 1e-7
+        refP[:, j] = (net.rhs_and_powers(t, x + e, ())[1] - net.rhs_and_powers(t, x - e, ())[1]) / 2e-7
+    np.testing.assert_allclose(JP, refP, rtol=1e-6, atol=1e-7)
+    damper = net.components["d"]
+    original = damper.local_jacobian
+
+    def as_lists(*args, **kwargs):
+        L = original(*args, **kwargs)
+        return dataclasses.replace(L, fu=L.fu.tolist(), yu=L.yu.tolist(), pu=L.pu.tolist())
+
+    damper.local_jacobian = as_lists
+    try:
+        J2, JP2 = net.jacobian_and_powers(t, x, ())
+    finally:
+        del damper.local_jacobian
+    np.testing.assert_array_equal(J2, J)
+    np.testing.assert_array_equal(JP2, JP)

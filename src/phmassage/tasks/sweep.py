@@ -17,7 +17,7 @@ The runs go through one of three back ends, chosen by name:
 ``"dask"``
     a Dask distributed cluster: an existing scheduler (``scheduler="tcp://host:8786"``; its
     workers must have phmassage installed) or a :class:`distributed.LocalCluster` of
-    ``dask_local`` single-threaded worker processes without dashboard.
+    ``dask_local`` single-threaded worker processes (its HTTP server on a free port).
 
 Each back end calls the same top-level worker :func:`run_point` ``(point, overrides, task,
 scenario, controller, duration) -> dict``. Every finished row is appended to the CSV journal
@@ -735,7 +735,13 @@ def _run_dask(spec, todo, *, workers=None, scheduler=None, dask_local=None, **_)
     else:
         n = dask_local or workers or os.cpu_count() or 1
         cluster = LocalCluster(
-            n_workers=n, processes=True, threads_per_worker=1, dashboard_address=None, silence_logs=40
+            # ":0": the scheduler's HTTP server on a free port (with None it still tries 8787, and
+            # the cluster fails to start when anything else holds that port)
+            n_workers=n,
+            processes=True,
+            threads_per_worker=1,
+            dashboard_address=":0",
+            silence_logs=40,
         )
         client = Client(cluster)
     try:

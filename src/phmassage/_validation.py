@@ -191,3 +191,13 @@ def require_choice(name: str, value, choices: Sequence[str]) -> str:
             f"`{name}` must be one of {', '.join(repr(c) for c in choices)}; got {value!r}.{hint}"
         )
     return value
+
+
+def as_params(name: str, value, cls, *, default: bool = False):
+    """`value` if it is a `cls` record; ``cls()`` for None when `default`; else ParameterError."""
+    if value is None and default:
+        return cls()
+    if not isinstance(value, cls):
+        article = "an" if cls.__name__[0] in "AEIOU" else "a"
+        raise ParameterError(f"`{name}` must be {article} {cls.__name__}; got {type(value).__name__}.")
+    return value

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from phmassage.errors import PortError
 from phmassage.simulate import check_jacobian, simulate
 from phmassage.tasks.scenarios import build_scenario
 
@@ -136,7 +137,7 @@ def test_port_values_equal_the_named_evaluation(rng):
     for name, (u, y) in values.items():
         np.testing.assert_array_equal(u, ev.inputs[name])
         np.testing.assert_array_equal(y, ev.outputs[name])
-    with pytest.raises(Exception, match="unknown port"):
+    with pytest.raises(PortError, match="unknown port"):
         net.port_values(0.3, x, (1,), ("arm.nope",))
 
 

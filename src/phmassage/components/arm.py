@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .._validation import as_diagonal, require_nonnegative, require_positive
+from .._validation import as_diagonal, as_params, require_nonnegative, require_positive
 from ..errors import ParameterError
 from ..linearization import LocalJacobian
 from ..ports import FLOW_OUT, PortKind, PowerPort, SignalPort
@@ -216,8 +216,7 @@ class FlexibleJointArm(AbstractPHSystem):
     """
 
     def __init__(self, model, params: ArmParams):
-        if not isinstance(params, ArmParams):
-            raise ParameterError(f"`params` must be an ArmParams; got {type(params).__name__}.")
+        as_params("params", params, ArmParams)
         _check_model(model)
         n = int(model.nv)
         if params.n_joints != n:

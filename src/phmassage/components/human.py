@@ -33,7 +33,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .._validation import as_diagonal, as_pose, require_nonnegative, require_positive, require_spd
+from .._validation import as_diagonal, as_params, as_pose, require_nonnegative, require_positive, require_spd
 from ..errors import ParameterError
 from ..lie.so3 import _exp3, _hat3, _right_jacobian3_inverse
 from ..linearization import LocalJacobian
@@ -269,8 +269,7 @@ class HumanBody(AbstractPHSystem):
         return super().__new__(cls)
 
     def __init__(self, params: HumanParams):
-        if not isinstance(params, HumanParams):
-            raise ParameterError(f"`params` must be a HumanParams; got {type(params).__name__}.")
+        as_params("params", params, HumanParams)
         self._params = params
         R0 = params.support_pose[:3, :3]
         self._K = R0 @ np.diag(params.stiffness) @ R0.T

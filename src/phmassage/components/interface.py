@@ -858,12 +858,7 @@ class ContactInterface(AbstractPHSystem):
         evaluation saw, and the frame is not needed); the memo is left as it was.  Other
         surfaces fill the memo (:meth:`_frame_floats`): the distance query gives the frame anyway.
         """
-        s = ctx.signals
-        hp, sp = s["head_pose"], s["surface_pose"]
-        if type(hp) is not _NDARRAY or hp.dtype is not _F64 or hp.ndim != 1:
-            hp = np.asarray(hp, dtype=float).reshape(16)
-        if type(sp) is not _NDARRAY or sp.dtype is not _F64 or sp.ndim != 1:
-            sp = np.asarray(sp, dtype=float).reshape(16)
+        hp, sp = self._flat_poses(ctx)
         key = (hp.tobytes(), sp.tobytes())
         if key == self._geo_key:
             return self._geo_val[0]

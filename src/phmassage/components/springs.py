@@ -22,7 +22,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import as_matrix, require_nonnegative, require_positive, require_psd, require_spd
+from .._validation import (
+    as_matrix,
+    as_params,
+    require_nonnegative,
+    require_positive,
+    require_psd,
+    require_spd,
+)
 from ..errors import ParameterError
 from ..ports import EFFORT_OUT, PortKind, PowerPort, SignalPort
 from ..system import AbstractPHSystem, Context
@@ -230,10 +237,7 @@ class KineticFriction(AbstractPHSystem):
     signal_inputs = (_NORMAL_FORCE,)
 
     def __init__(self, params: KineticFrictionParams | None = None):
-        if params is None:
-            params = KineticFrictionParams()
-        if not isinstance(params, KineticFrictionParams):
-            raise ParameterError(f"`params` must be a KineticFrictionParams; got {type(params).__name__}.")
+        params = as_params("params", params, KineticFrictionParams, default=True)
         self.params = params
         self._mu = params.friction_coefficient
         self._rc = params.contact_radius
@@ -402,10 +406,7 @@ class TangentialSpringSlider(AbstractPHSystem):
     signal_inputs = (_NORMAL_FORCE,)
 
     def __init__(self, params: TangentialTissueParams | None = None):
-        if params is None:
-            params = TangentialTissueParams()
-        if not isinstance(params, TangentialTissueParams):
-            raise ParameterError(f"`params` must be a TangentialTissueParams; got {type(params).__name__}.")
+        params = as_params("params", params, TangentialTissueParams, default=True)
         self.params = params
         self._kt = params.tangential_stiffness
         self._kp = params.torsional_stiffness

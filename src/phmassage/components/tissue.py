@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from .._validation import require_nonnegative, require_positive
+from .._validation import as_params, require_nonnegative, require_positive
 from ..errors import ParameterError
 from ..ports import EFFORT_OUT, PortKind, PowerPort
 from ..system import AbstractPHSystem, Context
@@ -434,10 +434,7 @@ class HuntCrossleyContact(_NormalLaw):
     """
 
     def __init__(self, params: HuntCrossleyParams | None = None):
-        if params is None:
-            params = HuntCrossleyParams()
-        if not isinstance(params, HuntCrossleyParams):
-            raise ParameterError(f"`params` must be a HuntCrossleyParams; got {type(params).__name__}.")
+        params = as_params("params", params, HuntCrossleyParams, default=True)
         self.params = params
         self._k = params.stiffness
         self._n = params.exponent
@@ -549,10 +546,7 @@ class KelvinVoigtContact(_NormalLaw):
     """
 
     def __init__(self, params: KelvinVoigtParams | None = None):
-        if params is None:
-            params = KelvinVoigtParams()
-        if not isinstance(params, KelvinVoigtParams):
-            raise ParameterError(f"`params` must be a KelvinVoigtParams; got {type(params).__name__}.")
+        params = as_params("params", params, KelvinVoigtParams, default=True)
         self.params = params
         self._k = params.stiffness
         self._c = params.damping

@@ -13,6 +13,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from ..errors import ParameterError
+from ..system import StateLayout
 from .ledger import EnergyLedger
 
 __all__ = ["SimulationResult", "Event", "SimulationStats"]
@@ -147,11 +148,7 @@ class SimulationResult:
         self.mode_names = dict(mode_names or {})
         self.method = method
         self.network = network
-        self._slices = {}
-        i = 0
-        for name, size in self.layout:
-            self._slices[name] = slice(i, i + size)
-            i += size
+        self._state_layout = StateLayout(self.layout)
 
     # ------------------------------------------------------------------ access
     @property
@@ -167,16 +164,7 @@ class SimulationResult:
         ParameterError
             For an unknown name (the message lists the known ones).
         """
-        try:
-            return self.x[:, self._slices[name]]
-        except KeyError:
-            import difflib
-
-            close = difflib.get_close_matches(name, list(self._slices), n=3)
-            hint = f" Close matches: {', '.join(close)}." if close else ""
-            raise ParameterError(
-                f"unknown state `{name}`; known: {', '.join(self._slices) or '(none)'}.{hint}"
-            ) from None
+        return self.x[:, self._state_layout.slice(name)]
 
     def mode_label(self, i: int) -> str:
         """The mode of sample `i` as text (``'contact'``, or ``'a=contact, b=separated'``)."""

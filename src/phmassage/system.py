@@ -15,19 +15,39 @@ and the three right-hand terms are reported separately so that a ledger can book
 
 Contract for subclasses
 -----------------------
-Must define: ``state_layout`` (tuple of ``(name, size)``), ``ports`` (tuple of PowerPort),
-``hamiltonian``, ``grad_hamiltonian``, ``structure``.  May override for speed or for elements that
-are not of the plain ``(J, R, g)`` form (resistive feedthrough, elements whose storage depends on
-signals from other components): ``outputs``, ``state_derivative``, ``dissipated_power``,
-``time_power``, ``nonpassive_power``, ``signals`` (and ``signal``, one of them),
-``default_state``; switched elements define
-``modes``, ``switching_function`` and ``reset``.  ``local_jacobian`` and ``signal_jacobians``
-(the blocks of a network Jacobian, :mod:`phmassage.linearization`) default to component-local
-forward differences; components with closed forms override them.
+**Five members are enough**: ``state_layout`` (tuple of ``(name, size)``), ``ports`` (tuple of
+PowerPort), ``hamiltonian(x, ctx)``, ``grad_hamiltonian(x, ctx)`` and ``structure(x, ctx) -> (J,
+R, g)``.  Everything else has a default built from them.
 
-All methods are pure in their arguments: components keep parameters on ``self`` (frozen) and
-scratch workspace in private attributes, never state.  ``ctx`` carries the time, the discrete
-mode and the input signals; it may be ``None`` for components that need none of them.
+* **Direct feed-through** (resistive or lossless elements whose outputs read their inputs) is
+  declared by ``feedthrough(x, ctx) -> (S, P)`` with S skew and P ⪰ 0, so that
+  ``y = gᵀ∂H/∂x + (S + P) u``; the default outputs and dissipated power
+  (``∂HᵀR∂H + uᵀPu``) follow.  :attr:`~AbstractPHSystem.has_feedthrough` is derived from that
+  declaration (True exactly when the class defines ``feedthrough``), never a flag to forget.  An
+  element with a *nonlinear* resistive law (the contact interface) declares ``feedthrough`` as
+  its incremental ``∂y/∂u`` at ``u = 0`` split into skew and symmetric parts and overrides
+  ``outputs`` and ``dissipated_power`` with its law.
+* **Optional, for speed** (a test compares each override with the default): ``outputs``,
+  ``state_derivative``, ``dissipated_power``, ``state_derivative_and_powers``,
+  ``local_jacobian``, ``signal_jacobians``.
+* **Optional physics hooks**: ``time_power`` (∂H/∂t of moving setpoints), ``nonpassive_power``
+  (terms neither stored, dissipated nor exchanged), ``default_state``.
+* **Signals** (optional part): ``signal_outputs``/``signal_inputs`` with ``signals(x, ctx)``
+  (and ``signal(name, x, ctx)`` when one is much cheaper than all).
+* **Switching** (optional part): ``modes``, ``switching_function(x, ctx)``, ``mode_for(value)``,
+  ``reset(x, new_mode, ctx)``.
+
+Attributes vs properties: what is fixed at construction and cheap (``modes``, ``signal_inputs``,
+``signal_outputs``) is a plain attribute; what is derived from other members (``n_states``,
+``n_inputs``, ``layout``, ``has_feedthrough``) is a read-only property.
+
+All methods are pure functions of ``(t, x, u, signals)``: components keep parameters on
+``self`` (frozen) and scratch workspace in private attributes, never state, and hold no memo of
+past calls.  ``ctx`` carries the time, the discrete mode, the input signals and the
+**evaluation cache** of the point, owned by the network (:func:`cached`): one evaluation per
+component per network call, whatever the number of methods that need it.  ``ctx`` may be
+``None`` for components that need none of these; disabling the cache has no effect other than
+speed.
 """
 
 from __future__ import annotations
@@ -40,7 +60,7 @@ import numpy as np
 from .linearization import LocalJacobian, fd_local_jacobian, fd_signal_jacobians
 from .ports import PowerPort, SignalPort
 
-__all__ = ["AbstractPHSystem", "Context", "StateLayout"]
+__all__ = ["AbstractPHSystem", "Context", "StateLayout", "cached", "check_structure"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -55,23 +75,41 @@ class Context:
         The component's own discrete mode (index into its ``modes``); 0 for unswitched ones.
     signals : dict[str, ndarray]
         Input signals by the component's own signal-input names.
+    cache : dict or None
+        The evaluation cache of this point, owned by the network: a fresh dict for every new
+        ``(t, x, mode)`` the network evaluates, shared by all calls the network makes to the
+        component at that point (signals, outputs, state derivative, powers, storage, Jacobian
+        blocks).  ``None`` (a context made by hand) disables caching.  Read and fill it through
+        :func:`cached` only; keys are the component's own names for functions of the point
+        (never of a perturbed state: :func:`phmassage.linearization.fd_local_jacobian` drops it).
     """
 
     t: float = 0.0
     mode: int = 0
     signals: dict = field(default_factory=dict)
+    cache: dict | None = field(default=None, compare=False, repr=False)
 
+    def without_cache(self) -> Context:
+        """The same context with caching disabled (for evaluations at perturbed states)."""
+        return self if self.cache is None else _make_context(self.t, self.mode, self.signals)
+
+
+_EMPTY = np.zeros(0)
+_EMPTY.setflags(write=False)
+_EMPTY_2 = np.zeros((0, 0))
+_EMPTY_2.setflags(write=False)
 
 _new_object = object.__new__
 _set_t = Context.t.__set__
 _set_mode = Context.mode.__set__
 _set_signals = Context.signals.__set__
+_set_cache = Context.cache.__set__
 
 
-def _make_context(t, mode, signals) -> Context:
-    """``Context(t, mode, signals)`` without the frozen dataclass ``__init__`` (the network's hot path).
+def _make_context(t, mode, signals, cache=None) -> Context:
+    """``Context(t, mode, signals, cache)`` without the frozen dataclass ``__init__`` (the hot path).
 
-    Sets the three slots through their member descriptors (what ``object.__setattr__`` in the
+    Sets the slots through their member descriptors (what ``object.__setattr__`` in the
     generated ``__init__`` ends in), about half the cost; the result is an ordinary, equal, frozen
     :class:`Context`.
     """
@@ -79,7 +117,90 @@ def _make_context(t, mode, signals) -> Context:
     _set_t(ctx, t)
     _set_mode(ctx, mode)
     _set_signals(ctx, signals)
+    _set_cache(ctx, cache)
     return ctx
+
+
+def cached(ctx: Context | None, key, compute):
+    """``compute()``, evaluated once per evaluation point and `key` when the network caches.
+
+    The one caching mechanism of the library: the network owns the cache (``ctx.cache``, one
+    per component and evaluation point) and its lifetime; a component only names what it
+    stores.  With ``ctx`` None or without a cache, `compute` is simply called.
+
+    >>> calls = []
+    >>> ctx = Context(cache={})
+    >>> cached(ctx, "k", lambda: calls.append(1) or 2.0), cached(ctx, "k", lambda: calls.append(1) or 2.0)
+    (2.0, 2.0)
+    >>> len(calls)
+    1
+    """
+    cache = None if ctx is None else ctx.cache
+    if cache is None:
+        return compute()
+    try:
+        return cache[key]
+    except KeyError:
+        value = cache[key] = compute()
+        return value
+
+
+def _min_symmetric_eigenvalue(A) -> float:
+    A = np.asarray(A, dtype=float)
+    if A.size == 0:
+        return 0.0
+    return float(np.linalg.eigvalsh(0.5 * (A + A.T))[0])
+
+
+def check_structure(component, x, ctx=None, *, name: str | None = None, tol: float = 1e-9) -> None:
+    """Refuse a component whose ``structure`` or ``feedthrough`` is not port-Hamiltonian at `x`.
+
+    Checks ``J = −Jᵀ``, ``R = Rᵀ ⪰ 0`` and, for a declared feed-through, ``S = −Sᵀ`` and
+    ``P = Pᵀ ⪰ 0``, each to `tol` relative to the matrix's largest entry (at least 1).
+
+    Raises
+    ------
+    ParameterError
+        Naming the component, the matrix, and the offending eigenvalue or entry.
+
+    >>> from phmassage.components.linear import Damper
+    >>> check_structure(Damper(2.0), np.zeros(0), name="damper")  # passes silently
+    """
+    from .errors import ParameterError
+
+    label = f"component `{name}`" if name else f"component {type(component).__name__}"
+    J, R, g = component.structure(x, ctx)
+    mats = [("J", J, "skew"), ("R", R, "psd")]
+    if _declares_feedthrough(component):
+        S, P = component.feedthrough(x, ctx)
+        mats += [("S", S, "skew"), ("P", P, "psd")]
+    for label_m, M, kind in mats:
+        M = np.asarray(M, dtype=float)
+        if M.size == 0:
+            continue
+        scale = max(1.0, float(np.max(np.abs(M))))
+        if kind == "skew":
+            err = np.abs(M + M.T)
+            if err.max() > tol * scale:
+                i, j = np.unravel_index(int(np.argmax(err)), err.shape)
+                raise ParameterError(
+                    f"{label}: `{label_m}` must be skew-symmetric; entry ({i}, {j}) + ({j}, {i}) = "
+                    f"{M[i, j] + M[j, i]:.3e} at the sampled state."
+                )
+        else:
+            asym = np.abs(M - M.T)
+            if asym.max() > tol * scale:
+                i, j = np.unravel_index(int(np.argmax(asym)), asym.shape)
+                raise ParameterError(
+                    f"{label}: `{label_m}` must be symmetric; entry ({i}, {j}) − ({j}, {i}) = "
+                    f"{M[i, j] - M[j, i]:.3e} at the sampled state."
+                )
+            lam = _min_symmetric_eigenvalue(M)
+            if lam < -tol * scale:
+                raise ParameterError(
+                    f"{label}: `{label_m}` must be positive semidefinite (dissipation ≥ 0); it has "
+                    f"the eigenvalue {lam:.6g} at the sampled state."
+                )
 
 
 class StateLayout:
@@ -133,6 +254,10 @@ class StateLayout:
         return f"StateLayout({list(self.entries)})"
 
 
+def _declares_feedthrough(component) -> bool:
+    return type(component).feedthrough is not AbstractPHSystem.feedthrough
+
+
 class AbstractPHSystem(ABC):
     """Abstract base of every PH component; see the module docstring for the contract."""
 
@@ -140,8 +265,6 @@ class AbstractPHSystem(ABC):
     signal_outputs: tuple[SignalPort, ...] = ()
     #: Signals this component reads, wired by the network builder.
     signal_inputs: tuple[SignalPort, ...] = ()
-    #: True if ``outputs`` depends on ``u`` (resistive elements, contact interfaces).
-    has_feedthrough: bool = False
     #: Names of the discrete modes; empty for an unswitched component.
     modes: tuple[str, ...] = ()
 
@@ -155,6 +278,11 @@ class AbstractPHSystem(ABC):
     @abstractmethod
     def ports(self) -> tuple[PowerPort, ...]:
         """Power ports in the order their inputs are stacked in ``u``."""
+
+    @property
+    def has_feedthrough(self) -> bool:
+        """True when the outputs read the inputs: the class declares :meth:`feedthrough`."""
+        return _declares_feedthrough(self)
 
     @property
     def n_states(self) -> int:
@@ -193,23 +321,59 @@ class AbstractPHSystem(ABC):
         return np.zeros(self.n_states)
 
     # ------------------------------------------------------------------ PH structure
-    @abstractmethod
     def hamiltonian(self, x: np.ndarray, ctx: Context | None = None) -> float:
-        """Stored energy H(x), J."""
+        """Stored energy H(x), J.  Required for a component with states; 0 for a stateless one."""
+        self._require_stateless("hamiltonian")
+        return 0.0
 
-    @abstractmethod
     def grad_hamiltonian(self, x: np.ndarray, ctx: Context | None = None) -> np.ndarray:
-        """∂H/∂x, analytic, shape (n_states,)."""
+        """∂H/∂x, analytic, shape (n_states,).  Required for a component with states."""
+        self._require_stateless("grad_hamiltonian")
+        return _EMPTY
 
-    @abstractmethod
     def structure(self, x: np.ndarray, ctx: Context | None = None):
-        """``(J, R, g)``: J skew (n, n), R symmetric PSD (n, n), g (n, n_inputs)."""
+        """``(J, R, g)``: J skew (n, n), R symmetric PSD (n, n), g (n, n_inputs).
+
+        Required for a component with states; empty matrices for a stateless one.
+        """
+        self._require_stateless("structure")
+        return _EMPTY_2, _EMPTY_2, np.zeros((0, self.n_inputs))
+
+    def _require_stateless(self, member: str) -> None:
+        if self.n_states:
+            from .errors import ParameterError
+
+            raise ParameterError(
+                f"{type(self).__name__} has {self.n_states} states and must define `{member}` "
+                "(a component with states implements hamiltonian, grad_hamiltonian and structure)."
+            )
+
+    def missing_members(self) -> tuple[str, ...]:
+        """The contract members this component must define and does not (empty when complete)."""
+        if not self.n_states:
+            return ()
+        members = ("hamiltonian", "grad_hamiltonian", "structure")
+        return tuple(m for m in members if getattr(type(self), m) is getattr(AbstractPHSystem, m))
+
+    def feedthrough(self, x: np.ndarray, ctx: Context | None = None):
+        """``(S, P)``, (m, m) each: the direct feed-through ``y = gᵀ∂H/∂x + (S + P)u``.
+
+        Declare it (override) for an element whose outputs read its inputs: S skew (lossless,
+        e.g. a gyrating coupling), P symmetric ⪰ 0 (resistive, dissipating ``uᵀPu``).  Not
+        declared means no feed-through; the base method is never called then.
+        """
+        raise NotImplementedError(f"{type(self).__name__} declares no feed-through")
 
     # ------------------------------------------------------------------ evaluation
     def outputs(self, x: np.ndarray, u: np.ndarray | None = None, ctx: Context | None = None) -> np.ndarray:
-        """Port outputs y = gᵀ ∂H/∂x, stacked in port order."""
+        """Port outputs ``y = gᵀ ∂H/∂x (+ (S + P) u)``, stacked in port order."""
         _, _, g = self.structure(x, ctx)
-        return g.T @ self.grad_hamiltonian(x, ctx)
+        y = np.asarray(g, dtype=float).T @ self.grad_hamiltonian(x, ctx)
+        if _declares_feedthrough(self):
+            S, P = self.feedthrough(x, ctx)
+            u = np.zeros(self.n_inputs) if u is None else np.asarray(u, dtype=float)
+            y = y + (np.asarray(S, dtype=float) + np.asarray(P, dtype=float)) @ u
+        return y
 
     def state_derivative(self, x: np.ndarray, u: np.ndarray, ctx: Context | None = None) -> np.ndarray:
         """ẋ = (J − R) ∂H/∂x + g u."""
@@ -217,10 +381,15 @@ class AbstractPHSystem(ABC):
         return (J - R) @ self.grad_hamiltonian(x, ctx) + g @ u
 
     def dissipated_power(self, x: np.ndarray, u: np.ndarray, ctx: Context | None = None) -> float:
-        """Power dissipated inside the component, W (≥ 0): ∂Hᵀ R ∂H by default."""
+        """Power dissipated inside the component, W (≥ 0): ``∂HᵀR∂H (+ uᵀPu)`` by default."""
         _, R, _ = self.structure(x, ctx)
         e = self.grad_hamiltonian(x, ctx)
-        return float(e @ R @ e)
+        p = float(e @ np.asarray(R, dtype=float) @ e) if e.size else 0.0
+        if _declares_feedthrough(self):
+            _, P = self.feedthrough(x, ctx)
+            u = np.asarray(u, dtype=float)
+            p += float(u @ np.asarray(P, dtype=float) @ u)
+        return p
 
     def time_power(self, x: np.ndarray, ctx: Context | None = None) -> float:
         """∂H/∂t, W: power injected by explicit time dependence (moving setpoints); 0 by default."""

@@ -24,6 +24,9 @@ from ..system import AbstractPHSystem
 
 __all__ = ["LinearPHSystem", "Mass", "Spring", "Damper"]
 
+_ZERO_1 = np.zeros((1, 1))
+_ZERO_1.setflags(write=False)
+
 
 def _port_names(ports, allowed: tuple[int, ...]) -> tuple[str, ...]:
     if isinstance(ports, str):
@@ -193,16 +196,7 @@ class Mass(AbstractPHSystem):
         return x / self.m
 
     def structure(self, x, ctx=None):
-        return np.zeros((1, 1)), np.zeros((1, 1)), self._g
-
-    def outputs(self, x, u=None, ctx=None):
-        return np.full(self._k, x[0] / self.m)
-
-    def state_derivative(self, x, u, ctx=None):
-        return np.array([u.sum()])
-
-    def dissipated_power(self, x, u=None, ctx=None) -> float:
-        return 0.0
+        return _ZERO_1, _ZERO_1, self._g
 
     def __repr__(self) -> str:
         return f"Mass(m={self.m})"
@@ -231,7 +225,6 @@ class Spring(AbstractPHSystem):
         names = _port_names(ports, (1, 2))
         self._ports = tuple(PowerPort(n, 1, EFFORT_OUT, PortKind.TRANSLATIONAL) for n in names)
         self._g = np.array([[-1.0, 1.0]]) if len(names) == 2 else np.ones((1, 1))
-        self._gv = self._g[0]
 
     @property
     def state_layout(self):
@@ -248,16 +241,7 @@ class Spring(AbstractPHSystem):
         return self.k * x
 
     def structure(self, x, ctx=None):
-        return np.zeros((1, 1)), np.zeros((1, 1)), self._g
-
-    def outputs(self, x, u=None, ctx=None):
-        return self._gv * (self.k * x[0])
-
-    def state_derivative(self, x, u, ctx=None):
-        return np.array([self._gv @ u])
-
-    def dissipated_power(self, x, u=None, ctx=None) -> float:
-        return 0.0
+        return _ZERO_1, _ZERO_1, self._g
 
     def __repr__(self) -> str:
         return f"Spring(k={self.k})"
@@ -285,15 +269,13 @@ class Damper(AbstractPHSystem):
     array([ 1.5, -1.5])
     """
 
-    has_feedthrough = True
-
     def __init__(self, c: float, *, ports=("left", "right")):
         self.c = require_positive("c", c)
         names = _port_names(ports, (1, 2))
         self._ports = tuple(PowerPort(n, 1, EFFORT_OUT, PortKind.TRANSLATIONAL) for n in names)
         d = np.array([-1.0, 1.0]) if len(names) == 2 else np.ones(1)
-        self._d = d
-        self._D = self.c * np.outer(d, d)
+        self._S = np.zeros((len(names), len(names)))
+        self._P = self.c * np.outer(d, d)
 
     @property
     def state_layout(self):
@@ -303,24 +285,8 @@ class Damper(AbstractPHSystem):
     def ports(self):
         return self._ports
 
-    def hamiltonian(self, x, ctx=None) -> float:
-        return 0.0
-
-    def grad_hamiltonian(self, x, ctx=None):
-        return np.zeros(0)
-
-    def structure(self, x, ctx=None):
-        return np.zeros((0, 0)), np.zeros((0, 0)), np.zeros((0, len(self._ports)))
-
-    def outputs(self, x, u=None, ctx=None):
-        return self._D @ u
-
-    def state_derivative(self, x, u, ctx=None):
-        return np.zeros(0)
-
-    def dissipated_power(self, x, u=None, ctx=None) -> float:
-        v = float(self._d @ u)
-        return self.c * v * v
+    def feedthrough(self, x, ctx=None):
+        return self._S, self._P
 
     def __repr__(self) -> str:
         return f"Damper(c={self.c})"

@@ -674,12 +674,27 @@ class Network:
         res, powers = self._sdp(t, x, mode)
         return self._xdot_from(res), np.array(powers, dtype=float)
 
-    def _rhs_and_powers_flat(self, t, x, mode=()):
-        """``np.concatenate(rhs_and_powers(t, x, mode))`` in one array (``simulate``'s hot path)."""
+    def rhs_and_powers_stacked(self, t: float, x: np.ndarray, mode=()) -> np.ndarray:
+        """``np.concatenate(rhs_and_powers(t, x, mode))`` built as one array (``simulate``'s hot path).
+
+        The entries after the first ``n_states`` are the powers named by :attr:`power_labels`.
+        """
         res, powers = self._sdp(t, x, mode)
         return self._xdot_from(res, np.array(powers, dtype=float))
 
-    _rhs_and_powers_flat.stacks = rhs_and_powers  # what `simulate` checks before using it
+    _rhs_and_powers_flat = rhs_and_powers_stacked  # the former private name (simulate, until it moves)
+    rhs_and_powers_stacked.stacks = rhs_and_powers  # what `simulate` checks before using it
+
+    @property
+    def power_labels(self) -> tuple[str, ...]:
+        """Names of the ledger powers of :meth:`rhs_and_powers`, in order.
+
+        ``"dissipated.<c>"`` for every component, then ``"time.<c>"``, ``"nonpassive.<c>"``, then
+        ``"supplied.<port>"`` for every exported port.
+        """
+        comps = list(self._components)
+        labels = [f"{kind}.{c}" for kind in ("dissipated", "time", "nonpassive") for c in comps]
+        return tuple(labels + [f"supplied.{p}" for p in self.exported])
 
     def jacobian(self, t: float, x: np.ndarray, mode=()) -> np.ndarray:
         """∂ẋ/∂x (n_states, n_states) of the whole network in `mode`, by the chain rule.

@@ -81,20 +81,22 @@ def fd_step(value: float) -> float:
 def _with_signal(ctx, name, value):
     signals = dict(ctx.signals)
     signals[name] = value
-    return dataclasses.replace(ctx, signals=signals)
+    return dataclasses.replace(ctx, signals=signals, cache=None)
 
 
 def _directions(x, u, ctx, signal_tangents):
     """Forward-difference columns: ``(block, j, x', u', ctx', h)`` for each entry of x and u, then
-    for each signal tangent direction (zero directions are skipped)."""
+    for each signal tangent direction (zero directions are skipped).  The perturbed points are
+    evaluated without the network's cache of the unperturbed one (``ctx.without_cache()``)."""
+    pctx = None if ctx is None else ctx.without_cache()
     for j in range(x.size):
         xp = x.copy()
         xp[j] += fd_step(x[j])
-        yield _X, j, xp, u, ctx, xp[j] - x[j]
+        yield _X, j, xp, u, pctx, xp[j] - x[j]
     for j in range(u.size):
         up = u.copy()
         up[j] += fd_step(u[j])
-        yield _U, j, x, up, ctx, up[j] - u[j]
+        yield _U, j, x, up, pctx, up[j] - u[j]
     for name, tangents in (signal_tangents or {}).items():
         sigma = np.asarray(ctx.signals[name], dtype=float)
         flat = sigma.reshape(-1)
@@ -186,11 +188,12 @@ def fd_signal_jacobians(component, x, ctx=None) -> dict[str, np.ndarray]:
     x = np.array(x, dtype=float)
     s0 = {k: np.asarray(v, dtype=float).reshape(-1).copy() for k, v in component.signals(x, ctx).items()}
     out = {k: np.zeros((v.size, x.size)) for k, v in s0.items()}
+    pctx = None if ctx is None else ctx.without_cache()
     for j in range(x.size):
         xp = x.copy()
         xp[j] += fd_step(x[j])
         h = xp[j] - x[j]
-        s = component.signals(xp, ctx)
+        s = component.signals(xp, pctx)
         for k, v in s0.items():
             out[k][:, j] = (np.asarray(s[k], dtype=float).reshape(-1) - v) / h
     return out

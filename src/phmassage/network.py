@@ -300,6 +300,24 @@ class NetworkEvaluation:
 
 
 # ---------------------------------------------------------------------------------------------- network
+class _Workspace:
+    """The network's scratch: the evaluation caches of the last point (not state, not parameters).
+
+    ``key`` is ``(t, mode, x bytes)`` of that point, ``caches`` one dict per component (handed
+    to it as ``ctx.cache``), ``switching`` the switching-function values there.  ``enabled``
+    False turns caching off (:attr:`Network.caching`); that changes nothing but speed.
+    """
+
+    __slots__ = ("key", "caches", "switching", "enabled", "none")
+
+    def __init__(self, n_slots: int):
+        self.key = None
+        self.caches = None
+        self.switching = None
+        self.enabled = True
+        self.none = [None] * n_slots
+
+
 class _Slot:
     """Per-component data precomputed at build (private; immutable by convention)."""
 
@@ -505,13 +523,29 @@ class Network:
             for s in sorted(slots, key=lambda s: s.mode_pos)
             if s.mode_pos >= 0
         )
-        self._switch_memo = None  # one-entry memo of switching_functions (workspace)
+        self._slot_modes = tuple(s.mode_pos for s in slots)
+        self._workspace = _Workspace(len(slots))
 
         data = {}
         for name in self.switched_components:
             comp = components[name]
             data[name] = getattr(comp, "junction", None) or getattr(comp, "switched_dirac", None)
         self.mode_data = types.MappingProxyType(data)
+
+    @property
+    def caching(self) -> bool:
+        """Whether components' evaluations are cached per point (default True).
+
+        Turning it off is for tests and debugging: results are the same but for round-off in
+        iterative solves warm-started from the previous call (the controller's static equivalent).
+        """
+        return self._workspace.enabled
+
+    @caching.setter
+    def caching(self, value: bool) -> None:
+        ws = self._workspace
+        ws.enabled = bool(value)
+        ws.key = ws.caches = ws.switching = None
 
     # ------------------------------------------------------------------ states and modes
     def initial_state(self) -> np.ndarray:
@@ -581,19 +615,42 @@ class Network:
         """``x[xs]`` of every component, in slot order (one slice each per evaluation)."""
         return [x[xs] for xs in self._x_slices]
 
+    def _point_caches(self, t, x, mode):
+        """The per-component evaluation caches of point ``(t, x, mode)`` (the network's workspace).
+
+        One entry: the caches of the last point evaluated; a call at a new point starts fresh
+        ones.  Every network method evaluating components at a point goes through here, so each
+        component is evaluated once per point whatever the number of calls (rhs, Jacobian,
+        storages, switching functions) that ask for it.  With caching off, no caches.
+        """
+        ws = self._workspace
+        if not ws.enabled:
+            return ws.none
+        if type(x) is not np.ndarray or x.dtype != np.float64:
+            x = np.asarray(x, dtype=float)
+        key = (t, mode, x.tobytes())
+        if ws.key == key:
+            return ws.caches
+        caches = [{} for _ in self._slot_modes]
+        ws.key, ws.caches, ws.switching = key, caches, None
+        return caches
+
     def _contexts(self, t, x, mode, publishers=None, own_ctx=None, xv=None):
-        ctx0 = _make_context(t, 0, _EMPTY_SIGNALS)
-        ctxs = [ctx0] * self._n_slots
+        caches = self._point_caches(t, x, mode)
+        ctxs = [
+            _make_context(t, 0 if mpos < 0 else mode[mpos], _EMPTY_SIGNALS, c)
+            for mpos, c in zip(self._slot_modes, caches)
+        ]
         published = None
         publishers = self._publishers if publishers is None else publishers
         if publishers:
             published = [None] * self._n_slots
-            for i, signals, xs, mpos in publishers:
-                ctx = ctx0 if mpos < 0 else _make_context(t, mode[mpos], _EMPTY_SIGNALS)
-                published[i] = signals(x[xs] if xv is None else xv[i], ctx)
+            for i, signals, xs, _ in publishers:
+                published[i] = signals(x[xs] if xv is None else xv[i], ctxs[i])
         for i, mpos, sig_in in self._own_ctx if own_ctx is None else own_ctx:
-            sig = {iname: published[j][on] for iname, j, on in sig_in} if sig_in else _EMPTY_SIGNALS
-            ctxs[i] = _make_context(t, mode[mpos] if mpos >= 0 else 0, sig)
+            if sig_in:
+                sig = {iname: published[j][on] for iname, j, on in sig_in}
+                ctxs[i] = _make_context(t, mode[mpos] if mpos >= 0 else 0, sig, caches[i])
         return ctxs, published
 
     def _inputs(self, t, x, ctxs, xv=None):
@@ -938,16 +995,17 @@ class Network:
         """Switching-function values of the switched components (in ``switched_components`` order)."""
         if not self.switched_components:
             return np.zeros(0)
-        # one-entry memo: the make/break and penetration guards ask at the same (t, x, mode)
+        # the make/break and penetration guards ask at the same (t, x, mode): kept with the point
         if type(x) is not np.ndarray or x.dtype != np.float64:
             x = np.asarray(x, dtype=float)
-        key = (t, tuple(mode), x.tobytes())
-        memo = self._switch_memo
-        if memo is not None and memo[0] == key:
-            return memo[1].copy()
+        mode = tuple(mode)
         ctxs, _ = self._contexts(t, x, mode, self._switch_publishers, self._switch_ctx)
+        ws = self._workspace
+        if ws.enabled and ws.switching is not None:
+            return ws.switching.copy()
         out = np.array([sf(x[xs], ctxs[i]) for sf, xs, i in self._switch_calls], dtype=float)
-        self._switch_memo = (key, out.copy())
+        if ws.enabled:
+            ws.switching = out.copy()
         return out
 
     def reset(self, t: float, x: np.ndarray, mode, new_mode):

@@ -11,11 +11,7 @@ import sys
 
 from . import __version__
 from .errors import PHMassageError
-
-TASKS = ("pressing", "kneading", "plucking")
-SCENARIOS = ("lying", "sitting")
-# A, B, C: joint impedances (PHYSICS.md §3.3); cartesian: impedance of the head position
-CONTROLLERS = ("A", "B", "C", "cartesian")
+from .tasks.names import BACKENDS, CONTROLLERS, SAMPLINGS, SCENARIOS, TASKS
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -89,7 +85,7 @@ def _add_sweep_parser(sub) -> None:
     sweep.add_argument("--seed", type=int, default=0, help="seed of the sample (default 0)")
     sweep.add_argument(
         "--sampling",
-        choices=("lhs", "uniform"),
+        choices=SAMPLINGS,
         default="lhs",
         help="Latin hypercube or uniform (default lhs)",
     )
@@ -106,7 +102,7 @@ def _add_sweep_parser(sub) -> None:
     )
     sweep.add_argument(
         "--backend",
-        choices=("serial", "processes", "dask"),
+        choices=BACKENDS,
         default=None,
         help="serial, local processes (default) or Dask (implied by --scheduler/--dask-local)",
     )

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import subprocess
 import sys
@@ -52,3 +53,38 @@ def test_short_run_writes_every_file(tmp_path):
     assert report["task"] == "pressing" and report["scenario"] == "lying" and report["controller"] == "A"
     assert report["ledger_residual_rel"] <= 1e-6
     assert all({"check", "value", "passed"} <= set(e) for e in report["evidence"])
+
+
+def test_names_module_and_cli_import_nothing_heavy():
+    """Oracle: ``sys.modules`` of a fresh interpreter after importing the names and the CLI."""
+    code = (
+        "import sys, phmassage.tasks.names, phmassage.cli; "
+        "print(sorted({m.split('.')[0] for m in sys.modules} & {'numpy', 'scipy', 'pinocchio'}))"
+    )
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.strip() == "[]"
+
+
+def test_every_module_takes_its_names_from_one_place():
+    """Oracle: identity with :mod:`phmassage.tasks.names` (no module spells its own copy)."""
+    from phmassage import cli
+    from phmassage.tasks import names, references, scenarios
+    from phmassage.tasks.sweep import BACKENDS
+    from phmassage.tasks.sweep.backends import RUNNERS
+
+    assert references.TASKS is names.TASKS and scenarios.TASKS is names.TASKS
+    assert scenarios.SCENARIOS is names.SCENARIOS and scenarios.CONTROLLERS is names.CONTROLLERS
+    assert BACKENDS is names.BACKENDS and tuple(RUNNERS) == names.BACKENDS
+    (commands,) = [a for a in cli.build_parser()._actions if isinstance(a, argparse._SubParsersAction)]
+    choices = {
+        (cmd, a.dest): a.choices
+        for cmd, sub in commands.choices.items()
+        for a in sub._actions
+        if a.choices is not None
+    }
+    assert choices[("run", "task")] is names.TASKS and choices[("sweep", "task")] is names.TASKS
+    assert choices[("run", "scenario")] is names.SCENARIOS
+    assert choices[("sweep", "controller")] is names.CONTROLLERS
+    assert choices[("sweep", "backend")] is names.BACKENDS
+    assert choices[("sweep", "sampling")] is names.SAMPLINGS

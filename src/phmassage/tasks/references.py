@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import as_pose, as_vector, require_choice, require_nonnegative, require_positive
+from .names import TASKS
 
 __all__ = [
     "PressingParams",
@@ -38,8 +39,6 @@ __all__ = [
     "smoothstep",
     "CompensatedMotion",
 ]
-
-TASKS = ("pressing", "kneading", "plucking")
 
 
 @dataclass(frozen=True)

@@ -37,7 +37,8 @@ from ..components.tissue import HuntCrossleyParams
 from ..network import NetworkBuilder
 from .config import apply_overrides
 from .ik import solve_head_position
-from .references import TASKS, CompensatedMotion, MassageMotion, default_motion_params
+from .names import CONTROLLERS, SCENARIOS, TASKS
+from .references import CompensatedMotion, MassageMotion, default_motion_params
 
 __all__ = [
     "SCENARIOS",
@@ -50,9 +51,6 @@ __all__ = [
     "scenario_config",
     "build_scenario",
 ]
-
-SCENARIOS = ("lying", "sitting")
-CONTROLLERS = ("A", "B", "C", "cartesian")
 
 
 @dataclass(frozen=True)

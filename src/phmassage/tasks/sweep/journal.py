@@ -1,0 +1,97 @@
+"""The journal of a sweep: finished rows appended to a CSV as they come, so an interrupted sweep resumes.
+
+Every finished row is appended to ``sweep.journal.csv`` in the output folder and flushed (and
+fsynced) at once. Run again with the same specification, a sweep takes the journal's rows
+(:func:`finished_rows`) and runs only the other points; the journal is first rewritten with its
+valid rows only (:class:`Journal`), so a line torn by the interruption does not stay behind.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+from collections.abc import Iterable
+from pathlib import Path
+
+from ...errors import ParameterError
+from .rows import from_text, normalise_row, to_text, write_csv
+from .spec import SPEC_JSON, SweepSpec
+
+__all__ = ["JOURNAL", "finished_rows", "read_journal", "Journal"]
+
+#: file name of the journal in the output folder
+JOURNAL = "sweep.journal.csv"
+
+
+def finished_rows(folder: Path, spec: SweepSpec, types: dict[str, str]) -> dict[int, dict]:
+    """The rows a previous run of `spec` journaled in `folder`, by point; writes ``sweep.json``.
+
+    Raises
+    ------
+    ParameterError
+        If `folder` holds the journal of a different sweep (its ``sweep.json`` differs or is
+        missing), or a journal whose columns are not those of `spec`.
+    """
+    spec_path = folder / SPEC_JSON
+    spec_json = spec.to_json()
+    journal_path = folder / JOURNAL
+    done: dict[int, dict] = {}
+    if journal_path.exists():
+        old = json.loads(spec_path.read_text()) if spec_path.exists() else None
+        if old != json.loads(json.dumps(spec_json)):
+            raise ParameterError(
+                f"`out` = {str(folder)!r} holds the journal of a different sweep; "
+                "use another folder or delete it to start over."
+            )
+        done = read_journal(journal_path, spec, types)
+    spec_path.write_text(json.dumps(spec_json, indent=2) + "\n")
+    return done
+
+
+def read_journal(path: Path, spec: SweepSpec, types: dict[str, str]) -> dict[int, dict]:
+    """Finished rows of a journal by point index (the first of each); a torn last line is dropped."""
+    columns = spec.columns()
+    done: dict[int, dict] = {}
+    with path.open(newline="") as fh:
+        reader = csv.reader(fh)
+        header = next(reader, None)
+        if header is None:
+            return done
+        if header != columns:
+            raise ParameterError(
+                f"the journal `{path}` has columns {header}, not those of this sweep ({columns}); "
+                "use another `out` folder or delete the journal."
+            )
+        for fields in reader:
+            if len(fields) != len(columns):
+                continue  # a line torn by the interruption
+            try:
+                raw = {c: from_text(f, types[c]) for c, f in zip(columns, fields)}
+            except (ValueError, KeyError):
+                continue
+            point = raw["point"]
+            if 0 <= point < spec.n_points and point not in done:
+                done[point] = normalise_row(raw, spec, types)
+    return done
+
+
+class Journal:
+    """Append-only CSV of finished rows, flushed (and fsynced) after each row."""
+
+    def __init__(self, path: Path, columns: list[str], rows: Iterable[dict]):
+        # rewrite the valid rows: no torn line stays behind
+        write_csv(path, columns, rows, tmp=path.with_suffix(".tmp"))
+        self.columns = columns
+        self._fh = path.open("a", newline="")
+        self._writer = csv.writer(self._fh)
+
+    def append(self, row: dict) -> None:
+        """Write `row` and push it to the disk before returning."""
+        self._writer.writerow([to_text(row[c]) for c in self.columns])
+        self._fh.flush()
+        os.fsync(self._fh.fileno())
+
+    def close(self) -> None:
+        """Close the file (every appended row is already on the disk)."""
+        self._fh.close()

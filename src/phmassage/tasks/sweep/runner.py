@@ -1,0 +1,182 @@
+"""The entry of a sweep: :func:`run_sweep` runs the points not yet journaled and writes the table."""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..._validation import require_choice
+from ...errors import ParameterError
+from .backends import BACKENDS, RUNNERS
+from .journal import JOURNAL, Journal, finished_rows
+from .rows import column_types, normalise_row
+from .spec import SweepSpec
+from .table import arrow_table, write_table
+
+__all__ = ["SweepResult", "run_sweep"]
+
+
+@dataclass
+class SweepResult:
+    """The table of a finished sweep and where it was written."""
+
+    spec: SweepSpec
+    rows: list[dict]
+    columns: list[str]
+    folder: Path
+    csv_path: Path
+    parquet_path: Path
+    n_resumed: int = 0  # rows taken from the journal of an earlier, interrupted sweep
+    wall_time_s: float = 0.0
+    figures: list[Path] = field(default_factory=list)
+
+    @property
+    def n_failed(self) -> int:
+        """Number of rows with an ``error``."""
+        return sum(1 for r in self.rows if r["error"])
+
+    def to_arrow(self):
+        """The table as a :class:`pyarrow.Table`."""
+        return arrow_table(self.rows, self.columns, column_types(self.spec))
+
+    def summary_text(self) -> str:
+        """One line: points, resumed, failed, coupled stable, wall time, where the table is."""
+        stable = sum(1 for r in self.rows if r["coupled_stable"])
+        return (
+            f"sweep of {len(self.rows)} points ({self.n_resumed} resumed, {self.n_failed} failed, "
+            f"{stable} coupled stable) in {self.wall_time_s:.1f} s; table: {self.csv_path}, "
+            f"{self.parquet_path}"
+        )
+
+
+class _Progress:
+    """Progress on stderr: a tqdm bar on a terminal (when tqdm is installed), else a line per point."""
+
+    def __init__(self, total: int, done: int, mode):
+        self.total, self.count = total, done
+        self._bar = None
+        if mode is None:
+            mode = sys.stderr.isatty()
+            if mode:
+                try:
+                    from tqdm import tqdm
+
+                    self._bar = tqdm(total=total, initial=done, unit="point", file=sys.stderr)
+                except ImportError:
+                    pass
+            else:
+                mode = True  # a line per point when not on a terminal
+        self.mode = mode
+
+    def update(self, row: dict) -> None:
+        self.count += 1
+        if self._bar is not None:
+            self._bar.update(1)
+        elif self.mode:
+            status = (
+                f"error: {row['error']}"
+                if row["error"]
+                else (
+                    f"peak f_n {row['peak_normal_force_N']:.2f} N, coupled stable "
+                    f"{'yes' if row['coupled_stable'] else 'no'}"
+                )
+            )
+            print(f"[{self.count}/{self.total}] point {row['point']}: {status}", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+
+
+def run_sweep(
+    spec: SweepSpec,
+    out,
+    *,
+    backend: str = "processes",
+    workers: int | None = None,
+    scheduler: str | None = None,
+    dask_local: int | None = None,
+    progress: bool | None = None,
+    on_row: Callable[[dict], None] | None = None,
+) -> SweepResult:
+    """Run every point of `spec` not yet in the journal of `out`; write the table; return it.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        From :func:`make_spec`.
+    out : path-like
+        Output folder: ``sweep.json``, ``sweep.journal.csv``, ``sweep.csv``, ``sweep.parquet``.
+    backend : {"serial", "processes", "dask"}
+    workers : int or None
+        Worker processes of the ``processes`` back end (default: all cores); the size of the
+        local Dask cluster when neither `scheduler` nor `dask_local` is given.
+    scheduler : str or None
+        Address of a running Dask scheduler (``dask`` back end).
+    dask_local : int or None
+        Start a :class:`distributed.LocalCluster` of this many single-threaded worker processes.
+    progress : bool or None
+        None: a tqdm bar on a terminal, else a line per finished point on stderr; False: quiet.
+    on_row : callable or None
+        Called with each finished row after it is journaled; its exceptions (and a
+        KeyboardInterrupt) stop the sweep, leaving the journal to resume from.
+
+    Returns
+    -------
+    SweepResult
+
+    Raises
+    ------
+    ParameterError
+        For a bad back end or worker count, or an `out` folder holding a different sweep's
+        journal; nothing runs in that case.
+    """
+    require_choice("backend", backend, BACKENDS)
+    for name, value in (("workers", workers), ("dask_local", dask_local)):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
+            raise ParameterError(f"`{name}` must be a positive integer; got {value!r}.")
+    if scheduler is not None and dask_local is not None:
+        raise ParameterError("give at most one of `scheduler` and `dask_local`.")
+    if (scheduler is not None or dask_local is not None) and backend != "dask":
+        raise ParameterError(f"`scheduler` and `dask_local` need backend 'dask'; got {backend!r}.")
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    types = column_types(spec)
+    columns = spec.columns()
+    done = finished_rows(folder, spec, types)
+    n_resumed = len(done)
+    todo = [i for i in range(spec.n_points) if i not in done]
+    journal = Journal(folder / JOURNAL, columns, [done[i] for i in sorted(done)])
+    bar = _Progress(spec.n_points, n_resumed, progress)
+    wall0 = time.perf_counter()
+    try:
+        if todo:
+            rows = RUNNERS[backend](spec, todo, workers=workers, scheduler=scheduler, dask_local=dask_local)
+            try:
+                for raw in rows:
+                    row = normalise_row(raw, spec, types)
+                    done[row["point"]] = row
+                    journal.append(row)
+                    bar.update(row)
+                    if on_row is not None:
+                        on_row(row)
+            finally:
+                rows.close()
+    finally:
+        journal.close()
+        bar.close()
+    ordered = [done[i] for i in range(spec.n_points)]
+    paths = write_table(folder, ordered, columns, types)
+    return SweepResult(
+        spec=spec,
+        rows=ordered,
+        columns=columns,
+        folder=folder,
+        csv_path=paths.csv,
+        parquet_path=paths.parquet,
+        n_resumed=n_resumed,
+        wall_time_s=time.perf_counter() - wall0,
+    )

@@ -1,0 +1,85 @@
+"""The worker of every back end: build, simulate and analyse one sweep point into one flat row."""
+
+from __future__ import annotations
+
+import time
+import warnings
+
+import numpy as np
+
+from .rows import METRIC_COLUMNS, plain_value
+
+__all__ = ["run_point"]
+
+
+def run_point(point: int, overrides, task: str, scenario: str, controller: str, duration) -> dict:
+    """Build, simulate and analyse one sweep point; return its flat result row.
+
+    Top-level and picklable: this is what every back end ships to its workers. It never raises
+    for a failed run: the exception's type and message go to the ``error`` column and the metric
+    columns are None. Warnings raised during the run are recorded in the ``warnings`` column
+    (and not raised), so every back end sees the same outcome.
+
+    Parameters
+    ----------
+    point : int
+        Point index.
+    overrides : list of (str, object)
+        Dotted overrides of this point.
+    task, scenario, controller : str
+    duration : float or None
+        Simulated time, s.
+
+    Returns
+    -------
+    dict
+        ``point``, each override's value under its dotted name, and :data:`METRIC_COLUMNS`.
+    """
+    from ..report import analyze
+    from ..run import simulate_scenario
+    from ..scenarios import build_scenario
+
+    row: dict = {"point": int(point)}
+    for name, value in overrides:
+        row[name] = plain_value(value)
+    row.update(dict.fromkeys(METRIC_COLUMNS))
+    row.update(task=task, scenario=scenario, controller=controller, error="", warnings="")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            built = build_scenario(
+                scenario, task, controller=controller, overrides=overrides, duration=duration
+            )
+            wall0 = time.perf_counter()
+            result = simulate_scenario(built)
+            analysis = analyze(built, result)
+            wall = time.perf_counter() - wall0
+            m = analysis.metrics
+            row.update(
+                duration_s=float(m["duration_s"]),
+                peak_normal_force_N=float(m["peak_normal_force_N"]),
+                mean_normal_force_N=float(m["mean_normal_force_N"]),
+                contact_fraction=float(m["contact_fraction"]),
+                energy_dissipated_J=float(m["energy_dissipated_J"]),
+                ledger_residual_max_J=float(m["ledger_residual_max_J"]),
+                ledger_residual_rel=float(m["ledger_residual_rel"]),
+                coupled_stable=bool(analysis.coupled_stable),
+                max_penetration_m=float(m["max_penetration_m"]),
+                force_ripple_N=float(m["force_ripple_N"]),
+                loss_of_contact_count=int(m["loss_of_contact_count"]),
+                min_tank_energy_J=_min_tank_energy(built, result),
+                solver_status=int(result.status),
+                solver_message=str(result.message),
+                wall_time_s=wall,
+            )
+        except Exception as exc:  # a failed run is a row, never the end of the sweep
+            row["error"] = f"{type(exc).__name__}: {exc}"
+    row["warnings"] = "; ".join(sorted({f"{w.category.__name__}: {w.message}" for w in caught}))
+    return row
+
+
+def _min_tank_energy(built, result) -> float | None:
+    ctrl = built.network.components["controller"]
+    if getattr(ctrl, "tank", None) is None:
+        return None
+    return float(np.min(ctrl.tank_energy(result.state("controller.tank"))))

@@ -1,8 +1,17 @@
-"""Test helpers: assertions that print both operands, finite differences."""
+"""Test helpers shared by the test modules (no test module imports from another).
+
+Assertions that print both operands, finite differences, the poses and surfaces of the contact
+tests, the spring–mass chain of the network tests, and the impedance-controller set-up of the
+controller tests: its gains, references, the friction arm and the closed-loop power balance.
+Library imports that load Pinocchio happen inside the functions, on first use.
+"""
 
 from __future__ import annotations
 
 import numpy as np
+
+from phmassage.contact.surfaces import Ellipsoid, Plane, Sphere
+from phmassage.system import Context
 
 
 def assert_close(actual, expected, *, rtol: float = 0.0, atol: float = 0.0, what: str = "value"):
@@ -57,3 +66,130 @@ REPORT_KEYS = (
     "coupled_stable",
     "evidence",
 )
+
+
+def pose(R, p) -> np.ndarray:
+    """The homogeneous transform (4×4) of rotation `R` and translation `p`."""
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = p
+    return T
+
+
+#: one surface of each curvature kind, as the contact tests use them
+SURFACES = {"plane": Plane(), "sphere": Sphere(0.15), "ellipsoid": Ellipsoid((0.25, 0.18, 0.12))}
+
+
+def chain_builder():
+    """A NetworkBuilder of s1 – m1 – d – m2 – s2 (springs, masses, a damper), ``s1.left`` exported."""
+    from phmassage.components.linear import Damper, Mass, Spring
+    from phmassage.network import NetworkBuilder
+
+    b = NetworkBuilder()
+    b.add("s1", Spring(100.0))
+    b.add("m1", Mass(2.0))
+    b.add("d", Damper(3.0))
+    b.add("m2", Mass(1.0))
+    b.add("s2", Spring(50.0))
+    b.connect("s1.right", "m1.left")
+    b.connect("m1.right", "d.left")
+    b.connect("d.right", "m2.left")
+    b.connect("m2.right", "s2.left")
+    b.export("s1.left")
+    return b
+
+
+# ---------------------------------------------------------------------------------------------- controller
+
+#: joint set point q_d, rad, near the bundled arm's working configuration
+Q_D = np.array([0.2, 0.5, -0.3, 0.8])
+#: joint stiffness K_q, N·m/rad, and motor damping D_θ, N·m·s/rad (PHYSICS.md §9.1)
+KQ = np.array([150.0, 150.0, 80.0, 80.0])
+D_THETA = np.array([8.0, 8.0, 3.0, 3.0])
+#: a time-varying stiffness K_q(t) = KQ + KQ_AMP sin(KQ_W t): amplitude N·m/rad, pulsation rad/s
+KQ_AMP = np.array([60.0, 40.0, 30.0, 25.0])
+KQ_W = np.array([1.7, 2.3, 0.9, 3.1])
+#: motor friction D_m of :func:`friction_arm`, N·m·s/rad
+MOTOR_FRICTION = np.array([0.3, 0.3, 0.1, 0.1])
+
+
+def friction_arm():
+    """The bundled arm with :data:`MOTOR_FRICTION` on its motors."""
+    from dataclasses import replace
+
+    from phmassage.components.arm import ArmParams, FlexibleJointArm
+
+    return FlexibleJointArm.bundled(replace(ArmParams.default(), motor_friction=MOTOR_FRICTION.copy()))
+
+
+def moving_joint_reference():
+    """q_d(t) = Q_D + a sin(w t) and its derivative: a joint set point that really moves."""
+    from phmassage.components.references import FunctionReference
+
+    w = np.array([1.3, 0.7, 2.1, 1.1])
+    a = np.array([0.2, 0.15, 0.3, 0.25])
+    return FunctionReference(lambda t: Q_D + a * np.sin(w * t), lambda t: a * w * np.cos(w * t))
+
+
+def varying_stiffness():
+    """K_q(t) = KQ + KQ_AMP sin(KQ_W t) and its derivative (within KQ ± KQ_AMP)."""
+    from phmassage.components.references import FunctionReference
+
+    return FunctionReference(
+        lambda t: KQ + KQ_AMP * np.sin(KQ_W * t), lambda t: KQ_AMP * KQ_W * np.cos(KQ_W * t)
+    )
+
+
+def random_arm_state(arm, rng):
+    """A random arm state near the static one: θ ≈ q + K⁻¹g(q), random velocities."""
+    q = rng.uniform(-1.2, 1.2, 4)
+    theta = q + arm.gravity(q) / arm.params.stiffness + rng.normal(0, 0.03, 4)
+    return arm.state_from(q, theta, rng.normal(0, 1.0, 4), rng.normal(0, 1.0, 4))
+
+
+def ctx_of(ctrl, x_arm, t):
+    """The controller's Context at time `t` with the arm state `x_arm` as its joint_state signal."""
+    return Context(t=t, signals={"joint_state": ctrl.joint_state_of(x_arm)})
+
+
+def closed_loop_flow(arm, ctrl, x_arm, xc, t, wrench):
+    """(ctx, τ_m, ẋ_arm, ẋ_c) of the arm driven by the controller and `wrench` on the tool."""
+    ctx = ctx_of(ctrl, x_arm, t)
+    tau_m = -ctrl.outputs(xc, None, ctx)  # the junction e_arm = −e_ctrl
+    xdot = arm.state_derivative(x_arm, np.concatenate([tau_m, wrench]))
+    xcdot = ctrl.state_derivative(xc, None, ctx)
+    return ctx, tau_m, xdot, xcdot
+
+
+def controller_storage_rate(arm, ctrl, x_arm, xc, t, xdot, xcdot, h=1e-4):
+    """d/dε H_ctrl(θ + εθ̇, θ̇ + εθ̈, x_c + εẋ_c, t + ε) at 0, 4th-order central difference."""
+    n = 4
+    js = ctrl.joint_state_of(x_arm)
+    dth = js[3 * n :]
+    ddth = xdot[3 * n :] / arm.params.rotor_inertia
+
+    def H(eps):
+        j = js.copy()
+        j[n : 2 * n] += eps * dth
+        j[3 * n :] += eps * ddth
+        return ctrl.hamiltonian(xc + eps * xcdot, Context(t=t + eps, signals={"joint_state": j}))
+
+    return (-H(2 * h) + 8 * H(h) - 8 * H(-h) + H(-2 * h)) / (12 * h)
+
+
+def balance(arm, ctrl, x_arm, xc, t, wrench):
+    """Terms of dH_c/dt = −P_diss + P_port + P_time + P_nonpassive, all W."""
+    ctx, tau_m, xdot, xcdot = closed_loop_flow(arm, ctrl, x_arm, xc, t, wrench)
+    dH = float(arm.grad_hamiltonian(x_arm) @ xdot) + controller_storage_rate(
+        arm, ctrl, x_arm, xc, t, xdot, xcdot
+    )
+    y_arm = arm.outputs(x_arm)
+    tool = float(wrench @ y_arm[4:])
+    motor = float(tau_m @ y_arm[:4]) + float(ctx.signals["joint_state"][12:] @ ctrl.outputs(xc, None, ctx))
+    diss = arm.dissipated_power(x_arm) + ctrl.dissipated_power(xc, None, ctx)
+    time = ctrl.time_power(xc, ctx)
+    nonpassive = ctrl.nonpassive_power(xc, None, ctx)
+    terms = dict(dH=dH, tool=tool, motor=motor, diss=diss, time=time, nonpassive=nonpassive)
+    terms["residual"] = dH - tool - motor + diss - time - nonpassive
+    terms["scale"] = abs(dH) + abs(tool) + diss + abs(time) + abs(nonpassive)
+    return terms

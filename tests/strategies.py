@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from phmassage.lie import exp3
+from tests.helpers import pose
 
 __all__ = [
     "vectors",
@@ -64,14 +65,7 @@ def rotations():
 
 def poses(translation_scale: float = 1.0):
     """Homogeneous transforms with a rotation from :func:`rotations` and a bounded translation."""
-
-    def build(R, p):
-        T = np.eye(4)
-        T[:3, :3] = R
-        T[:3, 3] = p
-        return T
-
-    return st.builds(build, rotations(), vectors(3, translation_scale))
+    return st.builds(pose, rotations(), vectors(3, translation_scale))
 
 
 def twists(scale: float = 1.0):

@@ -12,40 +12,25 @@ gradient, the controller part as a 4th-order central difference along the closed
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import root
-from tests.helpers import assert_close, finite_difference_gradient
+from tests.helpers import (
+    D_THETA,
+    KQ,
+    Q_D,
+    assert_close,
+    balance,
+    closed_loop_flow,
+    ctx_of,
+    finite_difference_gradient,
+    moving_joint_reference,
+    random_arm_state,
+)
 
-from phmassage.components.arm import ArmParams, FlexibleJointArm
 from phmassage.components.controller import ImpedanceController, TankParams
 from phmassage.components.references import FunctionReference
-from phmassage.system import Context
-
-KQ = [150.0, 150.0, 80.0, 80.0]  # PHYSICS.md §9.1
-D_THETA = [8.0, 8.0, 3.0, 3.0]
-Q_D = np.array([0.2, 0.5, -0.3, 0.8])
-
-
-@pytest.fixture(scope="module")
-def arm():
-    return FlexibleJointArm.bundled()
-
-
-@pytest.fixture(scope="module")
-def arm_friction():
-    return FlexibleJointArm.bundled(
-        replace(ArmParams.default(), motor_friction=np.array([0.3, 0.3, 0.1, 0.1]))
-    )
-
-
-def moving_joint_reference():
-    w = np.array([1.3, 0.7, 2.1, 1.1])
-    a = np.array([0.2, 0.15, 0.3, 0.25])
-    return FunctionReference(lambda t: Q_D + a * np.sin(w * t), lambda t: a * w * np.cos(w * t))
 
 
 def moving_head_reference():
@@ -70,58 +55,6 @@ def make_controller(arm, variant, **kw):
         )
     kw.setdefault("reference", moving_joint_reference())
     return ImpedanceController(arm, variant, stiffness=KQ, damping=D_THETA, **kw)
-
-
-def random_arm_state(arm, rng):
-    q = rng.uniform(-1.2, 1.2, 4)
-    theta = q + arm.gravity(q) / arm.params.stiffness + rng.normal(0, 0.03, 4)
-    return arm.state_from(q, theta, rng.normal(0, 1.0, 4), rng.normal(0, 1.0, 4))
-
-
-def ctx_of(ctrl, x_arm, t):
-    return Context(t=t, signals={"joint_state": ctrl.joint_state_of(x_arm)})
-
-
-def closed_loop_flow(arm, ctrl, x_arm, xc, t, wrench):
-    ctx = ctx_of(ctrl, x_arm, t)
-    tau_m = -ctrl.outputs(xc, None, ctx)  # the junction e_arm = −e_ctrl
-    xdot = arm.state_derivative(x_arm, np.concatenate([tau_m, wrench]))
-    xcdot = ctrl.state_derivative(xc, None, ctx)
-    return ctx, tau_m, xdot, xcdot
-
-
-def controller_storage_rate(arm, ctrl, x_arm, xc, t, xdot, xcdot, h=1e-4):
-    """d/dε H_ctrl(θ + εθ̇, θ̇ + εθ̈, x_c + εẋ_c, t + ε) at 0, 4th-order central difference."""
-    n = 4
-    js = ctrl.joint_state_of(x_arm)
-    dth = js[3 * n :]
-    ddth = xdot[3 * n :] / arm.params.rotor_inertia
-
-    def H(eps):
-        j = js.copy()
-        j[n : 2 * n] += eps * dth
-        j[3 * n :] += eps * ddth
-        return ctrl.hamiltonian(xc + eps * xcdot, Context(t=t + eps, signals={"joint_state": j}))
-
-    return (-H(2 * h) + 8 * H(h) - 8 * H(-h) + H(-2 * h)) / (12 * h)
-
-
-def balance(arm, ctrl, x_arm, xc, t, wrench):
-    """Terms of dH_c/dt = −P_diss + P_port + P_time + P_nonpassive, all W."""
-    ctx, tau_m, xdot, xcdot = closed_loop_flow(arm, ctrl, x_arm, xc, t, wrench)
-    dH = float(arm.grad_hamiltonian(x_arm) @ xdot) + controller_storage_rate(
-        arm, ctrl, x_arm, xc, t, xdot, xcdot
-    )
-    y_arm = arm.outputs(x_arm)
-    tool = float(wrench @ y_arm[4:])
-    motor = float(tau_m @ y_arm[:4]) + float(ctx.signals["joint_state"][12:] @ ctrl.outputs(xc, None, ctx))
-    diss = arm.dissipated_power(x_arm) + ctrl.dissipated_power(xc, None, ctx)
-    time = ctrl.time_power(xc, ctx)
-    nonpassive = ctrl.nonpassive_power(xc, None, ctx)
-    terms = dict(dH=dH, tool=tool, motor=motor, diss=diss, time=time, nonpassive=nonpassive)
-    terms["residual"] = dH - tool - motor + diss - time - nonpassive
-    terms["scale"] = abs(dH) + abs(tool) + diss + abs(time) + abs(nonpassive)
-    return terms
 
 
 @pytest.mark.parametrize(

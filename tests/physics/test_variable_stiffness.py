@@ -1,6 +1,6 @@
 """Variable impedance: a time-varying joint stiffness K_q(t) in variants A and B (PHYSICS.md §3.3, §3.4).
 
-Pointwise at random closed-loop states (the closed loop of tests/physics/test_controller_passivity.py
+Pointwise at random closed-loop states (the closed loop of ``tests.helpers.balance``
 on the bundled arm), with K_q(t) and q_d(t) both moving:
 
     dH_c/dt = −dissipation + interaction-port power + ∂H_c/∂t (+ non-passive power),
@@ -14,39 +14,28 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from tests.physics.test_controller_passivity import (
+from tests.helpers import (
     D_THETA,
+    KQ_AMP,
+    KQ_W,
     Q_D,
     balance,
     ctx_of,
     moving_joint_reference,
     random_arm_state,
+    varying_stiffness,
 )
+from tests.helpers import KQ as KQ0
 
-from phmassage.components.arm import FlexibleJointArm
 from phmassage.components.controller import ImpedanceController, TankParams
 from phmassage.components.references import ConstantReference, FunctionReference, SampledReference
 from phmassage.errors import ParameterError, SimulationError
 
-KQ0 = np.array([150.0, 150.0, 80.0, 80.0])
-KQ_AMP = np.array([60.0, 40.0, 30.0, 25.0])
-KQ_W = np.array([1.7, 2.3, 0.9, 3.1])
 BOUNDS = (KQ0 - KQ_AMP, KQ0 + KQ_AMP)
 
 
-@pytest.fixture(scope="module")
-def arm():
-    return FlexibleJointArm.bundled()
-
-
-def stiffness_reference():
-    return FunctionReference(
-        lambda t: KQ0 + KQ_AMP * np.sin(KQ_W * t), lambda t: KQ_AMP * KQ_W * np.cos(KQ_W * t)
-    )
-
-
 def make(arm, variant="A", **kw):
-    kw.setdefault("stiffness", stiffness_reference())
+    kw.setdefault("stiffness", varying_stiffness())
     if isinstance(kw["stiffness"], FunctionReference):
         kw.setdefault("stiffness_bounds", BOUNDS)
     kw.setdefault("reference", moving_joint_reference())
@@ -193,7 +182,7 @@ def test_bad_stiffness_reference_raises(arm):
         make(arm, "A", stiffness=big)
     # range unknown, bounds not honoured, unsupported variant, bare callable
     with pytest.raises(ParameterError, match="stiffness"):
-        ImpedanceController(arm, "A", stiffness=stiffness_reference(), damping=D_THETA, reference=Q_D)
+        ImpedanceController(arm, "A", stiffness=varying_stiffness(), damping=D_THETA, reference=Q_D)
     with pytest.raises(ParameterError, match="stiffness"):
         make(arm, "A", stiffness_bounds=(KQ0 + 100.0, KQ0 + 200.0))
     with pytest.raises(ParameterError, match="stiffness"):

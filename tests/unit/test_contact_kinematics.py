@@ -14,6 +14,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 from tests.helpers import assert_close
+from tests.helpers import pose as _pose
 from tests.strategies import poses, rotations, twists, unit_vectors, vectors
 
 from phmassage import ParameterError
@@ -41,13 +42,6 @@ FD_TOL = 1e-7  # acceptance tolerance of the velocity equations against finite d
 def test_doctests():
     result = doctest.testmod(kinematics_module, optionflags=doctest.NORMALIZE_WHITESPACE)
     assert result.failed == 0 and result.attempted > 0
-
-
-def _pose(R, p):
-    T = np.eye(4)
-    T[:3, :3] = R
-    T[:3, 3] = p
-    return T
 
 
 def _finite_difference_check(surface_2, T_w1, T_w2, V):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from tests.helpers import assert_close, finite_difference_jacobian
+from tests.helpers import D_THETA, KQ, Q_D, assert_close, finite_difference_jacobian
 
 from phmassage.components.arm import ArmParams, FlexibleJointArm
 from phmassage.components.controller import (
@@ -24,15 +24,6 @@ from phmassage.components.references import (
 from phmassage.errors import ParameterError, SimulationError
 from phmassage.ports import EFFORT_OUT, PortKind
 from phmassage.system import Context
-
-KQ = np.array([150.0, 150.0, 80.0, 80.0])
-D_THETA = np.array([8.0, 8.0, 3.0, 3.0])
-Q_D = np.array([0.2, 0.5, -0.3, 0.8])
-
-
-@pytest.fixture(scope="module")
-def arm():
-    return FlexibleJointArm.bundled()
 
 
 @pytest.fixture(scope="module")

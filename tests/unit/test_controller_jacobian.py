@@ -26,18 +26,14 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from tests.helpers import D_THETA, KQ_AMP, Q_D, moving_joint_reference, varying_stiffness
+from tests.helpers import KQ as KQ0
 
 from phmassage.components.arm import ArmParams, FlexibleJointArm
 from phmassage.components.controller import ImpedanceController, TankParams
-from phmassage.components.references import FunctionReference
 from phmassage.linearization import fd_local_jacobian
 from phmassage.system import Context
 
-Q_D = np.array([0.2, 0.5, -0.3, 0.8])
-KQ0 = np.array([150.0, 150.0, 80.0, 80.0])
-KQ_AMP = np.array([60.0, 40.0, 30.0, 25.0])
-KQ_W = np.array([1.7, 2.3, 0.9, 3.1])
-D_THETA = np.array([8.0, 8.0, 3.0, 3.0])
 RTOL = 1e-6
 H = 1e-6  # central-difference step
 T_MIN, T_MAX, RAMP = 0.05, 2.0, 0.01
@@ -46,22 +42,9 @@ TANK_ENERGIES = (1.0, T_MIN + 0.5 * RAMP, T_MAX - 0.5 * RAMP)
 
 
 @pytest.fixture(scope="module")
-def arm():
-    return FlexibleJointArm.bundled(
-        replace(ArmParams.default(), motor_friction=np.array([0.3, 0.3, 0.1, 0.1]))
-    )
-
-
-def moving_reference():
-    w = np.array([1.3, 0.7, 2.1, 1.1])
-    a = np.array([0.2, 0.15, 0.3, 0.25])
-    return FunctionReference(lambda t: Q_D + a * np.sin(w * t), lambda t: a * w * np.cos(w * t))
-
-
-def varying_stiffness():
-    return FunctionReference(
-        lambda t: KQ0 + KQ_AMP * np.sin(KQ_W * t), lambda t: KQ_AMP * KQ_W * np.cos(KQ_W * t)
-    )
+def arm(arm_friction):
+    """This module's arm: the bundled arm with motor friction (conftest)."""
+    return arm_friction
 
 
 def make(arm, variant, *, varying=False, energy=None, **kw):
@@ -70,7 +53,7 @@ def make(arm, variant, *, varying=False, energy=None, **kw):
         kw.update(stiffness=varying_stiffness(), stiffness_bounds=(KQ0 - KQ_AMP, KQ0 + KQ_AMP))
     else:
         kw.setdefault("stiffness", KQ0)
-    kw.setdefault("reference", moving_reference())
+    kw.setdefault("reference", moving_joint_reference())
     return ImpedanceController(arm, variant, damping=D_THETA, tank=tank, **kw)
 
 

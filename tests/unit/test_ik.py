@@ -5,14 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from phmassage.components.arm import FlexibleJointArm
 from phmassage.errors import ParameterError
 from phmassage.tasks.ik import solve_head_position
-
-
-@pytest.fixture(scope="module")
-def arm():
-    return FlexibleJointArm.bundled()
 
 
 @pytest.mark.parametrize("target", [[0.45, 0.05, -0.03], [0.5, -0.1, 0.1], [0.35, 0.2, -0.1]])

@@ -10,32 +10,20 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from tests.helpers import assert_close
+from tests.helpers import SURFACES, assert_close
+from tests.helpers import pose as _pose
 
 from phmassage.components.interface import ContactInterface
 from phmassage.components.springs import TangentialTissueParams
 from phmassage.components.tissue import HuntCrossleyParams, KelvinVoigtParams
-from phmassage.contact.surfaces import Ellipsoid, Plane, Sphere
+from phmassage.contact.surfaces import Plane
 from phmassage.errors import ParameterError
 from phmassage.lie.so3 import exp3
 from phmassage.system import Context
 
-SURFACES = {
-    "plane": Plane(),
-    "sphere": Sphere(0.15),
-    "ellipsoid": Ellipsoid((0.25, 0.18, 0.12)),
-}
-
 
 def _random_rotation(rng, scale=1.0):
     return exp3(rng.normal(size=3) * scale)
-
-
-def _pose(R, p):
-    T = np.eye(4)
-    T[:3, :3] = R
-    T[:3, 3] = p
-    return T
 
 
 def _setup(rng, surface, depth):

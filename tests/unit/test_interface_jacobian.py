@@ -21,6 +21,8 @@ import dataclasses
 
 import numpy as np
 import pytest
+from tests.helpers import SURFACES
+from tests.helpers import pose as _pose
 
 from phmassage.components.interface import ContactInterface
 from phmassage.components.springs import TangentialSpringSlider, TangentialTissueParams
@@ -30,12 +32,11 @@ from phmassage.components.tissue import (
     KelvinVoigtContact,
     KelvinVoigtParams,
 )
-from phmassage.contact.surfaces import Ellipsoid, Plane, Sphere
+from phmassage.contact.surfaces import Plane
 from phmassage.lie.so3 import exp3
 from phmassage.linearization import fd_local_jacobian
 from phmassage.system import Context
 
-SURFACES = {"plane": Plane(), "sphere": Sphere(0.15), "ellipsoid": Ellipsoid((0.25, 0.18, 0.12))}
 NORMALS = {"hc": HuntCrossleyParams(), "kv": KelvinVoigtParams()}
 SLIDER = TangentialTissueParams()
 STATES = ("sticking", "sliding", "overloaded")
@@ -132,13 +133,6 @@ def _check_central(ci, x, u, ctx, tangents, what, rel=REL, h=1e-8):
 
 
 # ----------------------------------------------------------------------------- cases
-
-
-def _pose(R, p):
-    T = np.eye(4)
-    T[:3, :3] = R
-    T[:3, 3] = p
-    return T
 
 
 def _interface(surface, normal, slider):

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from tests.helpers import chain_builder
 
-from phmassage.components.linear import Damper, LinearPHSystem, Mass, Spring
+from phmassage.components.linear import Damper, LinearPHSystem, Mass
 from phmassage.dirac import explicit, kernel
 from phmassage.dirac.switched import ContactJunction
 from phmassage.errors import ParameterError, PortError
@@ -137,21 +138,6 @@ def contact_network() -> Network:
     b.connect("human.surface", "contact.hum")
     b.connect("contact.head", "head.surface")
     return b.build()
-
-
-def chain_builder() -> NetworkBuilder:
-    b = NetworkBuilder()
-    b.add("s1", Spring(100.0))
-    b.add("m1", Mass(2.0))
-    b.add("d", Damper(3.0))
-    b.add("m2", Mass(1.0))
-    b.add("s2", Spring(50.0))
-    b.connect("s1.right", "m1.left")
-    b.connect("m1.right", "d.left")
-    b.connect("d.right", "m2.left")
-    b.connect("m2.right", "s2.left")
-    b.export("s1.left")
-    return b
 
 
 # ---------------------------------------------------------------------------------------------- wiring

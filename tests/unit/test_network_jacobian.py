@@ -146,7 +146,7 @@ def test_chain_with_a_driven_port_and_list_blocks():
     differences; a component whose local_jacobian returns nested lists gives the same Jacobian."""
     import dataclasses
 
-    from tests.unit.test_network import chain_builder
+    from tests.helpers import chain_builder
 
     b = chain_builder()
     b.export("s2.right", source=lambda t: np.array([0.5 * np.sin(3.0 * t) + 0.2]))  # a driven wall velocity

@@ -7,8 +7,7 @@ phmassage.tasks.names`` and the command line's argument parsing stay quick.
 
 from __future__ import annotations
 
-import importlib
-
+from .._lazy import lazy_getattr
 from .names import CONTROLLERS, SCENARIOS, TASKS
 
 _LAZY = {
@@ -24,25 +23,7 @@ _LAZY = {
 }
 
 
-def __getattr__(name):
-    if name in _LAZY:
-        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = lazy_getattr(__name__, _LAZY, globals())
 
 
-__all__ = [
-    "TASKS",
-    "SCENARIOS",
-    "CONTROLLERS",
-    "MassageMotion",
-    "Scenario",
-    "build_scenario",
-    "scenario_config",
-    "simulate_scenario",
-    "run_task",
-    "run_all",
-    "analyze",
-    "TaskAnalysis",
-]
+__all__ = ["TASKS", "SCENARIOS", "CONTROLLERS", *_LAZY]

@@ -58,6 +58,14 @@ def _pyplot():
     return plt
 
 
+def _save(fig, path) -> Path:
+    """Lay `fig` out and write it to `path` (PNG by its suffix, 120 dpi); the caller closes it."""
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    return path
+
+
 def heat_map(rows: Sequence[dict], metric: str, x: str, y: str, path) -> Path:
     """Heat map of `metric` over parameters `x` and `y`, saved to `path`.
 
@@ -114,12 +122,9 @@ def heat_map(rows: Sequence[dict], metric: str, x: str, y: str, path) -> Path:
         label = "fraction coupled stable" if metric == "coupled_stable" else metric
         fig.colorbar(im, ax=ax, label=label)
         ax.set_title(f"{metric} (grey ×: failed run)")
-        fig.tight_layout()
-        path = Path(path)
-        fig.savefig(path, dpi=120)
+        return _save(fig, path)
     finally:
         plt.close(fig)
-    return path
 
 
 def _scatter(plt, rows, metric, x, y, path) -> Path:
@@ -136,12 +141,9 @@ def _scatter(plt, rows, metric, x, y, path) -> Path:
         ax.set_xlabel(x)
         ax.set_ylabel(y)
         ax.set_title(metric)
-        fig.tight_layout()
-        path = Path(path)
-        fig.savefig(path, dpi=120)
+        return _save(fig, path)
     finally:
         plt.close(fig)
-    return path
 
 
 def line_plot(rows: Sequence[dict], metric: str, x: str, path) -> Path:
@@ -173,12 +175,9 @@ def line_plot(rows: Sequence[dict], metric: str, x: str, path) -> Path:
         ax.set_xlabel(x)
         ax.set_ylabel("fraction coupled stable" if metric == "coupled_stable" else metric)
         ax.grid(True, alpha=0.3)
-        fig.tight_layout()
-        path = Path(path)
-        fig.savefig(path, dpi=120)
+        return _save(fig, path)
     finally:
         plt.close(fig)
-    return path
 
 
 def plot_sweep(rows: Sequence[dict], folder, *, parameters: Sequence[str], metric=None, x=None, y=None):

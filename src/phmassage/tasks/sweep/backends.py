@@ -1,17 +1,7 @@
-"""The back ends of a sweep: serial, local processes, Dask; each yields finished rows as they come.
+"""The back ends of a sweep (``serial``, ``processes``, ``dask``; described in :mod:`phmassage.tasks.sweep`).
 
-``"serial"``
-    one after the other in this process;
-``"processes"``
-    a :class:`concurrent.futures.ProcessPoolExecutor` with the ``forkserver`` context
-    (``spawn`` where forkserver is unavailable), all cores by default;
-``"dask"``
-    a Dask distributed cluster: an existing scheduler (``scheduler="tcp://host:8786"``; its
-    workers must have phmassage installed) or a :class:`distributed.LocalCluster` of
-    ``dask_local`` single-threaded worker processes (its HTTP server on a free port).
-
-Each back end calls the same top-level worker :func:`~phmassage.tasks.sweep.worker.run_point`
-and yields its rows in the order they finish (:data:`RUNNERS` maps a name to its generator).
+Each calls the same top-level worker :func:`~phmassage.tasks.sweep.worker.run_point` and yields
+its rows in the order they finish; :data:`RUNNERS` maps a back-end name to its generator.
 """
 
 from __future__ import annotations

@@ -2,11 +2,18 @@
 
 Used at the boundary only (parameter records, builders, the start of ``simulate``);
 inside the library inputs are assumed valid.
+
+Numbers are strict: a bool (``True`` is not 1.0 N·m/rad), a string (``"400"``), bytes or an
+object that is not a real number are refused wherever a number or an array of numbers is
+expected, with the argument's name; text is parsed by the caller that knows what it expects
+(:mod:`phmassage.tasks.config`). Booleans are strict the other way: :func:`require_bool` takes
+``True``/``False`` only.
 """
 
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Sequence
 
 import numpy as np
@@ -26,6 +33,8 @@ __all__ = [
     "require_spd",
     "require_psd",
     "require_choice",
+    "require_bool",
+    "as_params",
 ]
 
 
@@ -33,12 +42,61 @@ def _shape_text(shape) -> str:
     return "(" + ", ".join(str(s) for s in shape) + ("," if len(shape) == 1 else "") + ")"
 
 
-def as_vector(name: str, value, size: int | None = None) -> np.ndarray:
-    """Return `value` as a finite 1-D float64 array, optionally of length `size`."""
+def _describe(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def _leaves(value):
+    if isinstance(value, list | tuple):
+        for v in value:
+            yield from _leaves(v)
+    else:
+        yield value
+
+
+def _holds_bool(value) -> bool:
+    return any(isinstance(v, bool | np.bool_) for v in _leaves(value))
+
+
+def _real_array(name: str, value, what: str) -> np.ndarray:
+    """`value` as a new float64 array; refuse bools, text and non-real entries (naming `name`).
+
+    `what` completes the message: "`name` must be {what}; got ...".
+    """
+    if isinstance(value, np.ndarray) and value.dtype.kind in "fiu":
+        return value.astype(float)
+    if isinstance(value, str | bytes | bool | np.bool_):
+        raise ParameterError(f"`{name}` must be {what}; got {_describe(value)}.")
     try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ParameterError(f"`{name}` must be a vector of numbers; got {value!r}.") from exc
+        raw = np.asarray(value)
+    except (TypeError, ValueError) as exc:  # ragged nesting
+        raise ParameterError(f"`{name}` must be {what}; got {_describe(value)}.") from exc
+    kind = raw.dtype.kind
+    if kind == "O" or (kind in "fiu" and not isinstance(value, np.ndarray) and _holds_bool(value)):
+        # numpy promotes True to 1.0 beside floats: look at the entries themselves
+        flat = raw.reshape(-1) if kind == "O" else list(_leaves(value))
+        if not all(isinstance(v, numbers.Real) and not isinstance(v, bool | np.bool_) for v in flat):
+            raise ParameterError(f"`{name}` must be {what}; got {_describe(value)}.")
+    elif kind not in "fiu":  # b (bool), U/S (text), c (complex), M/m (dates), V (records)
+        raise ParameterError(f"`{name}` must be {what}; got {_describe(value)}.")
+    try:
+        return raw.astype(float)
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise ParameterError(f"`{name}` must be {what}; got {_describe(value)}.") from exc
+
+
+def as_vector(name: str, value, size: int | None = None) -> np.ndarray:
+    """Return `value` as a finite 1-D float64 array, optionally of length `size`.
+
+    >>> as_vector("gains", [1, 2.5])
+    array([1. , 2.5])
+    >>> as_vector("gains", [True, 2.0])
+    Traceback (most recent call last):
+    ...
+    phmassage.errors.ParameterError: `gains` must be a vector of numbers; got [True, 2.0].
+    """
+    arr = _real_array(name, value, "a vector of numbers")
     if arr.ndim == 0 and size == 1:
         arr = arr.reshape(1)
     if arr.ndim != 1 or (size is not None and arr.shape[0] != size):
@@ -51,10 +109,7 @@ def as_vector(name: str, value, size: int | None = None) -> np.ndarray:
 
 def as_matrix(name: str, value, shape: tuple[int | None, int | None] | None = None) -> np.ndarray:
     """Return `value` as a finite 2-D float64 array, optionally of the given shape (None = any)."""
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ParameterError(f"`{name}` must be a matrix of numbers; got {value!r}.") from exc
+    arr = _real_array(name, value, "a matrix of numbers")
     ok = arr.ndim == 2
     if ok and shape is not None:
         ok = all(w is None or w == s for w, s in zip(shape, arr.shape))
@@ -68,7 +123,7 @@ def as_matrix(name: str, value, shape: tuple[int | None, int | None] | None = No
 
 def as_diagonal(name: str, value, size: int) -> np.ndarray:
     """Accept a scalar, a length-`size` vector or a diagonal matrix; return the diagonal (size,)."""
-    arr = np.array(value, dtype=float) if not isinstance(value, np.ndarray) else value.astype(float)
+    arr = _real_array(name, value, "a number, a vector of numbers or a diagonal matrix")
     if arr.ndim == 0:
         arr = np.full(size, float(arr))
     elif arr.ndim == 2:
@@ -107,10 +162,25 @@ def as_pose(name: str, value, tol: float = 1e-9) -> np.ndarray:
 
 
 def require_finite(name: str, value: float) -> float:
+    """`value` as a finite float; a bool, a string or a non-real object is refused.
+
+    >>> require_finite("mass", 3)
+    3.0
+    >>> require_finite("mass", "3")
+    Traceback (most recent call last):
+    ...
+    phmassage.errors.ParameterError: `mass` must be a number; got '3'.
+    """
+    if (
+        isinstance(value, bool | np.bool_)
+        or not isinstance(value, numbers.Real | np.ndarray)
+        or (isinstance(value, np.ndarray) and value.dtype.kind not in "fiu")
+    ):
+        raise ParameterError(f"`{name}` must be a number; got {_describe(value)}.")
     try:
         v = float(value)
     except (TypeError, ValueError) as exc:
-        raise ParameterError(f"`{name}` must be a number; got {value!r}.") from exc
+        raise ParameterError(f"`{name}` must be a number; got {_describe(value)}.") from exc
     if not math.isfinite(v):
         raise ParameterError(f"`{name}` must be finite; got {value!r}.")
     return v
@@ -123,7 +193,7 @@ def require_positive(name: str, value) -> float | np.ndarray:
         if not v > 0:
             raise ParameterError(f"`{name}` must be positive and finite; got {value!r}.")
         return v
-    arr = np.asarray(value, dtype=float)
+    arr = _real_array(name, value, "positive numbers")
     if not (np.all(np.isfinite(arr)) and np.all(arr > 0)):
         raise ParameterError(f"`{name}` must be positive and finite in every entry; got {arr}.")
     return arr
@@ -136,7 +206,7 @@ def require_nonnegative(name: str, value) -> float | np.ndarray:
         if not v >= 0:
             raise ParameterError(f"`{name}` must be non-negative and finite; got {value!r}.")
         return v
-    arr = np.asarray(value, dtype=float)
+    arr = _real_array(name, value, "non-negative numbers")
     if not (np.all(np.isfinite(arr)) and np.all(arr >= 0)):
         raise ParameterError(f"`{name}` must be non-negative and finite in every entry; got {arr}.")
     return arr
@@ -191,6 +261,19 @@ def require_choice(name: str, value, choices: Sequence[str]) -> str:
             f"`{name}` must be one of {', '.join(repr(c) for c in choices)}; got {value!r}.{hint}"
         )
     return value
+
+
+def require_bool(name: str, value) -> bool:
+    """`value` if it is ``True`` or ``False`` (a numpy bool too); anything else, text included, is refused.
+
+    >>> require_bool("compensate", "disabled")
+    Traceback (most recent call last):
+    ...
+    phmassage.errors.ParameterError: `compensate` must be true or false; got 'disabled'.
+    """
+    if not isinstance(value, bool | np.bool_):
+        raise ParameterError(f"`{name}` must be true or false; got {_describe(value)}.")
+    return bool(value)
 
 
 def as_params(name: str, value, cls, *, default: bool = False):

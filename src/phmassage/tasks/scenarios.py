@@ -26,7 +26,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import as_vector, require_choice, require_nonnegative, require_positive
+from .._validation import (
+    as_vector,
+    require_bool,
+    require_choice,
+    require_finite,
+    require_nonnegative,
+    require_positive,
+)
 from ..components.arm import ArmParams, FlexibleJointArm
 from ..components.controller import ImpedanceController, TankParams
 from ..components.human import HumanBody, HumanParams
@@ -34,10 +41,12 @@ from ..components.interface import ContactInterface
 from ..components.references import SampledReference
 from ..components.springs import TangentialTissueParams
 from ..components.tissue import HuntCrossleyParams
+from ..errors import ParameterError
 from ..network import NetworkBuilder
 from .config import apply_overrides
 from .ik import solve_head_position
 from .names import CONTROLLERS, SCENARIOS, TASKS
+from .plausibility import check_plausibility, enforce
 from .references import CompensatedMotion, MassageMotion, default_motion_params
 
 __all__ = [
@@ -69,9 +78,7 @@ class ControllerParams:
     def __post_init__(self):
         object.__setattr__(self, "stiffness", np.array(require_positive("stiffness", self.stiffness), float))
         object.__setattr__(self, "damping", np.array(require_nonnegative("damping", self.damping), float))
-        if not float(self.inertia_ratio) > 1.0:
-            from ..errors import ParameterError
-
+        if not require_finite("inertia_ratio", self.inertia_ratio) > 1.0:
             raise ParameterError(f"`inertia_ratio` B/B_θ must be > 1; got {self.inertia_ratio!r}.")
         require_positive("cartesian_stiffness", self.cartesian_stiffness)
         require_nonnegative("cartesian_damping", self.cartesian_damping)
@@ -89,10 +96,7 @@ class TankOption:
     transition: float = 0.01  # ramp width of the gates, J
 
     def __post_init__(self):
-        if not isinstance(self.enabled, bool | np.bool_):
-            from ..errors import ParameterError
-
-            raise ParameterError(f"`enabled` must be true or false; got {self.enabled!r}.")
+        object.__setattr__(self, "enabled", require_bool("enabled", self.enabled))
         self.params()  # validates the numbers
 
     def params(self) -> TankParams:
@@ -117,6 +121,9 @@ class SiteParams:
     reference_rate: float = 200.0  # samples per second of the IK'd joint reference, Hz
 
     def __post_init__(self):
+        require_finite("offset_x", self.offset_x)
+        require_finite("offset_y", self.offset_y)
+        object.__setattr__(self, "compensate", require_bool("compensate", self.compensate))
         require_nonnegative("start_gap", self.start_gap)
         require_positive("target_force", self.target_force)
         require_positive("ramp_time", self.ramp_time)
@@ -136,6 +143,9 @@ class SimulationParams:
     # "fd": whole-network finite differences over the physical states; "solver": the solver's own
     jacobian: str = "network"
     save_dt: float = 0.01  # spacing of the saved samples, s
+    # let implausible settings run: limits become warnings, range warnings are silenced
+    # (phmassage.tasks.plausibility); the errors stay
+    allow_implausible: bool = False
 
     def __post_init__(self):
         require_positive("duration", self.duration)
@@ -145,6 +155,9 @@ class SimulationParams:
         require_positive("max_step", self.max_step)
         require_choice("jacobian", self.jacobian, ("network", "fd", "solver"))
         require_positive("save_dt", self.save_dt)
+        object.__setattr__(
+            self, "allow_implausible", require_bool("allow_implausible", self.allow_implausible)
+        )
 
 
 def scenario_config(scenario: str, task: str) -> dict[str, object]:
@@ -222,11 +235,17 @@ def build_scenario(
     require_choice("task", task, TASKS)
     require_choice("controller", controller, CONTROLLERS)
     items = list(overrides.items()) if isinstance(overrides, dict) else list(overrides)
-    config = apply_overrides(scenario_config(scenario, task), items)
+    given = {name for name, _ in items}
     if duration is not None:
-        config = apply_overrides(config, [("sim.duration", float(require_positive("duration", duration)))])
-    if "motion.preload" not in {name for name, _ in items}:
+        if "sim.duration" in given:
+            raise ParameterError(
+                f"the duration is given twice: `duration` = {duration!r} and `sim.duration`; give one."
+            )
+        items.append(("sim.duration", require_positive("duration", duration)))
+    config = apply_overrides(scenario_config(scenario, task), items)
+    if "motion.preload" not in given:
         config = apply_overrides(config, [("motion.preload", _preload_for_target(config))])
+    enforce(check_plausibility(config, controller), allow_implausible=config["sim"].allow_implausible)
     sim: SimulationParams = config["sim"]
     site: SiteParams = config["site"]
     ctrl: ControllerParams = config["controller"]
@@ -244,7 +263,15 @@ def build_scenario(
 
     # initial configuration: head at the start point, a comfortable elbow-bent posture
     guess = np.array([0.0, -0.6, 0.0, 1.6]) if scenario == "lying" else np.array([0.0, -0.3, 0.0, 1.2])
-    q0 = solve_head_position(arm, start, q_init=guess[:n] if n == 4 else None, posture=guess).q
+    ik = solve_head_position(
+        arm, start, q_init=guess[:n] if n == 4 else None, posture=guess, raise_on_failure=False
+    )
+    if not ik.converged:
+        raise ParameterError(
+            f"the massage start point {_point(start)} m is out of the arm's reach (the head stops "
+            f"{ik.error:.3g} m short): {_site_text(config, start - T_ws[:3, 3])}. Hint: move the site."
+        )
+    q0 = ik.q
 
     B = np.asarray(arm.params.rotor_inertia, float)
     b_theta = B / ctrl.inertia_ratio
@@ -277,7 +304,7 @@ def build_scenario(
             tank=tank,
         )
     else:
-        q_ref = _joint_reference(arm, command, q0, sim.duration, site.reference_rate)
+        q_ref = _joint_reference(arm, command, q0, sim.duration, site.reference_rate, config)
         ctrl_component = ImpedanceController(
             arm,
             controller,
@@ -330,13 +357,60 @@ def _preload_for_target(config) -> float:
     return d_target
 
 
-def _joint_reference(arm, motion, q0, duration: float, rate: float) -> SampledReference:
-    """q_d(t) by inverse kinematics of the head reference, sampled at `rate` and splined."""
+def _joint_reference(arm, motion, q0, duration: float, rate: float, config) -> SampledReference:
+    """q_d(t) by inverse kinematics of the head reference, sampled at `rate` and splined.
+
+    Raises
+    ------
+    ParameterError
+        If the reference leaves the arm's reach, naming the parameters that put it there.
+    """
     n_samples = max(int(np.ceil(duration * rate)) + 1, 4)
     ts = np.linspace(0.0, duration, n_samples)
     qs = np.empty((n_samples, arm.n_joints))
     q = np.asarray(q0, float)
     for i, t in enumerate(ts):
-        q = solve_head_position(arm, motion.position(t), q_init=q, posture=q0, tol=1e-11).q
+        target = motion.position(t)
+        ik = solve_head_position(arm, target, q_init=q, posture=q0, tol=1e-11, raise_on_failure=False)
+        if not ik.converged:
+            raise ParameterError(_reference_reach_text(motion, t, target, ik.error, config))
+        q = ik.q
         qs[i] = q
     return SampledReference(ts, qs)
+
+
+def _point(p) -> str:
+    return "(" + ", ".join(f"{v:.3f}" for v in p) + ")"
+
+
+def _site_text(config, lift) -> str:
+    """Which parameters place the massage site and the start point (for reach errors)."""
+    site, human, arm = config["site"], config["human"], config["arm"]
+    return (
+        f"the body surface at `human.support_pose` {_point(human.support_pose[:3, 3])} m, the site "
+        f"`site.offset_x` = {site.offset_x:g} m, `site.offset_y` = {site.offset_y:g} m along it, the head "
+        f"lifted {np.linalg.norm(lift):.3g} m off it (`arm.head_radius` = {arm.head_radius:g} m + "
+        f"`site.start_gap` = {site.start_gap:g} m)"
+    )
+
+
+def _reference_reach_text(command, t: float, target, residual: float, config) -> str:
+    """The reach error of the joint reference at `t`: where it points, and what moved it there."""
+    motion = command.motion
+    site_origin = motion.T_ws[:3, 3]
+    swing = motion.position(t) - site_origin
+    feed = target - motion.position(t)
+    fields = ", ".join(
+        f"`motion.{f.name}` = {getattr(config['motion'], f.name):g} m"
+        for f in dataclasses.fields(config["motion"])
+        if f.name != "frequency"
+    )
+    site = config["site"]
+    return (
+        f"the head reference at t = {t:.3g} s asks for {_point(target)} m, out of the arm's reach (the head "
+        f"stops {residual:.3g} m short): the site at {_point(site_origin)} m (`human.support_pose`, "
+        f"`site.offset_x` = {site.offset_x:g} m, `site.offset_y` = {site.offset_y:g} m), the motion "
+        f"({fields}) {np.linalg.norm(swing):.3g} m from it, the compliance feed-forward "
+        f"{np.linalg.norm(feed):.3g} m further (`site.target_force` = {site.target_force:g} N, "
+        f"`controller.stiffness`, `human.stiffness`; off with `site.compensate=false`)."
+    )

@@ -21,6 +21,7 @@ import numpy as np
 from .errors import ParameterError
 
 __all__ = [
+    "as_array",
     "as_vector",
     "as_matrix",
     "as_pose",
@@ -59,10 +60,18 @@ def _holds_bool(value) -> bool:
     return any(isinstance(v, bool | np.bool_) for v in _leaves(value))
 
 
-def _real_array(name: str, value, what: str) -> np.ndarray:
-    """`value` as a new float64 array; refuse bools, text and non-real entries (naming `name`).
+def as_array(name: str, value, what: str = "a number or an array of numbers") -> np.ndarray:
+    """`value` as a new float64 array of any shape; refuse bools, text and non-real entries.
 
-    `what` completes the message: "`name` must be {what}; got ...".
+    The one conversion of user numbers to arrays (every helper here goes through it). `what`
+    completes the message: "`name` must be {what}; got ...". Finiteness is not checked.
+
+    >>> as_array("K", [400, 200.0])
+    array([400., 200.])
+    >>> as_array("K", "400")
+    Traceback (most recent call last):
+    ...
+    phmassage.errors.ParameterError: `K` must be a number or an array of numbers; got '400'.
     """
     if isinstance(value, np.ndarray) and value.dtype.kind in "fiu":
         return value.astype(float)
@@ -96,7 +105,7 @@ def as_vector(name: str, value, size: int | None = None) -> np.ndarray:
     ...
     phmassage.errors.ParameterError: `gains` must be a vector of numbers; got [True, 2.0].
     """
-    arr = _real_array(name, value, "a vector of numbers")
+    arr = as_array(name, value, "a vector of numbers")
     if arr.ndim == 0 and size == 1:
         arr = arr.reshape(1)
     if arr.ndim != 1 or (size is not None and arr.shape[0] != size):
@@ -109,7 +118,7 @@ def as_vector(name: str, value, size: int | None = None) -> np.ndarray:
 
 def as_matrix(name: str, value, shape: tuple[int | None, int | None] | None = None) -> np.ndarray:
     """Return `value` as a finite 2-D float64 array, optionally of the given shape (None = any)."""
-    arr = _real_array(name, value, "a matrix of numbers")
+    arr = as_array(name, value, "a matrix of numbers")
     ok = arr.ndim == 2
     if ok and shape is not None:
         ok = all(w is None or w == s for w, s in zip(shape, arr.shape))
@@ -123,7 +132,7 @@ def as_matrix(name: str, value, shape: tuple[int | None, int | None] | None = No
 
 def as_diagonal(name: str, value, size: int) -> np.ndarray:
     """Accept a scalar, a length-`size` vector or a diagonal matrix; return the diagonal (size,)."""
-    arr = _real_array(name, value, "a number, a vector of numbers or a diagonal matrix")
+    arr = as_array(name, value, "a number, a vector of numbers or a diagonal matrix")
     if arr.ndim == 0:
         arr = np.full(size, float(arr))
     elif arr.ndim == 2:
@@ -193,7 +202,7 @@ def require_positive(name: str, value) -> float | np.ndarray:
         if not v > 0:
             raise ParameterError(f"`{name}` must be positive and finite; got {value!r}.")
         return v
-    arr = _real_array(name, value, "positive numbers")
+    arr = as_array(name, value, "positive numbers")
     if not (np.all(np.isfinite(arr)) and np.all(arr > 0)):
         raise ParameterError(f"`{name}` must be positive and finite in every entry; got {arr}.")
     return arr
@@ -206,7 +215,7 @@ def require_nonnegative(name: str, value) -> float | np.ndarray:
         if not v >= 0:
             raise ParameterError(f"`{name}` must be non-negative and finite; got {value!r}.")
         return v
-    arr = _real_array(name, value, "non-negative numbers")
+    arr = as_array(name, value, "non-negative numbers")
     if not (np.all(np.isfinite(arr)) and np.all(arr >= 0)):
         raise ParameterError(f"`{name}` must be non-negative and finite in every entry; got {arr}.")
     return arr

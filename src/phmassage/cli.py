@@ -2,28 +2,91 @@
 
 ``phmassage run`` with no arguments runs the default massage (pressing, lying) and writes its
 data, figures and report into ``results/pressing-lying/``.
+
+Every failure is one line on stderr (``phmassage: error: …``; a traceback only with
+``--debug``) and an exit code that says what kind of failure it was:
+
+==  =====================================================================================
+0   success
+1   internal error (a bug: please report it with the ``--debug`` traceback)
+2   bad input: a parameter, a value, an option (the message names it); nothing ran
+3   a run failed: the simulation (``SimulationError``, ``EnergyBalanceError``), or any run of
+    ``run --all`` or any point of ``sweep`` (the others are written)
+4   input/output: an output folder that cannot be written, a file that cannot be read or is
+    not what it should be, an unreachable scheduler, a missing optional dependency
+130 interrupted (Ctrl-C); 143 terminated (SIGTERM)
+==  =====================================================================================
+
+Warnings (:class:`~phmassage.errors.PHMassageWarning`: values outside their physical range) are
+one line each, ``phmassage: warning: …``; ``--allow-implausible`` silences them.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
 import sys
+import warnings
 
 from . import __version__
-from .errors import PHMassageError
+from .errors import (
+    EnergyBalanceError,
+    FileFormatError,
+    PHMassageError,
+    PHMassageWarning,
+    ResourceError,
+    SimulationError,
+)
 from .tasks.names import BACKENDS, CONTROLLERS, SAMPLINGS, SCENARIOS, TASKS
+
+__all__ = ["main", "build_parser", "EXIT_CODES"]
+
+#: exit code by kind of outcome (module docstring)
+EXIT_CODES = {
+    "ok": 0,
+    "internal": 1,
+    "bad_input": 2,
+    "run_failed": 3,
+    "io": 4,
+    "interrupted": 130,
+    "terminated": 143,
+}
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (exit code 2, bad input)."""
+
+    def error(self, message):
+        self.exit(EXIT_CODES["bad_input"], f"{self.prog}: error: {message} (see `{self.prog} --help`)\n")
+
+
+class _Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that cleanup code runs as for Ctrl-C."""
+
+
+def _debug_parent() -> argparse.ArgumentParser:
+    parent = _Parser(add_help=False)
+    parent.add_argument(
+        "--debug", action="store_true", default=argparse.SUPPRESS, help="print the traceback of a failure"
+    )
+    return parent
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="phmassage",
         description="Port-Hamiltonian simulation of a compliant robot arm massaging a human body.",
+        epilog="Exit codes: 0 ok, 1 internal error, 2 bad input, 3 a run failed, 4 input/output, "
+        "130 interrupted.",
     )
     parser.add_argument("--version", action="version", version=f"phmassage {__version__}")
+    parser.add_argument("--debug", action="store_true", help="print the traceback of a failure")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     run = sub.add_parser(
         "run",
+        parents=[_debug_parent()],
         help="simulate a massage task and write its data, figures and report",
         description="Simulate a massage task in a scenario; write .npz/CSV data, forces.png, "
         "energy.png, contact.png, report.md and report.json into DIR.",
@@ -50,13 +113,21 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--list-parameters", action="store_true", help="print the overridable parameters and exit"
     )
+    run.add_argument("--allow-implausible", action="store_true", help=_IMPLAUSIBLE_HELP)
     _add_sweep_parser(sub)
     return parser
+
+
+_IMPLAUSIBLE_HELP = (
+    "run settings the plausibility rules call implausible (the same as --set sim.allow_implausible=true): "
+    "values outside their physical range without a warning, the step, memory and reference limits as warnings"
+)
 
 
 def _add_sweep_parser(sub) -> None:
     sweep = sub.add_parser(
         "sweep",
+        parents=[_debug_parent()],
         help="run a task over a grid or sample of parameters; write a table and maps",
         description="Run one task at many points of parameter space (any dotted name of "
         "--list-parameters); write sweep.csv, sweep.parquet and heat maps or line plots into DIR. "
@@ -127,6 +198,7 @@ def _add_sweep_parser(sub) -> None:
     )
     sweep.add_argument("--no-plots", action="store_true", help="skip the figures")
     sweep.add_argument("--quiet", action="store_true", help="no progress output")
+    sweep.add_argument("--allow-implausible", action="store_true", help=_IMPLAUSIBLE_HELP)
 
 
 def _sweep(args) -> int:
@@ -178,24 +250,37 @@ def _sweep(args) -> int:
     print(result.summary_text())
     for path in result.figures:
         print(f"  figure: {path}")
+    if result.n_failed:
+        print(
+            f"phmassage: error: {result.n_failed} of {len(result.rows)} points failed "
+            f"(their messages are in the `error` column of {result.csv_path})",
+            file=sys.stderr,
+        )
+        return EXIT_CODES["run_failed"]
     return 0
 
 
 def _run(args) -> int:
-    from .tasks.run import list_parameters, run_all, run_task
+    from .tasks.run import list_parameters, run_grid, run_task
 
     if args.list_parameters:
         print(list_parameters(args.scenario, args.task, controller=args.controller))
         return 0
     if args.all:
-        summary = run_all(
+        grid = run_grid(
             duration=args.duration,
             controller=args.controller,
             out=args.out,
             overrides=args.overrides,
             plots=not args.no_plots,
         )
-        print(summary)
+        print(grid.table)
+        if grid.n_failed:
+            print(
+                f"phmassage: error: {grid.n_failed} of {len(grid.rows)} runs failed (see the table)",
+                file=sys.stderr,
+            )
+            return EXIT_CODES["run_failed"]
         return 0
     report = run_task(
         args.task,
@@ -210,20 +295,75 @@ def _run(args) -> int:
     return 0
 
 
+def _exit_code(exc: BaseException) -> int:
+    if isinstance(exc, SimulationError | EnergyBalanceError):
+        return EXIT_CODES["run_failed"]
+    if isinstance(exc, ResourceError | FileFormatError | OSError):
+        return EXIT_CODES["io"]
+    if isinstance(exc, PHMassageError):
+        return EXIT_CODES["bad_input"]
+    return EXIT_CODES["internal"]
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    """Warnings as one line on stderr: ``phmassage: warning: …`` (others as Python prints them)."""
+    if issubclass(category, PHMassageWarning):
+        print(f"phmassage: warning: {_one_line(message)}", file=sys.stderr)
+    else:
+        print(warnings.formatwarning(message, category, filename, lineno, line), end="", file=sys.stderr)
+
+
+def _on_sigterm(signum, frame):
+    raise _Terminated
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run the command line `argv` (default ``sys.argv[1:]``); return the exit code (module docstring)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help()
         return 0
+    debug = bool(getattr(args, "debug", False))
+    if getattr(args, "allow_implausible", False):
+        args.overrides = [*args.overrides, "sim.allow_implausible=true"]
+    previous = None
+    with contextlib.suppress(ValueError):  # not the main thread: leave SIGTERM alone
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
-        if args.command == "run":
-            return _run(args)
-        if args.command == "sweep":
-            return _sweep(args)
-    except PHMassageError as exc:
-        print(f"phmassage: error: {exc}", file=sys.stderr)
-        return 2
+        with warnings.catch_warnings():
+            warnings.showwarning = _show_warning
+            warnings.simplefilter("default", PHMassageWarning)  # shown once each, never raised
+            if args.command == "run":
+                return _run(args)
+            if args.command == "sweep":
+                return _sweep(args)
+    except KeyboardInterrupt:
+        print("phmassage: interrupted", file=sys.stderr)
+        return EXIT_CODES["interrupted"]
+    except _Terminated:
+        print("phmassage: terminated", file=sys.stderr)
+        return EXIT_CODES["terminated"]
+    except Exception as exc:
+        if debug:
+            import traceback
+
+            traceback.print_exc()
+        code = _exit_code(exc)
+        if code == EXIT_CODES["internal"]:
+            text = f"internal error: {type(exc).__name__}: {_one_line(exc)}"
+            hint = "" if debug else " (run with --debug for the traceback, and please report it)"
+            print(f"phmassage: {text}{hint}", file=sys.stderr)
+        else:
+            print(f"phmassage: error: {_one_line(exc)}", file=sys.stderr)
+        return code
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     return 0
 
 

@@ -13,6 +13,8 @@ __all__ = [
     "DiracError",
     "SimulationError",
     "EnergyBalanceError",
+    "ResourceError",
+    "FileFormatError",
     "PHMassageWarning",
 ]
 
@@ -74,6 +76,24 @@ class EnergyBalanceError(PHMassageError, RuntimeError):
         self.t = t
         self.residual = residual
         self.line = line
+
+
+class ResourceError(PHMassageError, OSError):
+    """A file, folder or service a run needs cannot be used.
+
+    An output folder under a file or without write permission, a result name taken by a folder,
+    an unreachable Dask scheduler, a missing optional dependency. Raised before any work when it
+    can be checked then; a run that fails writing leaves the previous results as they were.
+    """
+
+
+class FileFormatError(PHMassageError, ValueError):
+    """A file phmassage reads is not what it should be.
+
+    Truncated or not an archive, arrays of the wrong shape or type, non-finite or decreasing
+    times, a ledger whose residual does not match its lines, pickled objects (never loaded),
+    a sweep specification that is not one. The message names the file and what is wrong.
+    """
 
 
 class PHMassageWarning(UserWarning):

@@ -1,25 +1,40 @@
 """Run a massage task end to end: build, simulate, analyze, write data, figures and report.
 
-This is what ``phmassage run`` calls. Output files go to a temporary folder beside the target
-and are moved into place only when everything succeeded, so a failed run (bad parameter,
-solver failure) leaves the target folder without result files.
+This is what ``phmassage run`` calls. The output folder is checked before the simulation
+(:func:`check_output_folder`); the files go to a temporary folder beside it and are moved into
+place together only when everything succeeded (:func:`publish`), so a failed run (bad
+parameter, solver failure, a full disk) leaves the target folder as it was.
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
 import shutil
 import tempfile
 import time
+import warnings
+from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import PHMassageError
+from ..errors import PHMassageError, PHMassageWarning, ResourceError
 from ..simulate import simulate
 from .config import parameter_names, parse_assignment
 from .references import TASKS
 from .report import TaskAnalysis, analyze
-from .scenarios import SCENARIOS, build_scenario, scenario_config
+from .scenarios import SCENARIOS, build_scenario, configure, scenario_config
 
-__all__ = ["run_task", "run_all", "simulate_scenario", "list_parameters", "RESULT_FILES"]
+__all__ = [
+    "run_task",
+    "run_all",
+    "run_grid",
+    "GridResult",
+    "simulate_scenario",
+    "list_parameters",
+    "check_output_folder",
+    "publish",
+    "RESULT_FILES",
+]
 
 RESULT_FILES = (
     "result.npz",
@@ -97,26 +112,36 @@ def run_task(
     Writes ``result.npz``, ``result.csv``, ``forces.png``, ``energy.png``, ``contact.png``,
     ``report.md`` and ``report.json`` into `out` (default ``results/<task>-<scenario>``).
 
+    The files are written into a temporary folder beside `out` and moved into place together
+    at the end (:func:`publish`): a failure leaves what `out` held before untouched, and the
+    result files of an earlier run that this one does not write (the figures of a run with
+    plots, under a run without) are removed, so stale figures never sit beside new data.
+
     Raises
     ------
     ParameterError
         For a bad task, scenario, controller or parameter override; nothing is written.
+    ResourceError
+        If `out` cannot be written (under a file, no permission, a result name taken by a
+        folder); checked before the simulation; nothing is written.
     SimulationError
         If the integration fails; nothing is written.
     """
     items = _parse_overrides(overrides)
-    built = build_scenario(scenario, task, controller=controller, overrides=items, duration=duration)
+    if save_dt is not None:
+        items.append(("sim.save_dt", save_dt))
     folder = Path(out) if out is not None else Path("results") / f"{task}-{scenario}"
+    built = build_scenario(scenario, task, controller=controller, overrides=items, duration=duration)
+    check_output_folder(folder, RESULT_FILES)
     wall0 = time.perf_counter()
-    result = simulate_scenario(built, save_dt=save_dt, progress=progress)
+    result = simulate_scenario(built, progress=progress)
     analysis = analyze(built, result)
     analysis.metrics["wall_time_s"] = time.perf_counter() - wall0
     analysis.metrics["wall_over_sim"] = analysis.metrics["wall_time_s"] / max(
         analysis.metrics["duration_s"], 1e-12
     )
-    folder.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}-", dir=folder.parent))
-    try:
+
+    def write(tmp: Path) -> None:
         result.save(tmp / "result.npz")
         result.to_csv(tmp / "result.csv")
         if plots:
@@ -124,22 +149,172 @@ def run_task(
 
             save_all(analysis, tmp)
         analysis.write(tmp)
-        folder.mkdir(parents=True, exist_ok=True)
-        for f in tmp.iterdir():
-            shutil.move(str(f), folder / f.name)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+
+    publish(folder, write, RESULT_FILES)
     analysis.output = folder
     return analysis
+
+
+def check_output_folder(folder, names=RESULT_FILES) -> None:
+    """Refuse an output folder the run could not write, before any work is done.
+
+    Raises
+    ------
+    ResourceError
+        If `folder` exists and is not a folder, lies under a file, is (or would be created in)
+        a folder without write permission, or holds a folder where a result file of `names`
+        goes (``result.npz/``).
+    """
+    folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise ResourceError(f"`out` = {str(folder)!r} exists and is not a folder.")
+    probe = folder.absolute().parent  # where the temporary folder goes
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir():
+        raise ResourceError(f"`out` = {str(folder)!r} lies under the file {str(probe)!r}.")
+    for where in (probe, folder) if folder.is_dir() else (probe,):
+        try:  # os.access alone says yes to root on a read-only file system
+            if not os.access(where, os.W_OK | os.X_OK):
+                raise PermissionError("permission denied")
+            os.rmdir(tempfile.mkdtemp(prefix=".phmassage-probe-", dir=where))
+        except OSError as exc:
+            raise ResourceError(f"`out` = {str(folder)!r}: cannot write into {str(where)!r} ({exc}).") from None
+    for name in names:
+        if (folder / name).exists() and not (folder / name).is_file():
+            raise ResourceError(
+                f"`out` = {str(folder)!r} holds a folder {name!r} where the run writes a file; "
+                "move it away or choose another `out`."
+            )
+
+
+def publish(folder, write, names=RESULT_FILES) -> None:
+    """Call ``write(tmp)`` on a temporary folder beside `folder`, then move the set into `folder`.
+
+    If `folder` does not exist or holds only files of `names`, it is swapped whole with the
+    temporary folder (two renames); otherwise (other files live there) each new file replaces
+    its namesake (``os.replace``) and the files of `names` that this set lacks are removed.
+    Whatever fails, the temporary folder and any parent folder made for it are removed and
+    `folder` keeps what it held before.
+
+    Raises
+    ------
+    ResourceError
+        For any OS error while writing or moving (disk full, permission), naming `folder`.
+    """
+    folder = Path(folder).absolute()
+    made = _missing_parents(folder)
+    tmp = None
+    try:
+        folder.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}-", dir=folder.parent))
+        tmp.chmod(0o777 & ~_umask())  # mkdtemp's 0700 would become the folder's mode
+        write(tmp)
+        if not folder.exists():
+            os.replace(tmp, folder)
+            tmp = None
+        elif {p.name for p in folder.iterdir()} <= set(names) and not _holds_cwd(folder):
+            old = Path(tempfile.mkdtemp(prefix=f".{folder.name}-old-", dir=folder.parent))
+            os.replace(folder, old / folder.name)
+            try:
+                os.replace(tmp, folder)
+            except BaseException:
+                os.replace(old / folder.name, folder)
+                raise
+            tmp = None
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            new = {p.name for p in tmp.iterdir()}
+            for name in sorted(new):
+                os.replace(tmp / name, folder / name)
+            for name in set(names) - new:
+                (folder / name).unlink(missing_ok=True)
+        made = []
+    except OSError as exc:
+        raise ResourceError(f"cannot write the results into `out` = {str(folder)!r}: {exc}") from exc
+    finally:
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
+        for p in made:  # innermost first; only the folders this call made, if still empty
+            with contextlib.suppress(OSError):
+                p.rmdir()
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def _holds_cwd(folder: Path) -> bool:
+    cwd = Path.cwd().resolve()
+    target = folder.resolve()
+    return cwd == target or target in cwd.parents
+
+
+def _missing_parents(folder: Path) -> list[Path]:
+    """The ancestors of `folder` that do not exist yet, innermost first."""
+    out = []
+    p = folder.parent
+    while not p.exists() and p.parent != p:
+        out.append(p)
+        p = p.parent
+    return out
+
+
+@dataclass(frozen=True)
+class GridResult:
+    """What :func:`run_grid` ran: the summary table and one row per task × scenario."""
+
+    table: str
+    rows: list  # report dicts, with "error" (None, or the message) and "error_type"
+
+    @property
+    def n_failed(self) -> int:
+        """Number of runs that failed."""
+        return sum(1 for r in self.rows if r.get("error"))
 
 
 def run_all(
     *, duration=None, controller="A", out=None, overrides=(), plots=True, save_dt: float | None = None
 ) -> str:
-    """Run the 3 × 2 task × scenario grid; write ``summary.md`` and ``summary.json``; return the table."""
+    """Run the 3 × 2 task × scenario grid; write ``summary.md`` and ``summary.json``; return the table.
+
+    See :func:`run_grid` (which also returns the rows and the number of failed runs).
+    """
+    return run_grid(
+        duration=duration, controller=controller, out=out, overrides=overrides, plots=plots, save_dt=save_dt
+    ).table
+
+
+def run_grid(
+    *, duration=None, controller="A", out=None, overrides=(), plots=True, save_dt: float | None = None
+) -> GridResult:
+    """Run the 3 × 2 task × scenario grid; write ``summary.md`` and ``summary.json``.
+
+    The overrides are checked against all six configurations before the first run (a bad value
+    fails at once, not six times); a run that fails later is a row with its error, and the grid
+    goes on.
+
+    Raises
+    ------
+    ParameterError
+        For an override or a setting refused by any of the six configurations; nothing runs.
+    ResourceError
+        If `out` cannot be written; nothing runs.
+    """
     import json
 
     root = Path(out) if out is not None else Path("results")
+    items = _parse_overrides(overrides)
+    if save_dt is not None:
+        items.append(("sim.save_dt", save_dt))
+    for scenario in SCENARIOS:
+        for task in TASKS:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", PHMassageWarning)  # each run warns for itself
+                configure(scenario, task, controller=controller, overrides=items, duration=duration)
+    check_output_folder(root, ("summary.md", "summary.json"))
     rows = []
     for scenario in SCENARIOS:
         for task in TASKS:
@@ -150,13 +325,15 @@ def run_all(
                     duration=duration,
                     controller=controller,
                     out=root / f"{task}-{scenario}",
-                    overrides=overrides,
+                    overrides=items,
                     plots=plots,
-                    save_dt=save_dt,
                 )
-                rows.append({**a.report_dict(), "error": None})
+                rows.append({**a.report_dict(), "error": None, "error_type": None})
             except PHMassageError as exc:
-                rows.append({"task": task, "scenario": scenario, "controller": controller, "error": str(exc)})
+                rows.append(
+                    {"task": task, "scenario": scenario, "controller": controller}
+                    | {"error": str(exc), "error_type": type(exc).__name__}
+                )
     header = (
         "| task | scenario | peak f_n (N) | mean f_n (N) | contact | dissipated (J) | ledger rel | "
         "wall/sim | coupled stable |\n|---|---|---|---|---|---|---|---|---|"
@@ -174,7 +351,15 @@ def run_all(
             f"{'yes' if r['coupled_stable'] else 'no'} |"
         )
     table = "\n".join(lines)
-    root.mkdir(parents=True, exist_ok=True)
-    (root / "summary.md").write_text(f"# Massage grid, controller {controller}\n\n{table}\n")
-    (root / "summary.json").write_text(json.dumps(rows, indent=2) + "\n")
-    return table
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        for name, text in (
+            ("summary.md", f"# Massage grid, controller {controller}\n\n{table}\n"),
+            ("summary.json", json.dumps(rows, indent=2) + "\n"),
+        ):
+            tmp = root / f".{name}.tmp"
+            tmp.write_text(text)
+            os.replace(tmp, root / name)
+    except OSError as exc:
+        raise ResourceError(f"cannot write the summary into `out` = {str(root)!r}: {exc}") from exc
+    return GridResult(table=table, rows=rows)

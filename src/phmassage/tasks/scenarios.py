@@ -58,6 +58,7 @@ __all__ = [
     "SimulationParams",
     "Scenario",
     "scenario_config",
+    "configure",
     "build_scenario",
 ]
 
@@ -205,31 +206,24 @@ def _site_pose(human: HumanBody, site: SiteParams) -> np.ndarray:
     return T
 
 
-def build_scenario(
+def configure(
     scenario: str = "lying",
     task: str = "pressing",
     *,
     controller: str = "A",
     overrides=(),
     duration: float | None = None,
-) -> Scenario:
-    """Build a ready-to-simulate massage scenario.
+) -> dict[str, object]:
+    """The checked configuration of a scenario: defaults, overrides, preload, plausibility.
 
-    Parameters
-    ----------
-    scenario : {"lying", "sitting"}
-    task : {"pressing", "kneading", "plucking"}
-    controller : {"A", "B", "C", "cartesian"}
-    overrides : iterable of (name, value) or mapping
-        Dotted-name overrides (``("tissue.stiffness", 6e3)``), validated by the records.
-    duration : float or None
-        Simulated time, s (overrides ``sim.duration``).
+    What :func:`build_scenario` builds from, and everything it checks before building anything
+    heavy (no inverse kinematics, no network): names, values (:func:`~phmassage.tasks.config.apply_overrides`)
+    and the plausibility rules of :mod:`phmassage.tasks.plausibility` (warnings are issued here).
 
     Raises
     ------
     ParameterError
-        For an unknown scenario, task, controller or parameter, or a value a record refuses;
-        nothing is built in that case.
+        As :func:`build_scenario`.
     """
     require_choice("scenario", scenario, SCENARIOS)
     require_choice("task", task, TASKS)
@@ -246,6 +240,44 @@ def build_scenario(
     if "motion.preload" not in given:
         config = apply_overrides(config, [("motion.preload", _preload_for_target(config))])
     enforce(check_plausibility(config, controller), allow_implausible=config["sim"].allow_implausible)
+    return config
+
+
+def build_scenario(
+    scenario: str = "lying",
+    task: str = "pressing",
+    *,
+    controller: str = "A",
+    overrides=(),
+    duration: float | None = None,
+) -> Scenario:
+    """Build a ready-to-simulate massage scenario.
+
+    Parameters
+    ----------
+    scenario : {"lying", "sitting"}
+    task : {"pressing", "kneading", "plucking"}
+    controller : {"A", "B", "C", "cartesian"}
+    overrides : iterable of (name, value) or mapping
+        Dotted-name overrides (``("tissue.stiffness", 6e3)``), validated by the records and
+        typed by the field they replace (:func:`~phmassage.tasks.config.coerce_value`).
+    duration : float or None
+        Simulated time, s (instead of ``sim.duration``; giving both is an error).
+
+    Raises
+    ------
+    ParameterError
+        For an unknown scenario, task, controller or parameter, a value a record refuses, a
+        setting the plausibility rules refuse (:mod:`phmassage.tasks.plausibility`), or a
+        massage site or motion out of the arm's reach (naming the parameters that put it
+        there); nothing is built in that case.
+
+    Warns
+    -----
+    PHMassageWarning
+        For values outside their physical range (silenced by ``sim.allow_implausible``).
+    """
+    config = configure(scenario, task, controller=controller, overrides=overrides, duration=duration)
     sim: SimulationParams = config["sim"]
     site: SiteParams = config["site"]
     ctrl: ControllerParams = config["controller"]

@@ -1,0 +1,159 @@
+"""Every CLI failure: one line on stderr, the exit code of its kind, a traceback only with --debug.
+
+Oracle: the exit codes of :data:`phmassage.cli.EXIT_CODES` (module docstring of
+:mod:`phmassage.cli`) and the message naming the parameter; nothing written where nothing ran.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+import phmassage.tasks.run as run_module
+from phmassage.cli import EXIT_CODES, main
+from phmassage.errors import SimulationError
+
+BAD, FAILED, IO = EXIT_CODES["bad_input"], EXIT_CODES["run_failed"], EXIT_CODES["io"]
+
+
+def _cli(*args, cwd=None):
+    return subprocess.run(
+        [sys.executable, "-m", "phmassage.cli", *args], capture_output=True, text=True, cwd=cwd, timeout=120
+    )
+
+
+def _one_line(stderr: str) -> str:
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1, stderr
+    assert "Traceback" not in stderr
+    return lines[0]
+
+
+@pytest.mark.parametrize(
+    ("args", "code", "match"),
+    [
+        (["--set", "site.compensate=disabled"], BAD, "`site.compensate` must be true or false"),
+        (["--set", "human.mass=true"], BAD, "`human.mass` must be a number"),
+        (["--set", "motion.frequency=1e6"], BAD, r"`motion.frequency` = 1e\+06 Hz"),
+        (["--set", "sim.save_dt=10"], BAD, "`sim.save_dt` = 10 s leaves"),
+        (["--set", "sim.max_step=1e-8"], BAD, "`sim.max_step` = 1e-08 s"),
+        (["--set", "sim.save_dt=1e-7"], BAD, "`sim.save_dt` = 1e-07 s"),
+        (["--set", "arm.stiffness=1,2,3"], BAD, "`arm.stiffness` must have 4 entries"),
+        (["--set", "human.mass=30", "--set", "human.mass=40"], BAD, "`human.mass` is set twice"),
+        (["--duration", "1e9"], BAD, r"`sim.duration` = 1e\+09 s.*1e\+11 solver steps"),
+        (["--duration", "abc"], BAD, "argument --duration: invalid float value"),
+        (["--set", "site.offset_x=0.5"], BAD, "out of the arm's reach.*`site.offset_x` = 0.5 m"),
+        (["--out", "/proc/phmassage-cli"], IO, "cannot write into '/proc'"),
+    ],
+)
+def test_bad_input_is_one_line_with_its_code(tmp_path, monkeypatch, capsys, args, code, match):
+    import re
+
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) if "abc" in args else _nothing() as stop:
+        assert main(["run", *args]) == code
+    if stop is not None:
+        assert stop.value.code == code
+    line = _one_line(capsys.readouterr().err)
+    assert line.startswith("phmassage") and re.search(match, line), line
+    assert list(tmp_path.iterdir()) == []
+
+
+@contextlib.contextmanager
+def _nothing():
+    yield None
+
+
+def test_the_installed_entry_point_prints_one_line(tmp_path):
+    """The same through a fresh interpreter (no traceback from the entry point itself)."""
+    p = _cli("run", "--set", "site.compensate=disabled", cwd=tmp_path)
+    assert p.returncode == BAD
+    assert "`site.compensate` must be true or false" in _one_line(p.stderr)
+
+
+def test_out_under_a_file_and_a_folder_named_like_a_result(tmp_path):
+    (tmp_path / "afile").write_text("x")
+    p = _cli("run", "--out", "afile/run", "--duration", "0.3", cwd=tmp_path)
+    assert p.returncode == IO and "lies under the file" in _one_line(p.stderr)
+    (tmp_path / "run" / "result.npz").mkdir(parents=True)
+    p = _cli("run", "--out", "run", "--duration", "0.3", cwd=tmp_path)
+    assert p.returncode == IO and "holds a folder 'result.npz'" in _one_line(p.stderr)
+    assert [p.name for p in (tmp_path / "run").iterdir()] == ["result.npz"]
+
+
+def test_warning_is_one_line_and_the_flag_silences_it(tmp_path, capsys):
+    argv = ["run", "--set", "human.mass=500", "--duration", "0.3", "--no-plots"]
+    assert main([*argv, "--out", str(tmp_path / "a")]) == 0
+    err = capsys.readouterr().err
+    assert err.startswith("phmassage: warning: `human.mass` = 500 kg") and err.count("\n") == 1
+    assert main([*argv, "--out", str(tmp_path / "b"), "--allow-implausible"]) == 0
+    assert capsys.readouterr().err == ""
+
+
+def test_simulation_failure_internal_error_and_debug(tmp_path, monkeypatch, capsys):
+    def failing(*args, **kwargs):
+        raise SimulationError("integration failed at t = 0.1 s in mode 'contact'")
+
+    monkeypatch.setattr(run_module, "run_task", failing)
+    assert main(["run", "--out", str(tmp_path / "x")]) == FAILED
+    assert _one_line(capsys.readouterr().err) == (
+        "phmassage: error: integration failed at t = 0.1 s in mode 'contact'"
+    )
+
+    def bug(*args, **kwargs):
+        raise TypeError("unsupported operand")
+
+    monkeypatch.setattr(run_module, "run_task", bug)
+    assert main(["run"]) == EXIT_CODES["internal"]
+    line = _one_line(capsys.readouterr().err)
+    assert line.startswith("phmassage: internal error: TypeError: unsupported operand") and "--debug" in line
+    assert main(["run", "--debug"]) == EXIT_CODES["internal"]
+    assert "Traceback (most recent call last)" in capsys.readouterr().err
+    assert main(["--debug", "run"]) == EXIT_CODES["internal"]
+    assert "Traceback (most recent call last)" in capsys.readouterr().err
+
+
+def test_run_all_exit_codes(tmp_path, monkeypatch, capsys):
+    """A bad --set fails before the first run (code 2); failed runs give code 3 after the table."""
+    assert main(["run", "--all", "--set", "tissue.stiffness=-1", "--out", str(tmp_path / "a")]) == BAD
+    assert "`tissue.stiffness`" in _one_line(capsys.readouterr().err)
+    assert not (tmp_path / "a").exists()
+
+    def failing(task, scenario, **kwargs):
+        raise SimulationError(f"{task}-{scenario} failed")
+
+    monkeypatch.setattr(run_module, "run_task", failing)
+    assert main(["run", "--all", "--out", str(tmp_path / "b")]) == FAILED
+    captured = capsys.readouterr()
+    assert _one_line(captured.err) == "phmassage: error: 6 of 6 runs failed (see the table)"
+    assert "error: pressing-lying failed" in captured.out
+    assert (tmp_path / "b" / "summary.json").is_file()
+
+
+def _start(tmp_path, *argv):
+    """A CLI process that prints 'ready' once main() runs (signals before it would hit the imports)."""
+    code = f"import sys, phmassage.cli as c; print('ready', flush=True); sys.exit(c.main({list(argv)!r}))"
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    assert proc.stdout.readline().strip() == "ready"
+    return proc
+
+
+@pytest.mark.parametrize(
+    ("sig", "code", "word"),
+    [(signal.SIGINT, EXIT_CODES["interrupted"], "interrupted"), (signal.SIGTERM, 143, "terminated")],
+)
+def test_interrupt_is_clean_and_writes_nothing(tmp_path, sig, code, word):
+    proc = _start(tmp_path, "run", "--duration", "20", "--out", "run")
+    time.sleep(3.0)  # inside the build or the simulation
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == code, err
+    assert _one_line(err) == f"phmassage: {word}"
+    assert list(tmp_path.iterdir()) == []

@@ -1,0 +1,116 @@
+"""Atomic outputs of a run: checked before the simulation, moved in as a set, nothing half-written.
+
+Oracle: the folder's listing and file bytes before and after (a failure leaves both as they were;
+a success leaves exactly the new set), and no temporary folder left beside `out`.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+import phmassage.tasks.run as run_module
+from phmassage.errors import ResourceError, SimulationError
+from phmassage.tasks.run import RESULT_FILES, check_output_folder, publish, run_task
+
+DURATION = 0.3  # s: builds, simulates and writes in about a second
+
+
+def _snapshot(folder):
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.is_file()}
+
+
+def _siblings(path):
+    return sorted(p.name for p in path.parent.iterdir())
+
+
+@pytest.fixture(scope="module")
+def previous(tmp_path_factory):
+    """A finished run with figures: what later failures must leave untouched."""
+    out = tmp_path_factory.mktemp("prev") / "run"
+    run_task(duration=DURATION, out=out)
+    return out
+
+
+def test_stale_figures_go_and_other_files_stay(tmp_path, previous):
+    out = tmp_path / "run"
+    out.mkdir()
+    for name, data in _snapshot(previous).items():
+        (out / name).write_bytes(data)
+    run_task(duration=DURATION, out=out, plots=False)
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        set(RESULT_FILES) - {"forces.png", "energy.png", "contact.png"}
+    )
+    (out / "notes.txt").write_text("mine")
+    run_task(duration=DURATION, out=out, plots=True)
+    assert sorted(p.name for p in out.iterdir()) == sorted({*RESULT_FILES, "notes.txt"})
+    run_task(duration=DURATION, out=out, plots=False)
+    assert not (out / "forces.png").exists() and (out / "notes.txt").read_text() == "mine"
+    assert _siblings(out) == ["run"]  # no temporary folder left
+
+
+def test_result_name_taken_by_a_folder_is_refused_before_the_run(tmp_path, monkeypatch):
+    out = tmp_path / "run"
+    (out / "result.npz").mkdir(parents=True)
+    (out / "report.json").write_text("old")
+    monkeypatch.setattr(run_module, "simulate_scenario", _must_not_run)
+    with pytest.raises(ResourceError, match=r"holds a folder 'result.npz'"):
+        run_task(duration=DURATION, out=out)
+    assert sorted(p.name for p in out.iterdir()) == ["report.json", "result.npz"]
+    assert (out / "report.json").read_text() == "old"
+
+
+def _must_not_run(*args, **kwargs):
+    raise AssertionError("the simulation ran before the output folder was checked")
+
+
+def test_out_under_a_file_and_unwritable_folder(tmp_path, monkeypatch):
+    monkeypatch.setattr(run_module, "simulate_scenario", _must_not_run)
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(ResourceError, match="lies under the file"):
+        run_task(duration=DURATION, out=tmp_path / "file" / "sub" / "run")
+    with pytest.raises(ResourceError, match="exists and is not a folder"):
+        run_task(duration=DURATION, out=tmp_path / "file")
+    with pytest.raises(ResourceError, match="cannot write into '/proc'"):
+        run_task(duration=DURATION, out="/proc/phmassage-run")  # read-only even for root
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
+
+
+def test_failure_while_writing_leaves_the_previous_results(tmp_path, previous, monkeypatch):
+    out = tmp_path / "run"
+    out.mkdir()
+    for name, data in _snapshot(previous).items():
+        (out / name).write_bytes(data)
+    before = _snapshot(out)
+
+    def broken_plots(analysis, folder):
+        (folder / "forces.png").write_bytes(b"half")
+        raise OSError(28, "No space left on device")
+
+    import phmassage.plotting
+
+    monkeypatch.setattr(phmassage.plotting, "save_all", broken_plots)
+    with pytest.raises(ResourceError, match="No space left"):
+        run_task(duration=DURATION, out=out)
+    assert _snapshot(out) == before and _siblings(out) == ["run"]
+
+
+def test_simulation_failure_writes_nothing(tmp_path, monkeypatch):
+    def failing(*args, **kwargs):
+        raise SimulationError("integration failed at t = 0.1 s")
+
+    monkeypatch.setattr(run_module, "simulate_scenario", failing)
+    with pytest.raises(SimulationError):
+        run_task(duration=DURATION, out=tmp_path / "a" / "b" / "run")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_publish_removes_the_parents_it_made_on_failure(tmp_path):
+    def write(tmp):
+        (tmp / "report.json").write_text("{}")
+        raise OSError(5, "Input/output error")
+
+    with pytest.raises(ResourceError, match="Input/output error"):
+        publish(tmp_path / "a" / "b" / "run", write)
+    assert list(tmp_path.iterdir()) == []
+    check_output_folder(tmp_path / "new" / "run")  # a folder that does not exist yet is fine
+    assert list(tmp_path.iterdir()) == []

@@ -175,7 +175,7 @@ def _add_sweep_parser(sub) -> None:
         "--backend",
         choices=BACKENDS,
         default=None,
-        help="serial, local processes (default) or Dask (implied by --scheduler/--dask-local)",
+        help="serial, local processes (default) or Dask (implied by --scheduler/--dask-local/--dashboard)",
     )
     sweep.add_argument(
         "--workers", type=int, default=None, metavar="N", help="worker processes (default: all cores)"
@@ -195,6 +195,18 @@ def _add_sweep_parser(sub) -> None:
     )
     sweep.add_argument(
         "--y", default=None, metavar="NAME", help="parameter on the y axis (default: the second)"
+    )
+    sweep.add_argument(
+        "--dashboard",
+        action="store_true",
+        help="serve the dashboard of the local Dask cluster (on 127.0.0.1, a free port; off by default)",
+    )
+    sweep.add_argument(
+        "--point-timeout",
+        type=float,
+        default=None,
+        metavar="S",
+        help="wall-clock limit of one point, s: a point past it is a failed row (default: none)",
     )
     sweep.add_argument("--no-plots", action="store_true", help="skip the figures")
     sweep.add_argument("--quiet", action="store_true", help="no progress output")
@@ -230,7 +242,7 @@ def _sweep(args) -> int:
         )
     backend = args.backend
     if backend is None:
-        backend = "dask" if (args.scheduler or args.dask_local) else "processes"
+        backend = "dask" if (args.scheduler or args.dask_local or args.dashboard) else "processes"
     out = args.out if args.out is not None else f"results/sweep-{args.task}-{args.scenario}"
     result = run_sweep(
         spec,
@@ -240,6 +252,8 @@ def _sweep(args) -> int:
         scheduler=args.scheduler,
         dask_local=args.dask_local,
         progress=False if args.quiet else None,
+        dashboard=args.dashboard,
+        point_timeout=args.point_timeout,
     )
     if not args.no_plots:
         from .sweep_plots import plot_sweep

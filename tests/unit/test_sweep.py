@@ -191,7 +191,7 @@ def test_cli_smoke(tmp_path, capsys):
         ["sweep", "--duration", str(DURATION), "--grid", "tissue.stiffness=-1,5e3", "--backend", "serial"]
         + ["--out", str(out), "--quiet"]
     )
-    assert rc == 0
+    assert rc == 3  # a point failed: EXIT_CODES["run_failed"], after the table is written
     assert "sweep of 2 points (0 resumed, 1 failed" in capsys.readouterr().out
     for name in ("sweep.csv", "sweep.parquet", "coupled_stable.png", "peak_normal_force_N.png"):
         assert (out / name).stat().st_size > 0

@@ -179,7 +179,9 @@ def check_output_folder(folder, names=RESULT_FILES) -> None:
                 raise PermissionError("permission denied")
             os.rmdir(tempfile.mkdtemp(prefix=".phmassage-probe-", dir=where))
         except OSError as exc:
-            raise ResourceError(f"`out` = {str(folder)!r}: cannot write into {str(where)!r} ({exc}).") from None
+            raise ResourceError(
+                f"`out` = {str(folder)!r}: cannot write into {str(where)!r} ({exc})."
+            ) from None
     for name in names:
         if (folder / name).exists() and not (folder / name).is_file():
             raise ResourceError(

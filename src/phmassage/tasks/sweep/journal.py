@@ -14,7 +14,7 @@ import os
 from collections.abc import Iterable
 from pathlib import Path
 
-from ...errors import ParameterError
+from ...errors import FileFormatError, ParameterError
 from .rows import from_text, normalise_row, to_text, write_csv
 from .spec import SPEC_JSON, SweepSpec
 
@@ -38,7 +38,7 @@ def finished_rows(folder: Path, spec: SweepSpec, types: dict[str, str]) -> dict[
     journal_path = folder / JOURNAL
     done: dict[int, dict] = {}
     if journal_path.exists():
-        old = json.loads(spec_path.read_text()) if spec_path.exists() else None
+        old = _read_spec(spec_path) if spec_path.exists() else None
         if old != json.loads(json.dumps(spec_json)):
             raise ParameterError(
                 f"`out` = {str(folder)!r} holds the journal of a different sweep; "
@@ -49,11 +49,45 @@ def finished_rows(folder: Path, spec: SweepSpec, types: dict[str, str]) -> dict[
     return done
 
 
+def _read_spec(path: Path):
+    """The JSON of a ``sweep.json``; FileFormatError if it is not a sweep specification."""
+    try:
+        spec = json.loads(path.read_text(encoding="utf-8"))
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise FileFormatError(
+            f"`{path}` is not a sweep specification ({type(exc).__name__}: {exc}); "
+            "use another `out` folder or delete it."
+        ) from None
+    if not isinstance(spec, dict) or not {"task", "parameters", "points"} <= set(spec):
+        raise FileFormatError(
+            f"`{path}` is not a sweep specification; use another `out` folder or delete it."
+        )
+    return spec
+
+
 def read_journal(path: Path, spec: SweepSpec, types: dict[str, str]) -> dict[int, dict]:
-    """Finished rows of a journal by point index (the first of each); a torn last line is dropped."""
+    """Finished rows of a journal by point index (the first of each); a torn last line is dropped.
+
+    Raises
+    ------
+    FileFormatError
+        If the journal is not text CSV.
+    ParameterError
+        If its columns are not those of `spec`.
+    """
+    try:
+        return _read_journal(path, spec, types)
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise FileFormatError(
+            f"the journal `{path}` is not a sweep journal ({type(exc).__name__}: {exc}); "
+            "use another `out` folder or delete the journal."
+        ) from None
+
+
+def _read_journal(path: Path, spec: SweepSpec, types: dict[str, str]) -> dict[int, dict]:
     columns = spec.columns()
     done: dict[int, dict] = {}
-    with path.open(newline="") as fh:
+    with path.open(newline="", encoding="utf-8") as fh:
         reader = csv.reader(fh)
         header = next(reader, None)
         if header is None:
@@ -68,7 +102,7 @@ def read_journal(path: Path, spec: SweepSpec, types: dict[str, str]) -> dict[int
                 continue  # a line torn by the interruption
             try:
                 raw = {c: from_text(f, types[c]) for c, f in zip(columns, fields)}
-            except (ValueError, KeyError):
+            except (ValueError, KeyError, TypeError):
                 continue
             point = raw["point"]
             if 0 <= point < spec.n_points and point not in done:

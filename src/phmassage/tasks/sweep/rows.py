@@ -67,17 +67,26 @@ def plain_value(v):
     return v
 
 
+def _is_number(v) -> bool:
+    return isinstance(v, int | float | np.integer | np.floating) and not isinstance(v, bool | np.bool_)
+
+
 def _type_of_values(values) -> str:
     vals = [v for v in values if v is not None]
     if vals and all(isinstance(v, bool | np.bool_) for v in vals):
         return "bool"
-    if all(isinstance(v, int | float | np.integer | np.floating) and not isinstance(v, bool) for v in vals):
+    if all(_is_number(v) for v in vals):
         return "float"
+    if all(isinstance(v, list | tuple) and all(_is_number(e) for e in v) for v in vals):
+        return "float_list"
     return "string"
 
 
 def column_types(spec: SweepSpec) -> dict[str, str]:
-    """Column → ``"int"``, ``"float"``, ``"bool"`` or ``"string"``; a swept column by its values."""
+    """Column → ``"int"``, ``"float"``, ``"bool"``, ``"float_list"`` or ``"string"``.
+
+    A swept column's type comes from its values (the spec's, typed by their parameter).
+    """
     types = {"point": "int"}
     for j, name in enumerate(spec.parameters):
         types[name] = _type_of_values([p[j] for p in spec.points])
@@ -110,6 +119,8 @@ def from_text(text: str, kind: str):
         return int(text)
     if kind == "bool":
         return {"true": True, "false": False}[text]
+    if kind == "float_list":
+        return [float(v) for v in json.loads(text)]
     raise AssertionError(kind)  # pragma: no cover
 
 

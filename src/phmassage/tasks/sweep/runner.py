@@ -2,19 +2,23 @@
 
 from __future__ import annotations
 
+import contextlib
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..._validation import require_choice
+from ..._validation import require_choice, require_positive
 from ...errors import ParameterError
-from .backends import BACKENDS, RUNNERS
+from ..run import check_output_folder
+from .backends import BACKENDS, RUNNERS, require_extra
 from .journal import JOURNAL, Journal, finished_rows
 from .rows import column_types, normalise_row
-from .spec import SweepSpec
-from .table import arrow_table, write_table
+from .spec import SPEC_JSON, SweepSpec
+from .table import TABLE_CSV, TABLE_PARQUET, arrow_table, write_table
 
 __all__ = ["SweepResult", "run_sweep"]
 
@@ -91,6 +95,26 @@ class _Progress:
             self._bar.close()
 
 
+@contextlib.contextmanager
+def _sigterm_as_interrupt():
+    """SIGTERM raises KeyboardInterrupt here (if nobody else handles it), so the sweep shuts down cleanly."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    if signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+        yield  # the caller's handler (the command line has one) stays in charge
+        return
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt("SIGTERM")
+
+    signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def run_sweep(
     spec: SweepSpec,
     out,
@@ -101,6 +125,8 @@ def run_sweep(
     dask_local: int | None = None,
     progress: bool | None = None,
     on_row: Callable[[dict], None] | None = None,
+    dashboard: bool = False,
+    point_timeout: float | None = None,
 ) -> SweepResult:
     """Run every point of `spec` not yet in the journal of `out`; write the table; return it.
 
@@ -123,6 +149,16 @@ def run_sweep(
     on_row : callable or None
         Called with each finished row after it is journaled; its exceptions (and a
         KeyboardInterrupt) stop the sweep, leaving the journal to resume from.
+    dashboard : bool
+        Serve the dashboard of a local Dask cluster (on 127.0.0.1, a free port; the link on
+        stderr). Off by default.
+    point_timeout : float or None
+        Wall-clock limit of one point, s; a point past it is a failed row (``PointTimeout``),
+        and the ``processes`` back end replaces a worker that does not stop by itself.
+
+    Ctrl-C and SIGTERM (when no other handler is installed) stop the sweep cleanly: every worker
+    process and cluster it started is ended, the journal holds every row finished so far, and
+    the same call resumes from it. A worker that dies fails only the point it was running.
 
     Returns
     -------
@@ -133,6 +169,12 @@ def run_sweep(
     ParameterError
         For a bad back end or worker count, or an `out` folder holding a different sweep's
         journal; nothing runs in that case.
+    ResourceError
+        For a missing optional dependency (pyarrow; distributed for ``dask``: the message names
+        the extra), an `out` that cannot be written, an unreachable scheduler; nothing runs.
+        Also when ``sweep.parquet`` cannot be written, after ``sweep.csv`` is.
+    FileFormatError
+        For an `out` folder whose ``sweep.json`` or journal is not one.
     """
     require_choice("backend", backend, BACKENDS)
     for name, value in (("workers", workers), ("dask_local", dask_local)):
@@ -142,19 +184,34 @@ def run_sweep(
         raise ParameterError("give at most one of `scheduler` and `dask_local`.")
     if (scheduler is not None or dask_local is not None) and backend != "dask":
         raise ParameterError(f"`scheduler` and `dask_local` need backend 'dask'; got {backend!r}.")
+    if dashboard and (backend != "dask" or scheduler is not None):
+        raise ParameterError(
+            "`dashboard` is the dashboard of a local Dask cluster: backend 'dask', no `scheduler`."
+        )
+    if point_timeout is not None:
+        point_timeout = require_positive("point_timeout", point_timeout)
+    require_extra("pyarrow.parquet", "sweep", "a sweep (its table sweep.parquet)")
     folder = Path(out)
+    check_output_folder(folder, (TABLE_CSV, TABLE_PARQUET, SPEC_JSON, JOURNAL))
     folder.mkdir(parents=True, exist_ok=True)
     types = column_types(spec)
     columns = spec.columns()
     done = finished_rows(folder, spec, types)
     n_resumed = len(done)
     todo = [i for i in range(spec.n_points) if i not in done]
-    journal = Journal(folder / JOURNAL, columns, [done[i] for i in sorted(done)])
-    bar = _Progress(spec.n_points, n_resumed, progress)
     wall0 = time.perf_counter()
-    try:
-        if todo:
-            rows = RUNNERS[backend](spec, todo, workers=workers, scheduler=scheduler, dask_local=dask_local)
+    with _sigterm_as_interrupt():
+        options = dict(
+            workers=workers,
+            scheduler=scheduler,
+            dask_local=dask_local,
+            dashboard=dashboard,
+            point_timeout=point_timeout,
+        )
+        with RUNNERS[backend if todo else "serial"](spec, **options) as runner:
+            journal = Journal(folder / JOURNAL, columns, [done[i] for i in sorted(done)])
+            bar = _Progress(spec.n_points, n_resumed, progress)
+            rows = runner.rows(todo)
             try:
                 for raw in rows:
                     row = normalise_row(raw, spec, types)
@@ -165,9 +222,8 @@ def run_sweep(
                         on_row(row)
             finally:
                 rows.close()
-    finally:
-        journal.close()
-        bar.close()
+                journal.close()
+                bar.close()
     ordered = [done[i] for i in range(spec.n_points)]
     paths = write_table(folder, ordered, columns, types)
     return SweepResult(

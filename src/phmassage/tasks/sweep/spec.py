@@ -9,9 +9,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..._validation import require_choice
 from ...errors import ParameterError
-from ..config import apply_overrides, parameter_names, parse_assignment
+from ..config import apply_overrides, coerce_value, parameter_names, parse_assignment
 from ..names import CONTROLLERS, SCENARIOS, TASKS
 from .points import grid_points, sample_points
 from .rows import METRIC_COLUMNS, plain_value
@@ -108,8 +110,9 @@ def make_spec(
     ParameterError
         For a bad task, scenario, controller or duration; an unknown parameter name (swept or
         fixed; with close matches, the message of :func:`~phmassage.tasks.config.apply_overrides`);
-        a fixed value its record refuses; neither or both of `grid` and `sample`. Swept *values*
-        are not checked here: a value a record refuses fails only its own point.
+        a fixed value its record refuses; neither or both of `grid` and `sample`; a swept value
+        that does not parse as its parameter (a word for a number). A swept value that parses
+        but that its record refuses fails only its own point.
     """
     from ..scenarios import scenario_config
 
@@ -132,6 +135,8 @@ def make_spec(
     clash = set(names) & {name for name, _ in fixed_items}
     if clash:
         raise ParameterError(f"{', '.join(f'`{c}`' for c in sorted(clash))} both swept and fixed (`--set`).")
+    if duration is not None and "sim.duration" in {*names, *(n for n, _ in fixed_items)}:
+        raise ParameterError("the duration is given twice: `duration` and `sim.duration`; give one.")
     # the scenario config once: names are checked (with close matches) and fixed values validated
     config = apply_overrides(scenario_config(scenario, task), fixed_items)
     known = set(parameter_names(config))
@@ -143,7 +148,7 @@ def make_spec(
         controller=controller,
         duration=duration,
         parameters=tuple(names),
-        points=tuple(tuple(plain_value(v) for v in p) for p in points),
+        points=_typed_points(names, points, config),
         fixed=fixed_items,
     )
 
@@ -151,3 +156,32 @@ def make_spec(
 def _default(config, name: str):
     section, fieldname = name.split(".", 1)
     return getattr(config[section], fieldname)
+
+
+def _typed_points(names, points, config) -> tuple[tuple, ...]:
+    """Every swept value typed by its parameter (:func:`~phmassage.tasks.config.coerce_value`).
+
+    A value that does not parse as its parameter (a word for a number, 0.4 for a boolean, three
+    entries for a four-joint vector) is refused here, before any point runs; a value that parses
+    but that its record refuses (a negative stiffness) still fails only its own point. A number
+    for a vector parameter stays one number (every entry takes it).
+    """
+    typed: dict[tuple[int, str], object] = {}
+    out = []
+    for p in points:
+        row = []
+        for j, (name, value) in enumerate(zip(names, p)):
+            key = (j, repr(value))
+            if key not in typed:
+                current = _default(config, name)
+                try:
+                    v = coerce_value(name, value, current)
+                except ParameterError as exc:
+                    raise ParameterError(f"a swept value of `{name}` does not parse: {exc}") from None
+                one = isinstance(value, str) and "," not in value or isinstance(value, int | float)
+                if isinstance(current, np.ndarray) and one:
+                    v = float(np.asarray(v).flat[0])
+                typed[key] = plain_value(v)
+            row.append(typed[key])
+        out.append(tuple(row))
+    return tuple(out)

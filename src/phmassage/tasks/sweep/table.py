@@ -12,7 +12,8 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import NamedTuple
 
-from .rows import TIMING_COLUMNS, write_csv
+from ...errors import ResourceError
+from .rows import TIMING_COLUMNS, to_text, write_csv
 
 __all__ = [
     "TABLE_CSV",
@@ -37,23 +38,56 @@ class TablePaths(NamedTuple):
 
 
 def arrow_table(rows: list[dict], columns: list[str], types: dict[str, str]):
-    """The rows as a :class:`pyarrow.Table` with the column types `types`."""
+    """The rows as a :class:`pyarrow.Table` with the column types `types`.
+
+    Every cell goes in with its column's type whatever the failures: None is null; a cell of a
+    ``string`` column that is not text is stored as its CSV text (:func:`~.rows.to_text`), so
+    mixed parameter values never make the write fail.
+    """
     import pyarrow as pa
 
-    kinds = {"float": pa.float64(), "int": pa.int64(), "bool": pa.bool_(), "string": pa.string()}
+    kinds = {
+        "float": pa.float64(),
+        "int": pa.int64(),
+        "bool": pa.bool_(),
+        "string": pa.string(),
+        "float_list": pa.list_(pa.float64()),
+    }
     schema = pa.schema([(c, kinds[types[c]]) for c in columns])
-    return pa.Table.from_pylist([{c: r[c] for c in columns} for r in rows], schema=schema)
+    strings = [c for c in columns if types[c] == "string"]
+
+    def cell(r, c):
+        v = r[c]
+        return to_text(v) if c in strings and v is not None and not isinstance(v, str) else v
+
+    return pa.Table.from_pylist([{c: cell(r, c) for c in columns} for r in rows], schema=schema)
 
 
 def write_table(folder: Path, rows: list[dict], columns: list[str], types: dict[str, str]) -> TablePaths:
-    """Write ``sweep.csv`` and ``sweep.parquet`` into `folder`, each through a temporary file."""
-    import pyarrow.parquet as pq
+    """Write ``sweep.csv``, then ``sweep.parquet``, into `folder`, each through a temporary file.
 
+    Raises
+    ------
+    ResourceError
+        If either cannot be written; when it is the Parquet file, ``sweep.csv`` is written
+        (the message says so).
+    """
     p_csv, p_pq = folder / TABLE_CSV, folder / TABLE_PARQUET
-    write_csv(p_csv, columns, rows, tmp=folder / (TABLE_CSV + ".tmp"))
+    try:
+        write_csv(p_csv, columns, rows, tmp=folder / (TABLE_CSV + ".tmp"))
+    except OSError as exc:
+        raise ResourceError(f"cannot write the sweep table `{p_csv}`: {exc}") from exc
     tmp = folder / (TABLE_PARQUET + ".tmp")
-    pq.write_table(arrow_table(rows, columns, types), tmp)
-    os.replace(tmp, p_pq)
+    try:
+        import pyarrow.parquet as pq
+
+        pq.write_table(arrow_table(rows, columns, types), tmp)
+        os.replace(tmp, p_pq)
+    except Exception as exc:  # pyarrow's errors are many; the CSV table stands either way
+        tmp.unlink(missing_ok=True)
+        raise ResourceError(
+            f"cannot write `{p_pq}` ({type(exc).__name__}: {exc}); the same table is in `{p_csv}`"
+        ) from exc
     return TablePaths(p_csv, p_pq)
 
 

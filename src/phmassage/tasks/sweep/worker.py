@@ -2,17 +2,68 @@
 
 from __future__ import annotations
 
+import contextlib
+import signal
+import threading
 import time
 import warnings
 
 import numpy as np
 
+from ...errors import SimulationError
 from .rows import METRIC_COLUMNS, plain_value
 
-__all__ = ["run_point"]
+__all__ = ["run_point", "PointTimeout", "failed_row"]
 
 
-def run_point(point: int, overrides, task: str, scenario: str, controller: str, duration) -> dict:
+class PointTimeout(SimulationError):
+    """A sweep point ran longer than its ``point_timeout``."""
+
+
+@contextlib.contextmanager
+def _time_limit(point: int, timeout_s):
+    """Raise :class:`PointTimeout` in this thread after `timeout_s` seconds (SIGALRM; main thread only).
+
+    Elsewhere (a Dask worker's thread) nothing is armed here; the ``processes`` back end also
+    stops a worker that overruns from outside (:mod:`.pool`).
+    """
+    usable = (
+        timeout_s is not None
+        and hasattr(signal, "setitimer")
+        and threading.current_thread() is threading.main_thread()
+    )
+    if not usable:
+        yield
+        return
+
+    def expire(signum, frame):
+        raise PointTimeout(
+            f"point {point} ran longer than `point_timeout` = {timeout_s:g} s",
+            hint="raise `point_timeout`, or shorten the runs (`duration`)",
+        )
+
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.setitimer(signal.ITIMER_REAL, float(timeout_s))
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def failed_row(point: int, overrides, task: str, scenario: str, controller: str, error: str) -> dict:
+    """The row of a point that gave no result: its values, ``error``, and None for the metrics."""
+    row: dict = {"point": int(point)}
+    for name, value in overrides:
+        row[name] = plain_value(value)
+    row.update(dict.fromkeys(METRIC_COLUMNS))
+    row.update(task=task, scenario=scenario, controller=controller, error=error, warnings="")
+    return row
+
+
+def run_point(
+    point: int, overrides, task: str, scenario: str, controller: str, duration, timeout_s=None
+) -> dict:
     """Build, simulate and analyse one sweep point; return its flat result row.
 
     Top-level and picklable: this is what every back end ships to its workers. It never raises
@@ -29,6 +80,9 @@ def run_point(point: int, overrides, task: str, scenario: str, controller: str, 
     task, scenario, controller : str
     duration : float or None
         Simulated time, s.
+    timeout_s : float or None
+        Wall-clock limit of the point, s: past it the point is a failed row (``PointTimeout``).
+        Armed with SIGALRM when this runs in a main thread (the serial and processes back ends).
 
     Returns
     -------
@@ -39,21 +93,18 @@ def run_point(point: int, overrides, task: str, scenario: str, controller: str, 
     from ..run import simulate_scenario
     from ..scenarios import build_scenario
 
-    row: dict = {"point": int(point)}
-    for name, value in overrides:
-        row[name] = plain_value(value)
-    row.update(dict.fromkeys(METRIC_COLUMNS))
-    row.update(task=task, scenario=scenario, controller=controller, error="", warnings="")
+    row = failed_row(point, overrides, task, scenario, controller, "")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            built = build_scenario(
-                scenario, task, controller=controller, overrides=overrides, duration=duration
-            )
-            wall0 = time.perf_counter()
-            result = simulate_scenario(built)
-            analysis = analyze(built, result)
-            wall = time.perf_counter() - wall0
+            with _time_limit(point, timeout_s):
+                built = build_scenario(
+                    scenario, task, controller=controller, overrides=overrides, duration=duration
+                )
+                wall0 = time.perf_counter()
+                result = simulate_scenario(built)
+                analysis = analyze(built, result)
+                wall = time.perf_counter() - wall0
             m = analysis.metrics
             row.update(
                 duration_s=float(m["duration_s"]),

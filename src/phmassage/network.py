@@ -36,7 +36,7 @@ import numpy as np
 from .errors import ParameterError, PortError
 from .linearization import fd_power_jacobian
 from .ports import FLOW_OUT, PortKind, PowerPort, split_full_name
-from .system import AbstractPHSystem, StateLayout, _make_context
+from .system import AbstractPHSystem, StateLayout, _make_context, check_structure
 
 __all__ = ["NetworkBuilder", "Network", "NetworkEvaluation"]
 
@@ -874,6 +874,18 @@ class Network:
         xv = self._views(x)
         ctxs, _ = self._contexts(t, x, mode, xv=xv)
         return np.array([h(xv[k], ctxs[k]) for k, h in enumerate(self._hamiltonians)], dtype=float)
+
+    def check_structures(self, t: float, x: np.ndarray, mode=()) -> None:
+        """:func:`~phmassage.system.check_structure` on every component at ``(t, x, mode)``.
+
+        Raises
+        ------
+        ParameterError
+            Naming the first component whose J or S is not skew or whose R or P is not ⪰ 0.
+        """
+        ctxs, _ = self._contexts(t, x, mode)
+        for s in self._slots:
+            check_structure(s.comp, x[s.xs], ctxs[s._i], name=s.name)
 
     # ------------------------------------------------------------------ named evaluation
     def port_values(self, t: float, x: np.ndarray, mode=(), ports=None) -> dict[str, tuple]:

@@ -178,7 +178,7 @@ class _Blowup(PressedMass):
     def rhs(self, t, x, mode):
         return np.array([x[0] ** 2, 0.0, 0.0])
 
-    def _rhs_with_powers(self, t, x, mode):
+    def rhs_and_powers(self, t, x, mode):
         return self.rhs(t, x, mode), np.zeros(3)
 
     def jacobian(self, t, x, mode):
@@ -204,7 +204,7 @@ def test_on_a_real_built_network():
     """Oracle: PHYSICS.md §6 ledger identity on the network of the default pressing scenario (bundled
     arm, lying human, Hunt–Crossley contact with friction, controller A), 2 s: the first make and the
     ledger; the fast path's power vector matches network.evaluate line by line."""
-    from phmassage.simulate.solve import _Plant
+    from phmassage.simulate.plant import Plant
     from phmassage.tasks.scenarios import build_scenario
 
     sc = build_scenario("lying", "pressing", duration=2.0)
@@ -220,7 +220,7 @@ def test_on_a_real_built_network():
     # label order of Network.rhs_and_powers == evaluate()'s dictionaries
     k = res.t.size // 2
     x, mode = res.x[k], tuple(res.mode[k])
-    plant = _Plant(net, res.t[k], x, mode)
+    plant = Plant(net, mode)
     xdot, p = plant.powers(res.t[k], x, mode)
     ev = net.evaluate(res.t[k], x, mode)
     fields = {"dissipated": ev.dissipated, "time": ev.time_power, "nonpassive": ev.nonpassive}

@@ -7,7 +7,7 @@ import pytest
 
 from phmassage.errors import EnergyBalanceError, ParameterError
 from phmassage.simulate import EnergyLedger, check_jacobian, simulate
-from phmassage.simulate.solve import _fd_jacobian, _Plant
+from phmassage.simulate.plant import Plant, fd_jacobian
 from phmassage.simulate.toys import Oscillator, PressedMass
 
 
@@ -97,8 +97,8 @@ def test_our_fd_jacobian_includes_the_power_rows(rng):
     """Forward differences over x give ∂ẋ/∂x and ∂P/∂x; the quadrature columns are zero."""
     net = PressedMass(k_t=200.0)
     x = np.array([-0.01, -0.02, 0.003])
-    plant = _Plant(net, 0.3, x, (1,))
-    J = _fd_jacobian(plant, 0.3, np.concatenate([x, np.zeros(plant.nq)]), (1,))
+    plant = Plant(net, (1,))
+    J = fd_jacobian(plant, 0.3, np.concatenate([x, np.zeros(plant.nq)]), (1,))
     np.testing.assert_allclose(J[:3, :3], net.jacobian(0.3, x, (1,)), rtol=1e-5, atol=1e-4)
     assert np.all(J[:, 3:] == 0)
     # ∂P_press/∂p = 2 c_s (v − ż_d) / m

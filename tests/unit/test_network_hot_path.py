@@ -146,30 +146,6 @@ def test_returned_arrays_are_new_and_kept_by_later_calls(rng):
     assert s1.shape == (0,)
 
 
-def test_simulate_uses_the_stacked_call_unless_rhs_and_powers_is_replaced(rng):
-    from phmassage.simulate.solve import _Plant
-
-    net = _chain()
-    x = rng.normal(size=net.n_states)
-    plant = _Plant(net, 0.0, x, ())
-    assert plant._flat is not None
-    y = np.concatenate([x, np.zeros(plant.nq)])
-    out = plant.f(0.3, y)
-    xdot, p = net.rhs_and_powers(0.3, x, ())
-    assert _same(out, np.concatenate([xdot, p])) and plant.calls == 1
-
-    calls = []
-
-    def counted(t, x, mode=()):
-        calls.append(t)
-        return type(net).rhs_and_powers(net, t, x, mode)
-
-    net.rhs_and_powers = counted
-    plant = _Plant(net, 0.0, x, ())
-    assert plant._flat is None
-    assert _same(plant.f(0.3, y), out) and calls == [0.3]
-
-
 def test_switching_functions_ask_only_for_the_signals_read(rng):
     """The event path reads the arm's lean ``signal("head_pose")`` (fresh states: no crba, the arm's
     memo untouched) and the human's default ``signal`` (``signals()[name]``); values bitwise the

@@ -108,13 +108,20 @@ def test_save_points_never_locate_events(net):
     assert set(np.round([0.0, 0.25, 0.5, 0.75, 1.0], 12)) <= set(np.round(grid.t, 12))
 
 
-def test_fast_path_and_evaluate_fallback_agree():
-    """The rhs_with_powers fast path and the evaluate() fallback are the same ODE."""
-    a = simulate(PressedMass(k_t=200.0), (0.0, 2.0), None, rtol=1e-9, n_points=11)
-    b = simulate(PressedMass(k_t=200.0, fast=False), (0.0, 2.0), None, rtol=1e-9, n_points=11)
-    np.testing.assert_allclose(a.x, b.x, atol=1e-12)
-    for name in a.ledger.line_names:
-        np.testing.assert_allclose(a.ledger.line(name), b.ledger.line(name), atol=1e-12)
+def test_power_vector_matches_the_evaluate_dictionaries(net):
+    """Oracle: the toy's two codings of its powers and storages, the closed-form vectors simulate
+    integrates (``rhs_and_powers``, ``storages``) and the named dictionaries of ``evaluate``
+    (what ``result.evaluate`` reads), agree at every sample of a run, bit for bit."""
+    res = simulate(net, (0.0, 2.0), None, rtol=1e-9, n_points=11)
+    for t, x, mode in zip(res.t, res.x, res.mode):
+        mode = tuple(mode)
+        ev = net.evaluate(t, x, mode)
+        xdot, p = net.rhs_and_powers(t, x, mode)
+        named = {"dissipated": ev.dissipated, "time": ev.time_power}
+        assert [named[k][c] for k, c in (lab.split(".", 1) for lab in net.power_labels)] == list(p)
+        assert list(ev.storage.values()) == list(net.storages(t, x, mode))
+        np.testing.assert_array_equal(xdot, ev.xdot)
+        np.testing.assert_array_equal(net.rhs_and_powers_stacked(t, x, mode), np.concatenate([xdot, p]))
 
 
 # ---------------------------------------------------------------------- argument checking

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 from .guards import Guard, network_guards
 from .ledger import EnergyLedger
+from .policies import EventPolicy, SavePolicy, SolverPolicy
+from .protocol import SimulableNetwork
 from .result import Event, SimulationResult, SimulationStats
 from .solve import METHODS, check_jacobian, simulate
 
@@ -20,4 +22,8 @@ __all__ = [
     "METHODS",
     "check_jacobian",
     "network_guards",
+    "SimulableNetwork",
+    "SolverPolicy",
+    "SavePolicy",
+    "EventPolicy",
 ]

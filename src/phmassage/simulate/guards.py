@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import ParameterError
 
-__all__ = ["Guard", "network_guards", "mode_region_sign", "mode_label"]
+__all__ = ["Guard", "network_guards", "mode_region_sign", "mode_label", "mode_for_value"]
 
 
 @dataclass(frozen=True)
@@ -132,7 +132,18 @@ def mode_region_sign(network, name: str, mode_index: int) -> int:
     return 1 if mode_index == 0 else -1
 
 
-def _mode_for(network, name: str, value: float, current: int) -> int:
+def mode_for_value(network, name: str, value: float) -> int:
+    """The mode of switched component `name` whose region contains switching-function `value`.
+
+    Uses the component's ``mode_for(value)`` when it has one; otherwise the contact convention
+    (mode 0 = separated ⇔ Δ > 0, mode 1 = contact).
+
+    Examples
+    --------
+    >>> from phmassage.simulate.toys import PressedMass
+    >>> mode_for_value(PressedMass(), "tissue", -1e-3)
+    1
+    """
     comp = network.components.get(name) if hasattr(network.components, "get") else None
     mode_for = getattr(comp, "mode_for", None)
     if mode_for is not None:
@@ -173,10 +184,10 @@ def network_guards(network, mode, *, max_penetration: float | None = None) -> li
 
         def reset(t, x, mode, _i=i, _name=name, _sign=sign):
             value = network.switching_functions(t, x, mode)[_i]
-            new = _mode_for(network, _name, value, mode[_i])
+            new = mode_for_value(network, _name, value)
             if new == mode[_i]:
                 # located root on the old side by round-off: go to the other region anyway
-                new = _mode_for(network, _name, -float(_sign), mode[_i])
+                new = mode_for_value(network, _name, -float(_sign))
             out = list(mode)
             out[_i] = new
             return tuple(out)

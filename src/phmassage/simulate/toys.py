@@ -1,9 +1,9 @@
 """Small hand-written networks that follow the Network API, for tests, examples and benchmarks.
 
-They implement exactly what :func:`~phmassage.simulate.simulate` needs from a network
-(``layout``, ``n_states``, ``components``, ``initial_state``, ``initial_mode``, ``rhs``,
-``evaluate``, ``switching_functions``, ``switched_components``, ``reset``, ``describe``) and the
-optional fast paths ``rhs_with_powers``/``power_labels`` and ``jacobian``, in closed form.
+They implement :class:`~phmassage.simulate.protocol.SimulableNetwork` in closed form (the
+Jacobian without its power rows: ``jacobian_and_powers`` returns ``(J, None)``; no
+``check_structures``), plus ``rhs``, ``jacobian`` (for
+:func:`~phmassage.simulate.check_jacobian`) and ``describe``.
 
 * :class:`PressedMass` — a 1-DOF head of mass m under gravity, pulled by a spring–damper towards a
   moving setpoint ``z_d(t)`` and pressing into a Hunt–Crossley tissue at z = 0 (Δ = z), with an
@@ -68,11 +68,11 @@ class PressedMass:
         Initial height (m) and velocity (m/s).
     nan_after : float or None
         Make the right-hand side return NaN for t > nan_after (to test error paths).
-    fast : bool
-        Offer ``rhs_with_powers``/``power_labels`` (True) or only ``evaluate`` (False).
     """
 
     switched_components = ("tissue",)
+    power_labels = ("dissipated.press", "dissipated.tissue", "time.press")
+    check_structures = None  # not made of AbstractPHSystem components
 
     def __init__(
         self,
@@ -93,7 +93,6 @@ class PressedMass:
         z0=None,
         v0=0.0,
         nan_after=None,
-        fast=True,
     ):
         self.m, self.grav, self.ks, self.cs = mass, gravity, spring, damper
         self.k, self.nexp, self.alpha = stiffness, exponent, alpha
@@ -109,9 +108,6 @@ class PressedMass:
             "press": _Component(),
             "tissue": _Component(("separated", "contact")),
         }
-        if fast:
-            self.rhs_with_powers = self._rhs_with_powers
-            self.power_labels = ("dissipated.press", "dissipated.tissue", "time.press")
 
     # -------------------------------------------------------------- API
     def initial_state(self):
@@ -154,12 +150,20 @@ class PressedMass:
         p_time = vd * (self.ks * (z - zd) + self.cs * (v - vd))  # ∂H/∂t and the anchor's damper work
         return xdot, p_press, p_hc, -p_time, (z, v, zd, d, f_hc, g)
 
-    def _rhs_with_powers(self, t, x, mode):
+    def rhs_and_powers(self, t, x, mode):
+        """ẋ and the powers of :attr:`power_labels`, W."""
         xdot, p_press, p_hc, p_time, _ = self._parts(t, x, mode)
         return xdot, np.array([p_press, p_hc, p_time])
 
+    def rhs_and_powers_stacked(self, t, x, mode):
+        return np.concatenate(self.rhs_and_powers(t, x, mode))
+
     def rhs(self, t, x, mode):
         return self._parts(t, x, mode)[0]
+
+    def jacobian_and_powers(self, t, x, mode):
+        """:meth:`jacobian`, without the power rows (None)."""
+        return self.jacobian(t, x, mode), None
 
     def jacobian(self, t, x, mode):
         """∂ẋ/∂x in closed form (3×3)."""
@@ -188,16 +192,24 @@ class PressedMass:
         J[1, 1] = dpdv / self.m
         return J
 
-    def evaluate(self, t, x, mode):
-        xdot, p_press, p_hc, p_time, (z, v, zd, d, f_hc, g) = self._parts(t, x, mode)
-        storage = {
+    def _storage(self, z, v, zd, d, g):
+        return {
             "body": 0.5 * self.m * v * v + self.m * self.grav * z,
             "press": 0.5 * self.ks * (z - zd) ** 2,
             "tissue": self.k * d ** (self.nexp + 1) / (self.nexp + 1) + 0.5 * self.kt * g * g,
         }
+
+    def storages(self, t, x, mode):
+        """H of body, press and tissue, J."""
+        z, p, g = x
+        d = -z if (mode[0] == 1 and z < 0) else 0.0
+        return np.array(list(self._storage(z, p / self.m, self.setpoint(t)[0], d, g).values()))
+
+    def evaluate(self, t, x, mode):
+        xdot, p_press, p_hc, p_time, (z, v, zd, d, f_hc, g) = self._parts(t, x, mode)
         return ToyEvaluation(
             xdot=xdot,
-            storage=storage,
+            storage=self._storage(z, v, zd, d, g),
             dissipated={"body": 0.0, "press": p_press, "tissue": p_hc},
             time_power={"press": p_time},
             outputs={"tissue.force": f_hc, "tissue.delta": z},
@@ -222,6 +234,8 @@ class Oscillator:
     """Conservative mass–spring ``H = p²/2m + ½kq²`` (no switching, no dissipation)."""
 
     switched_components = ()
+    power_labels = ("dissipated.spring",)
+    check_structures = None
 
     def __init__(self, mass=1.0, stiffness=4.0, q0=1.0):
         self.m, self.k, self.q0 = mass, stiffness, q0
@@ -238,13 +252,25 @@ class Oscillator:
     def rhs(self, t, x, mode):
         return np.array([x[1] / self.m, -self.k * x[0]])
 
+    def rhs_and_powers(self, t, x, mode):
+        return self.rhs(t, x, mode), np.zeros(1)
+
+    def rhs_and_powers_stacked(self, t, x, mode):
+        return np.concatenate(self.rhs_and_powers(t, x, mode))
+
     def jacobian(self, t, x, mode):
         return np.array([[0.0, 1 / self.m], [-self.k, 0.0]])
+
+    def jacobian_and_powers(self, t, x, mode):
+        return self.jacobian(t, x, mode), None
+
+    def storages(self, t, x, mode):
+        return np.array([0.5 * x[1] ** 2 / self.m + 0.5 * self.k * x[0] ** 2])
 
     def evaluate(self, t, x, mode):
         return ToyEvaluation(
             xdot=self.rhs(t, x, mode),
-            storage={"spring": 0.5 * x[1] ** 2 / self.m + 0.5 * self.k * x[0] ** 2},
+            storage={"spring": float(self.storages(t, x, mode)[0])},
             dissipated={"spring": 0.0},
         )
 

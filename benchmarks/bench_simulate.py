@@ -156,7 +156,8 @@ def _timer_overhead() -> float:
 
 
 class _TimedNetwork:
-    """A proxy of a Network whose ``rhs_and_powers`` and Jacobians are timed (one wrapper each).
+    """A proxy of a Network whose ``rhs_and_powers_stacked`` (simulate's right-hand side) and
+    Jacobians are timed (one wrapper each).
 
     One right-hand side in ``SAMPLE_EVERY`` is *recorded* instead of timed: the Pinocchio entry
     points are wrapped for the duration of that call only, and the calls it makes (function and
@@ -168,7 +169,7 @@ class _TimedNetwork:
 
     def __init__(self, network):
         self._network = network
-        self._rhs = network.rhs_and_powers
+        self._rhs = network.rhs_and_powers_stacked
         self.rhs_total, self.rhs_timed, self.calls = 0.0, 0, 0
         self.log, self.n_recorded = [], 0
         self.pin_clock, self.n_in_situ = _Clock(), 0
@@ -176,7 +177,7 @@ class _TimedNetwork:
         self.jacobian = self.jac_clock.wrap(network.jacobian)
         self.jacobian_and_powers = self.jac_clock.wrap(network.jacobian_and_powers)
 
-    def rhs_and_powers(self, t, x, mode):
+    def rhs_and_powers_stacked(self, t, x, mode):
         self.calls += 1
         phase = self.calls % SAMPLE_EVERY
         if phase == 0:

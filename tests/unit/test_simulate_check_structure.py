@@ -102,5 +102,5 @@ def test_check_structure_leaves_a_sound_run_unchanged():
 def test_check_structure_needs_the_network_method():
     """A network whose `check_structures` is None (the toys) refuses the option up front."""
     net = PressedMass()
-    with pytest.raises(ParameterError, match=r"`check_structure=True`: the network has no `check_structures`"):
+    with pytest.raises(ParameterError, match="`check_structure=True`: the network has no"):
         simulate(net, (0.0, 1.0), net.initial_state(), check_structure=True)

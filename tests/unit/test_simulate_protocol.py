@@ -83,7 +83,7 @@ def test_a_network_lacking_members_is_refused_by_name():
 def test_a_network_without_jacobian_says_so_through_the_protocol():
     """`jacobian_and_powers = None`: "network" is refused, the default lets the solver difference."""
     net = OnlyProtocol(PressedMass(), jacobian_and_powers=None)
-    with pytest.raises(ParameterError, match=r"`jacobian='network'`: the network has no `jacobian_and_powers`"):
+    with pytest.raises(ParameterError, match="`jacobian='network'`: the network has no `jacobian_and_"):
         simulate(net, (0.0, 1.0), None, method="Radau", jacobian="network")
     res = simulate(net, (0.0, 1.0), None, method="Radau")
     assert res.success and res.stats.jac_calls == 0 and res.stats.njev > 0

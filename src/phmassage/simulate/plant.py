@@ -9,6 +9,7 @@ powers in one pass (:meth:`SimulableNetwork.rhs_and_powers_stacked
 from __future__ import annotations
 
 import math
+from typing import final
 
 import numpy as np
 
@@ -27,6 +28,7 @@ class NonFiniteRHS(Exception):
         self.t, self.x, self.out = t, x, out
 
 
+@final
 class Plant:
     """ẏ = (ẋ, P) of a network in the current mode, with call counting and the NaN/Inf check.
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import final
 
 import numpy as np
 
@@ -50,6 +51,7 @@ def positive(name: str, value, *, allow_inf: bool = False) -> float:
     return v
 
 
+@final
 @dataclass(frozen=True)
 class SolverPolicy:
     """How each segment is integrated.
@@ -154,6 +156,7 @@ def _atol(atol):
     return tuple(float(v) for v in arr)
 
 
+@final
 @dataclass(frozen=True)
 class SavePolicy:
     """Where the result is sampled: at most one of `t_eval`, `n_points` and `save_dt`.
@@ -238,6 +241,7 @@ class SavePolicy:
         return None
 
 
+@final
 @dataclass(frozen=True)
 class EventPolicy:
     """How the discrete events of a run are handled.

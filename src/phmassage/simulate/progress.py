@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import math
 import sys
+from typing import final
 
 __all__ = ["Progress"]
 
 
+@final
 class Progress:
     """A tqdm bar over ``(t0, t1)`` s, updated at most 200 times; inert when disabled.
 

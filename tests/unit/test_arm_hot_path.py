@@ -1,9 +1,11 @@
-"""FlexibleJointArm's hot path (signals, outputs, state_derivative_and_powers, hamiltonian).
+"""FlexibleJointArm's fast paths equal its reference paths.
 
 Oracles: the component form of PHYSICS.md §2 assembled from the arm's public rigid-body
-quantities (M, C, g, J_R, T_w,head, U_g); a fresh arm evaluated in another call order (the
-memo's lazy parts must not depend on the order: bitwise equal); and the contiguous float64
-evaluation for other input layouts.  Returned arrays are the caller's own.
+quantities (M, C, g, J_R, T_w,head, U_g); the defaults of the component contract built from the
+five members (``AbstractPHSystem.outputs``, ``state_derivative``, ``dissipated_power``, ``signal``);
+an evaluation without a cache (every cached evaluation, in any call order, is bitwise the
+uncached one); and the contiguous float64 evaluation for other input layouts.  Returned arrays
+are the caller's own.
 """
 
 from __future__ import annotations
@@ -14,8 +16,9 @@ import numpy as np
 import pytest
 from tests.helpers import assert_close
 
-from phmassage.components import arm as arm_module
 from phmassage.components.arm import ArmParams, FlexibleJointArm
+from phmassage.components.arm import element as arm_element
+from phmassage.system import AbstractPHSystem, Context
 
 FRICTION = dict(
     stiffness=[400.0, 400.0, 200.0, 200.0],
@@ -35,31 +38,44 @@ def _state(arm, rng):
     return arm.state_from(q, q + 0.05 * rng.normal(size=4), rng.normal(size=4), rng.normal(size=4))
 
 
-def _hot(arm, x, u, order):
-    """The hot-path results at (x, u), the calls made in `order`."""
+def _cache_ctx() -> Context:
+    """A context with an evaluation cache of its own, as the network hands out for one point."""
+    return Context(cache={})
+
+
+def _hot(arm, x, u, order, ctx=None):
+    """The fast-path results at (x, u), the calls made in `order`, all with `ctx`."""
     out = {}
     for name in order:
         if name == "signals":
-            s = arm.signals(x)
+            s = arm.signals(x, ctx)
             out["joint_state"], out["head_pose"] = s["joint_state"], s["head_pose"]
+        elif name == "signal":
+            out["joint_state_1"] = arm.signal("joint_state", x, ctx)
+            out["head_pose_1"] = arm.signal("head_pose", x, ctx)
         elif name == "outputs":
-            out["y"] = arm.outputs(x)
+            out["y"] = arm.outputs(x, None, ctx)
         elif name == "sdp":
-            xd, pd, pt, pn = arm.state_derivative_and_powers(x, u)
+            xd, pd, pt, pn = arm.state_derivative_and_powers(x, u, ctx)
             out["xdot"], out["powers"] = xd, np.array([pd, pt, pn])
         elif name == "hamiltonian":
-            out["H"] = np.array([arm.hamiltonian(x)])
-    out["diss"] = np.array([arm.dissipated_power(x)])
-    out["grad"] = arm.grad_hamiltonian(x)
-    out["sd"] = arm.state_derivative(x, u)
+            out["H"] = np.array([arm.hamiltonian(x, ctx)])
+        elif name == "jacobian":
+            L = arm.local_jacobian(x, u, ctx)
+            out.update({f"L.{k}": getattr(L, k) for k in ("fx", "fu", "yx", "yu", "px", "pu")})
+            out.update({f"S.{k}": v for k, v in arm.signal_jacobians(x, ctx).items()})
+    out["diss"] = np.array([arm.dissipated_power(x, u, ctx)])
+    out["grad"] = arm.grad_hamiltonian(x, ctx)
+    out["sd"] = arm.state_derivative(x, u, ctx)
     return out
 
 
-ORDER = ("signals", "outputs", "sdp", "hamiltonian")
+ORDER = ("signals", "signal", "outputs", "sdp", "hamiltonian", "jacobian")
 
 
 @pytest.mark.parametrize("friction", [False, True])
 def test_hot_path_matches_component_form(rng, friction):
+    """Each fast path vs the component form of PHYSICS.md §2 from the public quantities (1e-12)."""
     arm = _arm(friction)
     P = arm.params
     K, B, Dj, Dm = P.stiffness, P.rotor_inertia, P.joint_damping, P.motor_friction
@@ -78,7 +94,7 @@ def test_hot_path_matches_component_form(rng, friction):
         xdot = np.concatenate([dq, dth, cq + tau_j - g + Jr.T @ u[4:], u[:4] - tau_j - Dm * dth])
         diss = (dth - dq) @ (Dj * (dth - dq)) + dth @ (Dm * dth)
         H = 0.5 * dq @ M @ dq + 0.5 * dth @ (B * dth) + 0.5 * tau @ (th - q) + arm.potential_energy(q)
-        got = _hot(arm, x, u, ORDER)
+        got = _hot(arm, x, u, ORDER[:5], _cache_ctx())
         tol = dict(rtol=1e-12, atol=1e-12)
         assert_close(got["joint_state"], np.concatenate([q, th, dq, dth]), **tol, what="joint_state")
         assert_close(got["head_pose"], arm.head_pose(q).ravel(), **tol, what="head_pose")
@@ -92,44 +108,98 @@ def test_hot_path_matches_component_form(rng, friction):
 
 
 @pytest.mark.parametrize("friction", [False, True])
-def test_call_order_does_not_change_results(rng, friction):
-    """Whichever call fills the memo first, every result is bitwise the same."""
-    x = _state(_arm(friction), rng)
+def test_fast_paths_equal_the_contract_defaults(rng, friction):
+    """``outputs``, ``state_derivative`` and ``dissipated_power`` equal AbstractPHSystem's defaults
+    built from ``grad_hamiltonian`` and ``structure`` (1e-12 relative: another operation order);
+    ``state_derivative_and_powers`` is bitwise the separate calls plus zero time and non-passive
+    powers; ``signal(name)`` is bitwise ``signals()[name]``, with and without a cache."""
+    arm = _arm(friction)
+    base = AbstractPHSystem
+    for _ in range(5):
+        x, u = _state(arm, rng), rng.normal(size=10)
+        tol = dict(rtol=1e-12, atol=1e-12)
+        assert_close(arm.outputs(x, u), base.outputs(arm, x, u), **tol, what="outputs")
+        assert_close(arm.state_derivative(x, u), base.state_derivative(arm, x, u), **tol, what="ẋ")
+        assert_close(arm.dissipated_power(x, u), base.dissipated_power(arm, x, u), **tol, what="P_d")
+        xd, pd, pt, pn = arm.state_derivative_and_powers(x, u)
+        assert np.array_equal(xd, arm.state_derivative(x, u)) and pd == arm.dissipated_power(x, u)
+        assert (pt, pn) == (0.0, 0.0)
+        ref = arm.signals(x)
+        for ctx in (None, _cache_ctx()):
+            for name in ("head_pose", "joint_state"):
+                assert np.array_equal(arm.signal(name, x, ctx), ref[name]), name
+        with pytest.raises(KeyError):
+            arm.signal("no_such_signal", x)
+
+
+@pytest.mark.parametrize("friction", [False, True])
+def test_cached_evaluation_equals_a_fresh_one_in_any_order(rng, friction):
+    """With one evaluation cache per point, whichever call fills it first, every result (hot path,
+    local and signal Jacobians) is bitwise the evaluation without a cache."""
+    arm = _arm(friction)
+    x = _state(arm, rng)
     u = rng.normal(size=10)
-    ref = _hot(_arm(friction), x, u, ORDER)
+    ref = _hot(arm, x, u, ORDER)  # no cache: every call evaluates afresh
     for order in itertools.permutations(ORDER):
-        got = _hot(_arm(friction), x, u, order)
+        got = _hot(arm, x, u, order, _cache_ctx())
         for key, val in ref.items():
             assert np.array_equal(got[key], val), (order, key)
-    # a single call alone
-    for name in ORDER:
-        got = _hot(_arm(friction), x, u, (name,))
+    for name in ORDER:  # a single call alone
+        got = _hot(arm, x, u, (name,), _cache_ctx())
         for key, val in got.items():
             assert np.array_equal(val, ref[key]), (name, key)
 
 
+def test_one_pinocchio_evaluation_per_point(rng, monkeypatch):
+    """Through the cache, the mass-matrix pass (``crba``) runs once for every call at a point, and
+    never for the lean ``signal("head_pose")``; without a cache each call evaluates afresh."""
+    arm = _arm(True)
+    x, u = _state(arm, rng), rng.normal(size=10)
+    calls = []
+    real = arm_element._crba
+
+    def counted(*args):
+        calls.append(1)
+        return real(*args)
+
+    monkeypatch.setattr(arm_element, "_crba", counted)
+    ctx = _cache_ctx()
+    arm.signal("head_pose", x, ctx)
+    assert calls == []
+    _hot(arm, x, u, ORDER, ctx)
+    assert len(calls) == 1
+    calls.clear()
+    _hot(arm, x, u, ORDER[:5])
+    assert len(calls) > 1
+
+
 def test_returned_arrays_are_the_callers_own(rng):
+    """Overwriting every returned array changes nothing cached: the next calls give the same."""
     arm = _arm(False)
     x = _state(arm, rng)
     u = rng.normal(size=10)
-    ref = _hot(_arm(False), x, u, ORDER)
-    first = _hot(arm, x, u, ORDER)
+    ref = _hot(arm, x, u, ORDER)
+    ctx = _cache_ctx()
+    first = _hot(arm, x, u, ORDER, ctx)
     for val in first.values():
-        val[...] = np.nan  # writable and not the memo
-    again = _hot(arm, x, u, ORDER)
+        val[...] = np.nan  # writable and not the cache's
+    again = _hot(arm, x, u, ORDER, ctx)
     for key, val in ref.items():
         assert np.array_equal(again[key], val), key
-    s1, s2 = arm.signals(x), arm.signals(x)
+    s1, s2 = arm.signals(x, ctx), arm.signals(x, ctx)
     assert not any(np.shares_memory(s1[k], s2[k]) for k in s1)
-    assert not np.shares_memory(arm.outputs(x), arm.outputs(x))
-    assert not np.shares_memory(arm.state_derivative_and_powers(x, u)[0], arm.state_derivative(x, u))
+    assert not np.shares_memory(arm.outputs(x, None, ctx), arm.outputs(x, None, ctx))
+    assert not np.shares_memory(
+        arm.state_derivative_and_powers(x, u, ctx)[0], arm.state_derivative(x, u, ctx)
+    )
 
 
 def test_other_input_layouts_give_the_same_results(rng):
+    """Lists, strided views and big-endian arrays give the contiguous float64 results bitwise."""
     arm = _arm(True)
     x = _state(arm, rng)
     u = rng.normal(size=10)
-    ref = _hot(_arm(True), x, u, ORDER)
+    ref = _hot(arm, x, u, ORDER[:5])
     strided = np.zeros(32)
     strided[::2] = x
     for xx, uu in (
@@ -138,7 +208,7 @@ def test_other_input_layouts_give_the_same_results(rng):
         (x.astype(">f8"), u.astype(">f8")),
         (x.copy(), u.astype(np.float32).astype(float)),
     ):
-        got = _hot(arm, xx, uu, ORDER)
+        got = _hot(arm, xx, uu, ORDER[:5], _cache_ctx())
         same_u = np.array_equal(np.asarray(uu, dtype=float), u)
         for key, val in ref.items():
             if key in ("xdot", "sd") and not same_u:
@@ -146,9 +216,8 @@ def test_other_input_layouts_give_the_same_results(rng):
             assert np.array_equal(got[key], val), key
 
 
-def test_memo_copies_pinocchio_results_that_are_views(monkeypatch, rng):
-    """A binding returning views of the Data (overwritten by later calls) is detected and copied."""
-    real = arm_module._gravity
+def _viewing_gravity(real):
+    """A ``computeGeneralizedGravity`` returning a view of one buffer per Data (later calls overwrite it)."""
     shared = {}
 
     def gravity_view(model, data, q):
@@ -156,63 +225,42 @@ def test_memo_copies_pinocchio_results_that_are_views(monkeypatch, rng):
         buf[:] = real(model, data, q)
         return buf[:]  # a view: numpy does not own it
 
-    monkeypatch.setattr(arm_module, "_gravity", gravity_view)
-    arm = _arm(False)
-    assert arm._copy_results
-    x = _state(arm, rng)
+    return gravity_view
+
+
+def test_bindings_returning_views_of_the_data_give_the_same_results(monkeypatch, rng):
+    """A Pinocchio binding returning views of the Data (overwritten by the controller's gravity
+    calls in between) changes no cached result: the arm copies what it keeps."""
+    real = arm_element._gravity
+    ref_arm = _arm(False)
+    x = _state(ref_arm, rng)
     u = rng.normal(size=10)
-    got = _hot(arm, x, u, ORDER)
-    gravity_view(arm.model, arm._data, x[:4] + 0.5)  # the controller's gravity call, in between
-    later = arm.grad_hamiltonian(x)
-    monkeypatch.setattr(arm_module, "_gravity", real)
-    ref = _hot(_arm(False), x, u, ORDER)
+    ref = _hot(ref_arm, x, u, ORDER[:5])
+    gravity_view = _viewing_gravity(real)
+    monkeypatch.setattr(arm_element, "_gravity", gravity_view)
+    arm = _arm(False)
+    ctx = _cache_ctx()
+    got = _hot(arm, x, u, ORDER[:5], ctx)
+    arm.gravity_unchecked(x[:4] + 0.5)  # the controller's gravity call, in between
+    later = arm.grad_hamiltonian(x, ctx)
     for key, val in ref.items():
         assert np.array_equal(got[key], val), key
     assert np.array_equal(later, ref["grad"])
 
 
-def test_gravity_unchecked_is_gravity_in_an_array_of_its_own(rng, monkeypatch):
-    """The controller's lean path to g(q): bitwise equal to :meth:`gravity`, never a view of the Data."""
+@pytest.mark.parametrize("viewing", [False, True])
+def test_gravity_unchecked_is_gravity_in_an_array_of_its_own(rng, monkeypatch, viewing):
+    """The controller's lean path to g(q) and U_g(q): bitwise :meth:`gravity` and
+    :meth:`potential_energy`, never overwritten by a later call; the former private names alias them."""
+    if viewing:
+        monkeypatch.setattr(arm_element, "_gravity", _viewing_gravity(arm_element._gravity))
     arm = _arm(False)
     q = rng.uniform(-1.0, 1.0, 4)
-    g = arm._gravity_unchecked(q)
-    assert np.array_equal(g, arm.gravity(q))
-    arm._gravity_unchecked(q + 0.3)  # a later call does not overwrite the first result
-    assert np.array_equal(g, arm.gravity(q))
-    real = arm_module._gravity
-    shared = {}
-
-    def gravity_view(model, data, qq):
-        buf = shared.setdefault(id(data), np.zeros(model.nv))
-        buf[:] = real(model, data, qq)
-        return buf[:]
-
-    monkeypatch.setattr(arm_module, "_gravity", gravity_view)
-    viewing = _arm(False)
-    assert viewing._copy_results
-    g1 = viewing._gravity_unchecked(q)
-    viewing._gravity_unchecked(q + 0.3)
-    assert np.array_equal(g1, g)
-
-
-def test_lean_head_pose_signal_matches_signals_and_keeps_the_memo(rng):
-    """``signal("head_pose")``: bitwise the signals' pose, fresh or memoized, the memo untouched."""
-    arm, fresh = _arm(False), _arm(False)
-    x, y = _state(arm, rng), _state(arm, rng)
-    ref_x, ref_y = fresh.signals(x), _arm(False).signals(y)
-    u = rng.normal(size=arm.n_inputs)
-    xdot = _arm(False).state_derivative(x, u)
-    arm.signals(x)  # memo at x
-    key, memo = arm._memo_key, arm._memo
-    pose = arm.signal("head_pose", y)  # not in the memo: FK only, memo kept
-    assert np.array_equal(pose, ref_y["head_pose"])
-    assert arm._memo_key == key and arm._memo is memo
-    assert np.array_equal(arm.state_derivative(x, u), xdot)  # the memo's entry is still x's
-    pose[:] = 9.0
-    assert np.array_equal(arm.signal("head_pose", y), ref_y["head_pose"])
-    for name in ("head_pose", "joint_state"):
-        got = arm.signal(name, x)
-        assert np.array_equal(got, ref_x[name])
-        got[:] = 9.0  # the caller's own
-        assert np.array_equal(arm.signal(name, x), ref_x[name])
-    assert np.array_equal(arm.signal("head_pose", list(y)), ref_y["head_pose"])
+    g = arm.gravity_unchecked(q)
+    ref = _arm(False).gravity(q)
+    assert np.array_equal(g, ref)
+    arm.gravity_unchecked(q + 0.3)  # a later call does not overwrite the first result
+    assert np.array_equal(g, ref)
+    assert arm.potential_energy_unchecked(q) == arm.potential_energy(q)
+    assert arm._gravity_unchecked == arm.gravity_unchecked
+    assert arm._potential_unchecked == arm.potential_energy_unchecked

@@ -171,9 +171,8 @@ def test_simulate_uses_the_stacked_call_unless_rhs_and_powers_is_replaced(rng):
 
 
 def test_switching_functions_ask_only_for_the_signals_read(rng):
-    """The event path reads the arm's lean ``signal("head_pose")`` (fresh states: no crba, the arm's
-    memo untouched) and the human's default ``signal`` (``signals()[name]``); values bitwise the
-    reference's."""
+    """The event path reads the arm's lean ``signal("head_pose")`` (fresh states: forward kinematics
+    only) and the human's default ``signal`` (``signals()[name]``); values bitwise the reference's."""
     from phmassage.system import AbstractPHSystem
 
     net = _scenario()
@@ -184,9 +183,7 @@ def test_switching_functions_ask_only_for_the_signals_read(rng):
     for mode in ((0,), (1,)):
         for _ in range(3):
             t, x = float(rng.uniform(0, 2)), x0 + rng.normal(0, 1e-3, net.n_states)
-            key = arm._memo_key
             sw = net.switching_functions(t, x, mode)
-            assert arm._memo_key == key
             ctx = _reference_switch_ctx(net, t, x, mode)
             assert _same(sw, np.array([net.components["contact"].switching_function(x[sl], ctx)]))
             sh = net.component_slice("human")

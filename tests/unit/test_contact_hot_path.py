@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from tests.helpers import assert_close
 
-from phmassage.components.human import HumanBody, HumanParams
+from phmassage.components.human import HumanBody, HumanBody6, HumanParams
 from phmassage.components.interface import ContactInterface
 from phmassage.components.springs import TangentialSpringSlider, TangentialTissueParams, _smooth_gap
 from phmassage.components.tissue import HuntCrossleyContact, KelvinVoigtContact, KelvinVoigtParams
@@ -227,7 +227,7 @@ def test_human_hot_path_equals_the_matrix_formulas(rng, posture):
 
 
 def test_human6_keeps_its_own_signals_and_hot_path(rng):
-    body = HumanBody(HumanParams.lying(rotational_inertia=[0.8, 1.2, 1.0]))
+    body = HumanBody6(HumanParams.lying(rotational_inertia=[0.8, 1.2, 1.0]))
     x = body.default_state() + rng.normal(0, 0.05, 12)
     u = rng.normal(0, 5, 6)
     assert _same(body.signals(x)["surface_pose"], body.surface_pose(x).reshape(16))

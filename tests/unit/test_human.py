@@ -7,9 +7,11 @@ import pytest
 from tests.helpers import assert_close, finite_difference_gradient
 
 from phmassage.components.arm import FlexibleJointArm
-from phmassage.components.human import HumanBody, HumanParams, damping_for_ratio
+from phmassage.components.human import HumanBody, HumanParams, damping_for_ratio, human_body
 from phmassage.errors import ParameterError
+from phmassage.linearization import fd_local_jacobian
 from phmassage.ports import FLOW_OUT, PortKind
+from phmassage.system import AbstractPHSystem
 
 PRESETS = [HumanParams.lying, HumanParams.sitting]
 
@@ -74,6 +76,34 @@ def test_power_balance_and_structure(preset, rng):
         y = body.outputs(x, u)
         assert_close(y[:3], x[3:] / body.params.mass, rtol=1e-15)
         assert np.all(y[3:] == 0)
+
+
+@pytest.mark.parametrize("rotational", [False, True])
+@pytest.mark.parametrize("preset", PRESETS)
+def test_fast_paths_equal_the_contract_defaults(preset, rotational, rng):
+    """Each override equals the default of the component contract built from the five members
+    (AbstractPHSystem's ``outputs``, ``state_derivative``, ``dissipated_power`` from H, ∂H and
+    (J, R, g); ``signal`` from ``signals``) to round-off (1e-12 relative: other operation order),
+    ``state_derivative_and_powers`` bitwise the separate calls, and the 3-DOF closed-form local
+    Jacobian the default's forward differences (a linear map: their round-off ε|ẋ|/h ≲ 1e-5)."""
+    params = preset(rotational_inertia=[0.8, 1.2, 1.0]) if rotational else preset()
+    body = human_body(params)
+    base = AbstractPHSystem
+    for _ in range(10):
+        x = body.default_state() + rng.normal(scale=0.05, size=body.n_states)
+        u = rng.normal(scale=10.0, size=6)
+        tol = dict(rtol=1e-12, atol=1e-12)
+        assert_close(body.outputs(x, u), base.outputs(body, x, u), **tol, what="outputs")
+        assert_close(body.state_derivative(x, u), base.state_derivative(body, x, u), **tol, what="ẋ")
+        assert_close(body.dissipated_power(x, u), base.dissipated_power(body, x, u), **tol, what="P_d")
+        xd, pd, pt, pn = body.state_derivative_and_powers(x, u)
+        assert np.array_equal(xd, body.state_derivative(x, u)) and pd == body.dissipated_power(x, u)
+        assert (pt, pn) == (0.0, 0.0)
+        assert np.array_equal(body.signal("surface_pose", x), body.signals(x)["surface_pose"])
+    if not rotational:
+        L, F = body.local_jacobian(x, u), fd_local_jacobian(body, x, u, None)
+        for name in ("fx", "fu", "yx", "yu", "px", "pu"):
+            assert_close(getattr(L, name), getattr(F, name), atol=1e-5, what=name)
 
 
 def test_rest_ports_signals():

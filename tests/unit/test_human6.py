@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from phmassage.components.human import HumanBody, HumanBody6, HumanParams
+from phmassage.components.human import AbstractHumanBody, HumanBody, HumanBody6, HumanParams, human_body
 from phmassage.errors import ParameterError
 from phmassage.lie import exp3
 
@@ -15,10 +15,7 @@ INERTIA = np.array([[0.9, 0.05, -0.02], [0.05, 1.3, 0.08], [-0.02, 0.08, 0.7]])
 
 def _body(**changes) -> HumanBody6:
     fields = {"rotational_inertia": INERTIA, "rotational_stiffness": [150.0, 250.0, 200.0], **changes}
-    p = HumanParams.lying(**fields)
-    body = HumanBody(p)
-    assert isinstance(body, HumanBody6)
-    return body
+    return HumanBody6(HumanParams.lying(**fields))
 
 
 def _random_state(body, rng, psi_scale=0.8):
@@ -35,6 +32,22 @@ def test_default_3dof_unchanged():
     assert type(body) is HumanBody and body.n_states == 6
     assert HumanParams.lying() == HumanParams.lying()
     assert HumanParams.lying() != HumanParams.lying(rotational_inertia=1.0)
+
+
+def test_factory_picks_the_class_and_the_classes_refuse_the_other_params():
+    """``human_body`` picks HumanBody6 exactly when `rotational_inertia` is set; the two final
+    classes are siblings (neither is the other's subclass) and refuse the other's parameters."""
+    p3, p6 = HumanParams.lying(), HumanParams.lying(rotational_inertia=INERTIA)
+    assert type(human_body(p3)) is HumanBody and type(human_body(p6)) is HumanBody6
+    assert not issubclass(HumanBody6, HumanBody) and not issubclass(HumanBody, HumanBody6)
+    assert issubclass(HumanBody, AbstractHumanBody) and issubclass(HumanBody6, AbstractHumanBody)
+    with pytest.raises(ParameterError, match=r"`rotational_inertia`.*`human_body\(params\)`"):
+        HumanBody(p6)
+    with pytest.raises(ParameterError, match="HumanBody6 needs `rotational_inertia`"):
+        HumanBody6(p3)
+    with pytest.raises(ParameterError, match="`params` must be a HumanParams"):
+        human_body({"mass": 30.0})
+    assert repr(human_body(p6)).startswith("HumanBody6(mass=30.0 kg")
 
 
 def test_grad_hamiltonian_matches_finite_differences():
@@ -150,7 +163,7 @@ def test_rotational_damping_default_and_dissipation():
     p = HumanParams.lying(rotational_inertia=[1.0, 2.0, 0.5], rotational_stiffness=200.0)
     assert p.rotational_damping is None
     np.testing.assert_allclose(p.rotational_damping_value, 0.6 * np.sqrt(200.0 * np.array([1.0, 2.0, 0.5])))
-    body = HumanBody(p)
+    body = HumanBody6(p)
     x = body.default_state()
     x[9:12] = (1.0, 0.0, 0.0)
     assert body.dissipated_power(x) == pytest.approx(0.6 * np.sqrt(200.0) * 1.0)

@@ -12,7 +12,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from phmassage.components import FlexibleJointArm, HumanBody, HumanParams
+from phmassage.components import FlexibleJointArm, HumanParams, human_body
 from phmassage.linearization import LocalJacobian, fd_local_jacobian, fd_signal_jacobians
 from phmassage.ports import FLOW_OUT, PortKind, PowerPort
 from phmassage.system import AbstractPHSystem, Context
@@ -119,7 +119,7 @@ def test_arm_velocity_derivative_is_zero_at_rest_and_linear_in_w():
 def test_human_local_jacobian(rotational, rng):
     """3-DOF: exact constant blocks; 6-DOF: the forward-difference default; both vs central differences."""
     params = HumanParams.lying(rotational_inertia=[0.8, 1.2, 1.0]) if rotational else HumanParams.lying()
-    body = HumanBody(params)
+    body = human_body(params)
     x = body.default_state() + rng.normal(scale=0.05, size=body.n_states)
     u = rng.normal(scale=10.0, size=6)
     _assert_blocks(body.local_jacobian(x, u), _central(body, x, u), 1e-6, "human")

@@ -6,7 +6,7 @@ dissipation in its docstring, with the PHYSICS.md equation it implements.
 
 from .arm import ArmParams, FlexibleJointArm
 from .controller import ImpedanceController, TankParams
-from .human import HumanBody, HumanParams
+from .human import HumanBody, HumanBody6, HumanParams, human_body
 from .interface import ContactInterface
 from .linear import Damper, LinearPHSystem, Mass, Spring
 from .references import ConstantReference, FunctionReference, SampledReference
@@ -25,6 +25,8 @@ __all__ = [
     "FlexibleJointArm",
     "HumanParams",
     "HumanBody",
+    "HumanBody6",
+    "human_body",
     "HuntCrossleyParams",
     "HuntCrossleyContact",
     "KelvinVoigtParams",

@@ -25,22 +25,28 @@ angular velocity ω_b.  State ``(q, ψ, p, L)`` with ``L = I ω_b`` the body ang
 The interconnection block ``[[0, J_r⁻¹], [−J_r⁻ᵀ, L̂]]`` is skew, so the balance is exact (no
 linearization); ``L̂ ω_b = L × ω_b`` is Euler's gyroscopic term.  ψ must stay below π (the rotational
 spring keeps it there; a free body with ``K_r = 0`` may reach it after a long rotation).
+
+Two final classes share :class:`AbstractHumanBody` (the support, the port, the signal):
+:class:`HumanBody` (3-DOF) and :class:`HumanBody6`; :func:`human_body` picks one from the
+parameters.  Neither keeps a memo: both are pure functions of state and inputs.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import final
 
 import numpy as np
 
 from .._validation import as_diagonal, as_params, as_pose, require_nonnegative, require_positive, require_spd
+from ..contact.surfaces import Plane
 from ..errors import ParameterError
 from ..lie.so3 import _exp3, _hat3, _right_jacobian3_inverse
 from ..linearization import LocalJacobian
 from ..ports import FLOW_OUT, PortKind, PowerPort, SignalPort
 from ..system import AbstractPHSystem, Context
 
-__all__ = ["HumanParams", "HumanBody", "HumanBody6", "damping_for_ratio"]
+__all__ = ["AbstractHumanBody", "HumanBody", "HumanBody6", "HumanParams", "damping_for_ratio", "human_body"]
 
 _F64 = np.dtype(np.float64)  # the canonical float64 dtype (a fast `is` test; others take np.asarray)
 
@@ -234,12 +240,100 @@ def _six_floats(x) -> list:
     return x.tolist()
 
 
-class HumanBody(AbstractPHSystem):
-    """3-DOF translational human body on a spring–damper support (PHYSICS.md §2, erratum 15).
+def _linear_jacobian_blocks(minv: float, K, D) -> tuple[np.ndarray, ...]:
+    """``(fx, fu, yx, yu)`` of the 3-DOF body, constant: see :meth:`HumanBody.local_jacobian`."""
+    fx = np.zeros((6, 6))
+    fx[:3, 3:] = minv * np.eye(3)
+    fx[3:, :3] = -K
+    fx[3:, 3:] = -minv * D
+    fu = np.zeros((6, 6))
+    fu[3:, :3] = np.eye(3)
+    yx = np.zeros((6, 6))
+    yx[:3, 3:] = minv * np.eye(3)
+    return fx, fu, yx, np.zeros((6, 6))
+
+
+def human_body(params: HumanParams) -> HumanBody | HumanBody6:
+    """The body `params` describe: :class:`HumanBody6` with ``rotational_inertia`` set, else
+    :class:`HumanBody` (the factory for code that takes either).
+
+    >>> type(human_body(HumanParams.lying())).__name__
+    'HumanBody'
+    >>> type(human_body(HumanParams.lying(rotational_inertia=1.0))).__name__
+    'HumanBody6'
+    """
+    as_params("params", params, HumanParams)
+    return HumanBody6(params) if params.rotates else HumanBody(params)
+
+
+class AbstractHumanBody(AbstractPHSystem):
+    """What the 3-DOF and the 6-DOF body share: the support, the port and the signal (abstract).
+
+    The support stiffness and damping in world axes, ``K_I = R₀ diag(k) R₀ᵀ`` and
+    ``D_I = R₀ diag(c) R₀ᵀ`` with R₀ the rotation of the support pose; the port ``surface`` (6,
+    spatial, flow_out, world axes: the wrench ``W_hum = (f, τ)`` on the human at the surface-frame
+    origin in, its twist out); the signal ``surface_pose`` (16, row-major); the body's surface.
+    Subclasses define the state and the PH structure.
+    """
+
+    signal_outputs = (
+        SignalPort("surface_pose", 16, "T_w,surface: pose of the body-surface frame in world, row-major"),
+    )
+    _ports = (PowerPort("surface", 6, FLOW_OUT, PortKind.SPATIAL, "world"),)
+
+    def __init__(self, params: HumanParams):
+        as_params("params", params, HumanParams)
+        self._params = params
+        R0 = params.support_pose[:3, :3]
+        self._K = R0 @ np.diag(params.stiffness) @ R0.T
+        self._D = R0 @ np.diag(params.damping) @ R0.T
+        self._minv = 1.0 / params.mass
+        self._q0 = params.rest_position
+        self._T0 = params.support_pose.copy()
+        self._surface = Plane() if params.surface is None else params.surface
+
+    # ------------------------------------------------------------------ declaration
+    @property
+    def ports(self):
+        return self._ports
+
+    @property
+    def params(self) -> HumanParams:
+        return self._params
+
+    @property
+    def surface(self):
+        """The body surface (an AbstractSurface in the surface frame); default ``Plane()``."""
+        return self._surface
+
+    @property
+    def stiffness_matrix(self) -> np.ndarray:
+        """K_I in world axes, N/m (3, 3)."""
+        return self._K.copy()
+
+    @property
+    def damping_matrix(self) -> np.ndarray:
+        """D_I in world axes, N·s/m (3, 3)."""
+        return self._D.copy()
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(mass={self._params.mass} kg, rest={self._q0.tolist()})"
+
+
+@final
+class HumanBody(AbstractHumanBody):
+    """3-DOF translational human body on a spring–damper support (PHYSICS.md §2, erratum 15).  Final.
 
     Parameters
     ----------
     params : HumanParams
+        Without ``rotational_inertia`` (that is the 6-DOF :class:`HumanBody6`; :func:`human_body`
+        picks the class from the parameters).
+
+    Raises
+    ------
+    ParameterError
+        `params` is not a HumanParams, or has ``rotational_inertia`` set.
 
     Notes
     -----
@@ -256,73 +350,26 @@ class HumanBody(AbstractPHSystem):
     >>> x = body.default_state()
     >>> [float(v) for v in body.state_derivative(x, np.zeros(6))]
     [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
-
-    With ``params.rotational_inertia`` set, ``HumanBody(params)`` is a :class:`HumanBody6`.
-
-    >>> type(HumanBody(HumanParams.lying(rotational_inertia=1.0))).__name__
-    'HumanBody6'
     """
 
-    def __new__(cls, params=None, *args, **kwargs):
-        if cls is HumanBody and isinstance(params, HumanParams) and params.rotates:
-            cls = HumanBody6
-        return super().__new__(cls)
-
     def __init__(self, params: HumanParams):
-        as_params("params", params, HumanParams)
-        self._params = params
-        R0 = params.support_pose[:3, :3]
-        self._K = R0 @ np.diag(params.stiffness) @ R0.T
-        self._D = R0 @ np.diag(params.damping) @ R0.T
-        # the same matrices as nested tuples of floats, for the 3×3 products of the hot path
+        super().__init__(params)
+        if params.rotates:
+            raise ParameterError(
+                "`params` has `rotational_inertia` set: that is the 6-DOF body; build it with "
+                "`human_body(params)` (phmassage.components.human_body) or `HumanBody6(params)`."
+            )
+        # the support matrices as nested tuples of floats, for the 3×3 products of the hot path
         self._K_rows = tuple(tuple(r) for r in self._K.tolist())
         self._D_rows = tuple(tuple(r) for r in self._D.tolist())
         self._q0_floats = tuple(float(v) for v in params.rest_position)
-        self._minv = 1.0 / params.mass
-        self._q0 = params.rest_position
-        self._T0 = params.support_pose.copy()
         self._T0_flat = self._T0.reshape(16).copy()  # row-major; signals() copies it and sets q
-        self._surface = params.surface
-        self._jac_blocks = None  # constant blocks of local_jacobian (workspace, built on first use)
-        self._ports = (PowerPort("surface", 6, FLOW_OUT, PortKind.SPATIAL, "world"),)
-        self.signal_outputs = (
-            SignalPort("surface_pose", 16, "T_w,surface: pose of the body-surface frame in world, row-major"),
-        )
+        self._jac_blocks = _linear_jacobian_blocks(self._minv, self._K, self._D)
 
     # ------------------------------------------------------------------ declaration
     @property
     def state_layout(self):
         return (("q", 3), ("p", 3))
-
-    @property
-    def ports(self):
-        return self._ports
-
-    @property
-    def params(self) -> HumanParams:
-        return self._params
-
-    @property
-    def surface(self):
-        """The body surface (an AbstractSurface in the surface frame); default ``Plane()``."""
-        if self._surface is None:
-            from ..contact.surfaces import Plane  # lazy: contact is written beside this module
-
-            self._surface = Plane()
-        return self._surface
-
-    @property
-    def stiffness_matrix(self) -> np.ndarray:
-        """K_I in world axes, N/m (3, 3)."""
-        return self._K.copy()
-
-    @property
-    def damping_matrix(self) -> np.ndarray:
-        """D_I in world axes, N·s/m (3, 3)."""
-        return self._D.copy()
-
-    def __repr__(self) -> str:
-        return f"HumanBody(mass={self._params.mass} kg, rest={self._q0.tolist()})"
 
     def default_state(self) -> np.ndarray:
         """At rest: q_I = q_I⁰, p_I = 0."""
@@ -432,17 +479,6 @@ class HumanBody(AbstractPHSystem):
         ``∂ṗ/∂f = I``, ``∂V_hum/∂p = [M⁻¹; 0]``; no feedthrough, no input signals.  Dissipated
         power ``q̇ᵀD_I q̇``: ``∂/∂p = 2M⁻¹D_I q̇``."""
         blocks = self._jac_blocks
-        if blocks is None:
-            m = self._minv
-            fx = np.zeros((6, 6))
-            fx[:3, 3:] = m * np.eye(3)
-            fx[3:, :3] = -self._K
-            fx[3:, 3:] = -m * self._D
-            fu = np.zeros((6, 6))
-            fu[3:, :3] = np.eye(3)
-            yx = np.zeros((6, 6))
-            yx[:3, 3:] = m * np.eye(3)
-            blocks = self._jac_blocks = (fx, fu, yx, np.zeros((6, 6)))
         px = np.zeros((3, 6))
         m = self._minv
         px[0, 3:] = 2.0 * m * (self._D @ (m * np.asarray(x, dtype=float)[3:]))
@@ -455,34 +491,35 @@ class HumanBody(AbstractPHSystem):
         return {"surface_pose": S}
 
 
-class HumanBody6(HumanBody):
+@final
+class HumanBody6(AbstractHumanBody):
     """6-DOF human body: translation and rotation of the surface frame on a spring–damper support.
 
-    Built by ``HumanBody(params)`` when ``params.rotational_inertia`` is set (see the module
-    docstring for the equations).
+    Final.  Needs ``params.rotational_inertia`` (see the module docstring for the equations);
+    :func:`human_body` builds it from such parameters.
 
     Notes
     -----
     State ``(q, psi, p, L)`` (12): q the world position of the surface-frame origin (m), ψ the
     exponential coordinates of ``R₀ᵀR`` (rad), p = M q̇ (kg·m/s), L = I ω_b the body angular momentum
     (kg·m²/s).  Port ``surface`` as for the 3-DOF body, with output ``V_hum = (q̇, R ω_b)``; signal
-    ``surface_pose`` = (R₀ exp(ψ̂), q).
+    ``surface_pose`` = (R₀ exp(ψ̂), q).  Nonlinear (J_r⁻¹ kinematics, Euler term): its local
+    Jacobians are the component-local forward differences of the contract's defaults.
 
     Examples
     --------
-    >>> body = HumanBody(HumanParams.lying(rotational_inertia=[0.8, 1.2, 1.0]))
+    >>> body = HumanBody6(HumanParams.lying(rotational_inertia=[0.8, 1.2, 1.0]))
     >>> body.n_states, float(np.abs(body.state_derivative(body.default_state(), np.zeros(6))).max())
     (12, 0.0)
     """
 
-    # the 6-DOF body is nonlinear (J_r⁻¹ kinematics, Euler term): component-local differences
-    local_jacobian = AbstractPHSystem.local_jacobian
-    signal_jacobians = AbstractPHSystem.signal_jacobians
-
     def __init__(self, params: HumanParams):
         super().__init__(params)
         if not params.rotates:
-            raise ParameterError("HumanBody6 needs `rotational_inertia`; got None.")
+            raise ParameterError(
+                "HumanBody6 needs `rotational_inertia`; got None. Hint: `human_body(params)` picks "
+                "the 3-DOF HumanBody for these parameters."
+            )
         self._I = np.array(params.rotational_inertia)
         self._Iinv = np.linalg.inv(self._I)
         self._Iinv = 0.5 * (self._Iinv + self._Iinv.T)
@@ -503,9 +540,6 @@ class HumanBody6(HumanBody):
     def rotational_damping_matrix(self) -> np.ndarray:
         """D_r on ω_b, body axes, N·m·s/rad (3, 3)."""
         return np.diag(self._Dr)
-
-    def __repr__(self) -> str:
-        return f"HumanBody6(mass={self._params.mass} kg, rest={self._q0.tolist()})"
 
     def default_state(self) -> np.ndarray:
         """At rest: q = q⁰, ψ = 0, p = 0, L = 0."""

@@ -29,7 +29,7 @@ import numpy as np
 from .._validation import as_vector, require_choice, require_nonnegative, require_positive
 from ..components.arm import ArmParams, FlexibleJointArm
 from ..components.controller import ImpedanceController, TankParams
-from ..components.human import HumanBody, HumanParams
+from ..components.human import HumanBody, HumanParams, human_body
 from ..components.interface import ContactInterface
 from ..components.references import SampledReference
 from ..components.springs import TangentialTissueParams
@@ -234,7 +234,7 @@ def build_scenario(
     ctrl: ControllerParams = config["controller"]
 
     arm = FlexibleJointArm.bundled(config["arm"])
-    human = HumanBody(config["human"])
+    human = human_body(config["human"])
     n = arm.n_joints
     T_ws = _site_pose(human, site)
     normal = T_ws[:3, 2]

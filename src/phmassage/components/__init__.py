@@ -2,10 +2,15 @@
 
 Each implements :class:`phmassage.system.AbstractPHSystem` and states its storage function and
 dissipation in its docstring, with the PHYSICS.md equation it implements.
+
+The arm (Pinocchio) and the controller are imported on first use (PEP 562), so that
+``import phmassage.components.linear`` and ``import phmassage.components`` do not load Pinocchio.
 """
 
-from .arm import ArmParams, FlexibleJointArm
-from .controller import ImpedanceController, TankParams
+from __future__ import annotations
+
+import importlib
+
 from .human import HumanBody, HumanBody6, HumanParams, human_body
 from .interface import ContactInterface
 from .linear import Damper, LinearPHSystem, Mass, Spring
@@ -19,6 +24,29 @@ from .springs import (
     TangentialTissueParams,
 )
 from .tissue import HuntCrossleyContact, HuntCrossleyParams, KelvinVoigtContact, KelvinVoigtParams
+
+# name -> submodule, imported on first access (Pinocchio is loaded by the arm only)
+_LAZY = {
+    "ArmParams": "arm",
+    "FlexibleJointArm": "arm",
+    "ImpedanceController": "controller",
+    "TankParams": "controller",
+}
+
+
+def __getattr__(name: str):
+    try:
+        module = _LAZY[name]
+    except KeyError:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __all__ = [
     "ArmParams",

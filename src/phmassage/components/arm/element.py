@@ -20,6 +20,7 @@ taken out of it is kept or handed out without a copy.
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import final
 
 import numpy as np
 import pinocchio as pin
@@ -49,6 +50,7 @@ _potential = pin.computePotentialEnergy
 _forward_kinematics = pin.forwardKinematics
 
 
+@final
 class FlexibleJointArm(AbstractPHSystem):
     """A flexible-joint serial arm as a PH system (PHYSICS.md §2).  Final.
 

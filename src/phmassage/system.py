@@ -60,7 +60,7 @@ import numpy as np
 from .linearization import LocalJacobian, fd_local_jacobian, fd_signal_jacobians
 from .ports import PowerPort, SignalPort
 
-__all__ = ["AbstractPHSystem", "Context", "StateLayout", "cached", "check_structure"]
+__all__ = ["AbstractPHSystem", "Context", "StateLayout", "cached", "check_structure", "make_context"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -91,7 +91,7 @@ class Context:
 
     def without_cache(self) -> Context:
         """The same context with caching disabled (for evaluations at perturbed states)."""
-        return self if self.cache is None else _make_context(self.t, self.mode, self.signals)
+        return self if self.cache is None else make_context(self.t, self.mode, self.signals)
 
 
 _EMPTY = np.zeros(0)
@@ -106,7 +106,7 @@ _set_signals = Context.signals.__set__
 _set_cache = Context.cache.__set__
 
 
-def _make_context(t, mode, signals, cache=None) -> Context:
+def make_context(t, mode, signals, cache=None) -> Context:
     """``Context(t, mode, signals, cache)`` without the frozen dataclass ``__init__`` (the hot path).
 
     Sets the slots through their member descriptors (what ``object.__setattr__`` in the
@@ -412,7 +412,7 @@ class AbstractPHSystem(ABC):
         return self.signals(x, ctx)[name]
 
     def state_derivative_and_powers(self, x: np.ndarray, u: np.ndarray, ctx: Context | None = None):
-        """``(ẋ, P_diss, P_time, P_nonpassive)`` in one call (the network's hot path).
+        """``(ẋ, P_diss, P_time, P_nonpassive)`` in one call (the hot path).
 
         The default calls :meth:`state_derivative` (only if the component has states),
         :meth:`dissipated_power`, :meth:`time_power` and :meth:`nonpassive_power`; components

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from tests.helpers import assert_overrides_match_defaults, random_samples
 
 from phmassage.components.linear import Damper, LinearPHSystem, Mass, Spring
 from phmassage.dirac import explicit, kernel
@@ -11,7 +12,7 @@ from phmassage.dirac.switched import ContactJunction
 from phmassage.errors import ParameterError, PortError
 from phmassage.network import Network, NetworkBuilder
 from phmassage.ports import EFFORT_OUT, FLOW_OUT, PortKind, PowerPort, SignalPort
-from phmassage.system import AbstractPHSystem
+from phmassage.system import AbstractPHSystem, Context
 
 
 # ---------------------------------------------------------------------------------------------- helpers
@@ -66,7 +67,6 @@ class ToyContact(AbstractPHSystem):
     """
 
     modes = ("separated", "contact")
-    has_feedthrough = True
     state_layout = (("z", 4),)
     ports = (
         PowerPort("hum", 6, EFFORT_OUT, PortKind.SPATIAL),
@@ -78,6 +78,13 @@ class ToyContact(AbstractPHSystem):
         self.D = np.diag([0.5, 0.5, 2.0, 0.1])
         self.G = P4
         self.junction = ContactJunction()
+        # ż = ξ = g u: the junction is linear in the twists, so g is read off column by column
+        self._g = [
+            np.column_stack(
+                [self.junction.apply(m, self.G, e[:6], e[6:], np.zeros(4))[2] for e in np.eye(12)]
+            )
+            for m in (0, 1)
+        ]
 
     def _split(self, x, u, mode):
         V_hum, V_head = u[:6], u[6:]
@@ -93,7 +100,11 @@ class ToyContact(AbstractPHSystem):
         return self.K @ x
 
     def structure(self, x, ctx=None):
-        raise NotImplementedError
+        return np.zeros((4, 4)), np.zeros((4, 4)), self._g[ctx.mode]
+
+    def feedthrough(self, x, ctx=None):
+        g = self._g[ctx.mode]
+        return np.zeros((12, 12)), g.T @ self.D @ g  # the damper D on ξ = g u
 
     def outputs(self, x, u, ctx):
         _, W_hum, W_head = self._split(x, u, ctx.mode)
@@ -249,9 +260,11 @@ def test_build_refuses_unconnected_ports_and_loops():
 
 def test_feedthrough_to_feedthrough_is_an_algebraic_loop():
     class Gyrator(AbstractPHSystem):
-        has_feedthrough = True
         state_layout = ()
         ports = (PowerPort("a", 1, FLOW_OUT),)
+
+        def feedthrough(self, x, ctx=None):
+            return np.zeros((1, 1)), np.zeros((1, 1))
 
         def hamiltonian(self, x, ctx=None):
             return 0.0
@@ -380,6 +393,16 @@ def test_switched_network_modes_reset_and_power():
         net.evaluate(0.0, x, ())
     with pytest.raises(ParameterError, match="out of range"):
         net.evaluate(0.0, x, (2,))
+
+
+def test_toy_contact_overrides_equal_its_declared_structure(rng):
+    """The toy's hand-written outputs, ẋ and dissipation are the contract's defaults of its
+    (J, R, g) and feed-through P = gᵀDg, in both modes."""
+    toy = ToyContact()
+    for mode in (0, 1):
+        samples = random_samples(toy, rng, 4, ctx=Context(0.0, mode))
+        checked = assert_overrides_match_defaults(toy, samples)
+        assert checked == ("outputs", "state_derivative", "dissipated_power")
 
 
 def test_rhs_performs_no_dirac_reduction(monkeypatch, rng):

@@ -1,10 +1,11 @@
-"""The network's hot path (contexts, inputs, assembly of ẋ and powers) equals its element-by-element form.
+"""The network's fast paths equal its reference paths, bit for bit.
 
-Oracle: the assembly `Network.rhs_and_powers` used before it was fused (ẋ and the powers written
-entry by entry from each component's ``state_derivative_and_powers``, every Context built by the
-dataclass ``__init__``), rebuilt here from the public component methods; results must be equal bit
-for bit.  Also: ``simulate``'s stacked call, ``storages`` and ``switching_functions`` against
-per-component calls, and returned arrays that are never reused.
+Oracle: the checked, named evaluation :meth:`Network.evaluate` (every component's
+``state_derivative``, ``dissipated_power``, ``time_power``, ``nonpassive_power`` and
+``hamiltonian`` called one by one) and, for the cache, the same network with
+``network.caching = False``.  The fast paths (``rhs``, ``rhs_and_powers``,
+``rhs_and_powers_stacked``, ``storages``, ``switching_functions``, ``port_values``, ``jacobian``)
+must give the same floats: they make the same operations in the same order.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import pytest
 
 from phmassage.components.linear import Damper, Mass, Spring
 from phmassage.network import NetworkBuilder
-from phmassage.system import Context, _make_context
+from phmassage.system import Context, make_context
 
 
 def _chain():
@@ -34,48 +35,10 @@ def _chain():
     return b.build()
 
 
-def _scenario():
+def _scenario(controller="A"):
     from phmassage.tasks.scenarios import build_scenario
 
-    return build_scenario("lying", "pressing", controller="A").network
-
-
-def _reference(net, t, x, mode):
-    """The element-by-element assembly: dataclass Contexts, ``Y``/``U`` by index arrays, setitems."""
-    names = list(net.components)
-    comps = [net.components[n] for n in names]
-    xs = [net.component_slice(n) for n in names]
-    switched = list(net.switched_components)
-    modes = [mode[switched.index(n)] if n in switched else 0 for n in names]
-    published = {}
-    for i, c in enumerate(comps):
-        if c.signal_outputs:
-            published[names[i]] = c.signals(x[xs[i]], Context(t, modes[i], {}))
-    ctxs = []
-    for i, n in enumerate(names):
-        sig = {}
-        for out, inp in net.signal_connections:
-            ic, iname = inp.split(".")
-            if ic == n:
-                oc, on = out.split(".")
-                sig[iname] = published[oc][on]
-        ctxs.append(Context(t, modes[i], sig))
-    U, Y = net._inputs(t, x, ctxs)
-    nc = len(comps)
-    xdot = np.empty(net.n_states)
-    powers = np.empty(3 * nc + len(net.exported))
-    for k, c in enumerate(comps):
-        us = net._slots[k].us
-        xd, powers[k], powers[nc + k], powers[2 * nc + k] = c.state_derivative_and_powers(
-            x[xs[k]], U[us], ctxs[k]
-        )
-        if xs[k].stop > xs[k].start:
-            xdot[xs[k]] = xd
-    for j, p in enumerate(net.exported):
-        sl = net.port_slice(p)
-        powers[3 * nc + j] = U[sl] @ Y[sl]
-    storages = np.array([c.hamiltonian(x[xs[k]], ctxs[k]) for k, c in enumerate(comps)])
-    return xdot, powers, storages
+    return build_scenario("lying", "pressing", controller=controller).network
 
 
 def _same(a, b):
@@ -83,81 +46,117 @@ def _same(a, b):
     return a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes()
 
 
+def _reference(net, t, x, mode):
+    """ẋ, the ledger powers (in ``power_labels`` order) and the storages from ``evaluate``."""
+    ev = net.evaluate(t, x, mode)
+    comps = list(net.components)
+    by_label = {
+        **{f"dissipated.{c}": ev.dissipated[c] for c in comps},
+        **{f"time.{c}": ev.time_power[c] for c in comps},
+        **{f"nonpassive.{c}": ev.nonpassive[c] for c in comps},
+        **{f"supplied.{p}": ev.supplied[p] for p in net.exported},
+    }
+    powers = np.array([by_label[label] for label in net.power_labels])
+    return ev, ev.xdot, powers, np.array([ev.storage[c] for c in comps])
+
+
+def _points(net, rng, n, scale):
+    x0 = net.initial_state()
+    return [(float(rng.uniform(0, 2)), x0 + scale * rng.standard_normal(net.n_states)) for _ in range(n)]
+
+
+def _assert_fast_equals_reference(net, t, x, mode):
+    for caching in (False, True):  # the reference evaluated without the cache, then with it
+        net.caching = caching
+        ev, rx, rp, rs = _reference(net, t, x, mode)
+        xdot, powers = net.rhs_and_powers(t, x, mode)
+        assert _same(xdot, rx) and _same(powers, rp)
+        assert _same(net.rhs_and_powers_stacked(t, x, mode), np.concatenate([rx, rp]))
+        assert _same(net.rhs(t, x, mode), rx)
+        assert _same(net.storages(t, x, mode), rs)
+        values = net.port_values(t, x, mode)
+        assert all(_same(u, ev.inputs[p]) and _same(y, ev.outputs[p]) for p, (u, y) in values.items())
+    net.caching = True
+
+
 def test_make_context_is_an_ordinary_frozen_context():
     sig = {"a": np.ones(2)}
-    ctx = _make_context(0.5, 1, sig)
-    assert type(ctx) is Context and ctx == Context(0.5, 1, sig) and ctx.signals is sig
+    ctx = make_context(0.5, 1, sig)
+    assert type(ctx) is Context and ctx == Context(0.5, 1, sig) and ctx.signals is sig and ctx.cache is None
     assert dataclasses.replace(ctx, signals={}) == Context(t=0.5, mode=1, signals={})
     with pytest.raises(dataclasses.FrozenInstanceError):
         ctx.t = 1.0
 
 
-def test_chain_hot_path_is_bit_identical_to_the_reference(rng):
+def test_chain_fast_paths_equal_the_reference(rng):
     net = _chain()
-    for _ in range(5):
-        t, x = float(rng.uniform(0, 2)), rng.normal(size=net.n_states)
-        xdot, powers = net.rhs_and_powers(t, x, ())
-        rx, rp, rs = _reference(net, t, x, ())
-        assert _same(xdot, rx) and _same(powers, rp)
-        assert _same(net._rhs_and_powers_flat(t, x, ()), np.concatenate([rx, rp]))
-        assert _same(net.rhs(t, x, ()), rx)
-        assert _same(net.storages(t, x, ()), rs)
+    for t, x in _points(net, rng, 5, 1.0):
+        _assert_fast_equals_reference(net, t, x, ())
+        powers = net.rhs_and_powers(t, x, ())[1]
         assert powers[-2] != 0.0 and powers[-1] == 0.0  # the driven end supplies, the wall does not
 
 
+@pytest.mark.parametrize("controller", ["A", "cartesian"])
 @pytest.mark.parametrize("mode", [(0,), (1,)])
-def test_scenario_hot_path_is_bit_identical_to_the_reference(rng, mode):
+def test_scenario_fast_paths_equal_the_reference(rng, controller, mode):
+    net = _scenario(controller)
+    for t, x in _points(net, rng, 3, 1e-3):
+        _assert_fast_equals_reference(net, t, x, mode)
+
+
+def test_switching_functions_equal_the_components_at_the_evaluated_signals(rng):
+    """The event path asks the publishers only for the signals the contact reads (the arm's
+    ``signal("head_pose")``); the values are the contact's switching function at the signals
+    ``evaluate`` reports."""
     net = _scenario()
-    x0 = net.initial_state()
-    for _ in range(3):
-        t, x = float(rng.uniform(0, 2)), x0 + rng.normal(0, 1e-3, net.n_states)
-        rx, rp, rs = _reference(net, t, x, mode)
-        xdot, powers = net.rhs_and_powers(t, x, mode)
-        assert _same(xdot, rx) and _same(powers, rp)
-        assert _same(net._rhs_and_powers_flat(t, x, mode), np.concatenate([rx, rp]))
-        assert _same(net.storages(t, x, mode), rs)
-        sw = net.switching_functions(t, x, mode)
-        ctx = _reference_switch_ctx(net, t, x, mode)
-        sl = net.component_slice("contact")
-        assert _same(sw, np.array([net.components["contact"].switching_function(x[sl], ctx)]))
+    contact, sl = net.components["contact"], net.component_slice("contact")
+    wired = {inp.split(".")[1]: out for out, inp in net.signal_connections if inp.startswith("contact.")}
+    for mode in ((0,), (1,)):
+        for t, x in _points(net, rng, 3, 1e-3):
+            for caching in (False, True):
+                net.caching = caching
+                sw = net.switching_functions(t, x, mode)
+                ev = net.evaluate(t, x, mode)
+                ctx = Context(t, mode[0], {name: ev.signals[out] for name, out in wired.items()})
+                assert _same(sw, np.array([contact.switching_function(x[sl], ctx)]))
+    arm, xa = net.components["arm"], net.initial_state()[net.component_slice("arm")]
+    assert _same(arm.signal("head_pose", xa), arm.signals(xa)["head_pose"])
 
 
-def _reference_switch_ctx(net, t, x, mode):
-    arm, hum = net.components["arm"], net.components["human"]
-    sa, sh = net.component_slice("arm"), net.component_slice("human")
-    sig = {
-        "head_pose": arm.signals(x[sa], Context(t, 0, {}))["head_pose"],
-        "surface_pose": hum.signals(x[sh], Context(t, 0, {}))["surface_pose"],
-    }
-    return Context(t, mode[0], sig)
+@pytest.mark.parametrize("build", [_chain, _scenario])
+def test_jacobian_is_the_same_with_and_without_the_cache(rng, build):
+    net = build()
+    for t, x in _points(net, rng, 2, 1e-3):
+        mode = net.initial_mode(x, t)
+        net.caching = False
+        J0, P0 = net.jacobian_and_powers(t, x, mode)
+        net.caching = True
+        net.rhs(t, x, mode)  # fill the cache of the point first
+        J1, P1 = net.jacobian_and_powers(t, x, mode)
+        assert _same(J0, J1) and _same(P0, P1) and _same(net.jacobian(t, x, mode), J1)
 
 
 def test_returned_arrays_are_new_and_kept_by_later_calls(rng):
     net = _chain()
     x = rng.normal(size=net.n_states)
     a, pa = net.rhs_and_powers(0.1, x, ())
-    fa = net._rhs_and_powers_flat(0.1, x, ())
+    fa = net.rhs_and_powers_stacked(0.1, x, ())
     keep = (a.copy(), pa.copy(), fa.copy())
     net.rhs_and_powers(0.7, -x, ())
-    net._rhs_and_powers_flat(0.7, -x, ())
+    net.rhs_and_powers_stacked(0.7, -x, ())
     assert _same(a, keep[0]) and _same(pa, keep[1]) and _same(fa, keep[2])
     assert not np.shares_memory(a, pa)
-    s1 = net.switching_functions(0.1, x, ())
-    assert s1.shape == (0,)
+    assert net.switching_functions(0.1, x, ()).shape == (0,)
 
 
-def test_simulate_uses_the_stacked_call_unless_rhs_and_powers_is_replaced(rng):
-    from phmassage.simulate.solve import _Plant
+def test_simulate_follows_a_replaced_rhs_and_powers(rng):
+    """A replaced ``rhs_and_powers`` is what ``simulate`` calls (its stacked fast path would bypass
+    it); as the replacement returns the same, the run is the same, bit for bit."""
+    from phmassage.simulate import simulate
 
+    x0 = rng.normal(size=3) * 0.1
+    plain = simulate(_chain(), (0.0, 0.5), x0, rtol=1e-8, save_dt=0.05)
     net = _chain()
-    x = rng.normal(size=net.n_states)
-    plant = _Plant(net, 0.0, x, ())
-    assert plant._flat is not None
-    y = np.concatenate([x, np.zeros(plant.nq)])
-    out = plant.f(0.3, y)
-    xdot, p = net.rhs_and_powers(0.3, x, ())
-    assert _same(out, np.concatenate([xdot, p])) and plant.calls == 1
-
     calls = []
 
     def counted(t, x, mode=()):
@@ -165,29 +164,5 @@ def test_simulate_uses_the_stacked_call_unless_rhs_and_powers_is_replaced(rng):
         return type(net).rhs_and_powers(net, t, x, mode)
 
     net.rhs_and_powers = counted
-    plant = _Plant(net, 0.0, x, ())
-    assert plant._flat is None
-    assert _same(plant.f(0.3, y), out) and calls == [0.3]
-
-
-def test_switching_functions_ask_only_for_the_signals_read(rng):
-    """The event path reads the arm's lean ``signal("head_pose")`` (fresh states: no crba, the arm's
-    memo untouched) and the human's default ``signal`` (``signals()[name]``); values bitwise the
-    reference's."""
-    from phmassage.system import AbstractPHSystem
-
-    net = _scenario()
-    arm, hum = net.components["arm"], net.components["human"]
-    assert type(hum).signal is AbstractPHSystem.signal and type(arm).signal is not AbstractPHSystem.signal
-    x0 = net.initial_state()
-    sl = net.component_slice("contact")
-    for mode in ((0,), (1,)):
-        for _ in range(3):
-            t, x = float(rng.uniform(0, 2)), x0 + rng.normal(0, 1e-3, net.n_states)
-            key = arm._memo_key
-            sw = net.switching_functions(t, x, mode)
-            assert arm._memo_key == key
-            ctx = _reference_switch_ctx(net, t, x, mode)
-            assert _same(sw, np.array([net.components["contact"].switching_function(x[sl], ctx)]))
-            sh = net.component_slice("human")
-            assert _same(hum.signal("surface_pose", x[sh]), hum.signals(x[sh])["surface_pose"])
+    replaced = simulate(net, (0.0, 0.5), x0, rtol=1e-8, save_dt=0.05)
+    assert calls and _same(replaced.x, plain.x)

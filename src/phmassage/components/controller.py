@@ -615,8 +615,6 @@ class ImpedanceController(AbstractPHSystem):
     array([0. , 0.3, 0. , 0.6])
     """
 
-    has_feedthrough = False
-
     def __init__(
         self,
         arm,

@@ -231,7 +231,6 @@ class ContactInterface(AbstractPHSystem):
     (-0.01, 5.0)
     """
 
-    has_feedthrough = True
     modes = ("separated", "contact")
     signal_inputs = (
         SignalPort("head_pose", 16, "T_w,head: pose of the head frame (sphere centre), row-major"),
@@ -845,6 +844,11 @@ class ContactInterface(AbstractPHSystem):
         fn = float(self.normal.elastic_force(-delta)) if delta < 0.0 else 0.0
         _, R, _ = self.tangential.structure(x, Context(signals={"normal_force": np.array([fn])}))
         return np.zeros((3, 3)), R, g
+
+    def feedthrough(self, x, ctx: Context | None = None):
+        """The incremental ``∂y/∂u`` at ``u = 0`` split into skew and symmetric parts."""
+        D = self.local_jacobian(x, np.zeros(12), None if ctx is None else ctx.without_cache()).yu
+        return 0.5 * (D - D.T), 0.5 * (D + D.T)
 
     # ------------------------------------------------------------------ switching
     def switching_function(self, x, ctx: Context) -> float:

@@ -142,8 +142,6 @@ class SpatialDamper(AbstractPHSystem):
     ([2.0, 0.0, 0.0, 0.0, 0.0, 1.0], 2.5)
     """
 
-    has_feedthrough = True
-
     def __init__(self, damping, *, frame: str = "world"):
         self.damping = _as_6x6("damping", damping, definite=False)
         self._ports = (PowerPort("port", 6, EFFORT_OUT, PortKind.SPATIAL, frame),)
@@ -164,6 +162,9 @@ class SpatialDamper(AbstractPHSystem):
 
     def structure(self, x, ctx: Context | None = None):
         return np.zeros((0, 0)), np.zeros((0, 0)), np.zeros((0, 6))
+
+    def feedthrough(self, x, ctx: Context | None = None):
+        return np.zeros((6, 6)), self.damping
 
     def outputs(self, x, u=None, ctx: Context | None = None):
         return np.zeros(6) if u is None else self.damping @ u
@@ -233,7 +234,6 @@ class KineticFriction(AbstractPHSystem):
     (5.0, True)
     """
 
-    has_feedthrough = True
     signal_inputs = (_NORMAL_FORCE,)
 
     def __init__(self, params: KineticFrictionParams | None = None):
@@ -276,6 +276,12 @@ class KineticFriction(AbstractPHSystem):
     @staticmethod
     def _fn(ctx) -> float:
         return float(ctx.signals["normal_force"][0]) if ctx is not None else 0.0
+
+    def feedthrough(self, x, ctx: Context | None = None):
+        """The incremental ``∂w/∂slip`` at zero slip (the law is nonlinear; see outputs)."""
+        fn = max(self._fn(ctx), 0.0)
+        a, b = self._mu * fn / math.sqrt(self._ev2), self._mu * self._rc * fn / math.sqrt(self._ew2)
+        return np.zeros((3, 3)), np.diag([a, a, b])
 
     def outputs(self, x, u=None, ctx: Context | None = None):
         return np.zeros(3) if u is None else self.wrench(u, self._fn(ctx))

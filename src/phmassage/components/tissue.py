@@ -384,8 +384,6 @@ class _NormalLaw(AbstractPHSystem):
     on plain floats (and arrays).
     """
 
-    has_feedthrough = True
-
     @property
     def state_layout(self):
         return (("d", 1),)
@@ -404,6 +402,11 @@ class _NormalLaw(AbstractPHSystem):
         # The elastic part only: ḋ = u, y_e = ∂U/∂d; the damping is a resistive feedthrough
         # handled by `outputs` and `dissipated_power`.
         return np.zeros((1, 1)), np.zeros((1, 1)), np.ones((1, 1))
+
+    def feedthrough(self, x, ctx: Context | None = None):
+        """``∂f/∂ḋ`` at ḋ = 0: both laws are affine in ḋ where they do not clamp."""
+        d = float(x[0])
+        return np.zeros((1, 1)), np.array([[float(self.force(d, 1.0)) - float(self.force(d, 0.0))]])
 
     def outputs(self, x, u=None, ctx: Context | None = None):
         d_dot = 0.0 if u is None else float(u[0])

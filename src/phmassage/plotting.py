@@ -122,8 +122,9 @@ def plot_contact(analysis, path) -> Path:
 
 
 def save_all(analysis, folder) -> list[Path]:
-    """forces.png, energy.png and contact.png in `folder`."""
+    """forces.png, energy.png and contact.png in `folder` (created with its parents if missing)."""
     folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
     return [
         plot_forces(analysis, folder / "forces.png"),
         plot_energy(analysis, folder / "energy.png"),

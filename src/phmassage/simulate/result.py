@@ -8,6 +8,7 @@ the reset, old mode) and the first of the new one (state after the reset, new mo
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -20,6 +21,8 @@ __all__ = ["SimulationResult", "Event", "SimulationStats"]
 
 #: Status codes, as in scipy: 0 reached the end of ``t_span``, 1 stopped by a stop guard, -1 failed.
 STATUS_TEXT = {0: "success", 1: "stopped", -1: "failed"}
+
+_INDEXED = re.compile(r"(.+)\[([^\[\]]*)\]")  # "arm.q[3]", "arm.q[1:3]" (the CSV column names)
 
 
 @dataclass(frozen=True)
@@ -157,14 +160,38 @@ class SimulationResult:
         return self.status >= 0
 
     def state(self, name: str) -> np.ndarray:
-        """The samples of state entry `name` (a layout name such as ``"arm.q"``), shape (N, size).
+        """The samples of state entry `name`, as the CSV columns are named.
+
+        ``"arm.q"`` (a layout name) gives shape (N, size); ``"arm.q[3]"`` one entry, shape (N,)
+        (the CSV column ``arm.q[3]``); ``"arm.q[1:3]"`` a slice of the entry, shape (N, 2).
 
         Raises
         ------
         ParameterError
-            For an unknown name (the message lists the known ones).
+            For an unknown name (the message lists the known ones) or an index outside the entry.
         """
-        return self.x[:, self._state_layout.slice(name)]
+        match = _INDEXED.fullmatch(name) if name.endswith("]") else None
+        if match is None:
+            return self.x[:, self._state_layout.slice(name)]
+        base, index = match.group(1), match.group(2)
+        sl = self._state_layout.slice(base)
+        size = sl.stop - sl.start
+        parts = index.split(":")
+        try:
+            bounds = [int(p) if p.strip() else None for p in parts]
+        except ValueError:
+            bounds = []
+        if len(parts) == 1 and bounds and 0 <= bounds[0] < size:
+            return self.x[:, sl.start + bounds[0]]
+        if len(parts) == 2 and len(bounds) == 2:
+            lo, hi = bounds
+            lo, hi = 0 if lo is None else lo, size if hi is None else hi
+            if 0 <= lo < hi <= size:
+                return self.x[:, sl.start + lo : sl.start + hi]
+        raise ParameterError(
+            f"`{name}`: index [{index}] does not select entries of `{base}` (size {size}); "
+            f"write `{base}[k]` with 0 ≤ k < {size} or `{base}[a:b]` with 0 ≤ a < b ≤ {size}."
+        )
 
     def mode_label(self, i: int) -> str:
         """The mode of sample `i` as text (``'contact'``, or ``'a=contact, b=separated'``)."""

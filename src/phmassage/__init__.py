@@ -45,6 +45,9 @@ _LAZY = {
     "build_scenario": "tasks",
     "run_task": "tasks",
     "simulate_scenario": "tasks",
+    "linearize": "analysis",
+    "find_equilibrium": "analysis",
+    "SymbolicComponent": "symbolic",
 }
 
 

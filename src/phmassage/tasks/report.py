@@ -1,15 +1,17 @@
 """Analysis and report of a massage run: forces, energies, coupled-stability evidence.
 
-:func:`analyze` turns a scenario and its :class:`~phmassage.simulate.SimulationResult` into a
-:class:`TaskAnalysis` with the per-sample quantities (contact forces, the wrench a wrist
-force/torque sensor at the head would read, Δ, the contact mode) and the summary metrics of
-``report.json``. :meth:`TaskAnalysis.write` writes ``report.json`` and ``report.md``.
+:func:`analyze` turns a scenario (or any network that contains a
+:class:`~phmassage.components.interface.ContactInterface`, found by type) and its
+:class:`~phmassage.simulate.SimulationResult` into a :class:`TaskAnalysis` with the per-sample
+quantities (contact forces, the wrench a wrist force/torque sensor at the head would read, Δ,
+the contact mode) and the summary metrics of ``report.json``. :meth:`TaskAnalysis.write` writes
+``report.json`` and ``report.md``.
 
-Coupled stability is judged from evidence, each check with its number (PHYSICS.md §3.3, §3.4,
-§6; erratum 26): the ledger closes; every element dissipates (P_diss ≥ 0); the robot (arm and
-controller) is passive at the interaction port once the setpoint power is accounted for; the
-total storage never exceeds its initial value plus the energy injected by the moving setpoint
-and any non-passive term; the penetration stays bounded; the solver succeeded.
+Coupled stability is judged from evidence, each check with its number (docs/physics.md §3.3,
+§3.4, §6; erratum 26): the ledger closes; every element dissipates (P_diss ≥ 0); the robot (arm
+and controller) is passive at the interaction port once the setpoint power is accounted for;
+the total storage never exceeds its initial value plus the energy injected by the moving
+setpoint and any non-passive term; the penetration stays bounded; the solver succeeded.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..contact.kinematics import _signed_distance
+from ..errors import ParameterError
 
 __all__ = ["TaskAnalysis", "analyze", "EVIDENCE_TOLERANCES"]
 
@@ -169,38 +171,195 @@ def _check(name, value, passed, criterion, *, stability=True) -> dict:
     }
 
 
-def analyze(scenario, result) -> TaskAnalysis:
-    """Per-sample forces, Δ, sensor wrench, metrics and stability evidence of a scenario run."""
-    net = result.network if getattr(result, "network", None) is not None else scenario.network
+@dataclass(frozen=True)
+class _Subject:
+    """What :func:`analyze` needs to know about the run besides its samples."""
+
+    network: object
+    contact: str  # name of the ContactInterface analysed
+    task: str
+    scenario: str
+    controller: str
+    ramp_time: float
+
+
+def _contact_name(net, contact) -> str:
+    from ..components.interface import ContactInterface
+
+    found = [n for n, c in net.components.items() if isinstance(c, ContactInterface)]
+    if contact is not None:
+        if contact not in found:
+            raise ParameterError(
+                f"`contact` must name a ContactInterface of the network; got {contact!r} "
+                f"(contact interfaces: {', '.join(found) or 'none'})."
+            )
+        return contact
+    if len(found) != 1:
+        raise ParameterError(
+            "the network must contain exactly one ContactInterface, or name it with `contact`; "
+            f"found {len(found)} ({', '.join(found) or 'none'})."
+        )
+    return found[0]
+
+
+def _subject(source, result, contact, ramp_time, task, scenario, controller) -> _Subject:
+    """The network and the labels: from a Scenario, or from a Network (and the keywords)."""
+    is_scenario = hasattr(source, "network") and hasattr(source, "config")
+    net = getattr(result, "network", None)
+    if net is None:
+        net = source.network if is_scenario else source
+    if net is None or not hasattr(net, "components"):
+        raise ParameterError(
+            "`source` must be a Scenario or a Network (the result carries no network); got "
+            f"{type(source).__name__}."
+        )
+    name = _contact_name(net, contact)
+    if controller is None:
+        variants = [getattr(c, "variant", None) for c in net.components.values()]
+        variants = [v for v in variants if isinstance(v, str)]
+        controller = source.controller_variant if is_scenario else (variants[0] if variants else "-")
+    if ramp_time is None:
+        ramp_time = float(source.config["site"].ramp_time) if is_scenario else 0.0
+    return _Subject(
+        net,
+        name,
+        task if task is not None else (source.task if is_scenario else "custom"),
+        scenario if scenario is not None else (source.name if is_scenario else "network"),
+        str(controller),
+        float(ramp_time),
+    )
+
+
+def _partner(net, port: str) -> str:
+    """The port connected to `port` (``"comp.port"``)."""
+    for a, b in net.connections:
+        if port in (a, b):
+            return b if a == port else a
+    raise ParameterError(f"port `{port}` is not connected to another component.")
+
+
+def _robot(net, contact: str, head_side: str) -> set:
+    """Components joined to `head_side` by power connections that avoid the contact (arm, controller)."""
+    edges = [(a.split(".")[0], b.split(".")[0]) for a, b in net.connections]
+    robot, grew = {head_side}, True
+    while grew:
+        grew = False
+        for a, b in edges:
+            if contact in (a, b):
+                continue
+            if (a in robot) != (b in robot):
+                robot |= {a, b}
+                grew = True
+    return robot
+
+
+def _contact_samples(sub: _Subject, t, x, modes):
+    """Per sample: the wrench on the head W (world), the head pose, Δ and the contact normal."""
+    from ..system import Context
+
+    net, name = sub.network, sub.contact
+    comp = net.components[name]
+    head_port = _partner(net, f"{name}.head")
+    W = np.array(
+        [net.port_values(t[i], x[i], tuple(modes[i]), (head_port,))[head_port][0] for i in range(len(t))]
+    ).reshape(len(t), 6)
+    j = net.switched_components.index(name)
+    delta = np.array(
+        [float(np.atleast_1d(net.switching_functions(t[i], x[i], tuple(modes[i])))[j]) for i in range(len(t))]
+    )
+    in_contact = modes[:, j] == comp.modes.index("contact")
+    sources = {}  # the contact's pose inputs: (publisher, its state slice, signal name)
+    for out, inp in net.signal_connections:
+        c_in, s_in = inp.split(".")
+        if c_in == name:
+            c_out, s_out = out.split(".")
+            sources[s_in] = (net.components[c_out], net.component_slice(c_out), s_out)
+    normals = np.empty((len(t), 3))
+    poses = np.empty((len(t), 4, 4))
+    for i in range(len(t)):
+        sig = {k: pub.signal(s, x[i][sl], Context(t=float(t[i]))) for k, (pub, sl, s) in sources.items()}
+        ctx = Context(t=float(t[i]), mode=int(modes[i, j]), signals=sig)
+        normals[i] = comp.geometry(ctx).normal
+        poses[i] = np.reshape(sig["head_pose"], (4, 4))
+    return W, poses, delta, in_contact, normals
+
+
+def analyze(
+    source,
+    result,
+    *,
+    contact: str | None = None,
+    ramp_time: float | None = None,
+    task: str | None = None,
+    scenario: str | None = None,
+    controller: str | None = None,
+) -> TaskAnalysis:
+    """Per-sample forces, Δ, sensor wrench, metrics and stability evidence of a run.
+
+    Parameters
+    ----------
+    source : Scenario or Network
+        A built scenario (its network, task, name, controller and ramp time), or any network
+        that contains a :class:`~phmassage.components.interface.ContactInterface` (found by type;
+        the network of `result` is used when it carries one).
+    result : SimulationResult
+    contact : str, optional
+        Name of the contact interface, when the network has several.
+    ramp_time : float, optional
+        Samples before it are left out of the force metrics, s; default the scenario's
+        ``site.ramp_time``, 0 for a network.
+    task, scenario, controller : str, optional
+        Labels of the report; default the scenario's, or ``"custom"``, ``"network"`` and the
+        variant of an impedance controller in the network.
+
+    Raises
+    ------
+    ParameterError
+        When no (or more than one unnamed) ContactInterface is found.
+
+    Notes
+    -----
+    The wrench on the head is the input of the port connected to the interface's ``head`` port;
+    the contact normal comes from the interface's geometry at the poses its publishers send; the
+    robot of the passivity evidence is every component joined to that port's owner by power
+    connections that do not pass through the interface (the arm and its controller).
+    """
+    sub = _subject(source, result, contact, ramp_time, task, scenario, controller)
     t = np.asarray(result.t, float)
     x = np.asarray(result.x, float)
     modes = np.asarray(result.mode).reshape(len(t), -1)
-    arm = net.components["arm"]
-    # wrench on the head at its centre, world axes (the input of the arm's tool port)
-    W = np.array(
-        [net.port_values(t[i], x[i], tuple(modes[i]), ("arm.tool",))["arm.tool"][0] for i in range(len(t))]
-    ).reshape(len(t), 6)
-    sl_q = net.component_slice("arm")
-    delta = np.array(
-        [float(np.atleast_1d(net.switching_functions(t[i], x[i], tuple(modes[i])))[0]) for i in range(len(t))]
-    )
-    in_contact = modes[:, 0] == 1
-    # normal of the body surface at the contact point, per sample (plane: the surface z axis)
-    human = net.components["human"]
-    contact = net.components["contact"]
-    normals = np.empty((len(t), 3))
+    W, poses, delta, in_contact, normals = _contact_samples(sub, t, x, modes)
     sensor = np.empty((len(t), 6))
     for i in range(len(t)):
-        xi = x[i]
-        T_surf = human.surface_pose(xi[net.component_slice("human")])
-        T_head = arm.head_pose(xi[sl_q][: arm.n_joints])
-        normals[i] = _signed_distance(contact.head, T_head, contact.surface, T_surf).normal
-        R = T_head[:3, :3]
+        R = poses[i][:3, :3]
         sensor[i, :3] = R.T @ W[i, :3]
         sensor[i, 3:] = R.T @ W[i, 3:]
     fn = np.einsum("ij,ij->i", W[:, :3], normals)
     ft = np.linalg.norm(W[:, :3] - fn[:, None] * normals, axis=1)
-    ramp = float(scenario.config["site"].ramp_time)
+    metrics = _metrics(t, fn, ft, delta, in_contact, sub.ramp_time, result)
+    head_owner = _partner(sub.network, f"{sub.contact}.head").split(".")[0]
+    robot = _robot(sub.network, sub.contact, head_owner)
+    return TaskAnalysis(
+        task=sub.task,
+        scenario=sub.scenario,
+        controller=sub.controller,
+        t=t,
+        normal_force=fn,
+        tangential_force=ft,
+        sensor_wrench=sensor,
+        delta=delta,
+        in_contact=in_contact,
+        ledger=result.ledger,
+        ramp_time=sub.ramp_time,
+        wall_time=metrics["wall_time_s"],
+        status=int(result.status),
+        message=str(result.message),
+        metrics=metrics,
+        evidence=_evidence(result, metrics, robot),
+    )
+
+
+def _metrics(t, fn, ft, delta, in_contact, ramp, result) -> dict:
     after = t >= ramp
     if not np.any(after):
         after = np.ones_like(t, dtype=bool)
@@ -210,10 +369,9 @@ def analyze(scenario, result) -> TaskAnalysis:
     wall = float(getattr(result.stats, "wall_time", float("nan")))
     contact_after = in_contact[after]
     losses = int(np.sum(contact_after[:-1] & ~contact_after[1:])) if contact_after.size > 1 else 0
-    lines = led.line_names
     time_work = led.total("time")[-1] if len(t) else 0.0
     nonpassive_work = led.total("nonpassive")[-1] if len(t) else 0.0
-    metrics = {
+    return {
         "duration_s": duration,
         "peak_normal_force_N": float(np.max(fa)),
         "mean_normal_force_N": float(np.mean(fa)),
@@ -235,6 +393,10 @@ def analyze(scenario, result) -> TaskAnalysis:
         "n_events": len(result.events),
     }
 
+
+def _evidence(result, metrics, robot) -> list:
+    led = result.ledger
+    lines = led.line_names
     tol = EVIDENCE_TOLERANCES
     evidence = [
         _check("solver_success", result.status, result.status == 0, "status == 0"),
@@ -268,19 +430,19 @@ def analyze(scenario, result) -> TaskAnalysis:
     # ∫P_int + ∫∂H_c/∂t − ΔH_c = ∫P_diss,robot − ∫P_nonpassive,robot, so the margin is the
     # robot's cumulative dissipation less its non-passive work (negative for a non-passive
     # controller such as variant C when P_C > 0 wins, or a torque-derivative term)
-    robot = np.zeros_like(led.t)
+    margin = np.zeros_like(led.t)
     for name in lines:
         kind, _, comp = name.partition(".")
-        if comp in ("arm", "controller"):
+        if comp in robot:
             if kind in ("dissipated", "reset"):
-                robot = robot + led.line(name)
+                margin = margin + led.line(name)
             elif kind == "nonpassive":
-                robot = robot - led.line(name)
-    margin_min = float(np.min(robot)) if robot.size else 0.0
+                margin = margin - led.line(name)
+    margin_min = float(np.min(margin)) if margin.size else 0.0
     evidence.append(
         _check(
             "robot_passivity_margin_J",
-            float(robot[-1]) if robot.size else 0.0,
+            float(margin[-1]) if margin.size else 0.0,
             margin_min >= tol["passivity_floor_J"],
             "final value; its minimum over t must be ≥ -1e-6 J: ΔH_c ≤ ∫P_interaction + ∫∂H_c/∂t",
         )
@@ -324,21 +486,4 @@ def analyze(scenario, result) -> TaskAnalysis:
             stability=False,
         )
     )
-    return TaskAnalysis(
-        task=scenario.task,
-        scenario=scenario.name,
-        controller=scenario.controller_variant,
-        t=t,
-        normal_force=fn,
-        tangential_force=ft,
-        sensor_wrench=sensor,
-        delta=delta,
-        in_contact=in_contact,
-        ledger=led,
-        ramp_time=ramp,
-        wall_time=wall,
-        status=int(result.status),
-        message=str(result.message),
-        metrics=metrics,
-        evidence=evidence,
-    )
+    return evidence

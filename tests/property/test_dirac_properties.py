@@ -15,6 +15,7 @@ from phmassage.dirac.explicit import explicit_to_kernel, reduce_to_explicit
 from phmassage.dirac.kernel import KernelDirac, compose
 from phmassage.dirac.switched import contact_dirac, paper_contact_dirac
 from phmassage.errors import DiracError
+from phmassage.testing import assert_dirac
 
 seeds = st.integers(0, 2**32 - 1)
 P = np.eye(6)[[0, 1, 2, 5]]
@@ -69,8 +70,8 @@ def test_members_have_zero_power(seed, d1, k):
         c = rng.normal(size=d.n)
         f, e = fb @ c, eb @ c
         assert d.contains(e, f)
-        # relative to ‖(f, e)‖², the scale of the bilinear form (‖e‖‖f‖ fails when e is pure rounding)
         assert abs(d.power_residual(e, f)) <= 1e-12 * (f @ f + e @ e)
+    assert_dirac(d, n_samples=k, seed=seed)  # the same, on members drawn from the kernel of [F|E]
 
 
 @given(
@@ -118,10 +119,7 @@ def test_contact_structure_is_dirac_in_every_mode(seed, s):
     rows = d.F[12:]
     V_sd = np.linalg.solve(rows[:, 12:], -(rows[:, :6] + rows[:, 6:12]) @ V)
     np.testing.assert_allclose(V_sd, 0.0, atol=1e-12 * (1 + np.abs(G).max()) * np.abs(V).max())
-    fb, eb = d.image_basis()
-    c = rng.normal(size=20)
-    e, f = eb @ c, fb @ c
-    assert abs(e @ f) <= 1e-12 * (e @ e + f @ f)
+    assert_dirac(d, seed=seed)  # EFᵀ + FEᵀ = 0, rank [F|E] = 20, members carry no power
 
 
 @given(seed=seeds)

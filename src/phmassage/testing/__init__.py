@@ -580,7 +580,7 @@ def assert_dirac(d, *, tol: float | None = None, n_samples: int = 8, seed: int =
         Tolerance of ``max |EFᵀ + FEᵀ|``; default :func:`phmassage.dirac.kernel.default_tolerance`.
     n_samples, seed
         Random members ``(f, e)`` of the null space of ``[F|E]`` whose total power ``eᵀf`` must
-        vanish (to ``1e-10 ‖e‖‖f‖``); the message lists the power per port.
+        vanish (to ``1e-12 (‖f‖² + ‖e‖²)``); the message lists the power per port.
 
     Raises
     ------
@@ -617,7 +617,8 @@ def assert_dirac(d, *, tol: float | None = None, n_samples: int = 8, seed: int =
             c = N @ rng.standard_normal(N.shape[1])
             f, e = c[:n], c[n:]
             total = float(e @ f)
-            if abs(total) > 1e-10 * max(np.linalg.norm(e) * np.linalg.norm(f), 1e-300):
+            # relative to ‖(f, e)‖², the scale of the bilinear form (‖e‖‖f‖ fails when e is rounding)
+            if abs(total) > 1e-12 * float(f @ f + e @ e):
                 offs = np.cumsum([0, *dims])
                 per = ", ".join(
                     f"`{p}` {float(e[a:b] @ f[a:b]):+.3e}" for p, a, b in zip(names, offs[:-1], offs[1:])

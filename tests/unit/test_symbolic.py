@@ -20,7 +20,7 @@ from phmassage.network import NetworkBuilder
 from phmassage.ports import EFFORT_OUT, FLOW_OUT, PortKind, PowerPort
 from phmassage.simulate import simulate
 from phmassage.symbolic import SymbolicComponent
-from phmassage.system import AbstractPHSystem
+from phmassage.system import AbstractPHSystem, check_structure
 from phmassage.testing import assert_ledger_closes, assert_local_jacobian, assert_power_balance
 
 TR = PortKind.TRANSLATIONAL
@@ -196,11 +196,13 @@ def test_overrides_match_the_contract_defaults(arm2, rng):
 
 
 def test_local_jacobians_and_balances_against_differences(arm2, rng):
-    """The exact blocks against central differences, the pointwise balance by differences of H."""
+    """The exact blocks against central differences, the pointwise balance by differences of H;
+    the contract's structure check accepts them."""
     for comp in (sym_pendulum(), arm2, sym_damper(2.0)):
         x, u = rng.normal(size=comp.n_states), rng.normal(size=comp.n_inputs)
         assert_local_jacobian(comp, x, u, rtol=1e-7)
         assert_power_balance(comp)
+        check_structure(comp, x, name="symbolic")
     hc = sym_hunt_crossley(HuntCrossleyParams())
     assert_local_jacobian(hc, np.array([0.01]), np.array([0.05]), rtol=1e-7)
     assert_power_balance(hc, x=rng.uniform(0.002, 0.03, (6, 1)), u=rng.uniform(-1.0, 1.0, (6, 1)))

@@ -231,7 +231,9 @@ def _check_contract(name: str, component: AbstractPHSystem) -> None:
     """Refuse a component that does not meet the contract (docs/developer.md, "The contract")."""
     cls = type(component)
     for klass in cls.__mro__:
-        if klass is not AbstractPHSystem and "has_feedthrough" in vars(klass):
+        # a plain attribute is the old flag; a property deriving it from a declaration is fine
+        flag = vars(klass).get("has_feedthrough", property())
+        if klass is not AbstractPHSystem and not isinstance(flag, property):
             raise ParameterError(
                 f"component `{name}` ({cls.__name__}): class {klass.__name__} sets `has_feedthrough`; "
                 "declare `feedthrough(x, ctx) -> (S, P)` instead (feed-through is known from that "

@@ -17,6 +17,7 @@ from phmassage.components import (
     Damper,
     FlexibleJointArm,
     HumanBody,
+    HumanBody6,
     HumanParams,
     HuntCrossleyContact,
     KelvinVoigtContact,
@@ -24,6 +25,7 @@ from phmassage.components import (
     Mass,
     Spring,
 )
+from phmassage.components.human import human_body
 from phmassage.components.springs import KineticFriction, SpatialDamper, SpatialSpring, TangentialSpringSlider
 from phmassage.dirac.switched import SwitchedDirac, contact_dirac, paper_contact_dirac
 from phmassage.linearization import LocalJacobian
@@ -185,7 +187,7 @@ def _components():
         ("spatial-spring", SpatialSpring(np.diag([1e3] * 3 + [10.0] * 3)), None),
         ("spatial-damper", SpatialDamper(np.diag([10.0] * 6)), None),
         ("human", HumanBody(HumanParams.lying()), None),
-        ("human6", HumanBody(HumanParams.lying(rotational_inertia=[0.8, 1.2, 1.0])), None),
+        ("human6", HumanBody6(HumanParams.lying(rotational_inertia=[0.8, 1.2, 1.0])), None),
         ("arm", arm, None),
     ]
 
@@ -243,7 +245,7 @@ def test_strategy_hunt_crossley(params, d, v):
 @settings(max_examples=10, deadline=None)
 @given(params=pst.human_params(rotational=True), data=pst.st.data())
 def test_strategy_human(params, data):
-    body = HumanBody(params)
+    body = human_body(params)
     x, u = data.draw(pst.points(body, 0.05, 10.0))
     assert_power_balance(body, x, u)
     assert_passive(body, x, u)

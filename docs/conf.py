@@ -1,13 +1,17 @@
-"""Sphinx configuration: Markdown pages (MyST) and an API reference from the docstrings."""
+"""Sphinx configuration: Markdown pages (MyST), the notebook gallery (MyST-NB) and an API reference."""
 
 from importlib.metadata import version as _version
 
 project = "phmassage"
 author = "phmassage developers"
 release = _version("phmassage")
-extensions = ["myst_parser", "sphinx.ext.autodoc", "sphinx.ext.napoleon", "sphinx.ext.mathjax"]
-source_suffix = {".md": "markdown"}
-exclude_patterns = ["_build"]
+extensions = ["myst_nb", "sphinx.ext.autodoc", "sphinx.ext.napoleon", "sphinx.ext.mathjax"]
+source_suffix = {".md": "myst-nb", ".ipynb": "myst-nb"}
+exclude_patterns = ["_build", "**.ipynb_checkpoints"]
+# the gallery (docs/gallery/*.ipynb, links to examples/) renders the outputs stored in the
+# notebooks; tests/examples/test_notebooks.py keeps them current
+nb_execution_mode = "off"
+nb_render_markdown_format = "myst"  # the notebooks print their tables as Markdown outputs
 napoleon_numpy_docstring = True
 napoleon_google_docstring = False
 napoleon_use_rtype = False
@@ -28,5 +32,13 @@ def _escape_bars(app, what, name, obj, options, lines):
             lines[i] = line.replace("\\|", "|").replace("|", "\\|")
 
 
+def _gallery_links(app, docname, source):
+    """Notebooks link to docs pages as ``../docs/page.md`` (right from examples/); in the gallery
+    (docs/gallery/) the same page is ``../page.md``."""
+    if docname.startswith("gallery/"):
+        source[0] = source[0].replace("](../docs/", "](../")
+
+
 def setup(app):
     app.connect("autodoc-process-docstring", _escape_bars)
+    app.connect("source-read", _gallery_links)

@@ -108,6 +108,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="NAME=VALUE",
         help="override a parameter by dotted name, e.g. tissue.stiffness=6e3 (repeatable)",
     )
+    run.add_argument(
+        "--timeout",
+        type=float,
+        default=None,
+        metavar="S",
+        help="stop a simulation after S wall-clock seconds (a failure, exit code 3; default: no limit)",
+    )
     run.add_argument("--all", action="store_true", help="run the 3 × 2 task × scenario grid and a summary")
     run.add_argument("--no-plots", action="store_true", help="skip the figures")
     run.add_argument(
@@ -287,6 +294,7 @@ def _run(args) -> int:
             out=args.out,
             overrides=args.overrides,
             plots=not args.no_plots,
+            timeout_s=args.timeout,
         )
         print(grid.table)
         if grid.n_failed:
@@ -304,6 +312,7 @@ def _run(args) -> int:
         out=args.out,
         overrides=args.overrides,
         plots=not args.no_plots,
+        timeout_s=args.timeout,
     )
     print(report.summary_text())
     return 0

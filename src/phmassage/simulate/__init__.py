@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from .guards import Guard, network_guards
 from .ledger import EnergyLedger
-from .policies import EventPolicy, SavePolicy, SolverPolicy
+from .policies import EventPolicy, LimitPolicy, SavePolicy, SolverPolicy
 from .protocol import SimulableNetwork
 from .result import Event, SimulationResult, SimulationStats
 from .solve import METHODS, check_jacobian, simulate
@@ -26,4 +26,5 @@ __all__ = [
     "SolverPolicy",
     "SavePolicy",
     "EventPolicy",
+    "LimitPolicy",
 ]

@@ -9,6 +9,7 @@ powers in one pass (:meth:`SimulableNetwork.rhs_and_powers_stacked
 from __future__ import annotations
 
 import math
+import time
 from typing import final
 
 import numpy as np
@@ -17,7 +18,7 @@ from ..errors import ParameterError
 from .policies import SolverPolicy
 from .result import SimulationStats
 
-__all__ = ["Plant", "NonFiniteRHS", "fd_jacobian", "make_jacobian"]
+__all__ = ["Plant", "NonFiniteRHS", "LimitReached", "fd_jacobian", "make_jacobian"]
 
 
 class NonFiniteRHS(Exception):
@@ -26,6 +27,18 @@ class NonFiniteRHS(Exception):
     def __init__(self, t, x, out):
         super().__init__("non-finite right-hand side")
         self.t, self.x, self.out = t, x, out
+
+
+class LimitReached(Exception):
+    """A limit of :class:`~.policies.LimitPolicy` was reached (``t``, ``x``, and which one)."""
+
+    def __init__(self, t, x, which: str):
+        super().__init__(which)
+        self.t, self.x, self.which = t, x, which
+
+
+#: the wall clock is read once every this many right-hand sides (a power of two)
+_CLOCK_EVERY = 16
 
 
 @final
@@ -80,6 +93,24 @@ class Plant:
         if pr is not None and t > pr.next_t:
             pr.update(t)
         return out
+
+    def limited(self, limits, clock=time.perf_counter):
+        """:meth:`f` checking the limits of `limits` (a LimitPolicy) first; the wall clock starts now.
+
+        The plain :meth:`f` is what an unlimited run integrates: the limits cost nothing then.
+        """
+        max_calls = limits.max_rhs_calls if limits.max_rhs_calls is not None else math.inf
+        deadline = clock() + limits.timeout_s if limits.timeout_s is not None else math.inf
+        f, n = self.f, self.n
+
+        def f_limited(t, y):
+            if self.calls >= max_calls:
+                raise LimitReached(t, y[:n].copy(), "max_rhs_calls")
+            if self.calls % _CLOCK_EVERY == 0 and clock() > deadline:
+                raise LimitReached(t, y[:n].copy(), "timeout_s")
+            return f(t, y)
+
+        return f_limited
 
 
 def fd_jacobian(plant: Plant, t, y, mode) -> np.ndarray:

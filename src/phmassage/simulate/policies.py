@@ -8,7 +8,8 @@ built (before anything is allocated), after diffrax's ``SaveAt`` and ``Event``:
 * :class:`SavePolicy`: where the result is sampled (``t_eval``, ``n_points``, ``save_dt`` or
   every solver step);
 * :class:`EventPolicy`: how mode switches are handled (the anti-chattering dwell time, the
-  penetration limit, extra user guards).
+  penetration limit, extra user guards);
+* :class:`LimitPolicy`: when a run is stopped however it goes (right-hand sides, wall time).
 
 Arrays given as options are kept as tuples of floats, so that the records are immutable,
 comparable and hashable.
@@ -26,7 +27,7 @@ import numpy as np
 from ..errors import ParameterError
 from .guards import Guard
 
-__all__ = ["SolverPolicy", "SavePolicy", "EventPolicy", "METHODS", "IMPLICIT", "JACOBIANS"]
+__all__ = ["SolverPolicy", "SavePolicy", "EventPolicy", "LimitPolicy", "METHODS", "IMPLICIT", "JACOBIANS"]
 
 #: Solvers by name (scipy.integrate.solve_ivp); implicit ones use a Jacobian.
 METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
@@ -286,3 +287,49 @@ class EventPolicy:
             if not isinstance(g, Guard):
                 raise ParameterError(f"`guards` must contain Guard objects; got {g!r}.")
         object.__setattr__(self, "guards", guards)
+
+
+@final
+@dataclass(frozen=True)
+class LimitPolicy:
+    """When a run is stopped, whatever the solver does: a budget of work and of wall time.
+
+    A run that reaches a limit fails like a solver failure: a
+    :class:`~phmassage.errors.SimulationError` (with ``throw=True``) giving the time reached, the
+    mode, the largest state entry and a hint; ``result.status = -1`` otherwise.
+
+    Parameters
+    ----------
+    max_rhs_calls : int or None
+        Most right-hand-side evaluations (finite-difference Jacobians included); None: no limit.
+    timeout_s : float or None
+        Most wall-clock seconds of integration; None: no limit.
+
+    Examples
+    --------
+    >>> LimitPolicy(max_rhs_calls=10_000).is_limited
+    True
+    >>> LimitPolicy().is_limited
+    False
+    """
+
+    max_rhs_calls: int | None = None
+    timeout_s: float | None = None
+
+    def __post_init__(self):
+        n = self.max_rhs_calls
+        if n is not None:
+            if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
+                raise ParameterError(f"`max_rhs_calls` must be a positive integer or None; got {n!r}.")
+            object.__setattr__(self, "max_rhs_calls", int(n))
+        if self.timeout_s is not None:
+            if isinstance(self.timeout_s, bool):
+                raise ParameterError(
+                    f"`timeout_s` must be a positive number of seconds; got {self.timeout_s!r}."
+                )
+            object.__setattr__(self, "timeout_s", positive("timeout_s", self.timeout_s))
+
+    @property
+    def is_limited(self) -> bool:
+        """True if any limit is set (the right-hand side then checks them)."""
+        return self.max_rhs_calls is not None or self.timeout_s is not None

@@ -13,9 +13,10 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import FileFormatError, ParameterError
 from ..system import StateLayout
 from .ledger import EnergyLedger
+from .resultfile import read_result
 
 __all__ = ["SimulationResult", "Event", "SimulationStats"]
 
@@ -279,7 +280,8 @@ class SimulationResult:
 
     # ------------------------------------------------------------------ persistence
     def save(self, path) -> None:
-        """Write the result to ``path`` (``.npz``); :meth:`load` reads it back (without the network)."""
+        """Write the result to ``path`` (``.npz``, :mod:`.resultfile`); :meth:`load` reads it back
+        (without the network)."""
         names, arr = self.ledger.to_arrays()
         meta = {
             "layout": [list(e) for e in self.layout],
@@ -292,22 +294,44 @@ class SimulationResult:
             "method": self.method,
             "ledger_lines": names,
         }
-        np.savez(path, t=self.t, x=self.x, mode=self.mode, ledger=arr, meta=np.array(json.dumps(meta)))
+        np.savez(
+            path,
+            t=self.t,
+            x=self.x,
+            mode=self.mode,
+            ledger=arr,
+            residual=self.ledger.residual,
+            meta=np.array(json.dumps(meta)),
+        )
 
     @classmethod
     def load(cls, path) -> SimulationResult:
-        """Read a result written by :meth:`save`."""
-        with np.load(path, allow_pickle=False) as data:
-            meta = json.loads(str(data["meta"]))
-            t, x, mode, arr = data["t"], data["x"], data["mode"], data["ledger"]
-        events = [Event.from_dict(e) for e in meta["events"]]
-        lines = {n: arr[:, i] for i, n in enumerate(meta["ledger_lines"])}
+        """Read and verify a result written by :meth:`save` (:func:`.resultfile.read_result`).
+
+        Raises
+        ------
+        FileFormatError
+            For a file that is not a valid result: not an archive or truncated, pickled objects
+            (never loaded), shapes that disagree with the layout, non-finite or decreasing times,
+            a ledger whose recomputed residual differs from the stored one, …
+        ResourceError
+            If the file cannot be opened.
+        """
+        data = read_result(path)
+        meta = data.meta
+        try:
+            events = [Event.from_dict(e) for e in meta["events"]]
+            stats = SimulationStats(**meta["stats"])
+        except (TypeError, KeyError, ValueError) as exc:
+            raise FileFormatError(f"`{path}` is not a valid phmassage result: bad `meta` ({exc}).") from None
+        lines = {n: data.ledger[:, i] for i, n in enumerate(meta["ledger_lines"])}
+        t = data.t
         return cls(
             t=t,
-            x=x,
-            mode=mode,
+            x=data.x,
+            mode=data.mode,
             events=events,
-            stats=SimulationStats(**meta["stats"]),
+            stats=stats,
             status=meta["status"],
             message=meta["message"],
             ledger=EnergyLedger(t, lines, events),

@@ -7,7 +7,8 @@ samples (:mod:`.assemble`) and the status.  :meth:`SimulationRun.step` integrate
 next dwell expiry) and handles its end; at an event it calls ``network.reset``, books the
 removed energy, switches the mode and restarts.  :meth:`SimulationRun.run` steps until the
 status is set: 0 the end of ``t_span`` was reached, 1 a stop guard fired, -1 failed (solver
-failure, a non-finite right-hand side, the penetration limit, chattering).
+failure, a non-finite right-hand side, the penetration limit, chattering, a limit of
+:class:`~.policies.LimitPolicy`: right-hand sides or wall time).
 
 Restart rule
 ------------
@@ -45,8 +46,8 @@ from scipy.integrate import solve_ivp
 from ..errors import ParameterError, SimulationError
 from .assemble import Samples, assemble_result
 from .guards import Guard, mode_for_value, mode_label, network_guards
-from .plant import NonFiniteRHS, Plant, make_jacobian
-from .policies import EventPolicy, SavePolicy, SolverPolicy
+from .plant import LimitReached, NonFiniteRHS, Plant, make_jacobian
+from .policies import EventPolicy, LimitPolicy, SavePolicy, SolverPolicy
 from .progress import Progress
 from .result import Event, SimulationResult, SimulationStats
 
@@ -88,6 +89,8 @@ class SimulationRun:
     mode0 : tuple of int
         Checked initial mode.
     solver, save, events : SolverPolicy, SavePolicy, EventPolicy
+    limits : LimitPolicy
+        Budget of right-hand sides and wall time (the clock starts at construction).
     progress : bool
         Show a progress bar.
     check_structure : bool
@@ -116,6 +119,7 @@ class SimulationRun:
         solver: SolverPolicy,
         save: SavePolicy,
         events: EventPolicy,
+        limits: LimitPolicy = LimitPolicy(),  # noqa: B008 (frozen, immutable)
         progress: bool = False,
         check_structure: bool = False,
     ):
@@ -128,6 +132,9 @@ class SimulationRun:
         self.switched = tuple(network.switched_components)
         self.stats = SimulationStats()
         self.plant = plant = Plant(network, mode0)
+        self.limits = limits
+        # an unlimited run integrates the plain right-hand side: the limits cost it nothing
+        self._fun = plant.limited(limits) if limits.is_limited else plant.f
         self.n, self.nq = plant.n, plant.nq
         jac = make_jacobian(solver, network, plant, self.stats)
         self._options = solver.options(solver.solver_atol(self.n, self.nq), jac)
@@ -157,6 +164,8 @@ class SimulationRun:
                     self.status, self.message = 0, "the end of `t_span` was reached"
         except NonFiniteRHS as exc:
             self._fail_non_finite(exc)
+        except LimitReached as exc:
+            self._fail_limit(exc)
         finally:
             self.bar.close()
         return self
@@ -168,7 +177,7 @@ class SimulationRun:
         t_stop = min([self.t1] + [d for d in self.dwell_until.values() if d > t])
         self.plant.mode = mode
         sol = solve_ivp(
-            self.plant.f,
+            self._fun,
             (t, t_stop),
             self.y,
             method=self.solver.method,
@@ -418,3 +427,28 @@ class SimulationRun:
             "a NaN is caught at the first evaluation that produces it.",
         )
         self._fail(message, t, exc.x)
+
+    def _fail_limit(self, exc: LimitReached) -> None:
+        t = float(exc.t)
+        elapsed = _time.perf_counter() - self._wall0
+        done = (t - self.t0) / (self.t1 - self.t0)
+        if exc.which == "max_rhs_calls":
+            reason = (
+                f"stopped by `max_rhs_calls` = {self.limits.max_rhs_calls} after {elapsed:.3g} s of "
+                f"computing, at {100 * done:.3g} % of `t_span`"
+            )
+            hint = (
+                "the solver is taking tiny steps: a stiff or badly scaled problem (check the "
+                "stiffnesses and the size of the state; try an implicit method or a looser `rtol`), "
+                "or raise `max_rhs_calls`."
+            )
+        else:
+            reason = (
+                f"stopped by `timeout_s` = {self.limits.timeout_s:g} s after {self.plant.calls} right-hand "
+                f"sides, at {100 * done:.3g} % of `t_span`"
+            )
+            hint = (
+                "raise `timeout_s` or shorten the run; a run this slow may be taking tiny steps "
+                "(check `max_step`, the stiffnesses, `rtol`)."
+            )
+        self._fail(self._failure_message(t, exc.x, reason, hint), t, exc.x)

@@ -28,7 +28,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from .guards import mode_for_value, mode_label
-from .policies import METHODS, EventPolicy, SavePolicy, SolverPolicy
+from .policies import METHODS, EventPolicy, LimitPolicy, SavePolicy, SolverPolicy
 from .progress import Progress
 from .protocol import missing_members
 from .result import SimulationResult
@@ -124,6 +124,8 @@ def simulate(
     progress: bool | None = None,
     throw: bool = True,
     check_structure: bool = False,
+    max_rhs_calls: int | None = None,
+    timeout_s: float | None = None,
 ) -> SimulationResult:
     """Integrate a network over ``t_span``, switching modes at guard crossings, with an energy ledger.
 
@@ -186,6 +188,11 @@ def simulate(
         ⪰ 0) at every accepted solver step, segment starts included; the first failure raises
         its :class:`~phmassage.errors.ParameterError` (naming the component, the time and the
         mode), whatever `throw`.  Off by default: it costs an eigenvalue per matrix and step.
+    max_rhs_calls : int or None
+        Stop the run after this many right-hand-side evaluations (a failure: SimulationError
+        with the time reached, the mode, the largest state entry and a hint). None: no limit.
+    timeout_s : float or None
+        Stop the run after this many wall-clock seconds (likewise). None: no limit.
 
     Returns
     -------
@@ -198,17 +205,19 @@ def simulate(
         :class:`~phmassage.simulate.protocol.SimulableNetwork` (before anything is allocated);
         with `check_structure`, a component whose structure fails the check.
     SimulationError
-        Solver failure, a non-finite right-hand side, or a penetration beyond
-        ``max_penetration`` (with ``throw=True``).
+        Solver failure, a non-finite right-hand side, a penetration beyond
+        ``max_penetration``, or a limit reached (`max_rhs_calls`, `timeout_s`) (with
+        ``throw=True``).
     TypeError
         An unknown keyword argument.
 
     Notes
     -----
     The keyword arguments build a :class:`~.policies.SolverPolicy`, a
-    :class:`~.policies.SavePolicy` and an :class:`~.policies.EventPolicy` (each validates its
-    own fields); a :class:`~.run.SimulationRun` integrates, and the result is assembled from its
-    samples (:mod:`.assemble`).  Ledger identity (PHYSICS.md §6): see
+    :class:`~.policies.SavePolicy`, an :class:`~.policies.EventPolicy` and a
+    :class:`~.policies.LimitPolicy` (each validates its own fields); a
+    :class:`~.run.SimulationRun` integrates, and the result is assembled from its samples
+    (:mod:`.assemble`).  Ledger identity (PHYSICS.md §6): see
     :mod:`phmassage.simulate.ledger`.
     """
     # validation (nothing allocated yet): the policies check their own fields
@@ -216,6 +225,7 @@ def simulate(
     solver = SolverPolicy(method, rtol, atol, max_step, jacobian, energy_atol)
     events = EventPolicy(min_dwell, max_penetration, guards)
     save = SavePolicy(t_eval, n_points, save_dt)
+    limits = LimitPolicy(max_rhs_calls, timeout_s)
     save.times(*t_span)  # t_eval within t_span
     _check_network(network, solver, bool(check_structure))
     x0 = _check_x0(network, network.initial_state() if x0 is None else x0)
@@ -230,6 +240,7 @@ def simulate(
         solver=solver,
         save=save,
         events=events,
+        limits=limits,
         progress=Progress.wanted(progress),
         check_structure=bool(check_structure),
     )

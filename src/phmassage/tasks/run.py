@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import PHMassageError, PHMassageWarning, ResourceError
-from ..simulate import simulate
+from ..simulate import LimitPolicy, simulate
 from .config import parameter_names, parse_assignment
 from .references import TASKS
 from .report import TaskAnalysis, analyze
@@ -106,6 +106,7 @@ def run_task(
     plots: bool = True,
     save_dt: float | None = None,
     progress=None,
+    timeout_s: float | None = None,
 ) -> TaskAnalysis:
     """Build, simulate and report one task in one scenario; return its analysis.
 
@@ -125,16 +126,18 @@ def run_task(
         If `out` cannot be written (under a file, no permission, a result name taken by a
         folder); checked before the simulation; nothing is written.
     SimulationError
-        If the integration fails; nothing is written.
+        If the integration fails, or takes longer than `timeout_s` wall-clock seconds (None: no
+        limit); nothing is written.
     """
     items = _parse_overrides(overrides)
     if save_dt is not None:
         items.append(("sim.save_dt", save_dt))
+    LimitPolicy(timeout_s=timeout_s)  # a bad timeout is refused before anything is built
     folder = Path(out) if out is not None else Path("results") / f"{task}-{scenario}"
     built = build_scenario(scenario, task, controller=controller, overrides=items, duration=duration)
     check_output_folder(folder, RESULT_FILES)
     wall0 = time.perf_counter()
-    result = simulate_scenario(built, progress=progress)
+    result = simulate_scenario(built, progress=progress, timeout_s=timeout_s)
     analysis = analyze(built, result)
     analysis.metrics["wall_time_s"] = time.perf_counter() - wall0
     analysis.metrics["wall_over_sim"] = analysis.metrics["wall_time_s"] / max(
@@ -278,19 +281,39 @@ class GridResult:
 
 
 def run_all(
-    *, duration=None, controller="A", out=None, overrides=(), plots=True, save_dt: float | None = None
+    *,
+    duration=None,
+    controller="A",
+    out=None,
+    overrides=(),
+    plots=True,
+    save_dt: float | None = None,
+    timeout_s: float | None = None,
 ) -> str:
     """Run the 3 × 2 task × scenario grid; write ``summary.md`` and ``summary.json``; return the table.
 
     See :func:`run_grid` (which also returns the rows and the number of failed runs).
     """
     return run_grid(
-        duration=duration, controller=controller, out=out, overrides=overrides, plots=plots, save_dt=save_dt
+        duration=duration,
+        controller=controller,
+        out=out,
+        overrides=overrides,
+        plots=plots,
+        save_dt=save_dt,
+        timeout_s=timeout_s,
     ).table
 
 
 def run_grid(
-    *, duration=None, controller="A", out=None, overrides=(), plots=True, save_dt: float | None = None
+    *,
+    duration=None,
+    controller="A",
+    out=None,
+    overrides=(),
+    plots=True,
+    save_dt: float | None = None,
+    timeout_s: float | None = None,
 ) -> GridResult:
     """Run the 3 × 2 task × scenario grid; write ``summary.md`` and ``summary.json``.
 
@@ -308,6 +331,7 @@ def run_grid(
     import json
 
     root = Path(out) if out is not None else Path("results")
+    LimitPolicy(timeout_s=timeout_s)
     items = _parse_overrides(overrides)
     if save_dt is not None:
         items.append(("sim.save_dt", save_dt))
@@ -329,6 +353,7 @@ def run_grid(
                     out=root / f"{task}-{scenario}",
                     overrides=items,
                     plots=plots,
+                    timeout_s=timeout_s,
                 )
                 rows.append({**a.report_dict(), "error": None, "error_type": None})
             except PHMassageError as exc:

@@ -51,6 +51,16 @@ def _time_limit(point: int, timeout_s):
         signal.signal(signal.SIGALRM, previous)
 
 
+def _remaining(point: int, timeout_s, start: float) -> float | None:
+    """What is left of the point's `timeout_s` for its simulation (a Dask thread has no alarm)."""
+    if timeout_s is None:
+        return None
+    left = float(timeout_s) - (time.perf_counter() - start)
+    if left <= 0.0:
+        raise PointTimeout(f"point {point} ran longer than `point_timeout` = {timeout_s:g} s")
+    return left
+
+
 def failed_row(point: int, overrides, task: str, scenario: str, controller: str, error: str) -> dict:
     """The row of a point that gave no result: its values, ``error``, and None for the metrics."""
     row: dict = {"point": int(point)}
@@ -82,7 +92,8 @@ def run_point(
         Simulated time, s.
     timeout_s : float or None
         Wall-clock limit of the point, s: past it the point is a failed row (``PointTimeout``).
-        Armed with SIGALRM when this runs in a main thread (the serial and processes back ends).
+        Armed with SIGALRM when this runs in a main thread (the serial and processes back ends);
+        the simulation gets what is left of it as ``simulate(timeout_s=...)`` in any thread.
 
     Returns
     -------
@@ -93,6 +104,7 @@ def run_point(
     from ..run import simulate_scenario
     from ..scenarios import build_scenario
 
+    start = time.perf_counter()
     row = failed_row(point, overrides, task, scenario, controller, "")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -102,7 +114,7 @@ def run_point(
                     scenario, task, controller=controller, overrides=overrides, duration=duration
                 )
                 wall0 = time.perf_counter()
-                result = simulate_scenario(built)
+                result = simulate_scenario(built, timeout_s=_remaining(point, timeout_s, start))
                 analysis = analyze(built, result)
                 wall = time.perf_counter() - wall0
             m = analysis.metrics

@@ -1,0 +1,72 @@
+"""Limits of a run: ``simulate(max_rhs_calls=, timeout_s=)`` and ``phmassage run --timeout``.
+
+Oracle: a run that reaches a limit fails as a solver failure does (``SimulationError`` with the
+time reached, the mode, the largest state entry and a hint; ``status = -1`` with
+``throw=False``); a limit not reached changes nothing (bit-identical arrays).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from phmassage.cli import EXIT_CODES, main
+from phmassage.errors import ParameterError, SimulationError
+from phmassage.simulate import LimitPolicy, simulate
+from phmassage.simulate.toys import Oscillator, PressedMass
+
+
+def test_the_hanging_oscillator_is_stopped_by_either_limit():
+    """The issue's example: x0 = (1e150, 0) makes LSODA take steps of ~1e-159 s."""
+    net = Oscillator()
+    with pytest.raises(SimulationError) as info:
+        simulate(net, (0.0, 1.0), [1e150, 0.0], max_rhs_calls=2000)
+    err = info.value
+    assert "stopped by `max_rhs_calls` = 2000" in str(
+        err
+    ) and "largest state entry `spring.q` = 1e+150" in str(err)
+    assert err.t == 0.0 and err.mode == () and err.x.shape == (2,) and "tiny steps" in err.hint
+    assert "\n" not in str(err)
+    with pytest.raises(SimulationError, match=r"stopped by `timeout_s` = 0.3 s"):
+        simulate(net, (0.0, 1.0), [1e150, 0.0], timeout_s=0.3)
+    failed = simulate(net, (0.0, 1.0), [1e150, 0.0], max_rhs_calls=2000, throw=False)
+    assert failed.status == -1 and "max_rhs_calls" in failed.message
+
+
+def test_a_limit_not_reached_changes_nothing():
+    net = PressedMass(k_t=200.0)
+    kw = dict(rtol=1e-8, n_points=101)
+    plain = simulate(net, (0.0, 1.0), net.initial_state(), **kw)
+    limited = simulate(net, (0.0, 1.0), net.initial_state(), max_rhs_calls=10**7, timeout_s=600.0, **kw)
+    np.testing.assert_array_equal(limited.t, plain.t)
+    np.testing.assert_array_equal(limited.x, plain.x)
+    np.testing.assert_array_equal(limited.ledger.residual, plain.ledger.residual)
+    assert limited.stats.rhs_calls == plain.stats.rhs_calls
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"max_rhs_calls": 0}, "`max_rhs_calls`"),
+        ({"max_rhs_calls": 2.5}, "`max_rhs_calls`"),
+        ({"max_rhs_calls": True}, "`max_rhs_calls`"),
+        ({"timeout_s": -1.0}, "`timeout_s`"),
+        ({"timeout_s": float("nan")}, "`timeout_s`"),
+        ({"timeout_s": True}, "`timeout_s`"),
+    ],
+)
+def test_bad_limits_are_refused(kwargs, match):
+    with pytest.raises(ParameterError, match=match):
+        LimitPolicy(**kwargs)
+    with pytest.raises(ParameterError, match=match):
+        simulate(Oscillator(), (0.0, 1.0), **kwargs)
+
+
+def test_run_timeout_is_a_failed_run_with_nothing_written(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", "--timeout", "0.3", "--no-plots", "--out", str(out)]) == EXIT_CODES["run_failed"]
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "stopped by `timeout_s` = 0.3 s" in err and "Hint:" in err
+    assert list(tmp_path.iterdir()) == []
+    assert main(["run", "--timeout", "-1", "--out", str(out)]) == EXIT_CODES["bad_input"]
+    assert "`timeout_s`" in capsys.readouterr().err

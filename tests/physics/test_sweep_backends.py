@@ -70,7 +70,8 @@ def test_running_scheduler_by_address(tmp_path):
     from distributed import LocalCluster
 
     few = make_spec("pressing", "lying", duration=DURATION, grid={"tissue.stiffness": [-1.0, 5e3]})
-    with LocalCluster(n_workers=1, processes=True, threads_per_worker=1, dashboard_address="127.0.0.1:0") as cluster:
+    local = dict(n_workers=1, processes=True, threads_per_worker=1, dashboard_address="127.0.0.1:0")
+    with LocalCluster(**local) as cluster:
         res = run_sweep(
             few, tmp_path / "d", backend="dask", scheduler=cluster.scheduler_address, progress=False
         )

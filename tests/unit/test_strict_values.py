@@ -54,25 +54,18 @@ def test_numbers_still_accepted():
         require_bool("b", 1)
 
 
-# ArmParams turns its vectors into floats before the helpers see them (components/arm: one line
-# to change, in a file being refactored on another branch)
-_ARM_CONVERTS_FIRST = pytest.mark.xfail(strict=True, reason="ArmParams converts before _validation")
-
-
 @pytest.mark.parametrize(
     ("make", "match"),
     [
-        pytest.param(
+        (
             lambda: ArmParams(
                 stiffness=[400.0, True, 200.0, 200.0], rotor_inertia=[0.3] * 4, joint_damping=[1.0] * 4
             ),
             "`stiffness`",
-            marks=_ARM_CONVERTS_FIRST,
         ),
-        pytest.param(
+        (
             lambda: ArmParams(stiffness=["400"] * 4, rotor_inertia=[0.3] * 4, joint_damping=[1.0] * 4),
             "`stiffness`",
-            marks=_ARM_CONVERTS_FIRST,
         ),
         (
             lambda: ArmParams(

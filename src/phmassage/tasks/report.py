@@ -85,19 +85,35 @@ class TaskAnalysis:
             f"contact {100 * m['contact_fraction']:.1f} % of the time",
             f"  energy dissipated {m['energy_dissipated_J']:.4f} J; ledger residual max "
             f"{m['ledger_residual_max_J']:.2e} J ({m['ledger_residual_rel']:.2e} of the dissipated)",
-            f"  coupled stable: {'yes' if self.coupled_stable else 'NO'}",
+            f"  coupled stable: {'yes' if self.coupled_stable else 'NO'} (from the checks below)",
         ]
-        for e in self.evidence:
+        deciding, targets = self._split_evidence()
+        for e in deciding:
             mark = "ok " if e["passed"] else "FAIL"
             lines.append(f"    [{mark}] {e['check']}: {e['value']:.3e} ({e['criterion']})")
+        if targets:
+            lines.append("  task targets (informative: they do not decide the verdict):")
+            for e in targets:
+                mark = "met    " if e["passed"] else "not met"
+                lines.append(f"    [{mark}] {e['check']}: {e['value']:.3e} ({e['criterion']})")
         return "\n".join(lines)
+
+    def _split_evidence(self) -> tuple[list, list]:
+        """The checks that decide the verdict, and the informative task targets."""
+        deciding = [e for e in self.evidence if e.get("stability", True)]
+        return deciding, [e for e in self.evidence if not e.get("stability", True)]
 
     def markdown(self) -> str:
         m = self.metrics
+        deciding, targets = self._split_evidence()
         rows = "\n".join(
             f"| {e['check']} | {e['value']:.3e} | {e['criterion']} | "
             f"{'pass' if e['passed'] else '**fail**'} |"
-            for e in self.evidence
+            for e in deciding
+        )
+        target_rows = "\n".join(
+            f"| {e['check']} | {e['value']:.3e} | {e['criterion']} | {'met' if e['passed'] else 'not met'} |"
+            for e in targets
         )
         return f"""# Massage run: {self.task}, {self.scenario}, controller {self.controller}
 
@@ -130,9 +146,17 @@ Simulated {m["duration_s"]:.2f} s in {m["wall_time_s"]:.2f} s of wall time
 
 ## Coupled stability: {"yes" if self.coupled_stable else "no"}
 
+The verdict is "yes" exactly when every check of this table passes.
+
 | check | value | criterion | result |
 |---|---|---|---|
 {rows}
+
+## Task targets (informative: they do not decide the verdict)
+
+| target | value | criterion | result |
+|---|---|---|---|
+{target_rows}
 
 Figures: `forces.png`, `energy.png`, `contact.png`. Data: `result.npz`, `result.csv`.
 """

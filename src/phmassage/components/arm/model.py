@@ -18,7 +18,14 @@ import pinocchio as pin
 from ...errors import ParameterError
 from .params import BUNDLED_URDF, ArmParams
 
-__all__ = ["bundled_model", "check_model", "head_frame_id", "load_example_robot", "load_urdf"]
+__all__ = [
+    "bundled_model",
+    "check_inertias",
+    "check_model",
+    "head_frame_id",
+    "load_example_robot",
+    "load_urdf",
+]
 
 REVOLUTE_JOINTS = frozenset({"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"})
 
@@ -39,7 +46,8 @@ def check_model(model, what: str = "`model`") -> None:
     Raises
     ------
     ParameterError
-        Not a ``pinocchio.Model``, no joints, or a joint that is not revolute (named, with a hint).
+        Not a ``pinocchio.Model``, no joints, a joint that is not revolute (named, with a hint),
+        or a body whose inertia is not a rigid body's (:func:`check_inertias`).
     """
     if not isinstance(model, pin.Model):
         raise ParameterError(f"`model` must be a pinocchio.Model; got {type(model).__name__}.")
@@ -56,6 +64,43 @@ def check_model(model, what: str = "`model`") -> None:
             f"{model.nq}, nv = {model.nv}, non-revolute joints: {', '.join(bad) or 'none'}. Hint: lock "
             f"them with `joints=` (from_example_robot_data) or pin.buildReducedModel."
         )
+    check_inertias(model, what)
+
+
+def check_inertias(model, what: str = "`model`") -> None:
+    """Refuse a model whose link inertias are not those of rigid bodies.
+
+    Every joint's body (its links merged by Pinocchio) must have a positive, finite mass, a
+    finite centre of mass and a symmetric positive-definite rotational inertia about it; a
+    negative or NaN mass read from a URDF would otherwise surface later as a mass matrix that is
+    not positive definite, blamed on something else.
+
+    Raises
+    ------
+    ParameterError
+        Naming the joint and its link, what is wrong and by how much.
+    """
+    for i in range(1, model.njoints):
+        body = model.inertias[i]
+        links = [f.name for f in model.frames if f.parentJoint == i and f.type == pin.FrameType.BODY]
+        where = f"{what}: the body of joint `{model.names[i]}` (link {', '.join(links) or '?'})"
+        mass = float(body.mass)
+        if not (np.isfinite(mass) and mass > 0.0):
+            raise ParameterError(
+                f"{where} has mass {mass!r} kg; a link mass must be positive and finite (a URDF "
+                "<inertial> that cannot be parsed, NaN or inf, leaves its link massless)."
+            )
+        if not np.all(np.isfinite(body.lever)):
+            raise ParameterError(f"{where} has a centre of mass {body.lever.tolist()} that is not finite.")
+        inertia = np.asarray(body.inertia, dtype=float)
+        if not np.all(np.isfinite(inertia)):
+            raise ParameterError(f"{where} has a rotational inertia that is not finite.")
+        eig = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
+        if not eig[0] > 0.0:
+            raise ParameterError(
+                f"{where} has a rotational inertia that is not positive definite (eigenvalues "
+                f"{', '.join(f'{e:.3g}' for e in eig)} kg·m²)."
+            )
 
 
 def head_frame_id(model, params: ArmParams) -> int:
@@ -91,9 +136,11 @@ def load_urdf(path):
     if not p.is_file():
         raise ParameterError(f"`path` must be an existing URDF file; got {str(path)!r}.")
     try:
-        return pin.buildModelFromUrdf(str(p))
+        model = pin.buildModelFromUrdf(str(p))
     except (RuntimeError, ValueError) as exc:
         raise ParameterError(f"`path` {str(path)!r} could not be parsed as URDF: {exc}") from exc
+    check_inertias(model, f"the URDF {str(path)!r}")
+    return model
 
 
 def bundled_model():

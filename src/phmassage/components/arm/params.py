@@ -10,7 +10,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..._validation import as_diagonal, require_nonnegative, require_positive
+from ..._validation import as_array, as_diagonal, require_nonnegative, require_positive
 from ...errors import ParameterError
 
 __all__ = ["ArmParams", "BUNDLED_URDF"]
@@ -21,7 +21,7 @@ BUNDLED_URDF = "arm4.urdf"
 
 def _vector_field(name: str, value, size: int | None) -> np.ndarray:
     """A diagonal given as a vector (or a diagonal matrix; a scalar only if `size` is known)."""
-    arr = np.asarray(value, dtype=float) if not isinstance(value, np.ndarray) else value
+    arr = as_array(name, value, "a vector of numbers (or a diagonal matrix)")  # no bools, no text
     if size is None:
         if arr.ndim == 0:
             raise ParameterError(

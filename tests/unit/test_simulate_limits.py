@@ -70,3 +70,23 @@ def test_run_timeout_is_a_failed_run_with_nothing_written(tmp_path, capsys):
     assert list(tmp_path.iterdir()) == []
     assert main(["run", "--timeout", "-1", "--out", str(out)]) == EXIT_CODES["bad_input"]
     assert "`timeout_s`" in capsys.readouterr().err
+
+
+class _Overflowing(Oscillator):
+    """An oscillator whose right-hand side divides by a gap 2 − |q| that is zero beyond |q| = 2."""
+
+    def rhs(self, t, x, mode):
+        gap = max(0.0, 2.0 - abs(x[0]))
+        return np.array([x[1] / self.m, -self.k * x[0] * gap / gap])
+
+
+def test_an_arithmetic_error_in_the_network_is_a_simulation_error():
+    """Oracle: the non-finite diagnostic (the issue's ZeroDivisionError from a kernel under DOP853)."""
+    net = _Overflowing(q0=1.0)
+    with pytest.raises(SimulationError) as info:
+        simulate(net, (0.0, 10.0), [3.0, 0.0], method="DOP853")
+    msg = str(info.value)
+    assert (
+        "raised ZeroDivisionError (float division by zero)" in msg and "largest state entry `spring.q`" in msg
+    )
+    assert info.value.t == 0.0 and "implicit method" in info.value.hint

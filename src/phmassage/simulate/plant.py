@@ -18,7 +18,7 @@ from ..errors import ParameterError
 from .policies import SolverPolicy
 from .result import SimulationStats
 
-__all__ = ["Plant", "NonFiniteRHS", "LimitReached", "fd_jacobian", "make_jacobian"]
+__all__ = ["Plant", "NonFiniteRHS", "ArithmeticRHS", "LimitReached", "fd_jacobian", "make_jacobian"]
 
 
 class NonFiniteRHS(Exception):
@@ -27,6 +27,18 @@ class NonFiniteRHS(Exception):
     def __init__(self, t, x, out):
         super().__init__("non-finite right-hand side")
         self.t, self.x, self.out = t, x, out
+
+
+class ArithmeticRHS(NonFiniteRHS):
+    """The right-hand side raised an ArithmeticError (a division by zero, an overflow in ``math``).
+
+    A value out of float range inside a component (``g·g`` overflowing in a kernel, say) shows
+    as such an error rather than as a NaN; it is the same failure, reported the same way.
+    """
+
+    def __init__(self, t, x, error: ArithmeticError):
+        super().__init__(t, x, np.full(x.shape, np.nan))
+        self.error = error
 
 
 class LimitReached(Exception):
@@ -84,7 +96,10 @@ class Plant:
         """ẏ at ``(t, y)`` in :attr:`mode` (scipy's ``fun``); raises NonFiniteRHS on NaN or inf."""
         x = y[: self.n]
         self.calls += 1
-        out = self._stacked(t, x, self.mode)
+        try:  # free unless raised (3.11)
+            out = self._stacked(t, x, self.mode)
+        except ArithmeticError as exc:
+            raise ArithmeticRHS(t, x.copy(), exc) from exc
         # out·out is finite iff every entry is, unless it overflows (|entries| > 1e154): then look
         if not math.isfinite(out.dot(out)):
             if not np.all(np.isfinite(out)):

@@ -46,7 +46,7 @@ from scipy.integrate import solve_ivp
 from ..errors import ParameterError, SimulationError
 from .assemble import Samples, assemble_result
 from .guards import Guard, mode_for_value, mode_label, network_guards
-from .plant import LimitReached, NonFiniteRHS, Plant, make_jacobian
+from .plant import ArithmeticRHS, LimitReached, NonFiniteRHS, Plant, make_jacobian
 from .policies import EventPolicy, LimitPolicy, SavePolicy, SolverPolicy
 from .progress import Progress
 from .result import Event, SimulationResult, SimulationStats
@@ -164,6 +164,8 @@ class SimulationRun:
                     self.status, self.message = 0, "the end of `t_span` was reached"
         except NonFiniteRHS as exc:
             self._fail_non_finite(exc)
+        except ArithmeticError as exc:  # out of range in the network outside the right-hand side
+            self._fail_non_finite(ArithmeticRHS(self.t, self.y[: self.n].copy(), exc))
         except LimitReached as exc:
             self._fail_limit(exc)
         finally:
@@ -415,18 +417,23 @@ class SimulationRun:
         )
 
     def _fail_non_finite(self, exc: NonFiniteRHS) -> None:
-        bad = int(np.flatnonzero(~np.isfinite(exc.out))[0])
-        names = list(self.network.layout.entry_names()) + list(self.plant.labels)
-        what = names[bad] if bad < len(names) else f"entry {bad}"
         t = float(exc.t)
-        message = self._failure_message(
-            t,
-            exc.x,
-            f"the right-hand side returned {exc.out[bad]} in `{what}`",
-            "check the parameters (masses, stiffnesses) and the initial state; "
-            "a NaN is caught at the first evaluation that produces it.",
+        if isinstance(exc, ArithmeticRHS):
+            err = exc.error
+            reason = f"the network raised {type(err).__name__} ({err}): a value out of float range"
+        else:
+            bad = int(np.flatnonzero(~np.isfinite(exc.out))[0])
+            names = list(self.network.layout.entry_names()) + list(self.plant.labels)
+            what = names[bad] if bad < len(names) else f"entry {bad}"
+            reason = f"the right-hand side returned {exc.out[bad]} in `{what}`"
+        hint = (
+            "the state grew out of range: lower `max_step` or `rtol`, try an implicit method "
+            "(method='Radau'), or check the stiffnesses."
+            if isinstance(exc, ArithmeticRHS)
+            else "check the parameters (masses, stiffnesses) and the initial state; "
+            "a NaN is caught at the first evaluation that produces it."
         )
-        self._fail(message, t, exc.x)
+        self._fail(self._failure_message(t, exc.x, reason, hint), t, exc.x)
 
     def _fail_limit(self, exc: LimitReached) -> None:
         t = float(exc.t)

@@ -76,7 +76,7 @@ class _Overflowing(Oscillator):
     """An oscillator whose right-hand side divides by a gap 2 − |q| that is zero beyond |q| = 2."""
 
     def rhs(self, t, x, mode):
-        gap = max(0.0, 2.0 - abs(x[0]))
+        gap = max(0.0, 2.0 - abs(float(x[0])))  # a Python float: 0.0 / 0.0 raises
         return np.array([x[1] / self.m, -self.k * x[0] * gap / gap])
 
 

@@ -77,7 +77,7 @@ class _Overflowing(Oscillator):
 
     def rhs(self, t, x, mode):
         gap = max(0.0, 2.0 - abs(float(x[0])))  # a Python float: 0.0 / 0.0 raises
-        return np.array([x[1] / self.m, -self.k * x[0] * gap / gap])
+        return np.array([x[1] / self.m, -self.k * x[0] * (gap / gap)])
 
 
 def test_an_arithmetic_error_in_the_network_is_a_simulation_error():

@@ -6,16 +6,14 @@ data, figures and report into ``results/pressing-lying/``.
 Every failure is one line on stderr (``phmassage: error: …``; a traceback only with
 ``--debug``) and an exit code that says what kind of failure it was:
 
-==  =====================================================================================
-0   success
-1   internal error (a bug: please report it with the ``--debug`` traceback)
-2   bad input: a parameter, a value, an option (the message names it); nothing ran
-3   a run failed: the simulation (``SimulationError``, ``EnergyBalanceError``), or any run of
-    ``run --all`` or any point of ``sweep`` (the others are written)
-4   input/output: an output folder that cannot be written, a file that cannot be read or is
-    not what it should be, an unreachable scheduler, a missing optional dependency
-130 interrupted (Ctrl-C); 143 terminated (SIGTERM)
-==  =====================================================================================
+* 0: success;
+* 1: internal error (a bug: please report it with the ``--debug`` traceback);
+* 2: bad input: a parameter, a value, an option (the message names it); nothing ran;
+* 3: a run failed: the simulation (``SimulationError``, ``EnergyBalanceError``), or any run of
+  ``run --all`` or any point of ``sweep`` (the others are written);
+* 4: input/output: an output folder that cannot be written, a file that cannot be read or is
+  not what it should be, an unreachable scheduler, a missing optional dependency;
+* 130: interrupted (Ctrl-C); 143: terminated (SIGTERM).
 
 Warnings (:class:`~phmassage.errors.PHMassageWarning`: values outside their physical range) are
 one line each, ``phmassage: warning: …``; ``--allow-implausible`` silences them.

@@ -68,6 +68,27 @@ def test_each_rule(overrides, severity, names, match):
     assert re.search(match, found[0].message), found[0].message
 
 
+@pytest.mark.parametrize(
+    ("overrides", "name"),
+    [
+        ({"friction.force_regularization": 1e300}, "friction.force_regularization"),
+        ({"arm.rotor_inertia": [0.3, 0.3, 1e40, 0.1]}, "arm.rotor_inertia"),
+        ({"site.offset_x": -1e31}, "site.offset_x"),
+    ],
+)
+def test_numbers_beyond_any_quantity_are_refused(overrides, name):
+    """Oracle: the 1 000-example property run, where 1e300 overflowed a square at build time."""
+    (first, *_) = _findings(overrides)
+    assert first.severity == "error" and first.parameters == (name,) and "would overflow" in first.message
+
+
+def test_indentation_deeper_than_a_body_is_refused():
+    (first, *_) = _findings({"motion.preload": 1e3})
+    assert first.severity == "error" and "deeper than a body is thick" in first.message
+    with pytest.raises(ParameterError, match="deeper than a body"):
+        configure(overrides={"motion.preload": 0.6})
+
+
 def test_thresholds_are_nyquist_with_margin():
     """4 samples per period is the edge of refusal, 10 the edge of the warning (module docstring)."""
     assert (MIN_PER_PERIOD, GOOD_PER_PERIOD) == (4, 10)

@@ -9,8 +9,11 @@
 Three severities:
 
 ``"error"`` (:class:`~phmassage.errors.ParameterError`, always)
-    The run's answer would be wrong:
+    The run's answer would be wrong, or could not be computed:
 
+    * a number beyond :data:`MAX_MAGNITUDE` in any parameter (no quantity of the model is that
+      large in SI units, and its squares overflow), a commanded indentation deeper than
+      :data:`MAX_DEPTH`;
     * fewer than :data:`MIN_SAMPLES` saved samples in the run (``sim.duration / sim.save_dt``):
       the report's contact fraction, mean and peak force are statistics of the saved samples;
     * fewer than :data:`MIN_PER_PERIOD` saved samples, solver steps (``sim.max_step``) or joint
@@ -62,6 +65,8 @@ __all__ = [
     "MAX_STEPS",
     "MAX_SAVED_BYTES",
     "MAX_REFERENCE_SAMPLES",
+    "MAX_MAGNITUDE",
+    "MAX_DEPTH",
     "check_plausibility",
     "enforce",
 ]
@@ -78,6 +83,10 @@ MAX_STEPS = 1e8
 MAX_SAVED_BYTES = 4 * 2**30
 #: most inverse-kinematics solves of the joint reference (duration × reference_rate)
 MAX_REFERENCE_SAMPLES = 1e7
+#: largest magnitude of any parameter, SI units (beyond it, squares and fourth powers overflow)
+MAX_MAGNITUDE = 1e30
+#: deepest commanded indentation, m (a body is not thicker)
+MAX_DEPTH = 0.5
 
 
 @dataclass(frozen=True)
@@ -235,6 +244,41 @@ def _bytes(n: float) -> str:
     return f"{n:.3g} B"
 
 
+def _magnitudes(config, out: list[Finding]) -> None:
+    """Numbers no quantity of the model takes, and depths no body has: refused (their powers overflow)."""
+    for section, record in config.items():
+        for field, value in vars(record).items():
+            if field.startswith("_") or value is None or isinstance(value, bool | str):
+                continue
+            try:
+                arr = np.abs(np.asarray(value, dtype=float))
+            except (TypeError, ValueError):
+                continue  # a surface object
+            if arr.size and float(np.max(arr)) > MAX_MAGNITUDE:
+                out.append(
+                    Finding(
+                        (f"{section}.{field}",),
+                        "error",
+                        f"`{section}.{field}` = {float(np.max(arr)):g} is beyond any value a quantity of "
+                        f"this model takes (|value| ≤ {MAX_MAGNITUDE:g} in SI units): its powers would "
+                        "overflow.",
+                    )
+                )
+    motion = config.get("motion")
+    if motion is not None and _motion_depth(motion) > MAX_DEPTH:
+        names = (
+            ("motion.preload", "motion.amplitude") if hasattr(motion, "amplitude") else ("motion.preload",)
+        )
+        out.append(
+            Finding(
+                names,
+                "error",
+                f"the commanded indentation {' + '.join(f'`{n}`' for n in names)} = "
+                f"{_motion_depth(motion):g} m is deeper than a body is thick ({MAX_DEPTH:g} m).",
+            )
+        )
+
+
 def _ranges(config, out: list[Finding]) -> None:
     for r in RANGES:
         section, field = r.name.split(".", 1)
@@ -279,7 +323,7 @@ def _ranges(config, out: list[Finding]) -> None:
                 )
             )
     motion = config.get("motion")
-    if motion is not None and _motion_depth(motion) > _DEPTH:
+    if motion is not None and _DEPTH < _motion_depth(motion) <= MAX_DEPTH:
         names = (
             ("motion.preload", "motion.amplitude") if hasattr(motion, "amplitude") else ("motion.preload",)
         )
@@ -305,6 +349,7 @@ def check_plausibility(config: Mapping[str, object], controller: str = "A") -> l
         The joint variants follow an inverse-kinematics reference sampled at ``site.reference_rate``.
     """
     out: list[Finding] = []
+    _magnitudes(config, out)
     _sampling(config, controller, out)
     _ranges(config, out)
     order = {"error": 0, "limit": 1, "warning": 2}

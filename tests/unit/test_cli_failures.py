@@ -76,13 +76,14 @@ def test_the_installed_entry_point_prints_one_line(tmp_path):
     assert "`site.compensate` must be true or false" in _one_line(p.stderr)
 
 
-def test_out_under_a_file_and_a_folder_named_like_a_result(tmp_path):
+def test_out_under_a_file_and_a_folder_named_like_a_result(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
     (tmp_path / "afile").write_text("x")
-    p = _cli("run", "--out", "afile/run", "--duration", "0.3", cwd=tmp_path)
-    assert p.returncode == IO and "lies under the file" in _one_line(p.stderr)
+    assert main(["run", "--out", "afile/run", "--duration", "0.3"]) == IO
+    assert "lies under the file" in _one_line(capsys.readouterr().err)
     (tmp_path / "run" / "result.npz").mkdir(parents=True)
-    p = _cli("run", "--out", "run", "--duration", "0.3", cwd=tmp_path)
-    assert p.returncode == IO and "holds a folder 'result.npz'" in _one_line(p.stderr)
+    assert main(["run", "--out", "run", "--duration", "0.3"]) == IO
+    assert "holds a folder 'result.npz'" in _one_line(capsys.readouterr().err)
     assert [p.name for p in (tmp_path / "run").iterdir()] == ["result.npz"]
 
 

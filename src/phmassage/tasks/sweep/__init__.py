@@ -12,27 +12,34 @@ The runs go through one of three back ends, chosen by name:
 ``"serial"``
     one after the other in this process;
 ``"processes"``
-    a :class:`concurrent.futures.ProcessPoolExecutor` with the ``forkserver`` context
-    (``spawn`` where forkserver is unavailable), all cores by default;
+    local worker processes (:mod:`.pool`: ``forkserver`` context, ``spawn`` where forkserver is
+    unavailable; all cores by default) watched one point at a time: a worker that dies fails
+    only its point (``WorkerDied``) and is replaced;
 ``"dask"``
     a Dask distributed cluster: an existing scheduler (``scheduler="tcp://host:8786"``; its
     workers must have phmassage installed) or a :class:`distributed.LocalCluster` of
-    ``dask_local`` single-threaded worker processes (its HTTP server on a free port).
+    ``dask_local`` single-threaded worker processes, listening on 127.0.0.1 only (its
+    dashboard only with ``dashboard=True``).
 
 Each back end calls the same top-level worker :func:`run_point` ``(point, overrides, task,
-scenario, controller, duration) -> dict``. Every finished row is appended to the CSV journal
+scenario, controller, duration, timeout_s) -> dict``; a ``point_timeout`` makes an overrunning
+point a failed row (``PointTimeout``). Ctrl-C and SIGTERM end every worker and cluster the sweep
+started; the journal keeps every finished row. Every finished row is appended to the CSV journal
 ``sweep.journal.csv`` in the output folder and flushed at once, so an interrupted sweep, run
 again with the same arguments, skips the finished points and runs only the rest. A failing run
-(a value a parameter record refuses, a solver failure, the penetration limit) is a row with its
-message in the ``error`` column; the sweep goes on.
+(a value a parameter record refuses, a solver failure, the penetration limit, a dead worker, a
+timeout) is a row with its message in the ``error`` column; the sweep goes on. A swept value that
+does not even parse as its parameter (a word for a number) is refused before any point runs.
 
 The final table, ordered by point index whatever the back end, is written as ``sweep.csv``
-and ``sweep.parquet`` (pyarrow), beside ``sweep.json`` (the sweep's specification). Runs are
-deterministic, so the tables of two back ends are identical except for the timing columns
+and then ``sweep.parquet`` (pyarrow, checked before any point runs; its columns typed whatever
+the failures), beside ``sweep.json`` (the sweep's specification). Runs are
+deterministic, so the tables of two back ends are identical except for the timing columns.
 
 The package, one idea per module: :mod:`.points` (grid, sample, their ``--grid``/``--sample``
 forms), :mod:`.spec` (:class:`SweepSpec`, :func:`make_spec`), :mod:`.rows` (columns, types, the
-text form of a cell), :mod:`.worker` (:func:`run_point`), :mod:`.backends`, :mod:`.journal`
+text form of a cell), :mod:`.worker` (:func:`run_point`), :mod:`.pool` (the local worker
+processes), :mod:`.backends`, :mod:`.journal`
 (resume, torn lines dropped), :mod:`.table` (CSV and Parquet) and :mod:`.runner`
 (:func:`run_sweep`, :class:`SweepResult`).
 """

@@ -81,6 +81,16 @@ def test_numbers_still_accepted():
             lambda: HumanParams(mass="30", stiffness=[1e3] * 3, damping=[1.0] * 3, support_pose=np.eye(4)),
             "`mass`",
         ),
+        (
+            lambda: HumanParams(
+                mass=30.0,
+                stiffness=[1e3] * 3,
+                damping=[1.0] * 3,
+                support_pose=np.eye(4),
+                rotational_inertia=True,
+            ),
+            "`rotational_inertia`",
+        ),
         (lambda: HuntCrossleyParams(stiffness="5e3"), "`stiffness`"),
         (lambda: HuntCrossleyParams(exponent=True), "`exponent`"),
         (lambda: TangentialTissueParams(friction_coefficient="0.4"), "`friction_coefficient`"),

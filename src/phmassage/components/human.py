@@ -38,7 +38,15 @@ from typing import final
 
 import numpy as np
 
-from .._validation import as_diagonal, as_params, as_pose, require_nonnegative, require_positive, require_spd
+from .._validation import (
+    as_array,
+    as_diagonal,
+    as_params,
+    as_pose,
+    require_nonnegative,
+    require_positive,
+    require_spd,
+)
 from ..contact.surfaces import Plane
 from ..errors import ParameterError
 from ..lie.so3 import _exp3, _hat3, _right_jacobian3_inverse
@@ -131,12 +139,8 @@ class HumanParams:
         object.__setattr__(self, "support_pose", T)
         inertia = self.rotational_inertia
         if inertia is not None:
-            try:
-                arr = np.asarray(inertia, dtype=float)
-            except (TypeError, ValueError):
-                raise ParameterError(
-                    f"`rotational_inertia` must be None, a number, 3 numbers or a 3×3 matrix; got {inertia!r}"
-                ) from None
+            what = "None, a number, 3 numbers or a 3×3 matrix"
+            arr = as_array("rotational_inertia", inertia, what)  # no bools, no text
             if arr.ndim in (0, 1):
                 arr = np.diag(as_diagonal("rotational_inertia", arr, 3))
             inertia = require_spd("rotational_inertia", arr, 3).copy()

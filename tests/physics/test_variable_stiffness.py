@@ -79,7 +79,7 @@ def test_stiffness_power_term_is_needed(arm, rng):
         t = rng.uniform(0, 5)
         b = balance(arm, ctrl, x_arm, np.zeros(0), t, wrench_of(rng))
         ctx = ctx_of(ctrl, x_arm, t)
-        qb = ctrl._terms(np.zeros(0), ctx)["q_bar"]
+        qb = ctrl.terms(np.zeros(0), ctx).outer.q_bar
         kq_dot = KQ_AMP * KQ_W * np.cos(KQ_W * t)
         expected = 0.5 * (qb - Q_D) @ (kq_dot * (qb - Q_D))
         assert abs(b["time"] - expected) <= 1e-12 * abs(expected)
@@ -137,7 +137,7 @@ def test_sampled_stiffness_range_is_exact_and_checked(arm, rng):
     vals = KQ0 + np.outer(np.sin(1.3 * t), [30.0, 20.0, 10.0, 10.0])
     ref = SampledReference(t, vals, bc_type="clamped")
     ctrl = make(arm, "A", stiffness=ref)
-    lo, hi = ctrl._kq_bounds
+    lo, hi = ctrl.stiffness_bounds
     dense = np.array([ref.value(tt) for tt in np.linspace(0.0, 4.0, 4001)])
     assert np.all(dense.min(axis=0) >= lo - 1e-9) and np.all(dense.max(axis=0) <= hi + 1e-9)
     assert np.allclose(dense.min(axis=0), lo, atol=1e-3) and np.allclose(dense.max(axis=0), hi, atol=1e-3)
@@ -153,7 +153,7 @@ def test_constant_stiffness_paths_agree(arm, rng):
     plain = ImpedanceController(arm, "A", stiffness=KQ0, damping=D_THETA, reference=ref)
     as_ref = ImpedanceController(arm, "A", stiffness=ConstantReference(KQ0), damping=D_THETA, reference=ref)
     frozen = make(arm, "A", stiffness=(lambda t: KQ0, lambda t: np.zeros(4)), stiffness_bounds=(KQ0, KQ0))
-    assert as_ref._kq_ref is None and frozen._kq_ref is not None
+    assert isinstance(as_ref.stiffness, np.ndarray) and not isinstance(frozen.stiffness, np.ndarray)
     for _ in range(4):
         x_arm = random_arm_state(arm, rng)
         t = rng.uniform(0, 5)

@@ -1,4 +1,4 @@
-"""Unit tests of components/controller.py and components/references.py (PHYSICS.md §3)."""
+"""Unit tests of the components.controller package and components/references.py (PHYSICS.md §3)."""
 
 from __future__ import annotations
 
@@ -152,7 +152,8 @@ def test_contraction_bound_refuses_stiff_gains(arm):
 
 def test_variant_b_motor_stiffness(arm):
     b = ImpedanceController(arm, "B", stiffness=KQ, damping=D_THETA, reference=Q_D)
-    assert_close(b._ktheta, [240.0, 240.0, 400.0 / 3.0, 400.0 / 3.0], rtol=1e-14)  # PHYSICS.md §9.1
+    # PHYSICS.md §9.1
+    assert_close(b.outer_loop.motor_stiffness, [240.0, 240.0, 400.0 / 3.0, 400.0 / 3.0], rtol=1e-14)
     with pytest.raises(ParameterError, match="`stiffness` K_q must be below the joint stiffness"):
         ImpedanceController(arm, "B", stiffness=[150, 150, 250, 80], damping=D_THETA, reference=Q_D)
     ImpedanceController(
@@ -231,7 +232,7 @@ def test_static_equivalent_jacobian(arm, variant):
 
 
 def test_static_equivalent_reports_non_convergence(ctrl_a, monkeypatch):
-    import phmassage.components.controller as module
+    import phmassage.components.controller.static as module
 
     monkeypatch.setitem(module._MAX_ITER, "fixed_point", 3)
     with pytest.raises(SimulationError, match="did not converge: residual .* after 3 fixed_point"):
@@ -326,3 +327,33 @@ def test_tank_holds_reference_time(arm):
     P_c = 0.2**2 * np.sum(D_THETA)
     assert_close(held[0], P_c / np.sqrt(0.2), rtol=1e-12)
     assert ctrl.time_power(np.zeros(2), ctx) == 0.0
+
+
+@pytest.mark.parametrize("variant", ["A", "B", "C", "cartesian"])
+def test_gains_are_read_only(arm, variant):
+    """``stiffness`` and ``damping`` are read-only properties whose arrays cannot be written."""
+    kw = dict(reference=Q_D, stiffness=KQ, damping=D_THETA)
+    if variant == "cartesian":
+        kw = dict(reference=[0.45, 0.1, 0.05], stiffness=200.0, damping=20.0, posture_stiffness=2.0)
+    ctrl = ImpedanceController(arm, variant, **kw, n_samples=16)
+    expected_k = np.eye(3) * 200.0 if variant == "cartesian" else KQ
+    expected_d = np.eye(3) * 20.0 if variant == "cartesian" else D_THETA
+    assert np.array_equal(ctrl.stiffness, expected_k) and np.array_equal(ctrl.damping, expected_d)
+    for name in ("stiffness", "damping"):
+        with pytest.raises(AttributeError):
+            setattr(ctrl, name, 1.0)
+        with pytest.raises(ValueError, match="read-only"):
+            getattr(ctrl, name)[0] = 1.0
+    assert np.array_equal(ctrl.stiffness, expected_k) and np.array_equal(ctrl.damping, expected_d)
+
+
+def test_time_varying_stiffness_is_exposed_as_its_reference(arm):
+    t = np.linspace(0.0, 2.0, 5)
+    ref = SampledReference(t, np.outer(1.0 + 0.1 * np.sin(t), KQ), bc_type="clamped")
+    ctrl = ImpedanceController(arm, "A", stiffness=ref, damping=D_THETA, reference=Q_D, n_samples=16)
+    assert ctrl.stiffness is ref
+    lo, hi = ctrl.stiffness_bounds
+    assert np.all(lo <= ref.value(1.0)) and np.all(ref.value(1.0) <= hi)
+    assert (
+        ImpedanceController(arm, "A", stiffness=KQ, damping=D_THETA, reference=Q_D).stiffness_bounds is None
+    )

@@ -1,10 +1,13 @@
-"""The controller's hot path keeps its formulas: references, the chord solver and the per-call terms.
+"""Fast paths equal their reference paths: references, the chord solver and the controller's terms.
 
-Oracles: scipy's ``CubicSpline`` for the sampled reference; the unmemoized composition of the
-massage motion for ``CompensatedMotion``; for the controller, the formulas of PHYSICS.md §3.1–§3.3
-written out here (inner loop, outer loop u of variant A, the quadratic powers and storage) and
-the stopping rule ``‖q̄ + K⁻¹l(q̄) − θ‖₂ ≤ tol`` recomputed from ``arm.gravity``, along sequences of
-nearby calls (the predictor path), far jumps (the warm start) and with a time-varying K_q.
+Oracles (the reference paths): scipy's ``CubicSpline`` for the sampled reference; the unmemoized
+composition of the massage motion for ``CompensatedMotion``; for the chord solver, the stopping
+rule ``‖q̄ + K⁻¹l(q̄) − θ‖₂ ≤ tol`` recomputed from ``arm.gravity`` and the plain Newton solve
+:func:`~phmassage.components.controller.static.solve_static`, along sequences of nearby calls
+(the predictor path), far jumps (the warm start) and with a time-varying K_q; ``np.linalg.inv``
+for the Newton–Schulz refresh; the arm's public ``gravity``/``potential_energy`` for its unchecked
+kernels; for the controller's terms, the formulas of PHYSICS.md §3.1–§3.3 written out here (inner
+loop, outer loop u of variant A, the quadratic powers and storage).
 """
 
 from __future__ import annotations
@@ -17,7 +20,14 @@ from scipy.interpolate import CubicSpline
 from tests.helpers import assert_close
 
 from phmassage.components.arm import ArmParams, FlexibleJointArm
-from phmassage.components.controller import ImpedanceController, StaticEquivalent, TankParams
+from phmassage.components.controller import ImpedanceController, StaticEquivalent
+from phmassage.components.controller.solvers import ChordSolver
+from phmassage.components.controller.static import (
+    arm_kernels,
+    combined_load,
+    newton_schulz_inverse,
+    solve_static,
+)
 from phmassage.components.references import SampledReference
 from phmassage.system import Context
 from phmassage.tasks.references import CompensatedMotion, MassageMotion, smoothstep
@@ -112,7 +122,7 @@ def test_motion_and_compensated_command_follow_their_formulas(task):
         assert_close(cmd.velocity(t), v, atol=1e-15)
 
 
-def _controller(arm, varying=False, tank=None, ds=0.0):
+def _controller(arm, varying=False, tank=None, ds=0.0, method="newton"):
     tt = np.linspace(0.0, 3.0, 31)
     _, ref = _sampled(tt)
     stiffness = KQ
@@ -126,6 +136,7 @@ def _controller(arm, varying=False, tank=None, ds=0.0):
         reference=ref,
         tank=tank,
         torque_derivative_damping=ds,
+        method=method,
         n_samples=16,
     )
 
@@ -141,8 +152,12 @@ def _true_residual(ctrl, q, theta, setpoint, kq):
 
 
 @pytest.mark.parametrize("varying", [False, True])
-def test_run_time_solves_meet_the_stopping_rule_and_report_it(arm, rng, varying):
+def test_chord_solves_meet_the_stopping_rule_and_match_plain_newton(arm, rng, varying):
+    """The chord solver (fast path) against the stopping rule and a cold Newton solve (reference)."""
     ctrl = _controller(arm, varying)
+    solver = ctrl.solver
+    assert isinstance(solver, ChordSolver)
+    k = np.asarray(arm.params.stiffness, dtype=float)
     js = _joint_state(arm, rng)
     t = 0.1
     for i in range(60):
@@ -150,39 +165,82 @@ def test_run_time_solves_meet_the_stopping_rule_and_report_it(arm, rng, varying)
         js = js + rng.normal(0, 0.3 if far else 1e-3, 16)
         t += 0.3 if far else 1e-3
         ctx = Context(t=t, signals={"joint_state": js.copy()})
-        terms = ctrl._terms(np.zeros(0), ctx)
-        res = ctrl._last["combined"][1]
-        assert res.q_bar is terms["q_bar"]
-        kq = ctrl._stiffness(t)[0] if varying else KQ
+        terms = ctrl.terms(np.zeros(0), ctx)
+        kq = terms.outer.kq
+        assert np.array_equal(kq, ctrl.stiffness.value(t) if varying else KQ)
+        res = solver.solve(js[4:8], terms.setpoint, kq if varying else None)  # the problem last solved
+        assert res.q_bar is terms.outer.q_bar is solver.state.q_bar
         r = ctrl.reference.value(t)
         true = _true_residual(ctrl, res.q_bar, js[4:8], r, kq)
         assert true <= ctrl.tol * (1 + 1e-9)
         assert abs(true - res.residual) <= 1e-15
         assert res.method == "newton" and res.iterations >= 0
+        plain = solve_static(
+            combined_load(arm, kq, r), k, js[4:8], js[4:8].copy(), method="newton", tol=ctrl.tol
+        )
+        # both within the stopping rule: ‖δq̄‖ ≤ 2 tol/(1 − ρ)
+        assert np.max(np.abs(plain.q_bar - res.q_bar)) <= 2 * ctrl.tol / (1 - ctrl.contraction.rho)
         se = ctrl.solve_static_equivalent(js[4:8], r)
         assert isinstance(se, StaticEquivalent) and se.residual <= ctrl.tol
     if not varying:  # (with K_q(s) the frozen matrix may be that of an earlier K_q)
         # the workspace matrices are the sensitivities (K + ∂l/∂q)⁻¹K, (K + ∂l/∂q)⁻¹K_q near q̄
-        q_bar, _, _, MK, MKq, _, _ = ctrl._chord["combined"]
-        A = arm.gravity_derivative(q_bar) + np.diag(arm.params.stiffness - kq)
-        assert_close(MK, np.linalg.solve(A, np.diag(arm.params.stiffness)), rtol=1e-2, atol=1e-6)
-        assert_close(MKq, np.linalg.solve(A, np.diag(kq)), rtol=1e-2, atol=1e-6)
+        state = solver.state
+        A = arm.gravity_derivative(state.q_bar) + np.diag(k - KQ)
+        assert_close(state.MK, np.linalg.solve(A, np.diag(k)), rtol=1e-2, atol=1e-6)
+        assert_close(state.MKq, np.linalg.solve(A, np.diag(KQ)), rtol=1e-2, atol=1e-6)
+
+
+def test_solver_returns_its_last_solve_for_the_same_problem(arm, rng):
+    """The same problem (θ, q_d, K_q bytes) is not solved again: the sequence of solves is the
+    sequence of distinct problems (what keeps runs with and without the network cache identical)."""
+    k = np.asarray(arm.params.stiffness, dtype=float)
+    solver = ChordSolver(arm, k, KQ)
+    th = _joint_state(arm, rng)[4:8]
+    first = solver.solve(th, Q_D)
+    state = solver.state
+    assert solver.solve(th.copy(), Q_D.copy()) is first and solver.state is state
+    other = solver.solve(th + 1e-4, Q_D)
+    assert other is not first and solver.state is not state
+    again = solver.solve(th, Q_D)  # solved anew, from the predictor of `other`
+    assert again is not first and np.max(np.abs(again.q_bar - first.q_bar)) <= 1e-12
+    assert solver.solve(th, Q_D, KQ * 1.01) is not again  # K_q is part of the problem
+    gravity = ChordSolver(arm, k)  # q̄_g: the setpoint is not part of the problem
+    g = gravity.solve(th, Q_D)
+    assert gravity.solve(th, Q_D + 1.0) is g
 
 
 def test_newton_schulz_refresh_is_an_inverse(arm, rng):
-    ctrl = _controller(arm)
+    """newton_schulz_inverse (fast path) against the identity A·A⁻¹ = I of np.linalg.inv (reference)."""
     k = np.asarray(arm.params.stiffness, dtype=float)
     q = Q_D + rng.normal(0, 0.05, 4)
     A_old = arm.gravity_derivative(q) + np.diag(k - KQ)
-    MK = np.linalg.inv(A_old) * k
+    X_old = np.linalg.inv(A_old)
     # near: Newton–Schulz from the old inverse (not exact); far (‖I − A A_old⁻¹‖_F ≥ 0.25): inv
     for dq, scale, refreshed in ((1e-5, 1.0, True), (1e-2, 1.0, True), (0.0, 1.1, True), (0.0, 2.0, False)):
         A = scale * (arm.gravity_derivative(q + dq) + np.diag(k - KQ))
-        X, exact = ctrl._inverse(A, MK, q)
+        X, exact = newton_schulz_inverse(A, X_old, np.eye(4), q)
         assert exact is not refreshed
         assert np.max(np.abs(np.eye(4) - A @ X)) <= 1e-12
-    X, exact = ctrl._inverse(A, None, q)
+        assert_close(X, np.linalg.inv(A), rtol=1e-10, atol=1e-14, what="A⁻¹")
+    X, exact = newton_schulz_inverse(A, None, np.eye(4), q)
     assert exact and np.max(np.abs(np.eye(4) - A @ X)) <= 1e-12
+
+
+def test_arm_kernels_equal_the_public_methods(arm, rng):
+    """The unchecked gravity and potential (the solver's and the storage's path) equal arm.gravity
+    and arm.potential_energy bit for bit; an arm without them gets its public methods."""
+    kernels = arm_kernels(arm)
+    for _ in range(5):
+        q = rng.uniform(-np.pi, np.pi, 4)
+        assert np.array_equal(kernels.gravity(q), arm.gravity(q))
+        assert kernels.potential(q) == arm.potential_energy(q)
+
+    class PublicOnly:
+        gravity = staticmethod(arm.gravity)
+        potential_energy = staticmethod(arm.potential_energy)
+
+    plain = arm_kernels(PublicOnly())
+    assert plain.gravity is PublicOnly.gravity and plain.potential is PublicOnly.potential_energy
 
 
 @pytest.mark.parametrize("ds", [0.0, 0.01])
@@ -220,61 +278,24 @@ def test_terms_follow_the_inner_and_outer_loop_formulas(arm, rng, ds):
         W = arm.potential_energy(qb) + 0.5 * (th - qb) @ (k * (th - qb)) - 0.5 * e @ (KQ * e)
         H = 0.5 * dth @ ((bt - b) * dth) - W
         assert ctrl.hamiltonian(np.zeros(0), ctx) == pytest.approx(H, rel=1e-11, abs=1e-12)
-        terms = ctrl._terms(np.zeros(0), ctx)
-        assert terms["damping"] == terms.damping and terms.get("head_error") is None
-        with pytest.raises(KeyError):
-            terms["head_error"]
-
-
-def test_memo_ignores_the_empty_state_but_keys_the_tank_state(arm, rng):
-    ctrl = _controller(arm)
-    js = _joint_state(arm, rng)
-    ctx = Context(t=0.4, signals={"joint_state": js})
-    assert ctrl._terms(np.zeros(0), ctx) is ctrl._terms([], ctx)
-    tanked = _controller(arm, tank=TankParams(initial_energy=1.0))
-    x = tanked.default_state(0.4)
-    a = tanked._terms(x, ctx)
-    assert tanked._terms(x.copy(), ctx) is a
-    b = tanked._terms(x + np.array([0.1, 0.0]), ctx)
-    assert b is not a and b["T"] != a["T"]
-
-
-def test_chord_solver_uses_the_arms_unchecked_gravity(arm, rng):
-    """The chord solver evaluates g(q) through the arm's lean path, with the same solutions."""
-    ctrl = _controller(arm)
-    assert ctrl._gravity_fast == arm._gravity_unchecked
-    calls = []
-    real = arm._gravity_unchecked
-
-    def counting(q):
-        calls.append(q)
-        return real(q)
-
-    ctrl._gravity_fast = counting
-    js = _joint_state(arm, rng)
-    for i in range(10):
-        js = js + rng.normal(0, 1e-3, 16)
-        ctx = Context(t=0.1 + 1e-3 * i, signals={"joint_state": js.copy()})
-        q_bar = ctrl._terms(np.zeros(0), ctx)["q_bar"]
-        r = ctrl.reference.value(ctx.t)
-        assert _true_residual(ctrl, q_bar, js[4:8], r, KQ) <= ctrl.tol * (1 + 1e-9)
-    assert calls and all(type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (4,) for q in calls)
+        terms = ctrl.terms(np.zeros(0), ctx)
+        assert (
+            terms.damping == diss
+            and terms.nonpassive == nonp
+            and terms.kinetic == pytest.approx(0.5 * dth @ ((bt - b) * dth), rel=1e-13)
+        )
 
 
 @pytest.mark.parametrize("varying", [False, True])
-def test_hamiltonian_only_path_equals_the_terms_path(arm, rng, varying):
-    """Variant A's H (the storages' path, no full terms) is bit-identical to the terms' H and
-    leaves the terms' memo alone; from the memo when it holds the point."""
-    lean, full = _controller(arm, varying), _controller(arm, varying)
+def test_fixed_point_and_chord_run_time_paths_agree(arm, rng, varying):
+    """The chord solver (fast path) and the fixed-point solver (reference path) give the same
+    controller outputs and storage to the solver tolerance, along a sequence of nearby points."""
+    fast, slow = _controller(arm, varying), _controller(arm, varying, method="fixed_point")
     js = _joint_state(arm, rng)
-    for i in range(12):
-        js = js + rng.normal(0, 1e-3 if i % 4 else 0.1, 16)
-        ctx = Context(t=0.05 + 0.2 * i, signals={"joint_state": js.copy()})
-        memo = lean._memo
-        h = lean.hamiltonian(np.zeros(0), ctx)
-        assert lean._memo is memo  # the terms were not computed
-        t = full._terms(np.zeros(0), ctx)
-        assert h == t.kinetic + full._potential_term(t) + t.T
-        assert np.array_equal(lean._solve_runtime("combined", js[4:8], t.setpoint, t.kq).q_bar, t.q_bar)
-        lean._terms(np.zeros(0), ctx)
-        assert lean.hamiltonian(np.zeros(0), ctx) == h  # through the memo
+    for i in range(10):
+        js = js + rng.normal(0, 1e-3, 16)
+        ctx = Context(t=0.1 + 1e-2 * i, signals={"joint_state": js.copy()})
+        y_fast, y_slow = fast.outputs(np.zeros(0), None, ctx), slow.outputs(np.zeros(0), None, ctx)
+        assert_close(y_fast, y_slow, rtol=1e-9, atol=1e-9, what=f"y at step {i}")
+        h_fast, h_slow = fast.hamiltonian(np.zeros(0), ctx), slow.hamiltonian(np.zeros(0), ctx)
+        assert h_fast == pytest.approx(h_slow, rel=1e-11, abs=1e-12)

@@ -304,7 +304,7 @@ def test_reused_and_refactorized_sensitivities_agree(arm, rng, variant):
     dS = {"joint_state": np.eye(16)}
     js = joint_state(arm, rng)
     warm = make(arm, variant, varying=True)
-    kind = "combined" if variant == "A" else "gravity"
+    solver = warm.solver
     seen = set()
     t = 0.2
     js_prev, t_prev = js, t
@@ -314,19 +314,17 @@ def test_reused_and_refactorized_sensitivities_agree(arm, rng, variant):
         js[4:8] += (0.3 * rng.normal(size=4)) if far else 1e-7
         t += 0.3 if far else 1e-9
         if i == 4:  # a solve that starts at its solution with an empty workspace factorizes at q̄
-            q_bar = warm._chord[kind][0].copy()
-            warm._chord.clear()
-            warm._last.clear()
-            warm._memo = None
-            warm._warm[kind] = q_bar
+            q_bar = solver.state.q_bar.copy()
+            solver.reset()
+            solver.warm_start = q_bar
             js = js_prev
             t = t_prev
         js_prev, t_prev = js, t
         ctx = Context(t=t, signals={"joint_state": js})
         warm.outputs(np.zeros(0), None, ctx)
-        seen.add(bool(warm._chord[kind][6]))  # factorized at this q̄ by the solve?
+        seen.add(bool(solver.state.exact))  # factorized at this q̄ by the solve?
         a = warm.local_jacobian(np.zeros(0), js[12:], ctx, dS)
-        assert warm._chord[kind][6]
+        assert solver.state.exact
         b = warm.local_jacobian(np.zeros(0), js[12:], ctx, dS)  # from the workspace now
         c = make(arm, variant, varying=True).local_jacobian(np.zeros(0), js[12:], ctx, dS)  # cold
         assert np.array_equal(a.ys["joint_state"], b.ys["joint_state"])
@@ -336,7 +334,11 @@ def test_reused_and_refactorized_sensitivities_agree(arm, rng, variant):
     for i in range(4):  # nearby run-time solves from the workspace local_jacobian left
         ctx = Context(t=t + 1e-3 * i, signals={"joint_state": js + 1e-3 * i})
         warm.outputs(np.zeros(0), None, ctx)
-        assert warm._last[kind][1].residual <= warm.tol
+        terms = warm.terms(np.zeros(0), ctx)
+        kq = terms.outer.kq if variant == "A" else None
+        last = solver.solve(ctx.signals["joint_state"][4:8], terms.setpoint, kq)  # the problem last solved
+        assert last.q_bar is terms.outer.q_bar is solver.state.q_bar
+        assert last.residual <= warm.tol
 
 
 def test_fixed_point_method_has_the_closed_form_too(arm, rng):

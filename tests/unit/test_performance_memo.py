@@ -1,8 +1,9 @@
 """The per-evaluation memos of the hot path return what a fresh evaluation returns.
 
 Oracles: a second, never-used instance of the same component evaluated at the same inputs
-(deterministic code: bitwise equal for the arm and the contact interface; the controller's q̄
-depends on its warm start within the solver tolerance, so to 1e-12 relative); and, for the
+(deterministic code: bitwise equal for the arm and the contact interface); for the controller,
+which keeps no memo (the network's ``ctx.cache`` holds its terms), the same calls without a cache
+(see its test); and, for the
 contact interface's closed-form junction, the matrix path of PHYSICS.md §7
 (:class:`~phmassage.dirac.switched.ContactJunction` with ``G = P Ad_{T_CA}``).  Each memo must
 notice a change of any input, including an input array mutated in place after the call.
@@ -15,7 +16,7 @@ import pytest
 from tests.helpers import assert_close
 
 from phmassage.components.arm import FlexibleJointArm
-from phmassage.components.controller import ImpedanceController
+from phmassage.components.controller import ImpedanceController, TankParams
 from phmassage.components.interface import ContactInterface
 from phmassage.components.references import SampledReference
 from phmassage.contact.kinematics import signed_distance
@@ -74,54 +75,110 @@ def test_arm_memo_equals_fresh_evaluation_after_inputs_change(rng):
     _assert_same(_arm_outputs(arm, list(x), u), _arm_outputs(fresh(), x, u), "list input")
 
 
-def _controller(arm):
+def _controller(arm, variant="A", tank=None):
+    if variant == "cartesian":
+        head = arm.head_pose(Q_D)[:3, 3]
+        moves = np.array([[0.0, 0.0, 0.0], [0.02, 0.0, 0.0], [0.0, 0.02, 0.0]])
+        ref = SampledReference([0.0, 1.0, 2.0], head + moves)
+        return ImpedanceController(
+            arm,
+            variant,
+            stiffness=200.0,
+            damping=20.0,
+            reference=ref,
+            posture=Q_D,
+            posture_stiffness=3.0,
+            n_samples=16,
+        )
     t = np.linspace(0.0, 2.0, 9)
     ref = SampledReference(t, Q_D + 0.2 * np.sin(np.outer(t, [1.0, 2.0, 0.5, 1.5])), bc_type="clamped")
     return ImpedanceController(
-        arm, "A", stiffness=[150, 150, 80, 80], damping=[8, 8, 3, 3], reference=ref, n_samples=16
+        arm,
+        variant,
+        stiffness=[150, 150, 80, 80],
+        damping=[8, 8, 3, 3],
+        reference=ref,
+        tank=tank,
+        n_samples=16,
     )
 
 
-def _ctrl_outputs(ctrl, ctx):
-    z = np.zeros(0)
-    return (
-        ctrl.outputs(z, None, ctx),
-        np.array([ctrl.dissipated_power(z, None, ctx)]),
-        np.array([ctrl.time_power(z, ctx)]),
-        np.array([ctrl.nonpassive_power(z, None, ctx)]),
-        np.array([ctrl.hamiltonian(z, ctx)]),
-    )
+def _ctrl_outputs(ctrl, x, ctx, storage_first):
+    calls = [
+        lambda: ctrl.outputs(x, None, ctx),
+        lambda: np.array([ctrl.dissipated_power(x, None, ctx)]),
+        lambda: np.array([ctrl.time_power(x, ctx)]),
+        lambda: np.array([ctrl.nonpassive_power(x, None, ctx)]),
+        lambda: ctrl.state_derivative(x, None, ctx),
+        lambda: ctrl.grad_hamiltonian(x, ctx),
+        lambda: np.array([ctrl.hamiltonian(x, ctx)]),
+    ]
+    if storage_first:  # the storages' path (save points) asks for H alone, first
+        calls = calls[-1:] + calls[:-1]
+    out = [c() for c in calls]
+    return out[1:] + out[:1] if storage_first else out
 
 
-def test_controller_memo_equals_fresh_evaluation_after_inputs_change(rng):
+CONTROLLER_CASES = [("A", None), ("A", TankParams(initial_energy=0.5)), ("C", None), ("cartesian", None)]
+
+
+@pytest.mark.parametrize(("variant", "tank"), CONTROLLER_CASES, ids=["A", "A-tank", "C", "cartesian"])
+def test_controller_cached_evaluation_equals_uncached_evaluation(rng, variant, tank):
+    """The terms cached in ``ctx.cache`` give what a context without cache recomputes.
+
+    Oracles: a twin controller called with contexts without cache (every call recomputes the
+    terms) along the same sequence of points: bit for bit, in either order of the calls (the
+    solver solves each distinct problem once, so both warm starts follow the same sequence);
+    and a never-used controller, to 1e-9 relative (q̄ depends on the warm start within the
+    1e-13 rad stopping rule: K·1e-13 ≈ 1e-10 N·m in the torques; a stale cache is off by O(1)).
+    """
     arm = FlexibleJointArm.bundled()
-    ctrl = _controller(arm)
+    ctrl, twin = _controller(arm, variant, tank), _controller(arm, variant, tank)
     th = Q_D + arm.gravity(Q_D) / arm.params.stiffness
     js = np.concatenate([Q_D + 0.01, th, rng.normal(size=4), rng.normal(size=4)])
-    ctx = Context(t=0.7, signals={"joint_state": js})
-    # q̄ depends on the warm start within the 1e-13 rad stopping rule, i.e. K·1e-13 ≈ 1e-10 N·m in
-    # the torques: compare to 1e-9 relative (a stale memo is off by O(1))
-    rtol = 1e-9
-    first = _ctrl_outputs(ctrl, ctx)
-    _assert_same(first, _ctrl_outputs(_controller(arm), ctx), "same inputs", rtol)
-    # the time alone changes the (time-dependent) reference
-    ctx_t = Context(t=1.3, signals={"joint_state": js})
-    later = _ctrl_outputs(ctrl, ctx_t)
-    assert not np.allclose(later[0], first[0])
-    _assert_same(later, _ctrl_outputs(_controller(arm), ctx_t), "new t", rtol)
-    # the joint-state array mutated in place after a call
-    ctrl.outputs(np.zeros(0), None, ctx)
-    js[4:8] += 0.02
-    js[12:] *= -1.0
-    _assert_same(_ctrl_outputs(ctrl, ctx), _ctrl_outputs(_controller(arm), ctx), "js mutated", rtol)
-    # a long sequence of nearby calls (predictor path) stays on the fresh solution
-    for k in range(20):
-        js_k = js.copy()
-        js_k[4:8] += 1e-4 * k
-        c = Context(t=0.7 + 1e-3 * k, signals={"joint_state": js_k})
-        _assert_same(_ctrl_outputs(ctrl, c), _ctrl_outputs(_controller(arm), c), f"step {k}", rtol)
-        res = ctrl.solve_static_equivalent(js_k[4:8], ctrl.reference.value(c.t))
-        assert res.residual <= ctrl.tol
+    x = ctrl.default_state(0.7)
+    for k in range(12):
+        js_k = js + 1e-4 * k * rng.normal(size=16)
+        t = 0.7 + (0.3 if k == 6 else 1e-3 * k)  # a far jump once
+        if tank is not None:
+            x = x + np.array([1e-3, 1e-3])
+        signals = {"joint_state": js_k}
+        ctx = Context(t=t, signals=signals, cache={})
+        plain = Context(t=t, signals=signals)
+        got = _ctrl_outputs(ctrl, x, ctx, storage_first=k % 2 == 0)
+        _assert_same(got, _ctrl_outputs(twin, x, plain, storage_first=k % 3 == 0), f"step {k}")
+        assert ctrl.terms(x, ctx) is ctx.cache["terms"] is ctrl.terms(x, ctx)  # one evaluation per point
+        assert ctrl.terms(x, plain) is not twin.terms(x, plain)
+        if k in (0, 6, 11):
+            _assert_same(
+                got, _ctrl_outputs(_controller(arm, variant, tank), x, plain, False), f"fresh {k}", 1e-9
+            )
+    if tank is None:  # the time enters (the reference time is the tank's state otherwise)
+        assert not np.allclose(ctrl.outputs(x, None, Context(t=1.3, signals=signals)), got[0])
+
+
+@pytest.mark.parametrize("variant", ["A", "C"])
+def test_controller_runs_are_identical_with_and_without_the_network_cache(variant):
+    """A short scenario run with ``network.caching`` off reproduces the cached run bit for bit.
+
+    Oracle: the same run with the cache disabled (every component evaluated at every call); the
+    controller's solver solves each distinct problem once, so even the warm-started q̄ (and
+    LSODA, which amplifies its round-off) follows the same sequence.  C: differenced Jacobians
+    (0.6 s: a contact event and Jacobian calls).
+    """
+    from phmassage.tasks.run import simulate_scenario
+    from phmassage.tasks.scenarios import build_scenario
+
+    runs = []
+    for caching in (True, False):
+        sc = build_scenario("lying", "pressing", controller=variant, duration=0.6)
+        sc.network.caching = caching
+        runs.append(simulate_scenario(sc))
+    a, b = runs
+    assert a.stats.rhs_calls == b.stats.rhs_calls and a.stats.jac_calls == b.stats.jac_calls
+    assert np.array_equal(a.t, b.t) and np.array_equal(a.x, b.x)
+    if variant == "C":
+        assert a.stats.jac_calls > 0
 
 
 SURFACES = {"plane": Plane(), "sphere": Sphere(0.15), "ellipsoid": Ellipsoid((0.25, 0.18, 0.12))}

@@ -246,6 +246,37 @@ class SampledReference(AbstractReference):
         """First and last sample time, s."""
         return self._t0, self._t1
 
+    def value_range(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Exact elementwise ``(min, max)`` of ``r(t)`` over all t, or None unless held.
+
+        With ``extrapolate="hold"`` the range is that of the cubic pieces on the sample span:
+        their values at the breaks and at their interior stationary points (roots of
+        ``3c₀τ² + 2c₁τ + c₂``).  A continued spline is unbounded: None.
+
+        >>> r = SampledReference([0.0, 1.0, 2.0], [0.0, 1.0, 0.0], bc_type="clamped")
+        >>> [float(v[0]) for v in r.value_range()]
+        [0.0, 1.0]
+        """
+        if not self._hold:
+            return None
+        c, breaks = self._c, self._breaks
+        h = np.diff(breaks)  # (N−1,)
+        # stationary points of v = ((c0 τ + c1) τ + c2) τ + c3: 3c0τ² + 2c1τ + c2 = 0, per piece and entry
+        a, b, cc = 3.0 * c[:, 0], 2.0 * c[:, 1], c[:, 2]
+        disc = b * b - 4.0 * a * cc
+        with np.errstate(divide="ignore", invalid="ignore"):
+            sq = np.sqrt(np.where(disc >= 0, disc, np.nan))
+            roots = [(-b + sq) / (2 * a), (-b - sq) / (2 * a), np.where(b != 0, -cc / b, np.nan)]
+        vals = [self.value(t) for t in breaks]
+        lo, hi = np.min(vals, axis=0), np.max(vals, axis=0)
+        for tau in roots:
+            ok = np.isfinite(tau) & (tau > 0) & (tau < h[:, None])
+            tau0 = np.where(ok, tau, 0.0)
+            v = ((c[:, 0] * tau0 + c[:, 1]) * tau0 + c[:, 2]) * tau0 + c[:, 3]
+            lo = np.minimum(lo, np.min(np.where(ok, v, np.inf), axis=0))
+            hi = np.maximum(hi, np.max(np.where(ok, v, -np.inf), axis=0))
+        return lo, hi
+
     def _evaluate(self, t: float) -> np.ndarray:
         """``(r(t), ṙ(t))`` of the spline's piece at `t` (not held), concatenated, shape (2·size,)."""
         b = self._breaks_list

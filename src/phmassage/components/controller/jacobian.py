@@ -1,0 +1,127 @@
+"""Closed-form local Jacobian of the controller for the outer loops ``u = … − D_θθ̇`` (A, B).
+
+The blocks of :class:`~phmassage.linearization.LocalJacobian` of ``(ẋ, y) = ((ẋ_t, ṡ), −τ_m)``
+with the shapes of :func:`~phmassage.linearization.fd_local_jacobian` (zero-size without a
+tank).  Neither ẋ nor y depends on the port input θ̇ (it is read from the signal): ``fu = 0``,
+``yu = 0``.  The signal block is the full ``∂(ẋ, y)/∂(q, θ, q̇, θ̇)`` (4n columns) times the
+tangents of ``joint_state``.
+
+* Inner loop (PHYSICS.md §3.1): ``∂τ_m/∂(q, θ, q̇, θ̇) = BB_θ⁻¹∂u/∂(…) + (I − BB_θ⁻¹)(−K, K, −D_j,
+  D_j) − BB_θ⁻¹D_sK(0, 0, −I, I)``; the motor-friction compensation changes the power books only.
+* Static equivalent (§3.2): ``∂q̄/∂θ = (K + ∂l/∂q)⁻¹K`` at q̄ (the solver's
+  :meth:`~.solvers.AbstractStaticSolver.sensitivity`, reused from its workspace when it was
+  factorized at this q̄); with a tank also ``∂q̄/∂s``.
+* Outer loop (§3.3): the θ block ``BB_θ⁻¹K ∂q̄/∂θ − diag`` of the variant
+  (:meth:`theta_block` of A and B), ``∂u/∂θ̇ = −D_θ``.
+* Tank (§3.4): :func:`~.tank.tank_jacobian` with the variant's
+  :class:`~.tank.SetpointDerivatives`; the references give values and first derivatives only,
+  so second s-derivatives inside ``∂²H_c/∂s²`` are central differences of the first ones
+  (:func:`central_rate`), evaluated only while the setpoint moves (h > 0).
+* Ledger powers ``P = (dissipated, time, nonpassive)``: ``∂/∂θ̇`` of ``g P_c`` is ``2gD_θθ̇``
+  with ``g = 1 − σ(T)`` (tank) or 1; without a tank and with a moving setpoint or K_q(s), the
+  θ gradient of the time power ∂H_c/∂s (the variant's :meth:`subtract_time_power_gradient`); the
+  friction compensation and the torque-derivative term give ``∂/∂θ̇ = 2(F − D_sK)θ̇ + D_sKq̇``,
+  ``∂/∂q̇ = D_sKθ̇``, ``F = (I − B_θB⁻¹)D_m``.  No power depends on s with a tank (nor on t as a
+  variable without one), so no second s-derivative enters these rows.
+
+Checked against central differences and :func:`~phmassage.linearization.fd_local_jacobian` in
+``tests/unit/test_controller_jacobian.py``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...linearization import LocalJacobian
+from .tank import tank_jacobian
+
+__all__ = ["ClosedFormJacobian", "central_rate"]
+
+#: Central-difference step scale of the references' second s-derivatives.
+_CBRT_EPS = float(np.finfo(float).eps) ** (1.0 / 3.0)
+
+
+def central_rate(derivative, s: float):
+    """``(f′(s + h) − f′(s − h))/(2h)``, ``h = ε^{1/3} max(1, |s|)``: the second derivative of a
+    reference from its first derivative `derivative`.
+
+    >>> round(central_rate(lambda s: 3.0 * s * s, 2.0), 6)  # (s³)'' at s = 2
+    12.0
+    """
+    hs = _CBRT_EPS * max(1.0, abs(s))
+    return (derivative(s + hs) - derivative(s - hs)) / (2.0 * hs)
+
+
+class ClosedFormJacobian:
+    """The local Jacobian of a controller whose outer loop is A or B (see the module docstring).
+
+    Parameters
+    ----------
+    loop : CombinedImpedance or JointImpedance
+        Provides ``theta_block(outer_terms)``, ``subtract_time_power_gradient(row, terms, MK)``
+        and ``setpoint_derivatives(terms, s, MK, MKq, kq)``.
+    inner : InnerLoop
+    """
+
+    def __init__(self, loop, inner):
+        d = loop.damping
+        self._loop = loop
+        self._inner = inner
+        self._d = d
+        self._jy_template = inner.output_jacobian_template(d)
+        self._power_velocity_map = inner.power_velocity_map(d)
+        n = inner.n
+        self._diag_rows = np.arange(n)
+        self._diag_theta = n + np.arange(n)
+
+    def local_jacobian(self, x, ctx, terms, tank, signal_tangents) -> LocalJacobian:
+        """The blocks at the controller's `terms` (:class:`~.impedance.ControllerTerms`)."""
+        n = self._inner.n
+        loop = self._loop
+        outer = terms.outer
+        MK, MKq, kq, diag_theta = loop.theta_block(outer)
+        # ∂y/∂(q, θ, q̇, θ̇) = −∂τ_m/∂(…): constant blocks, θ block −K + BB_θ⁻¹K ∂q̄/∂θ (A)
+        # or −(K − BB_θ⁻¹K_θ) + BB_θ⁻¹K ∂q̄_g/∂θ (B)
+        jy = self._jy_template.copy()
+        jy[:, n : 2 * n] = self._inner.ratio_k[:, None] * MK
+        jy[self._diag_rows, self._diag_theta] -= diag_theta
+        js = terms.joint_state
+        if tank is None:
+            nx, fx, yx, jf = 0, np.zeros((0, 0)), np.zeros((n, 0)), None
+            px = np.zeros((3, 0))
+        else:
+            nx = 2
+            sd = loop.setpoint_derivatives(terms, float(x[1]), MK, MKq, kq)
+            fx, yx, jf, px = tank_jacobian(
+                tank, x, terms.gates, terms.damping, outer.dH_ds, sd, self._inner.ratio, self._d, js[3 * n :]
+            )
+        fs, ys, ps = {}, {}, {}
+        if signal_tangents:
+            for name, tangents in signal_tangents.items():
+                if name == "joint_state":
+                    dS = np.asarray(tangents, dtype=float).reshape(4 * n, -1)
+                    ys[name] = jy @ dS
+                    fs[name] = jf @ dS if jf is not None else np.zeros((0, dS.shape[1]))
+                    ps[name] = self._power_rows(terms, tank, MK) @ dS
+                else:  # a signal the controller does not read
+                    size = np.asarray(ctx.signals[name]).size
+                    kk = np.asarray(tangents).reshape(size, -1).shape[1]
+                    fs[name], ys[name], ps[name] = np.zeros((nx, kk)), np.zeros((n, kk)), np.zeros((3, kk))
+        return LocalJacobian(fx, np.zeros((nx, n)), yx, np.zeros((n, n)), fs, ys, px, np.zeros((3, n)), ps)
+
+    def _power_rows(self, terms, tank, MK):
+        """``∂P/∂(q, θ, q̇, θ̇)`` (3, 4n) of ``P = (dissipated, time, nonpassive)``."""
+        n = self._inner.n
+        js = terms.joint_state
+        # dissipated g θ̇ᵀD_θθ̇ (g = 1 − σ(T) with a tank), nonpassive θ̇ᵀFθ̇ − θ̇ᵀD_sK(θ̇ − q̇)
+        jp = (self._power_velocity_map @ js[2 * n :]).reshape(3, 4 * n)
+        if tank is not None:
+            g = 1.0 - terms.gates.sigma
+            if g != 1.0:
+                jp[0] *= g
+            return jp  # the time power is 0 with a tank (the setpoint power is drawn from it)
+        if not self._loop.is_time_varying:
+            return jp
+        # θ gradient of the time power ∂H_c/∂s at s = t (h = 1: setpoint_rate = dq_d/ds); row 1 is 0
+        self._loop.subtract_time_power_gradient(jp[1, n : 2 * n], terms, MK)
+        return jp

@@ -398,3 +398,38 @@ def test_power_rows_with_a_constant_setpoint_and_no_nonpassive_terms(arm, rng, v
             check_power_rows(L, cp, f"constant setpoint, D_s = {ds}")
             assert np.any(L.ps["joint_state"][1]) == varying
             assert np.any(L.ps["joint_state"][2]) == (a is arm)
+
+
+def test_differenced_variants_compute_their_terms_once_per_perturbed_point(arm, rng):
+    """C and cartesian: the controller's forward differences (terms once per perturbed point)
+    equal fd_local_jacobian on the controller itself (every call recomputed) bit for bit.
+
+    Oracle: :func:`fd_local_jacobian` of a twin controller that saw the same points (both solvers
+    follow the same sequence of problems).  A counting reference counts the term evaluations:
+    one for the point and one per perturbed signal direction (the input directions are the point).
+    """
+    calls = []
+
+    def counting(ref):
+        return FunctionReference(lambda t: calls.append(t) or ref.value(t), ref.derivative)
+
+    js = joint_state(arm, rng)
+    ctx = Context(t=0.5, signals={"joint_state": js})
+    dS = {"joint_state": np.eye(16)[:, [0, 1, 4, 5, 6, 12, 15]]}
+    head = arm.head_pose(Q_D)[:3, 3]
+    for variant in ("C", "cartesian"):
+        if variant == "C":
+            pair = [make(arm, "C", reference=counting(moving_reference())) for _ in range(2)]
+        else:
+            line = FunctionReference(lambda t: head + 0.01 * t, lambda t: np.full(3, 0.01))
+            kw = dict(stiffness=200.0, damping=20.0, posture=Q_D, posture_stiffness=3.0)
+            pair = [ImpedanceController(arm, variant, reference=counting(line), **kw) for _ in range(2)]
+        ctrl, twin = pair
+        calls.clear()
+        L = ctrl.local_jacobian(np.zeros(0), js[12:], ctx, dS)
+        assert len(calls) == 1 + 7
+        F = fd_local_jacobian(twin, np.zeros(0), js[12:], ctx, dS)
+        for b in ("fx", "fu", "yx", "yu", "px", "pu"):
+            assert np.array_equal(getattr(L, b), getattr(F, b)), (variant, b)
+        for b in ("fs", "ys", "ps"):
+            assert np.array_equal(getattr(L, b)["joint_state"], getattr(F, b)["joint_state"]), (variant, b)

@@ -5,7 +5,7 @@ a reference ``K_q(s)`` (evaluated at the same time s as the setpoint) whose rang
 exactly (a held :class:`~phmassage.components.references.SampledReference`) or given as
 ``stiffness_bounds``; the contraction bound of PHYSICS.md §3.2 is checked with its upper bound.
 
->>> JointStiffness.parse([150, 150, 80, 80], None, 4, "A").at(0.3)[0]
+>>> JointStiffness.parse([150, 150, 80, 80], None, 4, "A").at(0.3)[0]  # constant: K_q at any s
 array([150., 150.,  80.,  80.])
 """
 
@@ -82,13 +82,13 @@ class JointStiffness:
         return self.reference is not None
 
     @classmethod
-    def parse(cls, stiffness, bounds, n: int, variant: str) -> JointStiffness:
+    def parse(cls, stiffness, bounds, n: int, variant: str, *, varying: bool = True) -> JointStiffness:
         """From the `stiffness` and `stiffness_bounds` arguments of the controller.
 
         A reference (an AbstractReference or a ``(value, derivative)`` pair) gives a
-        time-varying diagonal K_q(s), variants A and B only; a ConstantReference is the constant
-        path.  Its range is that of a held SampledReference (exact) or `bounds`; it must be
-        positive.
+        time-varying diagonal K_q(s) when the outer loop accepts one (`varying`; `variant` names
+        it in the error); a ConstantReference is the constant path.  Its range is that of a held
+        SampledReference (exact) or `bounds`; it must be positive.
         """
         if not _is_reference(stiffness) or (isinstance(stiffness, ConstantReference) and bounds is None):
             if bounds is not None:
@@ -98,7 +98,7 @@ class JointStiffness:
             if isinstance(stiffness, AbstractReference):  # a ConstantReference
                 stiffness = stiffness.value(0.0)
             return cls(require_positive("stiffness", as_diagonal("stiffness", stiffness, n)))
-        if variant not in ("A", "B"):
+        if not varying:
             raise ParameterError(
                 f"`stiffness` as a time-varying reference K_q(t) is supported by variants 'A' and 'B' only; "
                 f"got variant {variant!r} (variant C is not passive, the cartesian one has K_x)."

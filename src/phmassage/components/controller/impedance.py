@@ -18,13 +18,14 @@ import numpy as np
 
 from ..._validation import as_vector, require_choice, require_positive
 from ...errors import ParameterError
-from ...linearization import LocalJacobian
+from ...linearization import LocalJacobian, fd_local_jacobian
 from ...ports import EFFORT_OUT, PortKind, PowerPort, SignalPort
 from ...system import AbstractPHSystem, Context, cached
 from .cartesian import CartesianImpedance
 from .combined import CombinedImpedance
 from .contraction import sample_gravity
 from .inner import InnerLoop
+from .jacobian import PerturbedPointCaches
 from .joint import JointImpedance
 from .outer import GainArguments
 from .paper import PaperImpedance
@@ -250,7 +251,7 @@ class ImpedanceController(AbstractPHSystem):
     @property
     def stiffness_bounds(self):
         """``(lo, hi)`` (n,) of a time-varying K_q(s), N·m/rad; None otherwise."""
-        return getattr(getattr(self._outer, "stiffness_gain", None), "bounds", None)
+        return self._outer.stiffness_bounds
 
     @property
     def shaped_inertia(self) -> np.ndarray:
@@ -520,11 +521,12 @@ class ImpedanceController(AbstractPHSystem):
 
         See :mod:`.jacobian` for the blocks.  Variants C (``∂u/∂θ`` needs the derivative of
         ``∂q̄_g/∂θ``, third derivatives of U_g) and cartesian (``∂J_v/∂q`` terms) use the
-        forward differences of the base class.
+        forward differences of the base class (:func:`~phmassage.linearization.fd_local_jacobian`),
+        with the terms of each perturbed point computed once (:class:`~.jacobian.PerturbedPointCaches`).
         """
         jac = self._outer.jacobian
         if jac is None:
-            return super().local_jacobian(x, u, ctx, signal_tangents)
+            return fd_local_jacobian(PerturbedPointCaches(self, x, ctx), x, u, ctx, signal_tangents)
         if type(x) is not np.ndarray or x.dtype != np.float64:
             x = np.asarray(x, dtype=float)
         return jac.local_jacobian(x, ctx, self.terms(x, ctx), self.tank, signal_tangents)

@@ -1,4 +1,4 @@
-"""Closed-form local Jacobian of the controller for the outer loops ``u = … − D_θθ̇`` (A, B).
+"""Local Jacobians of the controller: closed form for the outer loops ``u = … − D_θθ̇`` (A, B).
 
 The blocks of :class:`~phmassage.linearization.LocalJacobian` of ``(ẋ, y) = ((ẋ_t, ṡ), −τ_m)``
 with the shapes of :func:`~phmassage.linearization.fd_local_jacobian` (zero-size without a
@@ -26,6 +26,10 @@ tangents of ``joint_state``.
 
 Checked against central differences and :func:`~phmassage.linearization.fd_local_jacobian` in
 ``tests/unit/test_controller_jacobian.py``.
+
+Variants C and cartesian are differenced (:func:`~phmassage.linearization.fd_local_jacobian`)
+through :class:`PerturbedPointCaches`, which gives each perturbed point an evaluation cache of its
+own, so that the controller's terms are computed once per point there too.
 """
 
 from __future__ import annotations
@@ -33,9 +37,10 @@ from __future__ import annotations
 import numpy as np
 
 from ...linearization import LocalJacobian
+from ...system import Context
 from .tank import tank_jacobian
 
-__all__ = ["ClosedFormJacobian", "central_rate"]
+__all__ = ["ClosedFormJacobian", "PerturbedPointCaches", "central_rate"]
 
 #: Central-difference step scale of the references' second s-derivatives.
 _CBRT_EPS = float(np.finfo(float).eps) ** (1.0 / 3.0)
@@ -125,3 +130,70 @@ class ClosedFormJacobian:
         # θ gradient of the time power ∂H_c/∂s at s = t (h = 1: setpoint_rate = dq_d/ds); row 1 is 0
         self._loop.subtract_time_power_gradient(jp[1, n : 2 * n], terms, MK)
         return jp
+
+
+class PerturbedPointCaches:
+    """A controller as :func:`~phmassage.linearization.fd_local_jacobian` sees it: one cache per point.
+
+    The forward differences evaluate the unperturbed point and each perturbed one through
+    ``state_derivative``, ``outputs`` and the three powers; a perturbed point comes with a context
+    without cache (one context object per perturbed signal direction; the state and input
+    directions share one, with their own x and u).  This adapter hands the controller, for each
+    such point — the context object and the bytes of x (the controller does not read u) — a
+    context with a fresh cache of its own, kept until the next point: the controller's terms are
+    computed once per perturbed point, as the network's cache does for the points it evaluates.
+    The input directions (the same signals, t, mode and x) are the unperturbed point: its context.
+    The adapter lives for one Jacobian (workspace of that call) and holds the context it keys on,
+    so an identity cannot be reused by another object meanwhile.
+
+    Parameters
+    ----------
+    component : ImpedanceController
+    x : ndarray
+        The unperturbed state.
+    ctx : Context
+        The unperturbed context (given a cache of its own when it has none).
+    """
+
+    def __init__(self, component, x, ctx):
+        self._component = component
+        if ctx is not None and ctx.cache is None:
+            ctx = Context(ctx.t, ctx.mode, ctx.signals, {})
+        self._base = ctx
+        self._base_x = np.asarray(x, dtype=float).tobytes()
+        self._point = None  # (context, x bytes) of the current perturbed point
+        self._ctx = None  # its context with a cache
+
+    def _with_cache(self, x, ctx):
+        if ctx is None or ctx.cache is not None:
+            return ctx
+        xb = np.asarray(x, dtype=float).tobytes()
+        base = self._base
+        if (
+            base is not None
+            and ctx.signals is base.signals
+            and xb == self._base_x
+            and ctx.t == base.t
+            and ctx.mode == base.mode
+        ):
+            return base
+        point = self._point
+        if point is None or point[0] is not ctx or point[1] != xb:
+            self._point = (ctx, xb)
+            self._ctx = Context(ctx.t, ctx.mode, ctx.signals, {})
+        return self._ctx
+
+    def state_derivative(self, x, u, ctx):
+        return self._component.state_derivative(x, u, self._with_cache(x, ctx))
+
+    def outputs(self, x, u=None, ctx=None):
+        return self._component.outputs(x, u, self._with_cache(x, ctx))
+
+    def dissipated_power(self, x, u, ctx):
+        return self._component.dissipated_power(x, u, self._with_cache(x, ctx))
+
+    def time_power(self, x, ctx):
+        return self._component.time_power(x, self._with_cache(x, ctx))
+
+    def nonpassive_power(self, x, u, ctx):
+        return self._component.nonpassive_power(x, u, self._with_cache(x, ctx))

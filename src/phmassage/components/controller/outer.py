@@ -95,6 +95,11 @@ class AbstractOuterLoop(ABC):
         """The damping gain (read-only)."""
 
     @property
+    def stiffness_bounds(self):
+        """``(lo, hi)`` of a time-varying stiffness, None otherwise."""
+        return None
+
+    @property
     def is_time_varying(self) -> bool:
         """Whether the storage depends on the (reference) time: a moving setpoint or K_q(s)."""
         return not self.reference.is_constant
@@ -136,14 +141,19 @@ class AbstractOuterLoop(ABC):
 class AbstractJointOuterLoop(AbstractOuterLoop):
     """An outer loop with joint gains (A, B, C): K_q (:class:`~.gains.JointStiffness`), D, q_d(t).
 
-    Parses `stiffness` (K_q, diagonal, or a reference K_q(s) for A and B), `damping` (diagonal
-    ≥ 0) and `reference` (n entries).
+    Parses `stiffness` (K_q, diagonal, or a reference K_q(s) when the class accepts one), `damping`
+    (diagonal ≥ 0) and `reference` (n entries).
     """
+
+    #: Whether K_q may be a reference K_q(s) (A and B; C is not passive, so no time-varying gain).
+    accepts_stiffness_reference: bool = True
 
     def __init__(self, arm, inner, gains: GainArguments):
         super().__init__(arm, inner)
         n = inner.n
-        self.stiffness_gain = JointStiffness.parse(gains.stiffness, gains.stiffness_bounds, n, self.variant)
+        self.stiffness_gain = JointStiffness.parse(
+            gains.stiffness, gains.stiffness_bounds, n, self.variant, varying=self.accepts_stiffness_reference
+        )
         self._check_gains(gains)
         self._kq = self.stiffness_gain.constant
         self._d = require_nonnegative("damping", as_diagonal("damping", gains.damping, n))
@@ -163,6 +173,10 @@ class AbstractJointOuterLoop(AbstractOuterLoop):
     def damping(self) -> np.ndarray:
         """D_θ (A, B) or D_q (C), diagonal (n,), N·m·s/rad."""
         return self._d
+
+    @property
+    def stiffness_bounds(self):
+        return self.stiffness_gain.bounds
 
     @property
     def is_time_varying(self) -> bool:

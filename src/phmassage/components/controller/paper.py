@@ -53,6 +53,7 @@ class PaperImpedance(AbstractJointOuterLoop):
 
     variant = "C"
     is_passive = False
+    accepts_stiffness_reference = False
 
     def __init__(self, arm, inner, gains: GainArguments, *, method: str, tol: float):
         super().__init__(arm, inner, gains)

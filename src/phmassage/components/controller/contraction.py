@@ -13,9 +13,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..._validation import as_vector
 from ...errors import ParameterError
-from .gains import param_diagonal
+from .gains import param_diagonal, vector_pair
 
 __all__ = [
     "ContractionBound",
@@ -152,12 +151,7 @@ def joint_range(value, n):
     """``(lo, hi)`` (n,) each of a `joint_range` argument; None gives [−π, π] per joint."""
     if value is None:
         return np.full(n, -np.pi), np.full(n, np.pi)
-    try:
-        lo_raw, hi_raw = value
-    except (TypeError, ValueError) as exc:
-        raise ParameterError(f"`joint_range` must be a pair (lower, upper); got {value!r}.") from exc
-    lo = as_vector("joint_range[0]", np.broadcast_to(np.asarray(lo_raw, dtype=float), (n,)), n)
-    hi = as_vector("joint_range[1]", np.broadcast_to(np.asarray(hi_raw, dtype=float), (n,)), n)
+    lo, hi = vector_pair("joint_range", value, n, "(lower, upper)")
     if not np.all(lo < hi):
         raise ParameterError(f"`joint_range` must have lower < upper in every joint; got {lo} and {hi}.")
     return lo, hi

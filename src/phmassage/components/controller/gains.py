@@ -17,7 +17,7 @@ from ..._validation import as_diagonal, as_matrix, as_vector, require_positive, 
 from ...errors import ParameterError, SimulationError
 from ..references import AbstractReference, ConstantReference, SampledReference, as_reference
 
-__all__ = ["JointStiffness", "cartesian_matrix", "param_diagonal"]
+__all__ = ["JointStiffness", "cartesian_matrix", "param_diagonal", "vector_pair"]
 
 
 def param_diagonal(value, n: int | None = None) -> np.ndarray:
@@ -28,6 +28,21 @@ def param_diagonal(value, n: int | None = None) -> np.ndarray:
     elif arr.ndim == 0:
         arr = np.full(n if n is not None else 1, float(arr))
     return arr
+
+
+def vector_pair(name: str, value, n: int, what: str = "(lo, hi)") -> tuple[np.ndarray, np.ndarray]:
+    """Two vectors (n,) from a pair of scalars or vectors (`what` describes it in the error).
+
+    >>> vector_pair("joint_range", (-1.0, [1.0, 2.0]), 2)
+    (array([-1., -1.]), array([1., 2.]))
+    """
+    try:
+        lo_raw, hi_raw = value
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"`{name}` must be a pair {what}; got {value!r}.") from exc
+    lo = as_vector(f"{name}[0]", np.broadcast_to(np.asarray(lo_raw, dtype=float), (n,)), n)
+    hi = as_vector(f"{name}[1]", np.broadcast_to(np.asarray(hi_raw, dtype=float), (n,)), n)
+    return lo, hi
 
 
 def cartesian_matrix(name: str, value, *, definite: bool) -> np.ndarray:
@@ -123,12 +138,7 @@ class JointStiffness:
                     "extrapolate='hold' (its range is computed exactly)."
                 )
             return exact
-        try:
-            lo_raw, hi_raw = bounds
-        except (TypeError, ValueError) as exc:
-            raise ParameterError(f"`stiffness_bounds` must be a pair (lo, hi); got {bounds!r}.") from exc
-        lo = as_vector("stiffness_bounds[0]", np.broadcast_to(np.asarray(lo_raw, dtype=float), (n,)), n)
-        hi = as_vector("stiffness_bounds[1]", np.broadcast_to(np.asarray(hi_raw, dtype=float), (n,)), n)
+        lo, hi = vector_pair("stiffness_bounds", bounds, n)
         if not (np.all(lo > 0) and np.all(lo <= hi)):
             raise ParameterError(
                 f"`stiffness_bounds` of the `stiffness` reference must satisfy 0 < lo ≤ hi; "

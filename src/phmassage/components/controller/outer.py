@@ -52,8 +52,9 @@ class AbstractOuterLoop(ABC):
     """One outer loop ``u`` of PHYSICS.md §3.3 (see the module docstring).
 
     Subclass obligations: the gains (:attr:`stiffness`, :attr:`damping`), :meth:`load`,
-    :meth:`evaluate`, :meth:`potential`, :meth:`storage_potential`, :meth:`contraction`, and
-    set ``reference``, ``solver`` and ``setpoint_size`` in ``__init__``.
+    :meth:`evaluate`, :meth:`storage_potential`, :meth:`contraction` (and :meth:`potential` when
+    the shaped potential has a setpoint part), and set ``reference``, ``solver`` (and
+    ``setpoint_size`` when not n) in ``__init__``.
 
     Attributes
     ----------

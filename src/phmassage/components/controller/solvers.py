@@ -10,17 +10,20 @@ A controller asks its solver for q̄(θ; q_d, K_q) once per evaluation point.  T
 
 Warm start and the sequence of solves
 -------------------------------------
-Both keep, as workspace (not state, not a memo of results the caller could get otherwise):
-the last q̄ (the warm start), the chord solver's frozen matrices, and the *problem* last solved
-(the bytes of θ, and of q_d and K_q when they enter).  :meth:`AbstractStaticSolver.solve` of the
-problem last solved returns that solve unchanged instead of iterating again from it.  A solve
+Both keep, as workspace (not state): the last q̄ (the warm start), the chord solver's frozen
+matrices, and the *problem* last solved (the bytes of θ, and of q_d and K_q when they enter)
+with its solve.  :meth:`AbstractStaticSolver.solve` of the problem last solved returns that
+solve unchanged.  This is part of the warm start, not a cache of the point (the network's
+``ctx.cache`` is that): solving again from its own solution is not a no-op, it would drop the
+"factorized at q̄" flag of the frozen matrix and, for variant C, polish once more.  A solve
 depends on its start within the tolerance only, but LSODA amplifies such round-off (a 5e-14
 change of x0 changes its step count by 25 %), so what matters for reproducible runs is *which*
 solves are made: with this rule the sequence of solves is the sequence of distinct consecutive
 problems the controller is asked about, whether or not the network caches the evaluation of a
 point (``Network.caching``), and whatever the number of calls per point (outputs, powers,
-storage, Jacobian).  A Jacobian by forward differences (variants C, cartesian) solves at the
-perturbed joint states, and the next solve at the unperturbed point starts from the last of them.
+storage, Jacobian) — the same sequence as with the one-entry memos the controller kept before.
+A Jacobian by forward differences (variants C, cartesian) solves at the perturbed joint states,
+and the next solve at the unperturbed point starts from the last of them.
 
 >>> import numpy as np
 >>> from phmassage.components.arm import FlexibleJointArm

@@ -357,3 +357,24 @@ def test_time_varying_stiffness_is_exposed_as_its_reference(arm):
     assert (
         ImpedanceController(arm, "A", stiffness=KQ, damping=D_THETA, reference=Q_D).stiffness_bounds is None
     )
+
+
+@pytest.mark.parametrize("variant", ["A", "B", "C", "cartesian"])
+@pytest.mark.parametrize("method", ["newton", "fixed_point"])
+def test_controller_pickles_with_its_solver(arm, rng, variant, method):
+    """A pickled controller (process pools, copies) gives the same outputs as the original.
+
+    Oracle: the original controller at the same joint state (both start from the same workspace).
+    """
+    import pickle
+
+    kw = dict(reference=Q_D, stiffness=KQ, damping=D_THETA)
+    if variant == "cartesian":
+        kw = dict(reference=[0.45, 0.1, 0.05], stiffness=200.0, damping=20.0, posture_stiffness=2.0)
+    ctrl = ImpedanceController(arm, variant, method=method, n_samples=16, **kw)
+    copy = pickle.loads(pickle.dumps(ctrl))
+    th = Q_D + arm.gravity(Q_D) / arm.params.stiffness
+    js = np.concatenate([Q_D, th, rng.normal(size=4), rng.normal(size=4)])
+    ctx = Context(t=0.2, signals={"joint_state": js})
+    assert np.array_equal(copy.outputs(np.zeros(0), None, ctx), ctrl.outputs(np.zeros(0), None, ctx))
+    assert type(copy.solver) is type(ctrl.solver)

@@ -88,10 +88,7 @@ class JointImpedance(AbstractJointOuterLoop):
         if method == "newton":
             self.solver = ChordSolver(arm, k, tol=tol)
         else:
-            load = gravity_load(arm)
-            self.solver = IterativeSolver(
-                arm, k, lambda sp, kq: load, method=method, tol=tol, reads_setpoint=False
-            )
+            self.solver = IterativeSolver(arm, k, self.load, method=method, tol=tol, reads_setpoint=False)
         self.jacobian = ClosedFormJacobian(self, inner)
 
     def _check_gains(self, gains: GainArguments) -> None:

@@ -62,10 +62,7 @@ class PaperImpedance(AbstractJointOuterLoop):
         if method == "newton":
             self.solver = ChordSolver(arm, k, tol=tol, polish=True)
         else:
-            load = gravity_load(arm)
-            self.solver = IterativeSolver(
-                arm, k, lambda sp, kq: load, method=method, tol=tol, reads_setpoint=False
-            )
+            self.solver = IterativeSolver(arm, k, self.load, method=method, tol=tol, reads_setpoint=False)
 
     def load(self, setpoint, kq=None):
         return gravity_load(self.arm)

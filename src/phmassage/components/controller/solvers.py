@@ -70,9 +70,6 @@ class AbstractStaticSolver(ABC):
         Gravity and its derivative.
     k : ndarray (n,)
         Joint stiffness K (diagonal), N·m/rad.
-    load_of : callable
-        ``load_of(setpoint, kq) -> load`` (:mod:`.static`): the load of a setpoint and K_q
-        (None: the constant one).
     method : {"newton", "fixed_point"}
         Method of the run-time solves.
     tol : float
@@ -86,12 +83,11 @@ class AbstractStaticSolver(ABC):
         The last q̄ (read-only array), the start of the next solve without a better predictor.
     """
 
-    def __init__(self, arm, k, load_of, *, method: str, tol: float, reads_setpoint: bool):
+    def __init__(self, arm, k, *, method: str, tol: float, reads_setpoint: bool):
         self.arm = arm
         self.method = method
         self.tol = float(tol)
         self._k = k
-        self._load_of = load_of
         self._reads_setpoint = reads_setpoint
         self.warm_start: np.ndarray | None = None
         self._last_key: bytes | None = None
@@ -119,6 +115,10 @@ class AbstractStaticSolver(ABC):
     def _solve(self, theta, setpoint, kq) -> StaticEquivalent:
         """One run-time solve (leaves its q̄ as the warm start)."""
 
+    @abstractmethod
+    def load(self, setpoint, kq=None):
+        """The load ``l(q)`` (:mod:`.static`) of a setpoint and K_q (None: the constant one)."""
+
     def solve_from(
         self, theta, setpoint, *, method: str, tol: float, initial_guess=None, kq=None
     ) -> StaticEquivalent:
@@ -130,7 +130,7 @@ class AbstractStaticSolver(ABC):
             q0 = np.array(initial_guess, dtype=float)
         else:
             q0 = (theta if self.warm_start is None else self.warm_start).copy()
-        result = solve_static(self._load_of(setpoint, kq), self._k, theta, q0, method=method, tol=tol)
+        result = solve_static(self.load(setpoint, kq), self._k, theta, q0, method=method, tol=tol)
         self.warm_start = result.q_bar
         return result
 
@@ -214,18 +214,7 @@ class ChordSolver(AbstractStaticSolver):
     """
 
     def __init__(self, arm, k, kq=None, *, tol: float = STATIC_TOLERANCE, polish: bool = False):
-        if kq is None:
-            load = gravity_load(arm)
-
-            def load_of(setpoint, kq_):
-                return load
-
-        else:
-
-            def load_of(setpoint, kq_):
-                return combined_load(arm, kq if kq_ is None else kq_, setpoint)
-
-        super().__init__(arm, k, load_of, method="newton", tol=tol, reads_setpoint=kq is not None)
+        super().__init__(arm, k, method="newton", tol=tol, reads_setpoint=kq is not None)
         n = k.size
         self._n = n
         self._gravity = arm_kernels(arm).gravity
@@ -240,6 +229,11 @@ class ChordSolver(AbstractStaticSolver):
             self._diag_k_minus_kq = np.diag(k - kq)
         self._polish = bool(polish)
         self._state: ChordState | None = None
+
+    def load(self, setpoint, kq=None):
+        if not self._combined:
+            return gravity_load(self.arm)
+        return combined_load(self.arm, self._kq if kq is None else kq, setpoint)
 
     @property
     def state(self) -> ChordState | None:
@@ -394,8 +388,16 @@ class ChordSolver(AbstractStaticSolver):
 class IterativeSolver(AbstractStaticSolver):
     """Run-time solves by :func:`~.static.solve_static` from the warm start (cartesian, fixed point).
 
-    Parameters as :class:`AbstractStaticSolver`.
+    Parameters as :class:`AbstractStaticSolver`, and `load_of`: ``load_of(setpoint, kq) -> load``
+    (the outer loop's ``load``; a method or module-level function, so that the solver pickles).
     """
+
+    def __init__(self, arm, k, load_of, *, method: str, tol: float, reads_setpoint: bool):
+        super().__init__(arm, k, method=method, tol=tol, reads_setpoint=reads_setpoint)
+        self._load_of = load_of
+
+    def load(self, setpoint, kq=None):
+        return self._load_of(setpoint, kq)
 
     def _solve(self, theta, setpoint, kq) -> StaticEquivalent:
         return self.solve_from(theta, setpoint, method=self.method, tol=self.tol, kq=kq)

@@ -287,7 +287,7 @@ def test_reused_and_refactorized_sensitivities_agree(arm, rng, variant):
     dS = {"joint_state": np.eye(16)}
     js = joint_state(arm, rng)
     warm = make(arm, variant, varying=True)
-    kind = "combined" if variant == "A" else "gravity"
+    solver = warm.solver
     seen = set()
     t = 0.2
     js_prev, t_prev = js, t
@@ -297,19 +297,17 @@ def test_reused_and_refactorized_sensitivities_agree(arm, rng, variant):
         js[4:8] += (0.3 * rng.normal(size=4)) if far else 1e-7
         t += 0.3 if far else 1e-9
         if i == 4:  # a solve that starts at its solution with an empty workspace factorizes at q̄
-            q_bar = warm._chord[kind][0].copy()
-            warm._chord.clear()
-            warm._last.clear()
-            warm._memo = None
-            warm._warm[kind] = q_bar
+            q_bar = solver.state.q_bar.copy()
+            solver.reset()
+            solver.warm_start = q_bar
             js = js_prev
             t = t_prev
         js_prev, t_prev = js, t
         ctx = Context(t=t, signals={"joint_state": js})
         warm.outputs(np.zeros(0), None, ctx)
-        seen.add(bool(warm._chord[kind][6]))  # factorized at this q̄ by the solve?
+        seen.add(bool(solver.state.exact))  # factorized at this q̄ by the solve?
         a = warm.local_jacobian(np.zeros(0), js[12:], ctx, dS)
-        assert warm._chord[kind][6]
+        assert solver.state.exact
         b = warm.local_jacobian(np.zeros(0), js[12:], ctx, dS)  # from the workspace now
         c = make(arm, variant, varying=True).local_jacobian(np.zeros(0), js[12:], ctx, dS)  # cold
         assert np.array_equal(a.ys["joint_state"], b.ys["joint_state"])
@@ -319,7 +317,11 @@ def test_reused_and_refactorized_sensitivities_agree(arm, rng, variant):
     for i in range(4):  # nearby run-time solves from the workspace local_jacobian left
         ctx = Context(t=t + 1e-3 * i, signals={"joint_state": js + 1e-3 * i})
         warm.outputs(np.zeros(0), None, ctx)
-        assert warm._last[kind][1].residual <= warm.tol
+        terms = warm.terms(np.zeros(0), ctx)
+        kq = terms.outer.kq if variant == "A" else None
+        last = solver.solve(ctx.signals["joint_state"][4:8], terms.setpoint, kq)  # the problem last solved
+        assert last.q_bar is terms.outer.q_bar is solver.state.q_bar
+        assert last.residual <= warm.tol
 
 
 def test_fixed_point_method_has_the_closed_form_too(arm, rng):
@@ -379,3 +381,38 @@ def test_power_rows_with_a_constant_setpoint_and_no_nonpassive_terms(arm, rng, v
             check_power_rows(L, cp, f"constant setpoint, D_s = {ds}")
             assert np.any(L.ps["joint_state"][1]) == varying
             assert np.any(L.ps["joint_state"][2]) == (a is arm)
+
+
+def test_differenced_variants_compute_their_terms_once_per_perturbed_point(arm, rng):
+    """C and cartesian: the controller's forward differences (terms once per perturbed point)
+    equal fd_local_jacobian on the controller itself (every call recomputed) bit for bit.
+
+    Oracle: :func:`fd_local_jacobian` of a twin controller that saw the same points (both solvers
+    follow the same sequence of problems).  A counting reference counts the term evaluations:
+    one for the point and one per perturbed signal direction (the input directions are the point).
+    """
+    calls = []
+
+    def counting(ref):
+        return FunctionReference(lambda t: calls.append(t) or ref.value(t), ref.derivative)
+
+    js = joint_state(arm, rng)
+    ctx = Context(t=0.5, signals={"joint_state": js})
+    dS = {"joint_state": np.eye(16)[:, [0, 1, 4, 5, 6, 12, 15]]}
+    head = arm.head_pose(Q_D)[:3, 3]
+    for variant in ("C", "cartesian"):
+        if variant == "C":
+            pair = [make(arm, "C", reference=counting(moving_reference())) for _ in range(2)]
+        else:
+            line = FunctionReference(lambda t: head + 0.01 * t, lambda t: np.full(3, 0.01))
+            kw = dict(stiffness=200.0, damping=20.0, posture=Q_D, posture_stiffness=3.0)
+            pair = [ImpedanceController(arm, variant, reference=counting(line), **kw) for _ in range(2)]
+        ctrl, twin = pair
+        calls.clear()
+        L = ctrl.local_jacobian(np.zeros(0), js[12:], ctx, dS)
+        assert len(calls) == 1 + 7
+        F = fd_local_jacobian(twin, np.zeros(0), js[12:], ctx, dS)
+        for b in ("fx", "fu", "yx", "yu", "px", "pu"):
+            assert np.array_equal(getattr(L, b), getattr(F, b)), (variant, b)
+        for b in ("fs", "ys", "ps"):
+            assert np.array_equal(getattr(L, b)["joint_state"], getattr(F, b)["joint_state"]), (variant, b)

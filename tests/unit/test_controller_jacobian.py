@@ -31,6 +31,7 @@ from tests.helpers import KQ as KQ0
 
 from phmassage.components.arm import ArmParams, FlexibleJointArm
 from phmassage.components.controller import ImpedanceController, TankParams
+from phmassage.components.references import FunctionReference
 from phmassage.linearization import fd_local_jacobian
 from phmassage.system import Context
 
@@ -402,7 +403,7 @@ def test_differenced_variants_compute_their_terms_once_per_perturbed_point(arm, 
     head = arm.head_pose(Q_D)[:3, 3]
     for variant in ("C", "cartesian"):
         if variant == "C":
-            pair = [make(arm, "C", reference=counting(moving_reference())) for _ in range(2)]
+            pair = [make(arm, "C", reference=counting(moving_joint_reference())) for _ in range(2)]
         else:
             line = FunctionReference(lambda t: head + 0.01 * t, lambda t: np.full(3, 0.01))
             kw = dict(stiffness=200.0, damping=20.0, posture=Q_D, posture_stiffness=3.0)

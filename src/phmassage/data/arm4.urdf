@@ -13,7 +13,18 @@
   from the elbow (centre + radius).  Its axes are those of the forearm.
 -->
 <robot name="phmassage_arm4">
-  <link name="base_link"/>
+  <!-- visual geometry (drawing only, ignored by the dynamics): the cylinders of the inertia model;
+       the head housing ends at the sphere centre, the head sphere itself (ArmParams.head_radius)
+       is drawn by the animation -->
+  <material name="arm_light"><color rgba="0.78 0.80 0.84 1"/></material>
+  <material name="arm_dark"><color rgba="0.35 0.38 0.44 1"/></material>
+  <link name="base_link">
+    <visual>
+      <origin xyz="0 0 -0.01" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.06" length="0.02"/></geometry>
+      <material name="arm_dark"/>
+    </visual>
+  </link>
 
   <!-- J1 shoulder yaw about z, at the base origin -->
   <joint name="shoulder_yaw" type="revolute">
@@ -25,6 +36,11 @@
   </joint>
   <!-- J1 body: 1.0 kg, cylinder r = 0.04 m, L = 0.08 m along z, COM halfway to J2 -->
   <link name="shoulder_yaw_link">
+    <visual>
+      <origin xyz="0 0 0.04" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.04" length="0.08"/></geometry>
+      <material name="arm_dark"/>
+    </visual>
     <inertial>
       <origin xyz="0 0 0.04" rpy="0 0 0"/>
       <mass value="1.0"/>
@@ -42,6 +58,11 @@
   </joint>
   <!-- J2 body: 0.5 kg, cylinder r = 0.04 m, L = 0.08 m along y, centred on the J2 axis -->
   <link name="shoulder_pitch_link">
+    <visual>
+      <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
+      <geometry><cylinder radius="0.04" length="0.08"/></geometry>
+      <material name="arm_dark"/>
+    </visual>
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.5"/>
@@ -59,6 +80,11 @@
   </joint>
   <!-- upper arm: 2.5 kg, cylinder r = 0.04 m, L = 0.30 m along x, COM 0.15 m -->
   <link name="upper_arm_link">
+    <visual>
+      <origin xyz="0.15 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><cylinder radius="0.04" length="0.30"/></geometry>
+      <material name="arm_light"/>
+    </visual>
     <inertial>
       <origin xyz="0.15 0 0" rpy="0 0 0"/>
       <mass value="2.5"/>
@@ -76,6 +102,11 @@
   </joint>
   <!-- forearm: 1.5 kg, cylinder r = 0.03 m, L = 0.28 m along x, COM 0.14 m from the elbow -->
   <link name="forearm_link">
+    <visual>
+      <origin xyz="0.14 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><cylinder radius="0.03" length="0.28"/></geometry>
+      <material name="arm_light"/>
+    </visual>
     <inertial>
       <origin xyz="0.14 0 0" rpy="0 0 0"/>
       <mass value="1.5"/>
@@ -90,6 +121,11 @@
     <origin xyz="0.28 0 0" rpy="0 0 0"/>
   </joint>
   <link name="head_link">
+    <visual>
+      <origin xyz="0.04 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><cylinder radius="0.03" length="0.08"/></geometry>
+      <material name="arm_dark"/>
+    </visual>
     <inertial>
       <origin xyz="0.05 0 0" rpy="0 0 0"/>
       <mass value="0.5"/>

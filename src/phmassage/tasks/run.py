@@ -15,6 +15,7 @@ from pathlib import Path
 from ..errors import PHMassageError
 from ..simulate import simulate
 from .config import parameter_names, parse_assignment
+from .record import RunRecord
 from .references import TASKS
 from .report import TaskAnalysis, analyze
 from .scenarios import SCENARIOS, build_scenario, scenario_config
@@ -91,11 +92,15 @@ def run_task(
     plots: bool = True,
     save_dt: float | None = None,
     progress=None,
+    animate: bool = False,
 ) -> TaskAnalysis:
     """Build, simulate and report one task in one scenario; return its analysis.
 
     Writes ``result.npz``, ``result.csv``, ``forces.png``, ``energy.png``, ``contact.png``,
-    ``report.md`` and ``report.json`` into `out` (default ``results/<task>-<scenario>``).
+    ``report.md`` and ``report.json`` into `out` (default ``results/<task>-<scenario>``);
+    ``report.json`` keeps what the run was made from under ``"run"``
+    (:class:`~phmassage.tasks.record.RunRecord`).  With `animate`, also ``animation.html`` and
+    ``animation.gif`` (:func:`phmassage.animation.write_animation`).
 
     Raises
     ------
@@ -124,6 +129,14 @@ def run_task(
 
             save_all(analysis, tmp)
         analysis.write(tmp)
+        saved_dt = built.sim.save_dt if save_dt is None else save_dt
+        RunRecord(task, scenario, controller, built.sim.duration, saved_dt, tuple(items)).write_into(
+            tmp / "report.json"
+        )
+        if animate:
+            from ..animation import write_animation
+
+            write_animation((built, result), out=tmp, analysis=analysis)
         folder.mkdir(parents=True, exist_ok=True)
         for f in tmp.iterdir():
             shutil.move(str(f), folder / f.name)
@@ -134,7 +147,14 @@ def run_task(
 
 
 def run_all(
-    *, duration=None, controller="A", out=None, overrides=(), plots=True, save_dt: float | None = None
+    *,
+    duration=None,
+    controller="A",
+    out=None,
+    overrides=(),
+    plots=True,
+    save_dt: float | None = None,
+    animate: bool = False,
 ) -> str:
     """Run the 3 × 2 task × scenario grid; write ``summary.md`` and ``summary.json``; return the table."""
     import json
@@ -153,6 +173,7 @@ def run_all(
                     overrides=overrides,
                     plots=plots,
                     save_dt=save_dt,
+                    animate=animate,
                 )
                 rows.append({**a.report_dict(), "error": None})
             except PHMassageError as exc:

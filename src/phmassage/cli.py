@@ -48,10 +48,48 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--all", action="store_true", help="run the 3 × 2 task × scenario grid and a summary")
     run.add_argument("--no-plots", action="store_true", help="skip the figures")
     run.add_argument(
+        "--animate", action="store_true", help="also write animation.html and animation.gif (3-D)"
+    )
+    run.add_argument(
         "--list-parameters", action="store_true", help="print the overridable parameters and exit"
     )
     _add_sweep_parser(sub)
+    _add_animate_parser(sub)
     return parser
+
+
+def _add_animate_parser(sub) -> None:
+    animate = sub.add_parser(
+        "animate",
+        help="write the 3-D animation of a run folder (animation.html, animation.gif)",
+        description="Rebuild the scenario of a folder written by `phmassage run` (report.json) and "
+        "write animation.html (a self-contained page that plays offline) and animation.gif into it.",
+    )
+    animate.add_argument("result_dir", metavar="RESULT_DIR", help="output folder of `phmassage run`")
+    animate.add_argument("--out", default=None, metavar="DIR", help="write here instead of RESULT_DIR")
+    animate.add_argument(
+        "--max-frames", type=int, default=None, metavar="N", help="decimate the page to N frames"
+    )
+    animate.add_argument("--gif-frames", type=int, default=100, metavar="N", help="GIF frames (≥ 50)")
+    animate.add_argument("--no-gif", action="store_true", help="write the page only")
+    animate.add_argument("--urdf", default=None, metavar="PATH", help="URDF of the arm's visual geometry")
+
+
+def _animate(args) -> int:
+    from .animation import write_animation
+
+    files = write_animation(
+        args.result_dir,
+        args.out,
+        gif=not args.no_gif,
+        gif_frames=args.gif_frames,
+        max_frames=args.max_frames,
+        urdf=args.urdf,
+    )
+    for path in (files.html, files.gif):
+        if path is not None:
+            print(f"  animation: {path}")
+    return 0
 
 
 def _add_sweep_parser(sub) -> None:
@@ -194,6 +232,7 @@ def _run(args) -> int:
             out=args.out,
             overrides=args.overrides,
             plots=not args.no_plots,
+            animate=args.animate,
         )
         print(summary)
         return 0
@@ -205,8 +244,11 @@ def _run(args) -> int:
         out=args.out,
         overrides=args.overrides,
         plots=not args.no_plots,
+        animate=args.animate,
     )
     print(report.summary_text())
+    if args.animate:
+        print(f"  animation: {report.output / 'animation.html'}, {report.output / 'animation.gif'}")
     return 0
 
 
@@ -221,6 +263,8 @@ def main(argv: list[str] | None = None) -> int:
             return _run(args)
         if args.command == "sweep":
             return _sweep(args)
+        if args.command == "animate":
+            return _animate(args)
     except PHMassageError as exc:
         print(f"phmassage: error: {exc}", file=sys.stderr)
         return 2

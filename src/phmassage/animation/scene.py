@@ -294,9 +294,9 @@ def build_scene(
     notes = []
     standins = sorted({s.link for s in shapes if s.is_standin})
     if standins:
-        notes.append("capsules stand in for the mesh (or missing) geometry of joints " + ", ".join(standins))
+        notes.append(f"capsules between joint frames stand in for mesh geometry ({len(standins)} joints)")
     if idx.size < result.t.size:
-        notes.append(f"every {int(idx[1] - idx[0])}th of the {result.t.size} saved samples")
+        notes.append(f"decimated: 1 in {int(idx[1] - idx[0])} of the {result.t.size} saved samples")
     if title is None:
         title = f"{analysis.task}, {analysis.scenario}, controller {analysis.controller}"
     return AnimationScene(

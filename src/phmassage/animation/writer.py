@@ -127,6 +127,6 @@ def show_animation(source, *, height: int = 560, **options):
 
     page = animation_html(source, **options)
     return HTML(
-        f'<iframe srcdoc="{_html.escape(page, quote=True)}" style="width:100%;height:{int(height)}px;'
-        'border:1px solid #dde" title="phmassage animation"></iframe>'
+        f'<div><iframe srcdoc="{_html.escape(page, quote=True)}" style="width:100%;height:{int(height)}px;'
+        'border:1px solid #dde" title="phmassage animation"></iframe></div>'
     )

@@ -5,10 +5,10 @@
 * the ``<visual>`` elements of its URDF that are primitives (``box``, ``cylinder``, ``sphere``, and
   ``capsule`` where a URDF has one), at their ``<origin>``, in their ``<material>`` colour;
 * a **stand-in** for every joint whose links carry a ``<mesh>`` or no visual at all: a capsule
-  from the joint's origin to the origin of each child joint (and to the head frame on the last
-  joint), or a sphere where they coincide.  Meshes are not read, so a robot of example-robot-data
-  (UR5, Panda: meshes only) is drawn as capsules along its kinematic chain, which keeps a drawing
-  light and needs no mesh loader.
+  from the joint's origin to the origin of each child joint (and, on the last joint, toward the
+  head frame, its cap ending at the head centre), or a sphere where they coincide.  Meshes are
+  not read, so a robot of example-robot-data (UR5, Panda: meshes only) is drawn as capsules
+  along its kinematic chain, which keeps a drawing light and needs no mesh loader.
 
 :func:`frame_poses` gives the world poses of those frames along a joint trajectory (Pinocchio
 forward kinematics), so the animation (:mod:`phmassage.animation`) needs no Pinocchio of its own:
@@ -211,8 +211,10 @@ def _standins(model, joint: int, head_fid: int, radius: float) -> list[VisualSha
     ends = [np.asarray(model.jointPlacements[c].translation) for c in range(1, model.njoints)]
     ends = [e for c, e in zip(range(1, model.njoints), ends) if model.parents[c] == joint]
     head = model.frames[head_fid]
-    if int(head.parentJoint) == joint:
-        ends.append(np.asarray(head.placement.translation))
+    if int(head.parentJoint) == joint:  # end the cap at the head centre, so the head shows
+        e = np.asarray(head.placement.translation)
+        length = float(np.linalg.norm(e))
+        ends.append(e * max(length - radius, 0.0) / length if length > 0.0 else e)
     segments = [_segment(np.zeros(3), e, radius) for e in ends]
     capsules = [s for s in segments if s[0] == "capsule"]
     if not capsules:  # a joint whose children all sit on its axis: a sphere (none for the base)

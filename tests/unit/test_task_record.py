@@ -1,0 +1,83 @@
+"""What a run was made from (tasks/record.py): report.json["run"] and the rebuilt scenario."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from phmassage.contact.surfaces import Sphere
+from phmassage.errors import ParameterError, PHMassageWarning
+from phmassage.tasks.record import RunRecord, read_run_record, scenario_of_run
+
+
+def _folder(tmp_path, report: dict):
+    (tmp_path / "report.json").write_text(json.dumps(report))
+    return tmp_path
+
+
+def test_record_round_trip_through_report_json(tmp_path):
+    """Oracle: the values written; vectors come back as float arrays, string lists as tuples."""
+    record = RunRecord(
+        "kneading",
+        "sitting",
+        "B",
+        2.5,
+        0.02,
+        (("tissue.stiffness", 6e3), ("controller.stiffness", np.array([1.0, 2.0, 3.0, 4.0]))),
+    )
+    folder = _folder(tmp_path, {"task": "kneading", "peak_normal_force_N": 1.0})
+    record.write_into(folder / "report.json")
+    report = json.loads((folder / "report.json").read_text())
+    assert report["peak_normal_force_N"] == 1.0  # the rest of the report is kept
+    assert report["run"]["overrides"] == [
+        ["tissue.stiffness", 6000.0],
+        ["controller.stiffness", [1, 2, 3, 4]],
+    ]
+    back = read_run_record(folder)
+    assert (back.task, back.scenario, back.controller, back.duration, back.save_dt) == (
+        "kneading",
+        "sitting",
+        "B",
+        2.5,
+        0.02,
+    )
+
+
+def test_scenario_of_run_applies_the_recorded_overrides(tmp_path):
+    """Oracle: the override and duration written into the record reach the rebuilt scenario."""
+    record = RunRecord("pressing", "lying", "A", 1.5, None, (("tissue.stiffness", 6e3), ("human.mass", 35)))
+    folder = _folder(tmp_path, {})
+    record.write_into(folder / "report.json")
+    scenario = scenario_of_run(folder)
+    assert scenario.config["tissue"].stiffness == 6e3 and scenario.config["human"].mass == 35.0
+    assert scenario.t_span == (0.0, 1.5) and scenario.task == "pressing"
+
+
+def test_an_override_that_is_not_plain_is_kept_but_not_rebuilt(tmp_path):
+    record = RunRecord("pressing", "lying", "A", 1.0, None, (("human.surface", Sphere(0.2)),))
+    folder = _folder(tmp_path, {})
+    record.write_into(folder / "report.json")
+    stored = json.loads((folder / "report.json").read_text())["run"]["overrides"][0]
+    assert stored[0] == "human.surface" and "Sphere" in stored[1]["repr"]
+    with pytest.raises(ParameterError, match="`human.surface`"):
+        scenario_of_run(folder)
+
+
+def test_old_report_without_record_warns_and_uses_defaults(tmp_path):
+    folder = _folder(
+        tmp_path, {"task": "pressing", "scenario": "lying", "controller": "A", "duration_s": 2.0}
+    )
+    with pytest.warns(PHMassageWarning, match="no `run` record"):
+        record = read_run_record(folder)
+    assert record == RunRecord("pressing", "lying", "A", 2.0)
+
+
+def test_errors_name_the_folder_or_the_key(tmp_path):
+    with pytest.raises(ParameterError, match="`folder`"):
+        read_run_record(tmp_path)
+    with pytest.raises(ParameterError, match="names no task"):
+        read_run_record(_folder(tmp_path, {"task": "pressing"}))
+    with pytest.raises(ParameterError, match="`run` is malformed"):
+        read_run_record(_folder(tmp_path, {"run": {"task": "pressing"}}))

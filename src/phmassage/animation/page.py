@@ -38,11 +38,18 @@ class Camera:
 
 
 def default_camera(scene) -> Camera:
-    """Looks at the centre of everything drawn, far enough back to see it all."""
+    """Looks at the centre of everything drawn, far enough back to see it all, from 22° above and
+    60° to the side of the body's surface normal (of the arm's reach along +x when it points up)."""
     lo, hi = scene.bounds()
     radius = 0.5 * float(np.linalg.norm(hi - lo))
     fov = math.radians(35.0)
-    return Camera(tuple(float(v) for v in (lo + hi) / 2.0), 0.95 * radius / math.sin(fov / 2.0), fov=fov)
+    azimuth = math.radians(-60.0)
+    if "body" in scene.track_names and scene.n_frames:
+        n = scene.poses[0, scene.track_names.index("body"), :3, 2]
+        if math.hypot(n[0], n[1]) > 0.5:  # a surface facing sideways (sitting): look at its face
+            azimuth = math.atan2(n[1], n[0]) - math.radians(60.0)
+    target = tuple(float(v) for v in (lo + hi) / 2.0)
+    return Camera(target, 0.95 * radius / math.sin(fov / 2.0), azimuth=azimuth, fov=fov)
 
 
 def force_scale(scene, length: float = 0.15) -> tuple[float, str]:

@@ -115,6 +115,7 @@ def test_force_scale_is_round_and_fits():
 
 
 # ---------------------------------------------------------------- scene
+@pytest.mark.slow
 def test_scene_follows_the_saved_states(loaded, default_run):
     """Oracles: the head track is the arm's own head pose of the saved q; the contact point lies on
     the body's plane at its saved pose; in contact the force's normal part is the report's f_n."""
@@ -136,6 +137,7 @@ def test_scene_follows_the_saved_states(loaded, default_run):
     assert np.all(scene.force[~c] == 0.0)
 
 
+@pytest.mark.slow
 def test_decimation_keeps_the_last_frame_and_says_so(loaded):
     scenario, result = loaded
     scene = build_scene(scenario, result, max_frames=101)
@@ -195,6 +197,7 @@ def test_other_robots_and_bodies(tmp_path):
     assert "http" not in files.html.read_text()
 
 
+@pytest.mark.slow
 def test_scene_errors_name_the_argument(loaded, tmp_path):
     scenario, result = loaded
     with pytest.raises(ParameterError, match="`source`"):
@@ -207,11 +210,14 @@ def test_scene_errors_name_the_argument(loaded, tmp_path):
         load_run(tmp_path)
     with pytest.raises(ParameterError, match="`source`"):
         write_animation(42, out=tmp_path)
+    with pytest.raises(TypeError, match="frames_max"):  # an unknown keyword is refused
+        write_animation((scenario, result), out=tmp_path, frames_max=3)
     with pytest.raises(TypeError, match="scene options"):
         write_animation(build_scene(scenario, result, max_frames=5), out=tmp_path, max_frames=3)
 
 
 # ---------------------------------------------------------------- page and GIF of the default run
+@pytest.mark.slow
 def test_page_is_offline_and_holds_every_saved_frame(default_run, loaded):
     """Acceptance (issue 18): no external script or stylesheet, indeed no URL at all; the data
     block holds one frame per saved sample (no decimation by default)."""
@@ -227,6 +233,7 @@ def test_page_is_offline_and_holds_every_saved_frame(default_run, loaded):
 
 
 @pytest.mark.skipif(NODE is None, reason="node is not installed")
+@pytest.mark.slow
 def test_inline_script_parses(default_run, tmp_path):
     """The inline player parses as JavaScript (`node --check`); a broken copy does not."""
     script = _script((default_run[0] / "animation.html").read_text())
@@ -238,6 +245,7 @@ def test_inline_script_parses(default_run, tmp_path):
 
 
 @pytest.mark.skipif(CHROMIUM is None, reason="no headless Chromium installed")
+@pytest.mark.slow
 def test_page_opens_without_error_in_headless_chromium(default_run, loaded, tmp_path):
     """Acceptance: the page draws its first, middle and last frames and reports ok, every frame
     counted; the same check catches an error (a page whose data is cut short)."""
@@ -251,6 +259,7 @@ def test_page_opens_without_error_in_headless_chromium(default_run, loaded, tmp_
     assert "data-error" in body and 'data-status="ok"' not in body, body
 
 
+@pytest.mark.slow
 def test_gif_has_at_least_50_frames(default_run):
     """Acceptance: animation.gif has ≥ 50 frames (100 by default), at the default size."""
     from PIL import Image
@@ -259,12 +268,14 @@ def test_gif_has_at_least_50_frames(default_run):
         assert im.n_frames == 100 and im.size == (480, 360)
 
 
+@pytest.mark.slow
 def test_gif_refuses_fewer_than_50_frames(loaded, tmp_path):
     with pytest.raises(ParameterError, match="`n_frames`"):
         write_animation(loaded, out=tmp_path, html=False, gif_frames=20, max_frames=30)
 
 
 # ---------------------------------------------------------------- Python API, notebooks, CLI
+@pytest.mark.slow
 def test_python_api_from_folder_and_from_pair(default_run, loaded, tmp_path):
     """`write_animation(folder)` writes into the folder; the pair form writes where told; both
     pages describe the same frames."""
@@ -278,12 +289,14 @@ def test_python_api_from_folder_and_from_pair(default_run, loaded, tmp_path):
     )
 
 
+@pytest.mark.slow
 def test_show_animation_is_an_inline_iframe(loaded):
     pytest.importorskip("IPython")
     shown = show_animation(tuple(loaded), max_frames=20)
     assert shown.data.startswith("<div><iframe srcdoc=") and "http" not in html.unescape(shown.data)
 
 
+@pytest.mark.slow
 def test_cli_animate_writes_the_files(default_run, tmp_path, capsys):
     folder, _ = default_run
     out = tmp_path / "anim"
@@ -298,6 +311,7 @@ def test_cli_animate_refuses_a_folder_that_is_not_a_run(tmp_path, capsys):
     assert "`result_dir`" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_cli_run_animates_only_when_asked(tmp_path):
     """`phmassage run` is unchanged (no animation); `--animate` adds the page and the GIF."""
     plain, animated = tmp_path / "plain", tmp_path / "animated"

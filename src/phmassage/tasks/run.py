@@ -20,6 +20,7 @@ from pathlib import Path
 from ..errors import PHMassageError, PHMassageWarning, ResourceError
 from ..simulate import LimitPolicy, simulate
 from .config import parameter_names, parse_assignment
+from .record import RunRecord
 from .references import TASKS
 from .report import TaskAnalysis, analyze
 from .scenarios import SCENARIOS, build_scenario, configure, scenario_config
@@ -45,6 +46,8 @@ RESULT_FILES = (
     "report.md",
     "report.json",
 )
+#: written with ``animate=True``; removed as stale when a later run in the folder does not animate
+ANIMATION_FILES = ("animation.html", "animation.gif")
 
 
 def list_parameters(scenario: str = "lying", task: str = "pressing", controller: str = "A") -> str:
@@ -107,11 +110,15 @@ def run_task(
     save_dt: float | None = None,
     progress=None,
     timeout_s: float | None = None,
+    animate: bool = False,
 ) -> TaskAnalysis:
     """Build, simulate and report one task in one scenario; return its analysis.
 
     Writes ``result.npz``, ``result.csv``, ``forces.png``, ``energy.png``, ``contact.png``,
-    ``report.md`` and ``report.json`` into `out` (default ``results/<task>-<scenario>``).
+    ``report.md`` and ``report.json`` into `out` (default ``results/<task>-<scenario>``);
+    ``report.json`` keeps what the run was made from under ``"run"``
+    (:class:`~phmassage.tasks.record.RunRecord`).  With `animate`, also ``animation.html`` and
+    ``animation.gif`` (:func:`phmassage.animation.write_animation`).
 
     The files are written into a temporary folder beside `out` and moved into place together
     at the end (:func:`publish`): a failure leaves what `out` held before untouched, and the
@@ -135,7 +142,7 @@ def run_task(
     LimitPolicy(timeout_s=timeout_s)  # a bad timeout is refused before anything is built
     folder = Path(out) if out is not None else Path("results") / f"{task}-{scenario}"
     built = build_scenario(scenario, task, controller=controller, overrides=items, duration=duration)
-    check_output_folder(folder, RESULT_FILES)
+    check_output_folder(folder, RESULT_FILES + ANIMATION_FILES)
     wall0 = time.perf_counter()
     result = simulate_scenario(built, progress=progress, timeout_s=timeout_s)
     analysis = analyze(built, result)
@@ -152,8 +159,15 @@ def run_task(
 
             save_all(analysis, tmp)
         analysis.write(tmp)
+        RunRecord(task, scenario, controller, built.sim.duration, built.sim.save_dt, tuple(items)).write_into(
+            tmp / "report.json"
+        )
+        if animate:
+            from ..animation import write_animation
 
-    publish(folder, write, RESULT_FILES)
+            write_animation((built, result), out=tmp, analysis=analysis)
+
+    publish(folder, write, RESULT_FILES + ANIMATION_FILES)
     analysis.output = folder
     return analysis
 
@@ -289,6 +303,7 @@ def run_all(
     plots=True,
     save_dt: float | None = None,
     timeout_s: float | None = None,
+    animate: bool = False,
 ) -> str:
     """Run the 3 × 2 task × scenario grid; write ``summary.md`` and ``summary.json``; return the table.
 
@@ -302,6 +317,7 @@ def run_all(
         plots=plots,
         save_dt=save_dt,
         timeout_s=timeout_s,
+        animate=animate,
     ).table
 
 
@@ -314,6 +330,7 @@ def run_grid(
     plots=True,
     save_dt: float | None = None,
     timeout_s: float | None = None,
+    animate: bool = False,
 ) -> GridResult:
     """Run the 3 × 2 task × scenario grid; write ``summary.md`` and ``summary.json``.
 
@@ -354,6 +371,7 @@ def run_grid(
                     overrides=items,
                     plots=plots,
                     timeout_s=timeout_s,
+                    animate=animate,
                 )
                 rows.append({**a.report_dict(), "error": None, "error_type": None})
             except PHMassageError as exc:

@@ -12,7 +12,7 @@ plane, sphere and ellipsoid surfaces; sticking, steadily sliding and overloaded 
 states, the no-adhesion clamp and a zero-penetration contact; identity and random pose
 tangents.  Second oracle: the default ``fd_local_jacobian`` (forward differences) at the
 sticking states, to its own accuracy.  The inner closed forms (normal-law and slider partials)
-are checked against central differences of the functions they differentiate.
+(the partials kernels) are checked against central differences of the kernels they differentiate.
 """
 
 from __future__ import annotations
@@ -23,7 +23,12 @@ import numpy as np
 import pytest
 
 from phmassage.components.interface import ContactInterface
-from phmassage.components.springs import TangentialSpringSlider, TangentialTissueParams
+from phmassage.components.springs import (
+    TangentialSpringSlider,
+    TangentialTissueParams,
+    spring_slider,
+    spring_slider_partials,
+)
 from phmassage.components.tissue import (
     HuntCrossleyContact,
     HuntCrossleyParams,
@@ -289,19 +294,26 @@ def test_no_tangents_and_foreign_signal_names(rng):
 
 
 @pytest.mark.parametrize("surface", ["plane", "ellipsoid"])
-def test_evaluate_memo_is_left_as_an_evaluation_leaves_it(surface, rng):
-    """After local_jacobian the memoized evaluation and base geometry are those of the point."""
+def test_cached_point_gives_the_uncached_jacobian(surface, rng):
+    """With the network's evaluation cache of the point (filled by the outputs) the blocks are
+    bitwise those computed without a cache; the outputs after the Jacobian are unchanged."""
     ci = _interface(surface, "hc", SLIDER)
     x, u, ctx = _case(rng, ci, 0.006, "sliding")
-    st = ci.evaluate(x, u, ctx)
-    hp, sp = ci._flat_poses(ctx)
-    geo = ci._frame_floats(hp, sp)
-    y = ci.outputs(x, u, ctx)
-    ci.local_jacobian(x, u, ctx, _tangents(rng, "identity"))
-    assert ci.evaluate(x, u, ctx) is st
-    assert ci._frame_floats(hp, sp) is geo
+    tangents = _tangents(rng, "identity")
+    cached = dataclasses.replace(ctx, cache={})
+    y = ci.outputs(x, u, cached)
+    L_cached = ci.local_jacobian(x, u, cached, tangents)
+    L_plain = ci.local_jacobian(x, u, ctx, tangents)
+    for A, B in zip(_stack(L_cached, x.size), _stack(L_plain, x.size), strict=True):
+        if isinstance(A, dict):
+            assert A.keys() == B.keys()
+            for k in A:
+                np.testing.assert_array_equal(A[k], B[k])
+        else:
+            np.testing.assert_array_equal(A, B)
+    assert set(cached.cache) >= {"geometry", "evaluation"}
+    np.testing.assert_array_equal(ci.outputs(x, u, cached), y)
     np.testing.assert_array_equal(ci.outputs(x, u, ctx), y)
-    np.testing.assert_array_equal(ContactInterface(ci.surface, normal=ci.normal).outputs(x, u, ctx), y)
 
 
 # ----------------------------------------------------------------------------- inner closed forms
@@ -309,14 +321,14 @@ def test_evaluate_memo_is_left_as_an_evaluation_leaves_it(surface, rng):
 
 @pytest.mark.parametrize("law", [HuntCrossleyContact(), KelvinVoigtContact()], ids=["hc", "kv"])
 def test_normal_law_partials(law, rng):
-    """``_force_and_power_derivatives``: the values of ``_force_and_power`` and central differences."""
+    """The partials kernel of the law: the values of its kernel (bitwise) and central differences."""
     k = law.params.stiffness
     n_clamped = 0
     for _ in range(200):
         d = rng.uniform(-0.002, 0.02)
         d_dot = rng.uniform(-2.0, 1.0)
-        f, p, f_d, f_v, p_d, p_v = law._force_and_power_derivatives(d, d_dot)
-        assert (f, p) == law._force_and_power(d, d_dot)
+        f, p, f_d, f_v, p_d, p_v = law.force_and_power_partials(d, d_dot)
+        assert (f, p) == law.force_and_power(d, d_dot)
         if d <= 0.0:
             assert (f_d, f_v, p_d, p_v) == (0.0, 0.0, 0.0, 0.0)
             continue
@@ -328,7 +340,7 @@ def test_normal_law_partials(law, rng):
             continue  # too close to a kink for the differences
         n_clamped += switch < 0.0
         h = 1e-9
-        fun = lambda a, b: np.array(law._force_and_power(a, b))
+        fun = lambda a, b: np.array(law.force_and_power(a, b))
         atol = 1e-8 * max(1.0, abs(f))
         num = (fun(d + h, d_dot) - fun(d - h, d_dot)) / (2 * h)
         np.testing.assert_allclose(num, (f_d, p_d), rtol=1e-5, atol=atol)
@@ -338,7 +350,7 @@ def test_normal_law_partials(law, rng):
 
 
 def test_slider_partials(rng):
-    """``TangentialSpringSlider._derivatives_floats`` against central differences of ``_evaluate_floats``."""
+    """:func:`spring_slider_partials` against central differences of :func:`spring_slider`."""
     el = TangentialSpringSlider(SLIDER)
     p = SLIDER
     for _ in range(100):
@@ -350,11 +362,13 @@ def test_slider_partials(rng):
         xi = rng.normal(size=3) * 0.05
 
         def out(z):  # (q̇, P_slip) of (x, y, φ, v_x, v_y, ω_z, f_n)
-            r = el._evaluate_floats(*z)
-            return np.array([r[3], r[4], r[5], r[9]])
+            r = spring_slider(*z, el.coefficients)
+            return np.array([r.qd_x, r.qd_y, r.qd_phi, r.power])
 
         z = np.array([*q, *xi, fn])
-        w_q, qd_q, qd_xi, qd_f, p_q, p_f = el._derivatives_floats(q[0], q[1], q[2], xi[2], fn)
+        w_q, qd_q, qd_xi, qd_f, p_q, p_f = spring_slider_partials(
+            q[0], q[1], q[2], xi[2], fn, el.coefficients
+        )
         A = np.zeros((4, 7))
         A[:3, :3], A[:3, 3:6], A[:3, 6] = qd_q, qd_xi, qd_f
         A[3, :3], A[3, 6] = p_q, p_f

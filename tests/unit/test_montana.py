@@ -463,7 +463,7 @@ def integrated_general_errors(surface_1, surface_2, alpha_2_0=(0.25, -0.6)):
     def geometry(T_12):
         """Contact point P (frame 1) and common normal N₂ of the pose, without any chart."""
         if head_is_sphere:  # unchecked: the solver's trial poses are not exactly rigid
-            g = kinematics_module._signed_distance(surface_1, np.eye(4), surface_2, T_12)
+            g = kinematics_module.signed_distance(surface_1, np.eye(4), surface_2, T_12, check=False)
             return g.point_2, g.normal
         N2 = T_12[:3, 2]  # surface_2 is then the floor: n₂ = e_z
         return surface_1.support(-N2), N2

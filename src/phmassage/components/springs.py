@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -37,6 +38,14 @@ from ..system import AbstractPHSystem, Context
 _sqrt, _cos, _sin = math.sqrt, math.cos, math.sin
 
 __all__ = [
+    "FrictionEffort",
+    "kinetic_friction",
+    "SliderCoefficients",
+    "SliderRates",
+    "SliderPartials",
+    "SliderEvaluation",
+    "spring_slider",
+    "spring_slider_partials",
     "SpatialSpring",
     "SpatialDamper",
     "KineticFrictionParams",
@@ -74,7 +83,7 @@ class SpatialSpring(AbstractPHSystem):
     State ``δ = (δp, δθ)`` (m, rad; linear first), ``δ̇ = V``; ``H = ½ δᵀKδ``; port ``port``
     (6, spatial, effort_out): twist V in, wrench ``W = Kδ`` out (the wrench the body applies on
     the spring; the body receives ``−W``). Valid for small rotations (δθ is not a rotation
-    vector on SO(3)).
+    vector on SO(3)).  The five members of the contract; outputs, ẋ and powers are its defaults.
 
     Parameters
     ----------
@@ -114,20 +123,13 @@ class SpatialSpring(AbstractPHSystem):
     def structure(self, x, ctx: Context | None = None):
         return self._zero, self._zero, self._g
 
-    def outputs(self, x, u=None, ctx: Context | None = None):
-        return self.stiffness @ x
-
-    def state_derivative(self, x, u, ctx: Context | None = None):
-        return np.array(u, dtype=float)
-
-    def dissipated_power(self, x, u, ctx: Context | None = None) -> float:
-        return 0.0
-
 
 class SpatialDamper(AbstractPHSystem):
     """Linear spatial damper, state-less (PHYSICS.md §6 "Damper"): ``W = D V``, dissipation ``VᵀDV``.
 
-    Port ``port`` (6, spatial, effort_out): twist V in, wrench ``W = D V`` out.
+    Port ``port`` (6, spatial, effort_out): twist V in, wrench ``W = D V`` out.  Declared by its
+    feed-through ``(S, P) = (0, D)`` alone; outputs and dissipated power are the contract's
+    defaults (``y = P u``, ``uᵀPu``).
 
     Parameters
     ----------
@@ -142,11 +144,10 @@ class SpatialDamper(AbstractPHSystem):
     ([2.0, 0.0, 0.0, 0.0, 0.0, 1.0], 2.5)
     """
 
-    has_feedthrough = True
-
     def __init__(self, damping, *, frame: str = "world"):
         self.damping = _as_6x6("damping", damping, definite=False)
         self._ports = (PowerPort("port", 6, EFFORT_OUT, PortKind.SPATIAL, frame),)
+        self._skew = np.zeros((6, 6))
 
     @property
     def state_layout(self):
@@ -156,23 +157,9 @@ class SpatialDamper(AbstractPHSystem):
     def ports(self):
         return self._ports
 
-    def hamiltonian(self, x, ctx: Context | None = None) -> float:
-        return 0.0
-
-    def grad_hamiltonian(self, x, ctx: Context | None = None):
-        return np.zeros(0)
-
-    def structure(self, x, ctx: Context | None = None):
-        return np.zeros((0, 0)), np.zeros((0, 0)), np.zeros((0, 6))
-
-    def outputs(self, x, u=None, ctx: Context | None = None):
-        return np.zeros(6) if u is None else self.damping @ u
-
-    def state_derivative(self, x, u, ctx: Context | None = None):
-        return np.zeros(0)
-
-    def dissipated_power(self, x, u, ctx: Context | None = None) -> float:
-        return float(u @ self.damping @ u)
+    def feedthrough(self, x, ctx: Context | None = None):
+        """``(S, P) = (0, D)``: exact, the damper is linear."""
+        return self._skew, self.damping
 
 
 # ----------------------------------------------------------------------------- kinetic friction
@@ -213,17 +200,66 @@ _TANGENT_PORT = PowerPort("contact", 3, EFFORT_OUT, PortKind.GENERIC, "contact")
 _NORMAL_FORCE = SignalPort("normal_force", 1, "normal contact force f_n ≥ 0, N")
 
 
+def _normal_force(ctx) -> float:
+    """The ``normal_force`` input signal of `ctx` (0 without a context)."""
+    return float(ctx.signals["normal_force"][0]) if ctx is not None else 0.0
+
+
+class FrictionEffort(NamedTuple):
+    """Value of the regularized kinetic friction law (:func:`kinetic_friction`)."""
+
+    force_x: float  # w_x = a v_x, N
+    force_y: float  # w_y = a v_y, N
+    torque: float  # τ_z = b ω_z, N·m
+    power: float  # dissipated power wᵀ(v_t, ω_z) ≥ 0, W
+    translational: float  # a = μ f_n/√(|v_t|² + ε_v²) ≥ 0, N·s/m
+    torsional: float  # b = μ r_c f_n/√(ω_z² + ε_ω²) ≥ 0, N·m·s/rad
+
+
+def kinetic_friction(
+    vx: float,
+    vy: float,
+    wz: float,
+    normal_force: float,
+    friction_coefficient: float,
+    contact_radius: float,
+    velocity_regularization_2: float,
+    angular_regularization_2: float,
+) -> FrictionEffort:
+    """Regularized kinetic Coulomb friction on floats (PHYSICS.md §6 "Damper and friction").
+
+    No storage; for the slip ``(v_x, v_y, ω_z)`` and ``f_n`` (negative values read as 0)
+
+        w = (a v_x, a v_y, b ω_z),   a = μ f_n/√(|v_t|² + ε_v²),   b = μ r_c f_n/√(ω_z² + ε_ω²),
+
+    a resistive law ``w = C(slip) slip`` with ``C = diag(a, a, b) ⪰ 0``, dissipating
+    ``P = wᵀ slip ≥ 0``.  The regularizations enter squared (``ε_v²``, ``ε_ω²``).
+
+    Examples
+    --------
+    >>> e = kinetic_friction(1.0, 0.0, 0.0, 10.0, 0.5, 0.01, 1e-6, 0.01)
+    >>> round(e.force_x, 4), e.power > 0
+    (5.0, True)
+    """
+    fn = normal_force if normal_force > 0.0 else 0.0
+    a = friction_coefficient * fn / _sqrt(vx * vx + vy * vy + velocity_regularization_2)
+    b = friction_coefficient * contact_radius * fn / _sqrt(wz * wz + angular_regularization_2)
+    fx, fy, tz = a * vx, a * vy, b * wz
+    return FrictionEffort(fx, fy, tz, fx * vx + fy * vy + tz * wz, a, b)
+
+
 class KineticFriction(AbstractPHSystem):
     """Regularized kinetic Coulomb friction in the contact frame (PHYSICS.md §6, erratum 18).
 
-    Law: for the tangential slip ``(v_x, v_y, ω_z)`` of the head relative to the human (contact
-    frame) and the normal force ``f_n ≥ 0``, the element presents the effort
+    Law (kernel :func:`kinetic_friction`): for the tangential slip ``(v_x, v_y, ω_z)`` of the
+    head relative to the human (contact frame) and the normal force ``f_n ≥ 0``, the element
+    presents the effort
 
         w = (μ f_n v_t/√(|v_t|² + ε_v²),  μ r_c f_n ω_z/√(ω_z² + ε_ω²)),
 
     (the friction wrench on the head is ``−w``) and dissipates ``wᵀ(v_t, ω_z) ≥ 0``.
     As a state-less PH element: port ``contact`` (3, effort_out: slip in, w out), signal input
-    ``normal_force`` (1).
+    ``normal_force`` (1); its feed-through is the incremental ``∂w/∂slip`` at zero slip.
 
     Examples
     --------
@@ -233,28 +269,32 @@ class KineticFriction(AbstractPHSystem):
     (5.0, True)
     """
 
-    has_feedthrough = True
     signal_inputs = (_NORMAL_FORCE,)
 
     def __init__(self, params: KineticFrictionParams | None = None):
         params = as_params("params", params, KineticFrictionParams, default=True)
         self.params = params
-        self._mu = params.friction_coefficient
-        self._rc = params.contact_radius
-        self._ev2 = params.velocity_regularization**2
-        self._ew2 = params.angular_regularization**2
+        #: the floats after (v_x, v_y, ω_z, f_n) of :func:`kinetic_friction`
+        self.coefficients = (
+            params.friction_coefficient,
+            params.contact_radius,
+            params.velocity_regularization**2,
+            params.angular_regularization**2,
+        )
+
+    def effort(self, slip, normal_force: float) -> FrictionEffort:
+        """The :class:`FrictionEffort` at the slip ``(v_x, v_y, ω_z)`` and normal force ``f_n`` (N)."""
+        return kinetic_friction(
+            float(slip[0]), float(slip[1]), float(slip[2]), normal_force, *self.coefficients
+        )
 
     def wrench(self, slip, normal_force: float) -> np.ndarray:
         """Effort ``(f_x, f_y, τ_z)`` for the slip ``(v_x, v_y, ω_z)`` and normal force ``f_n`` (N)."""
-        fn = normal_force if normal_force > 0.0 else 0.0
-        vx, vy, wz = float(slip[0]), float(slip[1]), float(slip[2])
-        a = self._mu * fn / math.sqrt(vx * vx + vy * vy + self._ev2)
-        b = self._mu * self._rc * fn / math.sqrt(wz * wz + self._ew2)
-        return np.array([a * vx, a * vy, b * wz])
+        return np.array(self.effort(slip, normal_force)[:3])
 
     def dissipated_power_of(self, slip, normal_force: float) -> float:
         """``μ f_n |v_t|²/√(|v_t|² + ε_v²) + μ r_c f_n ω_z²/√(ω_z² + ε_ω²) ≥ 0`` (W)."""
-        return float(self.wrench(slip, normal_force) @ np.asarray(slip, dtype=float))
+        return self.effort(slip, normal_force).power
 
     @property
     def state_layout(self):
@@ -264,27 +304,20 @@ class KineticFriction(AbstractPHSystem):
     def ports(self):
         return (_TANGENT_PORT,)
 
-    def hamiltonian(self, x, ctx: Context | None = None) -> float:
-        return 0.0
+    def feedthrough(self, x, ctx: Context | None = None):
+        """``(S, P) = (0, diag(a, a, b))`` at zero slip: ``a = μ f_n/ε_v``, ``b = μ r_c f_n/ε_ω``.
 
-    def grad_hamiltonian(self, x, ctx: Context | None = None):
-        return np.zeros(0)
-
-    def structure(self, x, ctx: Context | None = None):
-        return np.zeros((0, 0)), np.zeros((0, 0)), np.zeros((0, 3))
-
-    @staticmethod
-    def _fn(ctx) -> float:
-        return float(ctx.signals["normal_force"][0]) if ctx is not None else 0.0
+        The incremental ``∂w/∂slip`` at slip 0 (the law is ``w = C(slip) slip``); :meth:`outputs`
+        and :meth:`dissipated_power` keep the law itself.
+        """
+        e = kinetic_friction(0.0, 0.0, 0.0, _normal_force(ctx), *self.coefficients)
+        return np.zeros((3, 3)), np.diag([e.translational, e.translational, e.torsional])
 
     def outputs(self, x, u=None, ctx: Context | None = None):
-        return np.zeros(3) if u is None else self.wrench(u, self._fn(ctx))
-
-    def state_derivative(self, x, u, ctx: Context | None = None):
-        return np.zeros(0)
+        return np.zeros(3) if u is None else self.wrench(u, _normal_force(ctx))
 
     def dissipated_power(self, x, u, ctx: Context | None = None) -> float:
-        return self.dissipated_power_of(u, self._fn(ctx))
+        return self.dissipated_power_of(u, _normal_force(ctx))
 
 
 # ----------------------------------------------------------------------------- tangential tissue element
@@ -345,12 +378,189 @@ class TangentialTissueParams:
         _set(self, "torque_regularization", require_positive)
 
 
-def _smooth_gap(gap: float, eps2: float) -> float:
-    """``D = ½(gap + √(gap² + ε⁴))`` > 0, computed without cancellation (smooth max of gap and 0)."""
-    r = math.sqrt(gap * gap + eps2 * eps2)
-    if gap >= 0.0:
-        return 0.5 * (gap + r)
-    return 0.5 * eps2 * eps2 / (r - gap)
+class SliderCoefficients(NamedTuple):
+    """The float coefficients of the spring–slider kernels, from :class:`TangentialTissueParams`."""
+
+    tangential_stiffness: float  # k_t, N/m
+    torsional_stiffness: float  # k_φ, N·m/rad
+    friction_coefficient: float  # μ
+    contact_radius: float  # r_c, m
+    velocity_regularization: float  # ε_v, m/s
+    angular_regularization: float  # ε_ω, rad/s
+    force_regularization_4: float  # ε_f⁴, N⁴
+    half_force_regularization_4: float  # ½ε_f⁴
+    torque_regularization_4: float  # ε_τ⁴, (N·m)⁴
+    half_torque_regularization_4: float  # ½ε_τ⁴
+
+    @classmethod
+    def of(cls, params: TangentialTissueParams) -> SliderCoefficients:
+        ef2, et2 = params.force_regularization**2, params.torque_regularization**2
+        return cls(
+            params.tangential_stiffness,
+            params.torsional_stiffness,
+            params.friction_coefficient,
+            params.contact_radius,
+            params.velocity_regularization,
+            params.angular_regularization,
+            ef2 * ef2,
+            0.5 * ef2 * ef2,
+            et2 * et2,
+            0.5 * et2 * et2,
+        )
+
+
+class SliderRates(NamedTuple):
+    """Value of the spring–slider law (:func:`spring_slider`) at ``(q, ξ, f_n)``."""
+
+    w_x: float  # w_R = (k_t x, k_t y, k_φφ): the effort paired with ξ, N, N, N·m
+    w_y: float
+    tau: float
+    qd_x: float  # q̇ = R_f ξ − L_f η
+    qd_y: float
+    qd_phi: float
+    eta_x: float  # slip η (left basis), m/s, m/s, rad/s
+    eta_y: float
+    eta_phi: float
+    power: float  # slider dissipation P_slip = w_Lᵀη ≥ 0, W
+    compliance_t: float  # c_t = ε_v/√D_t, m/(N·s)
+    compliance_phi: float  # c_φ = ε_ω/√D_φ, rad/(N·m·s)
+
+
+class SliderPartials(NamedTuple):
+    """Partial derivatives of :func:`spring_slider` (:func:`spring_slider_partials`)."""
+
+    w_q: tuple  # ∂w_R/∂q, diagonal: (k_t, k_t, k_φ)
+    qd_q: tuple  # ∂q̇/∂(x, y, φ), rows (3 × 3)
+    qd_xi: tuple  # ∂q̇/∂(v_x, v_y, ω_z), rows (q̇ is affine in ξ)
+    qd_f: tuple  # ∂q̇/∂f_n (3)
+    p_q: tuple  # ∂P_slip/∂(x, y, φ) (3)
+    p_f: float  # ∂P_slip/∂f_n
+
+
+def _smooth_gap(gap: float, eps4: float, half_eps4: float) -> tuple[float, float]:
+    """``(D, r)``: ``D = ½(gap + r)`` > 0 with ``r = √(gap² + ε⁴)``, without cancellation.
+
+    The smooth max of gap and 0 (width ε²); ``dD/dgap = D/r``.  `half_eps4` is ``½ε⁴``.
+    """
+    r = _sqrt(gap * gap + eps4)
+    return (0.5 * (gap + r) if gap >= 0.0 else half_eps4 / (r - gap)), r
+
+
+def spring_slider(
+    x: float, y: float, phi: float, vx: float, vy: float, wz: float, normal_force: float, coefficients
+) -> SliderRates:
+    """The series spring–slider on SE(2)×ℝ, on floats (PHYSICS.md §6).
+
+    Storage ``P = ½k_t(x² + y²) + ½k_φφ²`` with the right wrench ``w_R = (k_t x, k_t y, k_φφ)``
+    and the left one ``w_L = Ad_gᵀ w_R``; the slider's slip (left basis) is the inverse
+    regularized Coulomb law, ``Y = μ max(0, f_n)``,
+
+        η_t = c_t w_L,t,  c_t = ε_v/√D_t,  D_t = smoothmax(Y² − |w_L,t|², 0; ε_f²)
+        η_φ = c_φ τ,      c_φ = ε_ω/√D_φ,  D_φ = smoothmax((r_c Y)² − τ², 0; ε_τ²)
+
+    and the state equation and dissipation are
+
+        q̇ = (v_x − ω_z y, v_y + ω_z x, ω_z) − L_f η,    P_slip = w_Lᵀη = c_t|w_L,t|² + c_φτ² ≥ 0,
+
+    so that ``Ṗ = w_Rᵀξ − P_slip``.  The one implementation of the law:
+    :class:`TangentialSpringSlider` and the contact interface call it.
+
+    Parameters
+    ----------
+    x, y, phi : float
+        The deformation ``q = (x, y, φ)``, m, m, rad.
+    vx, vy, wz : float
+        ``ξ = (v_x, v_y, ω_z)`` of the head relative to the human, in C.
+    normal_force : float
+        f_n, N (negative values are treated as 0).
+    coefficients : SliderCoefficients
+
+    Examples
+    --------
+    >>> c = SliderCoefficients.of(TangentialTissueParams())
+    >>> r = spring_slider(0.002, 0.0, 0.0, 0.0, 0.0, 0.0, 20.0, c)
+    >>> r.w_x, r.power > 0.0
+    (2.0, True)
+    """
+    kt, kp, mu, rc, ev, ew, ef4, ef4h, et4, et4h = coefficients
+    c, s = _cos(phi), _sin(phi)
+    wx, wy = kt * x, kt * y
+    lx, ly = wx * c + wy * s, -wx * s + wy * c  # w_L (translation)
+    tau = kp * phi
+    fn = normal_force if normal_force > 0.0 else 0.0
+    Y = mu * fn
+    Yp = Y * rc
+    a2 = lx * lx + ly * ly
+    ct = ev / _sqrt(_smooth_gap(Y * Y - a2, ef4, ef4h)[0])
+    cp = ew / _sqrt(_smooth_gap(Yp * Yp - tau * tau, et4, et4h)[0])
+    ex, ey, ep = ct * lx, ct * ly, cp * tau  # η (left basis)
+    return SliderRates(
+        wx,
+        wy,
+        tau,
+        vx - wz * y - (c * ex - s * ey),
+        vy + wz * x - (s * ex + c * ey),
+        wz - ep,
+        ex,
+        ey,
+        ep,
+        ct * a2 + cp * tau * tau,
+        ct,
+        cp,
+    )
+
+
+def spring_slider_partials(
+    x: float, y: float, phi: float, wz: float, normal_force: float, coefficients
+) -> SliderPartials:
+    """Partial derivatives of :func:`spring_slider`, closed form, on floats (Jacobians).
+
+    With ``|w_L,t| = |w_R,t|`` (a rotation) the outputs read
+
+        q̇ = (v_x − ω_z y − c_t k_t x,  v_y + ω_z x − c_t k_t y,  ω_z − c_φ k_φφ),
+        P_slip = c_t k_t²(x² + y²) + c_φ k_φ²φ²,
+
+    and the smooth max ``D = ½(g + r)``, ``r = √(g² + ε⁴)`` has ``dD/dg = D/r``, so
+    ``dc/dg = −c/(2r)``.  ``Y = μ max(0, f_n)``: the f_n-derivatives are those of the branch
+    taken (0 for f_n ≤ 0).  See :class:`SliderPartials` for the fields.
+    """
+    kt, kp, mu, rc, ev, ew, ef4, ef4h, et4, et4h = coefficients
+    wx, wy, tau = kt * x, kt * y, kp * phi
+    a2 = wx * wx + wy * wy
+    t2 = tau * tau
+    fn = normal_force if normal_force > 0.0 else 0.0
+    Y = mu * fn
+    Yp = Y * rc
+    D_t, r_t = _smooth_gap(Y * Y - a2, ef4, ef4h)
+    D_p, r_p = _smooth_gap(Yp * Yp - t2, et4, et4h)
+    ct = ev / _sqrt(D_t)
+    cp = ew / _sqrt(D_p)
+    ct_g, cp_g = -0.5 * ct / r_t, -0.5 * cp / r_p  # dc/dgap
+    # ∂g_t/∂(x, y) = −2k_t (w_x, w_y), ∂g_φ/∂φ = −2k_φτ, ∂g_t/∂f_n = 2Yμ, ∂g_φ/∂f_n = 2Yμ r_c²
+    gf_t = 2.0 * Y * mu if normal_force > 0.0 else 0.0
+    gf_p = gf_t * rc * rc
+    e = 2.0 * kt * ct_g  # ∂c_t/∂(x, y) = −e (w_x, w_y)
+    exy = e * wx * wy
+    qd_q = (
+        (-kt * ct + e * wx * wx, -wz + exy, 0.0),
+        (wz + exy, -kt * ct + e * wy * wy, 0.0),
+        (0.0, 0.0, -kp * cp + 2.0 * kp * cp_g * t2),
+    )
+    qd_xi = ((1.0, 0.0, -y), (0.0, 1.0, x), (0.0, 0.0, 1.0))
+    qd_f = (-wx * ct_g * gf_t, -wy * ct_g * gf_t, -tau * cp_g * gf_p)
+    s_t = 2.0 * kt * (ct - a2 * ct_g)
+    p_q = (s_t * wx, s_t * wy, 2.0 * kp * (cp - t2 * cp_g) * tau)
+    p_f = a2 * ct_g * gf_t + t2 * cp_g * gf_p
+    return SliderPartials((kt, kt, kp), qd_q, qd_xi, qd_f, p_q, p_f)
+
+
+class SliderEvaluation(NamedTuple):
+    """:meth:`TangentialSpringSlider.evaluate` as arrays."""
+
+    wrench: np.ndarray  # w_R (3,), the effort paired with ξ
+    q_dot: np.ndarray  # (3,)
+    slip: np.ndarray  # η (3,), left basis
+    power: float  # P_slip ≥ 0, W
 
 
 class TangentialSpringSlider(AbstractPHSystem):
@@ -393,7 +603,7 @@ class TangentialSpringSlider(AbstractPHSystem):
     can unload).
 
     As a PH element: port ``contact`` (3, effort_out: ξ = (v_x, v_y, ω_z) in, w_R out), signal
-    input ``normal_force`` (1, N). The contact interface uses :meth:`evaluate`.
+    input ``normal_force`` (1, N). The contact interface calls the kernel :func:`spring_slider`.
 
     Examples
     --------
@@ -408,28 +618,8 @@ class TangentialSpringSlider(AbstractPHSystem):
     def __init__(self, params: TangentialTissueParams | None = None):
         params = as_params("params", params, TangentialTissueParams, default=True)
         self.params = params
-        self._kt = params.tangential_stiffness
-        self._kp = params.torsional_stiffness
-        self._mu = params.friction_coefficient
-        self._rc = params.contact_radius
-        self._ev = params.velocity_regularization
-        self._ew = params.angular_regularization
-        self._ef2 = params.force_regularization**2
-        self._et2 = params.torque_regularization**2
-        # the constants of _evaluate_floats in one tuple (one lookup on the hot path); ε⁴ and ½ε⁴
-        # as _smooth_gap computes them
-        self._hot = (
-            self._kt,
-            self._kp,
-            self._mu,
-            self._rc,
-            self._ev,
-            self._ew,
-            self._ef2 * self._ef2,
-            0.5 * self._ef2 * self._ef2,
-            self._et2 * self._et2,
-            0.5 * self._et2 * self._et2,
-        )
+        #: the coefficients of :func:`spring_slider` and :func:`spring_slider_partials`
+        self.coefficients = SliderCoefficients.of(params)
 
     def __repr__(self) -> str:
         return f"TangentialSpringSlider({self.params!r})"
@@ -441,32 +631,39 @@ class TangentialSpringSlider(AbstractPHSystem):
             x, y, p = q.tolist()
         else:
             x, y, p = float(q[0]), float(q[1]), float(q[2])
-        return 0.5 * self._kt * (x * x + y * y) + 0.5 * self._kp * p * p
+        kt, kp = self.coefficients[:2]
+        return 0.5 * kt * (x * x + y * y) + 0.5 * kp * p * p
 
     def wrench_right(self, q) -> np.ndarray:
         """``w_R = (k_t x, k_t y, k_φφ)``, paired with ξ in the contact frame (PHYSICS.md §6)."""
-        return np.array([self._kt * q[0], self._kt * q[1], self._kp * q[2]], dtype=float)
+        kt, kp = self.coefficients[:2]
+        return np.array([kt * q[0], kt * q[1], kp * q[2]], dtype=float)
 
     def wrench_left(self, q) -> np.ndarray:
         """``w_L = (k_t(x cosφ + y sinφ), k_t(−x sinφ + y cosφ), k_φφ) = Ad_gᵀ w_R`` (PHYSICS.md §6)."""
+        kt, kp = self.coefficients[:2]
         c, s = math.cos(q[2]), math.sin(q[2])
-        return np.array(
-            [self._kt * (q[0] * c + q[1] * s), self._kt * (-q[0] * s + q[1] * c), self._kp * q[2]],
-            dtype=float,
-        )
+        return np.array([kt * (q[0] * c + q[1] * s), kt * (-q[0] * s + q[1] * c), kp * q[2]], dtype=float)
 
     def yield_force(self, normal_force: float) -> tuple[float, float]:
         """``(μ f_n, μ r_c f_n)``: the slider's force and torque capacities (N, N·m)."""
         fn = normal_force if normal_force > 0.0 else 0.0
-        return self._mu * fn, self._mu * self._rc * fn
+        mu = self.params.friction_coefficient
+        return mu * fn, mu * self.params.contact_radius * fn
 
     def slip_rate(self, q, normal_force: float) -> np.ndarray:
         """Slip ``η`` (left basis; m/s, m/s, rad/s) of the slider under the spring's force."""
-        return self.evaluate(q, (0.0, 0.0, 0.0), normal_force)[2]
+        return self.evaluate(q, (0.0, 0.0, 0.0), normal_force).slip
 
-    # -- one-pass evaluation (hot path) -----------------------------------------------------
-    def evaluate(self, q, xi, normal_force: float):
-        """Everything the interface needs in one pass, on plain floats.
+    def rates(self, q, xi, normal_force: float) -> SliderRates:
+        """The kernel :func:`spring_slider` at ``q``, ``ξ`` and ``f_n`` (floats)."""
+        return spring_slider(
+            float(q[0]), float(q[1]), float(q[2]), float(xi[0]), float(xi[1]), float(xi[2]), normal_force,
+            self.coefficients,
+        )  # fmt: skip
+
+    def evaluate(self, q, xi, normal_force: float) -> SliderEvaluation:
+        """:meth:`rates` as arrays: ``(w_R, q̇, η, P_slip)`` (see :class:`SliderEvaluation`).
 
         Parameters
         ----------
@@ -476,115 +673,9 @@ class TangentialSpringSlider(AbstractPHSystem):
             ``(v_x, v_y, ω_z)`` of the head relative to the human, in C.
         normal_force : float
             f_n, N (negative values are treated as 0).
-
-        Returns
-        -------
-        w_R : ndarray (3,)
-            Right wrench (effort paired with ξ).
-        q_dot : ndarray (3,)
-            ``R_f ξ − L_f η``.
-        eta : ndarray (3,)
-            Slip in the left basis.
-        p_slip : float
-            Slider dissipation ``w_Lᵀη ≥ 0``, W.
         """
-        wx, wy, tau, qd0, qd1, qd2, ex, ey, ep, p_slip = self._evaluate_floats(
-            float(q[0]), float(q[1]), float(q[2]), float(xi[0]), float(xi[1]), float(xi[2]), normal_force
-        )
-        return np.array([wx, wy, tau]), np.array([qd0, qd1, qd2]), np.array([ex, ey, ep]), p_slip
-
-    def _evaluate_floats(self, x, y, p, vx, vy, wz, normal_force):
-        """:meth:`evaluate` on and to plain floats: ``(w_R (3), q̇ (3), η (3), P_slip)`` flattened.
-
-        The hot path of the contact interface: :func:`_smooth_gap` written out (the same
-        expressions, so the same floats).
-        """
-        kt, kp, mu, rc, ev, ew, ef4, ef4h, et4, et4h = self._hot
-        c, s = _cos(p), _sin(p)
-        wx, wy = kt * x, kt * y
-        lx, ly = wx * c + wy * s, -wx * s + wy * c  # w_L (translation)
-        tau = kp * p
-        fn = normal_force if normal_force > 0.0 else 0.0
-        Y = mu * fn
-        Yp = Y * rc
-        a2 = lx * lx + ly * ly
-        t2 = tau * tau
-        g = Y * Y - a2  # D_t = smoothmax(g, 0; ε_f²)
-        r = _sqrt(g * g + ef4)
-        ct = ev / _sqrt(0.5 * (g + r) if g >= 0.0 else ef4h / (r - g))
-        g = Yp * Yp - t2  # D_φ = smoothmax(g, 0; ε_τ²)
-        r = _sqrt(g * g + et4)
-        cp = ew / _sqrt(0.5 * (g + r) if g >= 0.0 else et4h / (r - g))
-        ex, ey, ep = ct * lx, ct * ly, cp * tau  # η (left basis)
-        return (
-            wx,
-            wy,
-            tau,
-            vx - wz * y - (c * ex - s * ey),
-            vy + wz * x - (s * ex + c * ey),
-            wz - ep,
-            ex,
-            ey,
-            ep,
-            ct * a2 + cp * tau * tau,
-        )
-
-    def _derivatives_floats(self, x, y, p, wz, normal_force):
-        """Partial derivatives of :meth:`_evaluate_floats`, closed form, on plain floats (Jacobians).
-
-        With ``w_R = (k_t x, k_t y, k_φφ)`` and ``|w_L| = |w_R|`` (translation), the outputs read
-
-            q̇ = (v_x − ω_z y − c_t k_t x,  v_y + ω_z x − c_t k_t y,  ω_z − c_φ k_φφ),
-            P_slip = c_t k_t²(x² + y²) + c_φ k_φ²φ²,
-
-        ``c_t = ε_v/√D_t(Y² − |w_t|²)``, ``c_φ = ε_ω/√D_φ(Y_φ² − τ²)``, and the smooth max
-        ``D = ½(g + r)``, ``r = √(g² + ε⁴)`` has ``dD/dg = D/r``, so ``dc/dg = −c/(2r)``.
-        ``Y = μ max(0, f_n)``: the f_n-derivatives are those of the branch taken (0 for f_n ≤ 0).
-
-        Returns
-        -------
-        w_q : tuple (3,)
-            ``∂w_R/∂q``, diagonal: ``(k_t, k_t, k_φ)``.
-        qd_q : tuple (3, 3)
-            ``∂q̇/∂(x, y, φ)``, rows.
-        qd_xi : tuple (3, 3)
-            ``∂q̇/∂(v_x, v_y, ω_z)``, rows (q̇ is affine in ξ).
-        qd_f : tuple (3,)
-            ``∂q̇/∂f_n``.
-        p_q : tuple (3,)
-            ``∂P_slip/∂(x, y, φ)``.
-        p_f : float
-            ``∂P_slip/∂f_n``.
-        """
-        kt, kp, mu = self._kt, self._kp, self._mu
-        wx, wy, tau = kt * x, kt * y, kp * p
-        a2 = wx * wx + wy * wy
-        t2 = tau * tau
-        fn = normal_force if normal_force > 0.0 else 0.0
-        Y = mu * fn
-        Yp = Y * self._rc
-        g_t, g_p = Y * Y - a2, Yp * Yp - t2
-        r_t = math.sqrt(g_t * g_t + self._ef2 * self._ef2)
-        r_p = math.sqrt(g_p * g_p + self._et2 * self._et2)
-        ct = self._ev / math.sqrt(_smooth_gap(g_t, self._ef2))
-        cp = self._ew / math.sqrt(_smooth_gap(g_p, self._et2))
-        ct_g, cp_g = -0.5 * ct / r_t, -0.5 * cp / r_p  # dc/dgap
-        # ∂g_t/∂(x, y) = −2k_t (w_x, w_y), ∂g_φ/∂φ = −2k_φτ, ∂g_t/∂f_n = 2Yμ, ∂g_φ/∂f_n = 2Yμ r_c²
-        gf_t = 2.0 * Y * mu if normal_force > 0.0 else 0.0
-        gf_p = gf_t * self._rc * self._rc
-        e = 2.0 * kt * ct_g  # ∂c_t/∂(x, y) = −e (w_x, w_y)
-        exy = e * wx * wy
-        qd_q = (
-            (-kt * ct + e * wx * wx, -wz + exy, 0.0),
-            (wz + exy, -kt * ct + e * wy * wy, 0.0),
-            (0.0, 0.0, -kp * cp + 2.0 * kp * cp_g * t2),
-        )
-        qd_xi = ((1.0, 0.0, -y), (0.0, 1.0, x), (0.0, 0.0, 1.0))
-        qd_f = (-wx * ct_g * gf_t, -wy * ct_g * gf_t, -tau * cp_g * gf_p)
-        s_t = 2.0 * kt * (ct - a2 * ct_g)
-        p_q = (s_t * wx, s_t * wy, 2.0 * kp * (cp - t2 * cp_g) * tau)
-        p_f = a2 * ct_g * gf_t + t2 * cp_g * gf_p
-        return (kt, kt, kp), qd_q, qd_xi, qd_f, p_q, p_f
+        r = self.rates(q, xi, normal_force)
+        return SliderEvaluation(np.array(r[0:3]), np.array(r[3:6]), np.array(r[6:9]), r.power)
 
     # -- PH element -------------------------------------------------------------------------
     @property
@@ -594,10 +685,6 @@ class TangentialSpringSlider(AbstractPHSystem):
     @property
     def ports(self):
         return (_TANGENT_PORT,)
-
-    @staticmethod
-    def _fn(ctx) -> float:
-        return float(ctx.signals["normal_force"][0]) if ctx is not None else 0.0
 
     def hamiltonian(self, x, ctx: Context | None = None) -> float:
         return self.stored_energy(x)
@@ -613,23 +700,15 @@ class TangentialSpringSlider(AbstractPHSystem):
         idx = [0, 1, 3]
         Rf = se2r_right_fields(g4)[np.ix_(idx, idx)]
         Lf = se2r_left_fields(g4)[np.ix_(idx, idx)]
-        _, _, eta, _ = self.evaluate(x, (0.0, 0.0, 0.0), self._fn(ctx))
-        wl = self.wrench_left(x)
-        C = np.diag([eta[i] / wl[i] if wl[i] != 0.0 else self._slip_coefficient(x, i, ctx) for i in range(3)])
+        r = self.rates(x, (0.0, 0.0, 0.0), _normal_force(ctx))
+        C = np.diag([r.compliance_t, r.compliance_t, r.compliance_phi])
         return np.zeros((3, 3)), Lf @ C @ Lf.T, Rf
-
-    def _slip_coefficient(self, x, i, ctx) -> float:
-        Y, Yp = self.yield_force(self._fn(ctx))
-        wl = self.wrench_left(x)
-        if i < 2:
-            return self._ev / math.sqrt(_smooth_gap(Y * Y - wl[0] ** 2 - wl[1] ** 2, self._ef2))
-        return self._ew / math.sqrt(_smooth_gap(Yp * Yp - wl[2] ** 2, self._et2))
 
     def outputs(self, x, u=None, ctx: Context | None = None):
         return self.wrench_right(x)
 
     def state_derivative(self, x, u, ctx: Context | None = None):
-        return self.evaluate(x, u, self._fn(ctx))[1]
+        return np.array(self.rates(x, u, _normal_force(ctx))[3:6])
 
     def dissipated_power(self, x, u, ctx: Context | None = None) -> float:
-        return float(self.evaluate(x, u, self._fn(ctx))[3])
+        return self.rates(x, u, _normal_force(ctx)).power

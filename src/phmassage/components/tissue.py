@@ -27,7 +27,9 @@ Restitution (PHYSICS.md §4): with ``χ = λ v_in / k`` the free 1-DOF impact re
 from __future__ import annotations
 
 import math
+from abc import abstractmethod
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from scipy.optimize import brentq
@@ -38,6 +40,16 @@ from ..ports import EFFORT_OUT, PortKind, PowerPort
 from ..system import AbstractPHSystem, Context
 
 __all__ = [
+    "NormalForce",
+    "NormalForcePartials",
+    "NormalStorage",
+    "hunt_crossley",
+    "hunt_crossley_partials",
+    "hunt_crossley_storage",
+    "kelvin_voigt",
+    "kelvin_voigt_partials",
+    "kelvin_voigt_storage",
+    "AbstractNormalLaw",
     "HuntCrossleyParams",
     "HuntCrossleyContact",
     "KelvinVoigtParams",
@@ -370,22 +382,233 @@ class KelvinVoigtParams:
         return 0.0 if z >= 1.0 else math.exp(-math.pi * z / math.sqrt(1.0 - z * z))
 
 
+# ----------------------------------------------------------------------------- kernels
+
+
+class NormalForce(NamedTuple):
+    """Value of a normal tissue law at ``(d, ḋ)``: what the element and the interface need."""
+
+    force: float  # f ≥ 0, N
+    power: float  # dissipated power P ≥ 0, W
+
+
+class NormalForcePartials(NamedTuple):
+    """A :class:`NormalForce` and its partial derivatives on the branch ``(d, ḋ)`` belongs to.
+
+    One-sided at the kinks (``d = 0`` and the no-adhesion clamp), as the law's own tests decide.
+    """
+
+    force: float  # f, N
+    power: float  # P, W
+    force_d: float  # ∂f/∂d, N/m
+    force_d_dot: float  # ∂f/∂ḋ, N·s/m
+    power_d: float  # ∂P/∂d, W/m
+    power_d_dot: float  # ∂P/∂ḋ, W·s/m
+
+
+class NormalStorage(NamedTuple):
+    """The elastic part of a normal law at d: the stored energy and its gradient."""
+
+    energy: float  # U(d), J
+    elastic_force: float  # ∂U/∂d, N
+
+
+_NO_FORCE = NormalForce(0.0, 0.0)
+_NO_PARTIALS = NormalForcePartials(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+_NO_STORAGE = NormalStorage(0.0, 0.0)
+
+
+def hunt_crossley(d: float, d_dot: float, stiffness: float, exponent: float, damping: float) -> NormalForce:
+    """The Hunt–Crossley law, clamped (no adhesion), on floats (PHYSICS.md §4).
+
+    Storage ``U = k dⁿ⁺¹/(n + 1)`` (:func:`hunt_crossley_storage`); for d > 0 (0 otherwise)
+
+        f = max(0, dⁿ(k + λḋ)),    P = λ dⁿ ḋ²  (k + λḋ > 0)   or   −k dⁿ ḋ  (clamped),
+
+    so that ``dU/dt = f ḋ − P`` with ``P ≥ 0`` on both branches.  The one implementation of
+    the law: :class:`HuntCrossleyContact` (law and PH element) and the contact interface call it.
+
+    Parameters
+    ----------
+    d, d_dot : float
+        Penetration (m) and its rate (m/s).
+    stiffness, exponent, damping : float
+        ``k`` (N/mⁿ), ``n`` and ``λ`` (N·s/m^{n+1}) of :class:`HuntCrossleyParams`.
+
+    Examples
+    --------
+    >>> hunt_crossley(0.01, 0.1, 5e3, 1.5, 1.5e4).force  # doctest: +ELLIPSIS
+    6.5...
+    """
+    if d <= 0.0:
+        return _NO_FORCE
+    dn = d**exponent
+    s = stiffness + damping * d_dot
+    if s > 0.0:
+        f = dn * s
+        return NormalForce(f if f > 0.0 else 0.0, damping * dn * d_dot * d_dot)
+    return NormalForce(0.0, -stiffness * dn * d_dot)  # clamped: dⁿ s ≤ 0 (or NaN), so f = 0
+
+
+def hunt_crossley_partials(
+    d: float, d_dot: float, stiffness: float, exponent: float, damping: float
+) -> NormalForcePartials:
+    """:func:`hunt_crossley` and its partial derivatives (closed-form Jacobians).
+
+    On the branch of :func:`hunt_crossley`: 0 for d ≤ 0; unclamped ``∂f = (n dⁿ⁻¹(k + λḋ), λdⁿ)``,
+    ``∂P = (λ n dⁿ⁻¹ ḋ², 2λdⁿḋ)``; clamped ``∂f = 0``, ``∂P = (−k n dⁿ⁻¹ ḋ, −k dⁿ)``.
+    """
+    if d <= 0.0:
+        return _NO_PARTIALS
+    f, p = hunt_crossley(d, d_dot, stiffness, exponent, damping)
+    dn = d**exponent
+    dn1 = exponent * dn / d  # n dⁿ⁻¹
+    s = stiffness + damping * d_dot
+    if s > 0.0:
+        lam = damping
+        return NormalForcePartials(f, p, dn1 * s, lam * dn, lam * dn1 * d_dot * d_dot, 2.0 * lam * dn * d_dot)
+    k = stiffness
+    return NormalForcePartials(f, p, 0.0, 0.0, -k * dn1 * d_dot, -k * dn)
+
+
+def hunt_crossley_storage(d: float, stiffness: float, exponent: float) -> NormalStorage:
+    """``U = k dⁿ⁺¹/(n + 1)`` and ``∂U/∂d = k dⁿ`` for d > 0, zeros otherwise (PHYSICS.md §4)."""
+    if not d > 0.0:
+        return _NO_STORAGE
+    return NormalStorage(stiffness * d ** (exponent + 1.0) / (exponent + 1.0), stiffness * d**exponent)
+
+
+def kelvin_voigt(d: float, d_dot: float, stiffness: float, damping: float) -> NormalForce:
+    """The Kelvin–Voigt law, clamped (no adhesion), on floats (PHYSICS.md §4).
+
+    Storage ``U = ½ k d²`` (:func:`kelvin_voigt_storage`); for d > 0 (0 otherwise)
+
+        f = max(0, k d + c ḋ),    P = c ḋ²  (k d + c ḋ > 0)   or   −k d ḋ  (clamped),
+
+    so that ``dU/dt = f ḋ − P`` with ``P ≥ 0``.  The one implementation of the law, used by
+    :class:`KelvinVoigtContact` and the contact interface.
+
+    Examples
+    --------
+    >>> kelvin_voigt(0.01, 0.1, 1e3, 10.0)
+    NormalForce(force=11.0, power=0.1)
+    """
+    if d <= 0.0:
+        return _NO_FORCE
+    f = stiffness * d + damping * d_dot
+    if f > 0.0:
+        return NormalForce(f, damping * d_dot * d_dot)
+    return NormalForce(0.0, -stiffness * d * d_dot)
+
+
+def kelvin_voigt_partials(d: float, d_dot: float, stiffness: float, damping: float) -> NormalForcePartials:
+    """:func:`kelvin_voigt` and its partial derivatives (closed-form Jacobians).
+
+    On the branch of :func:`kelvin_voigt`: 0 for d ≤ 0; unclamped ``∂f = (k, c)``,
+    ``∂P = (0, 2cḋ)``; clamped ``∂f = 0``, ``∂P = (−kḋ, −kd)``.
+    """
+    if d <= 0.0:
+        return _NO_PARTIALS
+    f, p = kelvin_voigt(d, d_dot, stiffness, damping)
+    k, c = stiffness, damping
+    if k * d + c * d_dot > 0.0:
+        return NormalForcePartials(f, p, k, c, 0.0, 2.0 * c * d_dot)
+    return NormalForcePartials(f, p, 0.0, 0.0, -k * d_dot, -k * d)
+
+
+def kelvin_voigt_storage(d: float, stiffness: float) -> NormalStorage:
+    """``U = ½ k d²`` and ``∂U/∂d = k d`` for d > 0, zeros otherwise (PHYSICS.md §4)."""
+    if not d > 0.0:
+        return _NO_STORAGE
+    return NormalStorage(0.5 * stiffness * d * d, stiffness * d)
+
+
+def _elementwise(kernel, field: int, coefficients, *args):
+    """``kernel(*args, *coefficients)[field]`` for broadcast arrays `args` (the laws' array path)."""
+    arrays = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in args))
+    out = np.empty(arrays[0].shape)
+    for idx in np.ndindex(out.shape):
+        out[idx] = kernel(*(float(a[idx]) for a in arrays), *coefficients)[field]
+    return out
+
+
 # ----------------------------------------------------------------------------- PH elements
 
 
 _NORMAL_PORT = PowerPort("normal", 1, EFFORT_OUT, PortKind.TRANSLATIONAL, "normal")
 
 
-class _NormalLaw(AbstractPHSystem):
-    """Shared PH-element plumbing of the normal laws: state ``d``, port ``normal`` (ḋ in, f out).
+class AbstractNormalLaw(AbstractPHSystem):
+    """A normal tissue law, as plain force law and as one-state PH element (PHYSICS.md §4).
 
-    ``ḋ = u``, ``y = f(d, u)`` (resistive feedthrough), ``H = U(d)``; dU/dt = f ḋ − P (PHYSICS.md §4).
-    Subclasses define ``force``, ``elastic_force``, ``stored_energy``, ``dissipated_power``
-    on plain floats (and arrays).
+    A final law sets three kernels (class attributes: :attr:`kernel` ``(d, ḋ, *c) ->``
+    :class:`NormalForce`, :attr:`partials_kernel` and :attr:`storage_kernel` ``(d, *c_e) ->``
+    :class:`NormalStorage`) and, per instance, their float coefficients :attr:`coefficients`
+    and :attr:`storage_coefficients`; every method here calls them.
+
+    As a PH element: state ``d``, port ``normal`` (ḋ in, f out); ``ḋ = u``, ``H = U(d)``,
+    ``y = f(d, u)`` with the resistive feed-through declared by :meth:`feedthrough` (the
+    incremental ``∂f/∂ḋ`` at ḋ = 0); dU/dt = f ḋ − P (PHYSICS.md §4).
     """
 
-    has_feedthrough = True
+    coefficients: tuple  # the floats after (d, ḋ) of `kernel` and `partials_kernel`
+    storage_coefficients: tuple  # the floats after d of `storage_kernel`
 
+    @property
+    @abstractmethod
+    def kernel(self):
+        """``(d, ḋ, *coefficients) ->`` :class:`NormalForce` (a final class sets a function)."""
+
+    @property
+    @abstractmethod
+    def partials_kernel(self):
+        """``(d, ḋ, *coefficients) ->`` :class:`NormalForcePartials`."""
+
+    @property
+    @abstractmethod
+    def storage_kernel(self):
+        """``(d, *storage_coefficients) ->`` :class:`NormalStorage`."""
+
+    # -- laws (PHYSICS.md §4) -------------------------------------------------------------
+    def force_and_power(self, d: float, d_dot: float) -> NormalForce:
+        """The :class:`NormalForce` ``(f, P)`` at ``(d, ḋ)`` (floats)."""
+        return self.kernel(d, d_dot, *self.coefficients)
+
+    def force_and_power_partials(self, d: float, d_dot: float) -> NormalForcePartials:
+        """:meth:`force_and_power` with its partial derivatives (floats; closed-form Jacobians)."""
+        return self.partials_kernel(d, d_dot, *self.coefficients)
+
+    def force(self, d, d_dot):
+        """Contact force f ≥ 0 (N) for floats or arrays (broadcast)."""
+        if isinstance(d, np.ndarray) or isinstance(d_dot, np.ndarray):
+            return _elementwise(self.kernel, 0, self.coefficients, d, d_dot)
+        return self.kernel(d, d_dot, *self.coefficients)[0]
+
+    def dissipated_power(self, d, d_dot, ctx=None):
+        """Dissipated power P ≥ 0 (W) for floats or arrays (broadcast).
+
+        Called with the state vector and input of the PH element (``x``, ``u`` arrays of
+        length 1) it returns the element's dissipated power, as the PH interface requires.
+        """
+        if isinstance(d, np.ndarray) and d.shape == (1,) and isinstance(d_dot, np.ndarray):
+            d, d_dot = float(d[0]), float(d_dot[0])
+        elif isinstance(d, np.ndarray) or isinstance(d_dot, np.ndarray):
+            return _elementwise(self.kernel, 1, self.coefficients, d, d_dot)
+        return self.kernel(d, d_dot, *self.coefficients)[1]
+
+    def elastic_force(self, d):
+        """``f_e = ∂U/∂d`` (N), 0 for d ≤ 0; floats or arrays."""
+        if isinstance(d, np.ndarray):
+            return _elementwise(self.storage_kernel, 1, self.storage_coefficients, d)
+        return self.storage_kernel(d, *self.storage_coefficients)[1]
+
+    def stored_energy(self, d):
+        """``U(d)`` (J), 0 for d ≤ 0; floats or arrays."""
+        if isinstance(d, np.ndarray):
+            return _elementwise(self.storage_kernel, 0, self.storage_coefficients, d)
+        return self.storage_kernel(d, *self.storage_coefficients)[0]
+
+    # -- PH element -------------------------------------------------------------------------
     @property
     def state_layout(self):
         return (("d", 1),)
@@ -401,24 +624,32 @@ class _NormalLaw(AbstractPHSystem):
         return np.array([float(self.elastic_force(float(x[0])))])
 
     def structure(self, x, ctx: Context | None = None):
-        # The elastic part only: ḋ = u, y_e = ∂U/∂d; the damping is a resistive feedthrough
-        # handled by `outputs` and `dissipated_power`.
+        # The elastic part only: ḋ = u, y_e = ∂U/∂d; the damping is the resistive feed-through.
         return np.zeros((1, 1)), np.zeros((1, 1)), np.ones((1, 1))
+
+    def feedthrough(self, x, ctx: Context | None = None):
+        """``(S, P) = (0, ∂f/∂ḋ at ḋ = 0)``: λdⁿ (Hunt–Crossley) or c (Kelvin–Voigt) for d > 0, else 0.
+
+        The incremental feed-through of the nonlinear law (``y ≈ k dⁿ + P u`` near u = 0);
+        :meth:`outputs` and :meth:`dissipated_power` keep the law itself.
+        """
+        P = self.partials_kernel(float(x[0]), 0.0, *self.coefficients).force_d_dot
+        return np.zeros((1, 1)), np.array([[P]])
 
     def outputs(self, x, u=None, ctx: Context | None = None):
         d_dot = 0.0 if u is None else float(u[0])
-        return np.array([float(self.force(float(x[0]), d_dot))])
+        return np.array([self.kernel(float(x[0]), d_dot, *self.coefficients)[0]])
 
     def state_derivative(self, x, u, ctx: Context | None = None):
         return np.array([float(u[0])])
 
 
-class HuntCrossleyContact(_NormalLaw):
+class HuntCrossleyContact(AbstractNormalLaw):
     """Hunt–Crossley normal contact, clamped (no adhesion) (PHYSICS.md §4).
 
-    As a law: :meth:`force`, :meth:`stored_energy`, :meth:`dissipated_power` of ``(d, ḋ)``.
-    As a one-state PH element: state ``d`` (m), port ``normal`` (1, effort_out: ḋ in, f out);
-    ``power_balance`` closes with ``dU/dt = f ḋ − P``.
+    As a law: :meth:`force`, :meth:`stored_energy`, :meth:`dissipated_power` of ``(d, ḋ)``
+    (kernel :func:`hunt_crossley`).  As a one-state PH element: state ``d`` (m), port
+    ``normal`` (1, effort_out: ḋ in, f out); ``power_balance`` closes with ``dU/dt = f ḋ − P``.
 
     Parameters
     ----------
@@ -433,110 +664,29 @@ class HuntCrossleyContact(_NormalLaw):
     0.0
     """
 
+    kernel = staticmethod(hunt_crossley)
+    partials_kernel = staticmethod(hunt_crossley_partials)
+    storage_kernel = staticmethod(hunt_crossley_storage)
+
     def __init__(self, params: HuntCrossleyParams | None = None):
         params = as_params("params", params, HuntCrossleyParams, default=True)
         self.params = params
-        self._k = params.stiffness
-        self._n = params.exponent
-        self._lam = params.damping
-        self._knl = (self._k, self._n, self._lam)  # one lookup on the hot path
+        self.coefficients = (params.stiffness, params.exponent, params.damping)
+        self.storage_coefficients = (params.stiffness, params.exponent)
 
     def __repr__(self) -> str:
         return f"HuntCrossleyContact({self.params!r})"
 
-    # -- laws (PHYSICS.md §4) -------------------------------------------------------------
-    def force(self, d, d_dot):
-        """``f = max(0, k dⁿ + λ dⁿ ḋ)`` for d > 0, else 0 (N) (PHYSICS.md §4)."""
-        if isinstance(d, np.ndarray) or isinstance(d_dot, np.ndarray):
-            d, d_dot = np.broadcast_arrays(np.asarray(d, float), np.asarray(d_dot, float))
-            dn = np.where(d > 0, np.abs(d) ** self._n, 0.0)
-            return np.maximum(0.0, dn * (self._k + self._lam * d_dot))
-        if d <= 0.0:
-            return 0.0
-        f = d**self._n * (self._k + self._lam * d_dot)
-        return f if f > 0.0 else 0.0
-
-    def elastic_force(self, d):
-        """``f_e = ∂U/∂d = k dⁿ`` (N), 0 for d ≤ 0."""
-        if isinstance(d, np.ndarray):
-            return np.where(d > 0, self._k * np.abs(d) ** self._n, 0.0)
-        return self._k * d**self._n if d > 0.0 else 0.0
-
-    def stored_energy(self, d):
-        """``U(d) = k dⁿ⁺¹/(n + 1)`` (J), 0 for d ≤ 0 (PHYSICS.md §4)."""
-        if isinstance(d, np.ndarray):
-            return np.where(d > 0, self._k * np.abs(d) ** (self._n + 1.0) / (self._n + 1.0), 0.0)
-        return self._k * d ** (self._n + 1.0) / (self._n + 1.0) if d > 0.0 else 0.0
-
-    def dissipated_power(self, d, d_dot, ctx=None):
-        """``P = λ dⁿ ḋ²`` unclamped, ``−k dⁿ ḋ`` with the clamp active (W, ≥ 0) (PHYSICS.md §4).
-
-        Called with the state vector and input of the PH element (``x``, ``u`` arrays of
-        length 1) it returns the element's dissipated power, as the PH interface requires.
-        """
-        if isinstance(d, np.ndarray) and d.shape == (1,) and isinstance(d_dot, np.ndarray):
-            d, d_dot = float(d[0]), float(d_dot[0])
-        elif isinstance(d, np.ndarray) or isinstance(d_dot, np.ndarray):
-            d, d_dot = np.broadcast_arrays(np.asarray(d, float), np.asarray(d_dot, float))
-            dn = np.where(d > 0, np.abs(d) ** self._n, 0.0)
-            unclamped = self._k + self._lam * d_dot > 0
-            return np.where(unclamped, self._lam * dn * d_dot * d_dot, -self._k * dn * d_dot)
-        if d <= 0.0:
-            return 0.0
-        dn = d**self._n
-        if self._k + self._lam * d_dot > 0.0:
-            return self._lam * dn * d_dot * d_dot
-        return -self._k * dn * d_dot
-
-    def _force_and_power(self, d: float, d_dot: float) -> tuple[float, float]:
-        """``(force(d, ḋ), dissipated_power(d, ḋ))`` for floats, dⁿ computed once (hot path)."""
-        if d <= 0.0:
-            return 0.0, 0.0
-        k, n, lam = self._knl
-        dn = d**n
-        s = k + lam * d_dot
-        if s > 0.0:
-            f = dn * s
-            return (f if f > 0.0 else 0.0), lam * dn * d_dot * d_dot
-        return 0.0, -k * dn * d_dot  # clamped: dⁿ s ≤ 0 (or NaN), so f = 0
-
-    def _force_and_power_derivatives(self, d: float, d_dot: float) -> tuple[float, ...]:
-        """``(f, P, ∂f/∂d, ∂f/∂ḋ, ∂P/∂d, ∂P/∂ḋ)`` of :meth:`_force_and_power` for floats (Jacobians).
-
-        Derivatives of the branch ``(d, ḋ)`` belongs to, by the tests of :meth:`_force_and_power`
-        (one-sided at the clamps): 0 for d ≤ 0; unclamped (``k + λḋ > 0``)
-        ``∂f = (n dⁿ⁻¹(k + λḋ), λdⁿ)``, ``∂P = (λ n dⁿ⁻¹ ḋ², 2λdⁿḋ)``; clamped ``∂f = 0``,
-        ``∂P = (−k n dⁿ⁻¹ ḋ, −k dⁿ)``.
-        """
-        if d <= 0.0:
-            return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-        dn = d**self._n
-        dn1 = self._n * dn / d  # n dⁿ⁻¹
-        s = self._k + self._lam * d_dot
-        if s > 0.0:
-            lam = self._lam
-            f = dn * s
-            return (
-                f if f > 0.0 else 0.0,
-                lam * dn * d_dot * d_dot,
-                dn1 * s,
-                lam * dn,
-                lam * dn1 * d_dot * d_dot,
-                2.0 * lam * dn * d_dot,
-            )
-        k = self._k
-        return 0.0, -k * dn * d_dot, 0.0, 0.0, -k * dn1 * d_dot, -k * dn
-
     def is_clamped(self, d, d_dot) -> bool:
         """True if the no-adhesion clamp is active (d > 0 and ḋ ≤ −k/λ)."""
-        return d > 0.0 and self._k + self._lam * d_dot <= 0.0
+        return d > 0.0 and self.params.stiffness + self.params.damping * d_dot <= 0.0
 
 
-class KelvinVoigtContact(_NormalLaw):
+class KelvinVoigtContact(AbstractNormalLaw):
     """Kelvin–Voigt normal contact, clamped (PHYSICS.md §4), for comparison with Hunt–Crossley.
 
-    ``f = max(0, k d + c ḋ)`` for d > 0, ``U = ½ k d²``, ``P = c ḋ²`` or ``−k d ḋ`` (clamped).
-    Same PH-element interface as :class:`HuntCrossleyContact`.
+    ``f = max(0, k d + c ḋ)`` for d > 0, ``U = ½ k d²``, ``P = c ḋ²`` or ``−k d ḋ`` (clamped)
+    (kernel :func:`kelvin_voigt`).  Same PH-element interface as :class:`HuntCrossleyContact`.
 
     Examples
     --------
@@ -545,72 +695,15 @@ class KelvinVoigtContact(_NormalLaw):
     (11.0, 0.0)
     """
 
+    kernel = staticmethod(kelvin_voigt)
+    partials_kernel = staticmethod(kelvin_voigt_partials)
+    storage_kernel = staticmethod(kelvin_voigt_storage)
+
     def __init__(self, params: KelvinVoigtParams | None = None):
         params = as_params("params", params, KelvinVoigtParams, default=True)
         self.params = params
-        self._k = params.stiffness
-        self._c = params.damping
+        self.coefficients = (params.stiffness, params.damping)
+        self.storage_coefficients = (params.stiffness,)
 
     def __repr__(self) -> str:
         return f"KelvinVoigtContact({self.params!r})"
-
-    def force(self, d, d_dot):
-        """``f = max(0, k d + c ḋ)`` for d > 0, else 0 (N)."""
-        if isinstance(d, np.ndarray) or isinstance(d_dot, np.ndarray):
-            d, d_dot = np.broadcast_arrays(np.asarray(d, float), np.asarray(d_dot, float))
-            return np.where(d > 0, np.maximum(0.0, self._k * d + self._c * d_dot), 0.0)
-        if d <= 0.0:
-            return 0.0
-        f = self._k * d + self._c * d_dot
-        return f if f > 0.0 else 0.0
-
-    def elastic_force(self, d):
-        """``k d`` (N), 0 for d ≤ 0."""
-        if isinstance(d, np.ndarray):
-            return np.where(d > 0, self._k * d, 0.0)
-        return self._k * d if d > 0.0 else 0.0
-
-    def stored_energy(self, d):
-        """``U = ½ k d²`` (J), 0 for d ≤ 0."""
-        if isinstance(d, np.ndarray):
-            return np.where(d > 0, 0.5 * self._k * d * d, 0.0)
-        return 0.5 * self._k * d * d if d > 0.0 else 0.0
-
-    def _force_and_power(self, d: float, d_dot: float) -> tuple[float, float]:
-        """``(force(d, ḋ), dissipated_power(d, ḋ))`` for floats (hot path)."""
-        if d <= 0.0:
-            return 0.0, 0.0
-        f = self._k * d + self._c * d_dot
-        if f > 0.0:
-            return f, self._c * d_dot * d_dot
-        return 0.0, -self._k * d * d_dot
-
-    def _force_and_power_derivatives(self, d: float, d_dot: float) -> tuple[float, ...]:
-        """``(f, P, ∂f/∂d, ∂f/∂ḋ, ∂P/∂d, ∂P/∂ḋ)`` of :meth:`_force_and_power` for floats (Jacobians).
-
-        Derivatives of the branch ``(d, ḋ)`` belongs to (one-sided at the clamps): 0 for d ≤ 0; unclamped
-        ``∂f = (k, c)``, ``∂P = (0, 2cḋ)``; clamped ``∂f = 0``, ``∂P = (−kḋ, −kd)``.
-        """
-        if d <= 0.0:
-            return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-        k, c = self._k, self._c
-        f = k * d + c * d_dot
-        if f > 0.0:
-            return f, c * d_dot * d_dot, k, c, 0.0, 2.0 * c * d_dot
-        return 0.0, -k * d * d_dot, 0.0, 0.0, -k * d_dot, -k * d
-
-    def dissipated_power(self, d, d_dot, ctx=None):
-        """``P = c ḋ²`` unclamped, ``−k d ḋ`` clamped (W, ≥ 0)."""
-        if isinstance(d, np.ndarray) and d.shape == (1,) and isinstance(d_dot, np.ndarray):
-            d, d_dot = float(d[0]), float(d_dot[0])
-        elif isinstance(d, np.ndarray) or isinstance(d_dot, np.ndarray):
-            d, d_dot = np.broadcast_arrays(np.asarray(d, float), np.asarray(d_dot, float))
-            pos = d > 0
-            unclamped = self._k * d + self._c * d_dot > 0
-            p = np.where(unclamped, self._c * d_dot * d_dot, -self._k * d * d_dot)
-            return np.where(pos, p, 0.0)
-        if d <= 0.0:
-            return 0.0
-        if self._k * d + self._c * d_dot > 0.0:
-            return self._c * d_dot * d_dot
-        return -self._k * d * d_dot

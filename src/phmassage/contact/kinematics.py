@@ -7,25 +7,101 @@ convex body, the closest point of surface 2 to the sphere centre c gives ``Δ = 
 this holds for either sign of Δ while c is outside body 2 or, inside, where its closest point is
 unique (away from the medial axis).
 
-:func:`signed_distance` and :func:`contact_velocities` validate their arguments; the underscored
-``_signed_distance`` and ``_contact_velocities`` are the unchecked fast paths for right-hand
-sides (poses assumed valid float 4×4 arrays). Sphere–plane and sphere–sphere use closed forms.
+:func:`signed_distance` and :func:`contact_velocities` validate their arguments
+(``signed_distance(..., check=False)`` is the unchecked fast path for right-hand sides, poses
+assumed valid float 4×4 arrays). Sphere–plane and sphere–sphere use closed forms; the
+sphere–plane contact frame has one scalar kernel, :func:`sphere_plane_frame` (floats in, a
+:class:`ContactFrame` out), which the contact interface's hot path calls directly.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from .._validation import as_pose, as_vector
 from ..errors import ParameterError
 from ..lie.se3 import _adjoint, _inverse
-from ..lie.split import _contact_frame
+from ..lie.split import tangent_basis
 from .surfaces import AbstractSurface, Plane, Sphere
 
-__all__ = ["ContactGeometry", "ContactVelocities", "signed_distance", "contact_velocities", "relative_twist"]
+__all__ = [
+    "ContactFrame",
+    "ContactGeometry",
+    "ContactVelocities",
+    "signed_distance",
+    "contact_velocities",
+    "relative_twist",
+    "plane_distance",
+    "sphere_plane_frame",
+    "inverse_2x2",
+]
+
+
+class ContactFrame(NamedTuple):
+    """The contact frame ``T_wc`` of the head against a surface, as floats (PHYSICS.md §5).
+
+    Origin ``p_c`` (the closest point of the surface), axes ``(x_c, y_c, z_c)`` with ``z_c`` the
+    surface's outward normal and ``(x_c, y_c)`` its :func:`~phmassage.lie.split.tangent_basis`;
+    ``delta`` the signed distance Δ.  All in world coordinates; vectors are float 3-tuples.
+    """
+
+    delta: float  # Δ, m
+    x_c: tuple[float, float, float]
+    y_c: tuple[float, float, float]
+    z_c: tuple[float, float, float]  # the outward normal n
+    p_c: tuple[float, float, float]  # the contact point on the surface, m
+
+    @classmethod
+    def of(cls, delta: float, normal, point) -> ContactFrame:
+        """The frame of the unit `normal` (floats) at `point`, with the tangent basis of the normal."""
+        nx, ny, nz = float(normal[0]), float(normal[1]), float(normal[2])
+        x_c, y_c = tangent_basis(nx, ny, nz)
+        return cls(float(delta), x_c, y_c, (nx, ny, nz), (float(point[0]), float(point[1]), float(point[2])))
+
+    def matrix(self) -> np.ndarray:
+        """``T_wc`` as a 4×4 array."""
+        (x0, x1, x2), (y0, y1, y2), (n0, n1, n2), (p0, p1, p2) = self.x_c, self.y_c, self.z_c, self.p_c
+        return np.array([[x0, y0, n0, p0], [x1, y1, n1, p1], [x2, y2, n2, p2], [0.0, 0.0, 0.0, 1.0]])
+
+
+def plane_distance(head_pose, plane_pose) -> float:
+    """Signed distance ``⟨n, c − o⟩`` of the head centre c from a :class:`Plane` (floats, unchecked).
+
+    `head_pose` and `plane_pose` are the row-major 16 entries of ``T_w,head`` and ``T_w,plane``
+    (sequences of floats): c is the head-frame origin, n the z axis and o the origin of the plane
+    frame (PHYSICS.md §5).  ``Δ = plane_distance − r`` for a head sphere of radius r.
+    """
+    H, S = head_pose, plane_pose
+    return S[2] * (H[3] - S[3]) + S[6] * (H[7] - S[7]) + S[10] * (H[11] - S[11])
+
+
+def sphere_plane_frame(head_pose, plane_pose, radius: float) -> ContactFrame:
+    """The contact frame of a head sphere of `radius` against a :class:`Plane` (floats, unchecked).
+
+    The kernel of the sphere–plane contact (PHYSICS.md §5), on the row-major 16 entries of
+    ``T_w,head`` and ``T_w,plane`` (see :func:`plane_distance`): with ``dist = ⟨n, c − o⟩``,
+
+        Δ = dist − r,    p_c = c − dist n,    z_c = n,    (x_c, y_c) = tangent_basis(n).
+
+    :func:`signed_distance` and the contact interface's hot path both use it.
+
+    Examples
+    --------
+    >>> T_h = np.eye(4); T_h[:3, 3] = [0.1, 0.2, 0.015]
+    >>> f = sphere_plane_frame(T_h.ravel().tolist(), np.eye(4).ravel().tolist(), 0.02)
+    >>> round(f.delta, 12), f.p_c, f.z_c
+    (-0.005, (0.1, 0.2, 0.0), (0.0, 0.0, 1.0))
+    """
+    S = plane_pose
+    nx, ny, nz = S[2], S[6], S[10]
+    dist = plane_distance(head_pose, S)
+    x_c, y_c = tangent_basis(nx, ny, nz)
+    p_c = (head_pose[3] - dist * nx, head_pose[7] - dist * ny, head_pose[11] - dist * nz)
+    return ContactFrame(dist - radius, x_c, y_c, (nx, ny, nz), p_c)
 
 
 @dataclass(frozen=True)
@@ -61,7 +137,7 @@ def _cross(a, b):
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
-def _inverse_2x2(A, message: str) -> np.ndarray:
+def inverse_2x2(A, message: str) -> np.ndarray:
     """Inverse of a 2×2 matrix by its adjugate; ParameterError(`message`) if it is singular
     (|det| ≤ 1e-14 max|A|²)."""
     det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
@@ -83,7 +159,7 @@ def _check_pair(surface_1, surface_2):
         )
 
 
-def signed_distance(surface_1, T_w1, surface_2, T_w2) -> ContactGeometry:
+def signed_distance(surface_1, T_w1, surface_2, T_w2, *, check: bool = True) -> ContactGeometry:
     """Signed distance Δ between the head (sphere, body 1) and a convex body 2 (PHYSICS.md §5).
 
     Parameters
@@ -96,6 +172,9 @@ def signed_distance(surface_1, T_w1, surface_2, T_w2) -> ContactGeometry:
         The body surface (convex), in frame 2.
     T_w2 : array_like, shape (4, 4)
         Pose of frame 2 in the world.
+    check : bool
+        Validate the arguments (default).  ``check=False`` is the unchecked fast path: the
+        poses must then be float 4×4 arrays and the surfaces of the right kinds.
 
     Returns
     -------
@@ -123,9 +202,10 @@ def signed_distance(surface_1, T_w1, surface_2, T_w2) -> ContactGeometry:
     >>> round(g.delta, 12), g.point_2.tolist(), np.round(g.point_1, 12).tolist()
     (0.005, [0.2, 0.1, 0.0], [0.2, 0.1, 0.005])
     """
-    _check_pair(surface_1, surface_2)
-    T_w1 = as_pose("T_w1", T_w1)
-    T_w2 = as_pose("T_w2", T_w2)
+    if check:
+        _check_pair(surface_1, surface_2)
+        T_w1 = as_pose("T_w1", T_w1)
+        T_w2 = as_pose("T_w2", T_w2)
     return _signed_distance(surface_1, T_w1, surface_2, T_w2)
 
 
@@ -137,9 +217,9 @@ def _signed_distance(surface_1, T_w1, surface_2, T_w2) -> ContactGeometry:
     o2 = T_w2[:3, 3]
     kind = type(surface_2)
     if kind is Plane:
-        normal = R2[:, 2].copy()
-        dist = float(normal @ (c1 - o2))
-        point_2 = c1 - dist * normal
+        frame = sphere_plane_frame(T_w1.ravel().tolist(), T_w2.ravel().tolist(), r1)
+        normal = np.array(frame.z_c)
+        point_2 = np.array(frame.p_c)
         p2 = R2.T @ (point_2 - o2)
         p2[2] = 0.0
         n2 = np.array([0.0, 0.0, 1.0])
@@ -156,14 +236,16 @@ def _signed_distance(surface_1, T_w1, surface_2, T_w2) -> ContactGeometry:
         p2, n2, dist = cp.point, cp.normal, cp.distance
         normal = R2 @ n2
         point_2 = R2 @ p2 + o2
+    if kind is not Plane:
+        frame = ContactFrame.of(dist - r1, normal, point_2)
     point_1 = c1 - r1 * normal
     n1 = -(R1.T @ normal)
     return ContactGeometry(
-        delta=dist - r1,
+        delta=frame.delta,
         point_1=point_1,
         point_2=point_2,
         normal=normal,
-        frame=_contact_frame(point_2, normal),
+        frame=frame.matrix(),
         p1=r1 * n1,
         p2=p2,
         n1=n1,
@@ -270,8 +352,8 @@ def _contact_velocities(surface_1, T_w1, surface_2, T_w2, V, geometry) -> Contac
     eye = np.eye(3)
     A = S2 + S1 @ (eye + delta * S2)
     b = -(eye + delta * S1) @ wxN - S1 @ PiU
-    E = _contact_frame(np.zeros(3), N2)[:3, :2]  # tangent basis (t₁, t₂) in frame 1
-    A2_inv = _inverse_2x2(
+    E = np.array(tangent_basis(float(N2[0]), float(N2[1]), float(N2[2]))).T  # (t₁, t₂) in frame 1
+    A2_inv = inverse_2x2(
         E.T @ A @ E,
         "the contact velocity v₂ is undetermined: `surface_1` and `surface_2` are both flat at the contact.",
     )

@@ -29,7 +29,7 @@ import numpy as np
 from .._validation import as_vector, require_finite
 from ..errors import ParameterError
 from ..lie.se3 import _adjoint, _inverse
-from .kinematics import _inverse_2x2
+from .kinematics import inverse_2x2
 from .surfaces import AbstractSurface
 
 __all__ = ["MontanaRates", "contact_pose", "montana_rates"]
@@ -213,7 +213,7 @@ def _montana_rates(surface_1, alpha_1, surface_2, alpha_2, psi, V) -> MontanaRat
     c, s = math.cos(psi), math.sin(psi)
     R_psi = np.array([[c, -s], [-s, -c]])
     K2t = R_psi @ K2 @ R_psi
-    A_inv = _inverse_2x2(
+    A_inv = inverse_2x2(
         K1 + K2t,
         "Montana's rates are undetermined: K₁ + K̃₂ is singular (`surface_1` and `surface_2` are "
         "both flat at the contact).",

@@ -17,6 +17,7 @@ of the right shape.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -24,6 +25,8 @@ from .._validation import as_pose, as_vector
 from ..errors import ParameterError
 
 __all__ = [
+    "TangentBasis",
+    "tangent_basis",
     "CONTACT_PROJECTION",
     "ROLLING_PROJECTION",
     "split",
@@ -185,19 +188,40 @@ def contact_frame(point, normal, tangent=None):
     return T
 
 
+class TangentBasis(NamedTuple):
+    """The tangent axes ``(x_c, y_c)`` of the contact frame of a unit normal, as float 3-tuples."""
+
+    x: tuple[float, float, float]  # x_c
+    y: tuple[float, float, float]  # y_c = z_c × x_c
+
+
+def tangent_basis(nx: float, ny: float, nz: float) -> TangentBasis:
+    """The deterministic tangent basis of the unit normal ``(nx, ny, nz)`` (floats, unchecked).
+
+    Duff et al. 2017 ("Building an orthonormal basis, revisited"): with ``σ = 1`` for
+    ``n_z > −1/2`` (else −1) and ``a = −1/(σ + n_z)``,
+
+        x_c = (1 + σ n_x² a, σ n_x n_y a, −σ n_x),    y_c = (n_x n_y a, σ + n_y² a, −n_y),
+
+    so that ``(x_c, y_c, n)`` is right-handed and orthonormal, smooth in n on each branch, and
+    the world axes for ``n = (0, 0, 1)``.  The one implementation of the basis: used by
+    :func:`contact_frame` and by the contact kinematics (:mod:`phmassage.contact.kinematics`).
+
+    >>> b = tangent_basis(0.0, 1.0, 0.0)
+    >>> [c + 0.0 for c in b.x], [c + 0.0 for c in b.y]
+    ([1.0, 0.0, 0.0], [0.0, 0.0, -1.0])
+    """
+    sign = 1.0 if nz > -0.5 else -1.0
+    a = -1.0 / (sign + nz)
+    b = nx * ny * a
+    return TangentBasis((1.0 + sign * nx * nx * a, sign * b, -sign * nx), (b, sign + ny * ny * a, -ny))
+
+
 def _contact_frame(point, n, out=None):
     """Unchecked: `n` a unit 3-vector. Writes into `out` (4×4) when given."""
     T = np.eye(4) if out is None else out
     nx, ny, nz = float(n[0]), float(n[1]), float(n[2])
-    sign = 1.0 if nz > -0.5 else -1.0
-    a = -1.0 / (sign + nz)
-    b = nx * ny * a
-    T[0, 0] = 1.0 + sign * nx * nx * a
-    T[1, 0] = sign * b
-    T[2, 0] = -sign * nx
-    T[0, 1] = b
-    T[1, 1] = sign + ny * ny * a
-    T[2, 1] = -ny
+    (T[0, 0], T[1, 0], T[2, 0]), (T[0, 1], T[1, 1], T[2, 1]) = tangent_basis(nx, ny, nz)
     T[0, 2], T[1, 2], T[2, 2] = nx, ny, nz
     T[0, 3], T[1, 3], T[2, 3] = point[0], point[1], point[2]
     if out is not None:

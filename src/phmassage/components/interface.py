@@ -80,6 +80,8 @@ _F64 = np.dtype(np.float64)  # the canonical float64 dtype (a fast `is` test; ot
 _U0 = np.zeros(12)
 _U0.setflags(write=False)
 
+_record = tuple.__new__  # a NamedTuple built without its Python-level __new__ (hot paths)
+
 
 def _cross(a, b):
     """``a × b`` of two float 3-tuples."""
@@ -258,19 +260,16 @@ class ContactInterface(AbstractPHSystem):
 
     def contact_geometry(self, ctx: Context) -> InterfaceGeometry:
         """The :class:`InterfaceGeometry` (frame and lever arms) of the poses in `ctx` (cached)."""
-        return cached(ctx, "geometry", lambda: self._fill_geometry(ctx))
-
-    def _fill_geometry(self, ctx: Context) -> InterfaceGeometry:
-        geo = interface_geometry(self.head, self.surface, *self.flat_poses(ctx))
-        cached(ctx, "delta", lambda: geo.frame.delta)  # Δ of the same poses, for the switching function
-        return geo
+        return cached(
+            ctx, "geometry", lambda: interface_geometry(self.head, self.surface, *self.flat_poses(ctx))
+        )
 
     def _delta(self, ctx: Context) -> float:
         """Δ of the poses in `ctx` (cached).
 
-        For a Plane only Δ is computed (the guards and the save points rarely ask at points an
-        evaluation saw, and the frame is not needed; a cached geometry of the point provides it);
-        other surfaces compute the geometry: the distance query gives the frame anyway.
+        For a Plane only Δ is computed (the guards and the save points rarely need the frame;
+        the same floats as the frame's Δ); other surfaces compute the geometry: the distance
+        query gives the frame anyway.
         """
         return cached(ctx, "delta", lambda: self._compute_delta(ctx))
 
@@ -310,7 +309,8 @@ class ContactInterface(AbstractPHSystem):
         return cached(ctx, "evaluation", lambda: self._evaluate(x, u, ctx))
 
     def _evaluate(self, x, u, ctx: Context) -> ContactEvaluation:
-        x, u = _float_array(x), _float_array(u)
+        if type(u) is not _NDARRAY or u.dtype is not _F64:
+            u = np.asarray(u, dtype=float)
         geo = self.contact_geometry(ctx)
         (delta, xc, yc, nc, _), (hx, hy, hz), (sx, sy, sz) = geo
         a_hum, a_head, c_xi = self.junction_coefficients[ctx.mode]
@@ -331,6 +331,8 @@ class ContactInterface(AbstractPHSystem):
         law, coefficients = self._normal_law
         f, p_n = law(d, d_dot, *coefficients)
         if self._slider is not None:
+            if type(x) is not _NDARRAY or x.dtype is not _F64:
+                x = np.asarray(x, dtype=float)
             q0, q1, q2 = x.tolist()
             wtx, wty, wtz, qd0, qd1, qd2, _, _, _, p_s, _, _ = spring_slider(
                 q0, q1, q2, xi0, xi1, xi3, f, self._slider
@@ -360,19 +362,22 @@ class ContactInterface(AbstractPHSystem):
             au * (ty + (sz * fx - sx * fz)),
             au * (tz + (sx * fy - sy * fx)),
         )
-        return ContactEvaluation(
-            y,
-            q_dot,
-            p_n + p_s,
-            d,
-            d_dot,
-            f,
-            (xi0, xi1, xi2, xi3),
-            (wtx, wty, -f, wtz),
-            p_n,
-            p_s,
-            (vx, vy, vz),
-            geo,
+        return _record(
+            ContactEvaluation,
+            (
+                y,
+                q_dot,
+                p_n + p_s,
+                d,
+                d_dot,
+                f,
+                (xi0, xi1, xi2, xi3),
+                (wtx, wty, -f, wtz),
+                p_n,
+                p_s,
+                (vx, vy, vz),
+                geo,
+            ),
         )
 
     def evaluate(self, x, u, ctx: Context) -> ContactState:

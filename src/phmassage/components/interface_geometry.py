@@ -36,6 +36,8 @@ __all__ = [
 
 _SQRT_EPS = float(np.sqrt(np.finfo(float).eps))
 
+_record = tuple.__new__  # a NamedTuple built without its Python-level __new__ (hot paths)
+
 
 class InterfaceGeometry(NamedTuple):
     """The contact frame of the head against the surface and the lever arms of the two ports."""
@@ -74,8 +76,9 @@ def interface_geometry(head, surface, head_pose, surface_pose) -> InterfaceGeome
             (F[0][3], F[1][3], F[2][3]),
         )
     pcx, pcy, pcz = frame.p_c
-    return InterfaceGeometry(
-        frame, (pcx - H[3], pcy - H[7], pcz - H[11]), (pcx - S[3], pcy - S[7], pcz - S[11])
+    return _record(
+        InterfaceGeometry,
+        (frame, (pcx - H[3], pcy - H[7], pcz - H[11]), (pcx - S[3], pcy - S[7], pcz - S[11])),
     )
 
 

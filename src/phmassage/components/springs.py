@@ -37,6 +37,8 @@ from ..system import AbstractPHSystem, Context
 
 _sqrt, _cos, _sin = math.sqrt, math.cos, math.sin
 
+_record = tuple.__new__  # a NamedTuple built without its Python-level __new__ (hot paths)
+
 __all__ = [
     "FrictionEffort",
     "kinetic_friction",
@@ -494,19 +496,22 @@ def spring_slider(
     ct = ev / _sqrt(_smooth_gap(Y * Y - a2, ef4, ef4h)[0])
     cp = ew / _sqrt(_smooth_gap(Yp * Yp - tau * tau, et4, et4h)[0])
     ex, ey, ep = ct * lx, ct * ly, cp * tau  # η (left basis)
-    return SliderRates(
-        wx,
-        wy,
-        tau,
-        vx - wz * y - (c * ex - s * ey),
-        vy + wz * x - (s * ex + c * ey),
-        wz - ep,
-        ex,
-        ey,
-        ep,
-        ct * a2 + cp * tau * tau,
-        ct,
-        cp,
+    return _record(
+        SliderRates,
+        (
+            wx,
+            wy,
+            tau,
+            vx - wz * y - (c * ex - s * ey),
+            vy + wz * x - (s * ex + c * ey),
+            wz - ep,
+            ex,
+            ey,
+            ep,
+            ct * a2 + cp * tau * tau,
+            ct,
+            cp,
+        ),
     )
 
 

@@ -417,6 +417,8 @@ _NO_FORCE = NormalForce(0.0, 0.0)
 _NO_PARTIALS = NormalForcePartials(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 _NO_STORAGE = NormalStorage(0.0, 0.0)
 
+_record = tuple.__new__  # a NamedTuple built without its Python-level __new__ (hot paths)
+
 
 def hunt_crossley(d: float, d_dot: float, stiffness: float, exponent: float, damping: float) -> NormalForce:
     """The Hunt–Crossley law, clamped (no adhesion), on floats (PHYSICS.md §4).
@@ -446,8 +448,8 @@ def hunt_crossley(d: float, d_dot: float, stiffness: float, exponent: float, dam
     s = stiffness + damping * d_dot
     if s > 0.0:
         f = dn * s
-        return NormalForce(f if f > 0.0 else 0.0, damping * dn * d_dot * d_dot)
-    return NormalForce(0.0, -stiffness * dn * d_dot)  # clamped: dⁿ s ≤ 0 (or NaN), so f = 0
+        return _record(NormalForce, (f if f > 0.0 else 0.0, damping * dn * d_dot * d_dot))
+    return _record(NormalForce, (0.0, -stiffness * dn * d_dot))  # clamped: dⁿ s ≤ 0 (or NaN), so f = 0
 
 
 def hunt_crossley_partials(
@@ -497,8 +499,8 @@ def kelvin_voigt(d: float, d_dot: float, stiffness: float, damping: float) -> No
         return _NO_FORCE
     f = stiffness * d + damping * d_dot
     if f > 0.0:
-        return NormalForce(f, damping * d_dot * d_dot)
-    return NormalForce(0.0, -stiffness * d * d_dot)
+        return _record(NormalForce, (f, damping * d_dot * d_dot))
+    return _record(NormalForce, (0.0, -stiffness * d * d_dot))
 
 
 def kelvin_voigt_partials(d: float, d_dot: float, stiffness: float, damping: float) -> NormalForcePartials:

@@ -28,6 +28,8 @@ from ..lie.se3 import _adjoint, _inverse
 from ..lie.split import tangent_basis
 from .surfaces import AbstractSurface, Plane, Sphere
 
+_record = tuple.__new__  # a NamedTuple built without its Python-level __new__ (hot paths)
+
 __all__ = [
     "ContactFrame",
     "ContactGeometry",
@@ -101,7 +103,7 @@ def sphere_plane_frame(head_pose, plane_pose, radius: float) -> ContactFrame:
     dist = plane_distance(head_pose, S)
     x_c, y_c = tangent_basis(nx, ny, nz)
     p_c = (head_pose[3] - dist * nx, head_pose[7] - dist * ny, head_pose[11] - dist * nz)
-    return ContactFrame(dist - radius, x_c, y_c, (nx, ny, nz), p_c)
+    return _record(ContactFrame, (dist - radius, x_c, y_c, (nx, ny, nz), p_c))
 
 
 @dataclass(frozen=True)

@@ -3,22 +3,28 @@
 Oracles: the power identity ``Σ_ports uᵀy = dU/dt + Ṗ + P_HC + P_slip`` with dU/dt from finite
 differences in time of U(d) along rigid motions of the head and of the human (not from the
 element's own ḋ); ``V_head = V_hum`` (one rigid motion) ⇒ ξ = 0 (PHYSICS.md §7); Newton's third
-law and the moment arm of the contact point; mode/reset bookkeeping of §6.
+law and the moment arm of the contact point; mode/reset bookkeeping of §6.  Fast paths against
+reference paths: the contract's defaults built from the interface's own members, the full
+:class:`ContactState`, the uncached evaluation, the law kernels and ``signed_distance``.  The
+feed-through against central differences of the outputs and its closed form ``λdⁿwwᵀ``.
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 import pytest
 from tests.helpers import assert_close
 
 from phmassage.components.interface import ContactInterface
-from phmassage.components.springs import TangentialTissueParams
+from phmassage.components.springs import TangentialTissueParams, spring_slider
 from phmassage.components.tissue import HuntCrossleyParams, KelvinVoigtParams
+from phmassage.contact.kinematics import signed_distance
 from phmassage.contact.surfaces import Ellipsoid, Plane, Sphere
 from phmassage.errors import ParameterError
 from phmassage.lie.so3 import exp3
-from phmassage.system import Context
+from phmassage.system import AbstractPHSystem, Context, check_structure
 
 SURFACES = {
     "plane": Plane(),
@@ -238,7 +244,171 @@ def test_declaration():
     assert all(p.dim == 6 and p.causality == "effort_out" and p.frame == "world" for p in ci.ports)
     assert [s.name for s in ci.signal_inputs] == ["head_pose", "surface_pose"]
     assert ci.modes == ("separated", "contact") and ci.has_feedthrough
+    assert "has_feedthrough" not in vars(ContactInterface)  # derived from the declared feedthrough
     assert ci.state_layout == (("tangential", 3),)
+
+
+# ----------------------------------------------------------------------------- fast paths
+
+
+def _point(rng, surface, gap, mode=1):
+    """Poses with the head centre at r + `gap` from the surface (gap < 0: penetration), x, u."""
+    T_s = np.eye(4)
+    T_s[:3, :3] = exp3(rng.normal(0, 0.5, 3))
+    T_s[:3, 3] = rng.normal(0, 0.1, 3)
+    g = signed_distance(Sphere(0.02), np.eye(4), surface, T_s)  # a point of the surface
+    T_h = np.eye(4)
+    T_h[:3, :3] = exp3(rng.normal(size=3))
+    T_h[:3, 3] = g.point_2 + g.normal * (0.02 + gap)
+    ctx = Context(t=0.3, mode=mode, signals={"head_pose": T_h.ravel(), "surface_pose": T_s.ravel()})
+    return ctx, rng.normal(0, 2e-3, 3), rng.normal(0, 0.1, 12)
+
+
+def _variants(surface):
+    return [
+        ContactInterface(surface),
+        ContactInterface(surface, normal=KelvinVoigtParams()),
+        ContactInterface(surface, tangential=None),
+    ]
+
+
+def _same(a, b):
+    return np.asarray(a).tobytes() == np.asarray(b).tobytes()
+
+
+@pytest.mark.parametrize("name", list(SURFACES))
+@pytest.mark.parametrize("gap", [-0.006, -0.001, 0.004])
+@pytest.mark.parametrize("mode", [0, 1])
+def test_fast_paths_equal_the_reference_paths(rng, name, gap, mode):
+    """Bitwise: ``state_derivative_and_powers`` = the contract's default built from the
+    interface's own ``state_derivative``/``dissipated_power``/...; outputs, ẋ and P = the fields
+    of the full ContactState; the cached path (a network's ``ctx.cache``) = the uncached one;
+    the state's force, dissipations and rates = the law kernels at its (d, ḋ) and (q, ξ_t, f).
+    The frame against ``signed_distance`` (1e-15)."""
+    surface = SURFACES[name]
+    for ci in _variants(surface):
+        for _ in range(3):
+            ctx, x, u = _point(rng, surface, gap, mode)
+            x = x[: ci.n_states]
+            y = ci.outputs(x, u, ctx)
+            got = ci.state_derivative_and_powers(x, u, ctx)
+            ref = AbstractPHSystem.state_derivative_and_powers(ci, x, u, ctx)
+            assert (got[0] is None) == (ref[0] is None) == (ci.n_states == 0)
+            assert ci.n_states == 0 or _same(got[0], ref[0])
+            assert got[1:] == ref[1:] and got[2:] == (0.0, 0.0)
+            st = ci.evaluate(x, u, ctx)
+            assert _same(y, st.y) and y.shape == (12,)
+            assert _same(ci.state_derivative(x, u, ctx), st.q_dot[: ci.n_states])
+            assert got[1] == ci.dissipated_power(x, u, ctx) == st.p_normal + st.p_slip
+            # the network's evaluation cache of the point gives the same floats
+            net = dataclasses.replace(ctx, cache={})
+            assert _same(ci.outputs(x, u, net), y)
+            cached = ci.state_derivative_and_powers(x, u, net)
+            assert ci.n_states == 0 or _same(cached[0], got[0])
+            assert cached[1:] == got[1:] and ci.hamiltonian(x, net) == ci.hamiltonian(x, ctx)
+            assert ci.switching_function(x, net) == ci.switching_function(x, ctx) == st.delta
+            assert ci.hamiltonian(x, ctx) == ci.normal_energy(ctx) + ci.tangential_energy(x)
+            if mode == 1:  # the kernels of the laws
+                assert (st.normal_force, st.p_normal) == ci.normal.force_and_power(st.d, st.d_dot)
+                if ci.tangential is not None:
+                    r = spring_slider(
+                        *x, st.xi[0], st.xi[1], st.xi[3], st.normal_force, ci.tangential.coefficients
+                    )
+                    assert _same(st.q_dot, r[3:6]) and st.p_slip == r.power
+                    assert _same(st.w_c, (r.w_x, r.w_y, -st.normal_force, r.tau))
+            else:
+                assert not y.any() and got[1] == 0.0 and st.q_dot.shape == (3,)
+            T_h, T_s = ci._poses(ctx)
+            assert_close(st.frame, signed_distance(ci.head, T_h, surface, T_s).frame, atol=1e-15)
+
+
+def test_returns_new_arrays(rng):
+    """A caller mutating a returned array does not change later results (cached or not)."""
+    ci = ContactInterface(Plane())
+    ctx, x, u = _point(rng, Plane(), -0.004)
+    for c in (ctx, dataclasses.replace(ctx, cache={})):
+        y = ci.outputs(x, u, c)
+        xd = ci.state_derivative_and_powers(x, u, c)[0]
+        st = ci.contact_state(x, u, c)
+        y0, xd0 = y.copy(), xd.copy()
+        for arr in (y, xd, st.y, st.q_dot, st.xi, st.w_c):
+            arr[:] = np.nan
+        assert _same(ci.outputs(x, u, c), y0)
+        assert _same(ci.state_derivative(x, u, c), xd0)
+        assert _same(ci.state_derivative_and_powers(x, u, c)[0], xd0)
+        assert ci.outputs(x, u, c) is not ci.outputs(x, u, c)
+
+
+@pytest.mark.parametrize("name", list(SURFACES))
+def test_switching_function_reads_any_pose_format(rng, name):
+    """Δ (the Plane's Δ-only path included) equals the geometry's Δ of a fresh evaluation; 4×4
+    poses and lists are read like the flat rows."""
+    surface = SURFACES[name]
+    ci = ContactInterface(surface)
+    ctx, x, u = _point(rng, surface, -0.003)
+    st = ci.evaluate(x, u, ctx)
+    assert ci.switching_function(x, ctx) == st.delta == ci.contact_geometry(ctx).frame.delta < 0.0
+    ctx44 = Context(ctx.t, 1, {k: np.reshape(v, (4, 4)) for k, v in ctx.signals.items()})
+    ctxl = Context(ctx.t, 1, {k: list(v) for k, v in ctx.signals.items()})
+    for c in (ctx44, ctxl):
+        assert ci.switching_function(x, c) == st.delta
+        assert _same(ContactInterface(surface).outputs(list(x), list(u), c), st.y)
+
+
+# ----------------------------------------------------------------------------- feed-through
+
+
+@pytest.mark.parametrize("name", list(SURFACES))
+@pytest.mark.parametrize("normal", ["hc", "kv"])
+def test_feedthrough_is_the_incremental_input_jacobian(rng, name, normal):
+    """``S + P`` = ∂y/∂u at u = 0 by central differences of ``outputs`` (1e-7 relative; the law
+    is linear in ḋ near ḋ = 0); S = 0 and ``P = κ wwᵀ ⪰ 0`` in closed form, κ = λdⁿ (HC) or c
+    (KV), ``w = (z_c, h × z_c, −z_c, −s × z_c)``; zero in the separated mode."""
+    surface = SURFACES[name]
+    law = HuntCrossleyParams() if normal == "hc" else KelvinVoigtParams()
+    ci = ContactInterface(surface, normal=law)
+    for _ in range(3):
+        ctx, x, _ = _point(rng, surface, -rng.uniform(0.002, 0.01))
+        S, P = ci.feedthrough(x, ctx)
+        check_structure(ci, x, ctx, name="contact")
+        h = 1e-6
+        D = np.column_stack(
+            [(ci.outputs(x, h * e, ctx) - ci.outputs(x, -h * e, ctx)) / (2 * h) for e in np.eye(12)]
+        )
+        assert_close(S + P, D, atol=1e-7 * np.max(np.abs(D)), what="S + P")
+        assert np.max(np.abs(S)) <= 1e-12 * np.max(np.abs(P))
+        geo = ci.contact_geometry(ctx)
+        n, hh, ss = np.array(geo.frame.z_c), np.array(geo.head_arm), np.array(geo.surface_arm)
+        w = np.concatenate((n, np.cross(hh, n), -n, -np.cross(ss, n)))
+        d = -geo.frame.delta
+        kappa = law.damping * d**law.exponent if normal == "hc" else law.damping
+        assert_close(P, kappa * np.outer(w, w), rtol=1e-12, atol=1e-12 * kappa, what="P")
+        sep = dataclasses.replace(ctx, mode=0)
+        assert not any(M.any() for M in ci.feedthrough(x, sep))
+
+
+@pytest.mark.slow
+def test_feedthrough_is_psd_at_the_states_of_a_run():
+    """P ⪰ 0 (and S skew) by :func:`check_structure` at every saved state of a 1.5 s kneading run
+    of the lying scenario, with the contexts the network builds (oracle: the eigenvalues)."""
+    from phmassage.tasks.run import simulate_scenario
+    from phmassage.tasks.scenarios import build_scenario
+
+    sc = build_scenario("lying", "kneading", duration=1.5)
+    res = simulate_scenario(sc)
+    net = sc.network
+    ci = net.components["contact"]
+    sources = {inp.split(".")[1]: out for out, inp in net.signal_connections if inp.startswith("contact.")}
+    xs = net.component_slice("contact")
+    n_contact = 0
+    for t, x, mode in zip(res.t[::5], res.x[::5], res.mode[::5], strict=True):
+        ev = net.evaluate(t, x, mode)
+        ctx = Context(t, int(mode[0]), {k: ev.signals[v] for k, v in sources.items()})
+        check_structure(ci, x[xs], ctx, name="contact")
+        P = ci.feedthrough(x[xs], ctx)[1]
+        assert np.linalg.eigvalsh(P)[0] >= -1e-12 * max(1.0, np.max(np.abs(P)))
+        n_contact += bool(P.any())
+    assert n_contact > 10
 
 
 # ----------------------------------------------------------------------------- on a network
@@ -329,3 +499,43 @@ def test_network_ledger_closes_with_make_and_sliding():
     P0 = ci.tangential.stored_energy(np.array([0.002, -0.001, 0.05]))
     assert e_reset == pytest.approx(P0, rel=1e-12)
     print(f"ledger residual {worst:.3e} J, dissipated {res.ledger.energy_dissipated:.4e} J")
+
+
+def test_network_fast_path_equals_the_named_evaluation_and_the_uncached_network(rng):
+    """The lying pressing network in contact and separated: ``rhs_and_powers`` (cached, the
+    hot path) against its checked, named ``evaluate`` (bitwise for the contact and the human,
+    1e-9 for the controller, whose solve may start elsewhere) and against the same network with
+    its evaluation cache off (bitwise but for the controller's warm start)."""
+    from phmassage.tasks.scenarios import build_scenario
+
+    net = build_scenario("lying", "pressing", controller="A").network
+    x = net.initial_state()
+    sl = net.component_slice("human")
+    delta0 = float(net.switching_functions(0.0, x, (0,))[0])
+    normal = net.components["human"].surface_pose(x[sl])[:3, 2]
+    names = list(net.components)
+    for depth, mode in ((0.004, (1,)), (-0.01, (0,))):
+        xk = x.copy()
+        xk[sl.start : sl.start + 3] += (delta0 + depth) * normal
+        xk[sl.start + 3 : sl.stop] += rng.normal(0, 0.05, 3)
+        xdot, powers = net.rhs_and_powers(0.2, xk, mode)
+        ev = net.evaluate(0.2, xk, mode)
+        nc = len(names)
+        for k, name in enumerate(names):
+            if name in ("human", "contact"):
+                cs = net.component_slice(name)
+                assert _same(xdot[cs], ev.xdot[cs]) and powers[k] == ev.dissipated[name]
+                assert powers[nc + k] == powers[2 * nc + k] == 0.0
+        assert_close(xdot, ev.xdot, rtol=1e-9, atol=1e-9, what="xdot")
+        assert net.storages(0.2, xk, mode)[names.index("contact")] == ev.storage["contact"]
+        assert float(net.switching_functions(0.2, xk, mode)[0]) == pytest.approx(-depth, abs=1e-9)
+        assert powers.shape == (3 * nc + len(net.exported),)
+        cs = net.component_slice("contact")
+        net.caching = False
+        try:
+            xdot_u, powers_u = net.rhs_and_powers(0.2, xk, mode)
+        finally:
+            net.caching = True
+        assert (
+            _same(xdot_u[cs], xdot[cs]) and powers_u[names.index("contact")] == powers[names.index("contact")]
+        )

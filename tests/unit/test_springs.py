@@ -1,4 +1,10 @@
-"""Unit tests: spatial spring/damper, kinetic friction, tangential spring–slider (PHYSICS.md §6)."""
+"""Unit tests: spatial spring/damper, kinetic friction, tangential spring–slider (PHYSICS.md §6).
+
+Oracles: the laws of PHYSICS.md §6 (written out here), the Lie-group fields of
+:mod:`phmassage.lie.split`, integrated ledgers; for the fast paths the reference paths: the
+kernels against the elements' methods (bitwise) and the contract's defaults built from the
+elements' five members and feed-through.
+"""
 
 from __future__ import annotations
 
@@ -16,10 +22,12 @@ from phmassage.components.springs import (
     SpatialSpring,
     TangentialSpringSlider,
     TangentialTissueParams,
+    kinetic_friction,
+    spring_slider,
 )
 from phmassage.errors import ParameterError
 from phmassage.lie.split import se2r_adjoint, se2r_left_fields, se2r_right_fields, se2r_right_rate
-from phmassage.system import Context
+from phmassage.system import AbstractPHSystem, Context, check_structure
 
 
 def _ctx(fn):
@@ -269,3 +277,126 @@ def test_tangential_unloads_as_normal_force_vanishes():
     assert P_end < 1e-3 * P0, (P_end, P0)
     assert abs(P_end + s_end[4] - P0) < 1e-8 * P0
     assert s_end[3] == 0.0
+
+
+# ----------------------------------------------------------------------------- kernels and fast paths
+
+
+def test_no_feedthrough_flags():
+    """Feed-through is declared by ``feedthrough`` only (no class attribute); derived correctly."""
+    elements = {
+        SpatialSpring(1.0): False,
+        SpatialDamper(1.0): True,
+        KineticFriction(): True,
+        TangentialSpringSlider(): False,
+    }
+    for el, has in elements.items():
+        assert "has_feedthrough" not in vars(type(el)) and el.has_feedthrough is has
+
+
+def test_spatial_damper_is_its_feedthrough(rng):
+    """Oracle: W = D V, P = VᵀDV (PHYSICS.md §6); the feed-through (0, D), exact; check_structure."""
+    A = rng.normal(size=(6, 6))
+    D = A @ A.T
+    d = SpatialDamper(D)
+    S, P = d.feedthrough(np.zeros(0))
+    assert not S.any() and np.array_equal(P, d.damping)
+    check_structure(d, np.zeros(0), name="damper")
+    for _ in range(10):
+        V = rng.normal(size=6)
+        assert_close(d.outputs(np.zeros(0), V), D @ V, rtol=1e-13, atol=1e-13)
+        assert_close(d.dissipated_power(np.zeros(0), V), V @ D @ V, rtol=1e-13)
+
+
+def test_kinetic_friction_kernel_and_feedthrough(rng):
+    """The kernel is the element's wrench and dissipation (bitwise); the feed-through is
+    ``diag(μf_n/ε_v, μf_n/ε_v, μr_c f_n/ε_ω)`` (closed form), equals central differences of the
+    outputs at zero slip (1e-6) and passes check_structure; zero for f_n ≤ 0."""
+    p = KineticFrictionParams(friction_coefficient=0.4, contact_radius=0.01)
+    fr = KineticFriction(p)
+    for _ in range(20):
+        slip, fn = rng.normal(size=3) * 0.05, float(rng.uniform(-5, 30))
+        e = kinetic_friction(*slip.tolist(), fn, *fr.coefficients)
+        assert np.array_equal(fr.outputs(np.zeros(0), slip, _ctx(fn)), e[:3])
+        assert fr.dissipated_power(np.zeros(0), slip, _ctx(fn)) == e.power
+        S, P = fr.feedthrough(np.zeros(0), _ctx(fn))
+        check_structure(fr, np.zeros(0), _ctx(fn), name="friction")
+        f = max(fn, 0.0)
+        ref = np.diag([0.4 * f / 1e-3, 0.4 * f / 1e-3, 0.4 * 0.01 * f / 0.1])
+        assert not S.any()
+        assert_close(P, ref, rtol=1e-14)
+        h = 1e-9
+        num = np.column_stack(
+            [
+                (fr.outputs(None, h * v, _ctx(fn)) - fr.outputs(None, -h * v, _ctx(fn))) / (2 * h)
+                for v in np.eye(3)
+            ]
+        )
+        assert_close(P, num, rtol=1e-6, atol=1e-9)
+
+
+def _slider_reference(p, x, y, phi, vx, vy, wz, fn):
+    """PHYSICS.md §6 series slider written out: (w_R, q̇, η, P_slip)."""
+    kt, kp, mu, rc = p.tangential_stiffness, p.torsional_stiffness, p.friction_coefficient, p.contact_radius
+
+    def smooth_max(g, eps2):  # ½(g + √(g² + ε⁴)), in the form without cancellation for g < 0
+        r = math.sqrt(g * g + eps2**2)
+        return 0.5 * (g + r) if g >= 0.0 else 0.5 * eps2**2 / (r - g)
+
+    c, s = math.cos(phi), math.sin(phi)
+    wR = np.array([kt * x, kt * y, kp * phi])
+    wL = np.array([wR[0] * c + wR[1] * s, -wR[0] * s + wR[1] * c, wR[2]])
+    Y = mu * max(fn, 0.0)
+    ct = p.velocity_regularization / math.sqrt(
+        smooth_max(Y * Y - wL[0] ** 2 - wL[1] ** 2, p.force_regularization**2)
+    )
+    cp = p.angular_regularization / math.sqrt(
+        smooth_max((rc * Y) ** 2 - wL[2] ** 2, p.torque_regularization**2)
+    )
+    eta = np.array([ct * wL[0], ct * wL[1], cp * wL[2]])
+    Lf_eta = np.array([c * eta[0] - s * eta[1], s * eta[0] + c * eta[1], eta[2]])
+    q_dot = np.array([vx - wz * y, vy + wz * x, wz]) - Lf_eta
+    return wR, q_dot, eta, float(wL @ eta)
+
+
+def test_slider_kernel_equals_the_series_slider_formulas(rng):
+    """:func:`spring_slider` against the PHYSICS.md §6 formulas written out (1e-12 relative, inside
+    and outside the yield surface, f_n ≤ 0 included), and the element's methods (bitwise)."""
+    for params in (TangentialTissueParams(), TangentialTissueParams(friction_coefficient=0.0)):
+        el = TangentialSpringSlider(params)
+        for _ in range(300):
+            q = (rng.normal(0, 0.02, 3) * 10.0 ** rng.uniform(-3, 0)).tolist()  # inside and outside yield
+            xi = rng.normal(0, 0.1, 3).tolist()
+            fn = float(rng.choice([0.0, -1.0, *rng.uniform(0, 30, 4)]))
+            r = spring_slider(*q, *xi, fn, el.coefficients)
+            wR, q_dot, eta, p_slip = _slider_reference(params, *q, *xi, fn)
+            assert_close(r[0:3], wR, rtol=1e-14, what="w_R")
+            assert_close(r[3:6], q_dot, rtol=1e-12, atol=1e-12 * np.max(np.abs(q_dot)), what="q̇")
+            assert_close(r[6:9], eta, rtol=1e-12, atol=1e-300, what="η")
+            assert_close(r.power, p_slip, rtol=1e-12, what="P_slip")
+            ev = el.evaluate(q, xi, fn)
+            assert np.array_equal(ev.wrench, r[0:3]) and np.array_equal(ev.q_dot, r[3:6])
+            assert np.array_equal(ev.slip, r[6:9]) and ev.power == r.power
+            ctx = _ctx(fn)
+            assert np.array_equal(el.state_derivative(np.array(q), np.array(xi), ctx), r[3:6])
+            assert el.dissipated_power(np.array(q), np.array(xi), ctx) == r.power
+        q = np.array([1e-3, -2e-3, 0.01])
+        assert el.stored_energy(q) == el.stored_energy(q.tolist()) == el.hamiltonian(q)
+
+
+def test_slider_element_against_the_contract_defaults(rng):
+    """The element's outputs, ẋ and P against the defaults built from H, ∂H and (J, R, g) =
+    (0, L_f C L_fᵀ, R_f): ``y = gᵀ∂H``, ``ẋ = (J − R)∂H + g ξ``, ``P = ∂HᵀR∂H`` (1e-9 relative)."""
+    el = TangentialSpringSlider()
+    base = AbstractPHSystem
+    for _ in range(50):
+        fn = float(rng.choice([0.0, rng.uniform(0, 40)]))
+        q = _random_state(rng, el, fn)
+        xi = rng.normal(size=3) * 0.05
+        ctx = _ctx(fn)
+        assert_close(el.outputs(q, xi, ctx), base.outputs(el, q, xi, ctx), rtol=1e-12, atol=1e-15)
+        xd = el.state_derivative(q, xi, ctx)
+        assert_close(xd, base.state_derivative(el, q, xi, ctx), rtol=1e-9, atol=1e-12 * np.max(np.abs(xd)))
+        P = el.dissipated_power(q, xi, ctx)
+        assert_close(P, base.dissipated_power(el, q, xi, ctx), rtol=1e-9, atol=1e-300)
+        check_structure(el, q, ctx, name="slider")

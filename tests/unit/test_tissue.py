@@ -1,4 +1,10 @@
-"""Unit tests of the normal tissue laws (PHYSICS.md §4): values, clamp, power balance, errors."""
+"""Unit tests of the normal tissue laws (PHYSICS.md §4): values, clamp, power balance, errors.
+
+Oracles: the closed forms of PHYSICS.md §4 (f, U, P on both clamp branches, dU/dt = f ḋ − P),
+finite differences, and for the fast paths the reference paths: the law's kernel against the
+element's methods and its array path (bitwise), the element's outputs/ẋ/P against the defaults
+of the component contract built from its five members and its feed-through.
+"""
 
 from __future__ import annotations
 
@@ -12,11 +18,17 @@ from phmassage.components.tissue import (
     HuntCrossleyParams,
     KelvinVoigtContact,
     KelvinVoigtParams,
+    NormalForce,
     chi_from_restitution,
     effective_restitution,
+    hunt_crossley,
+    hunt_crossley_storage,
+    kelvin_voigt,
+    kelvin_voigt_storage,
     max_penetration,
 )
 from phmassage.errors import ParameterError
+from phmassage.system import AbstractPHSystem, check_structure
 
 # ----------------------------------------------------------------------------- parameters
 
@@ -192,3 +204,78 @@ def test_params_type_checked():
         HuntCrossleyContact(KelvinVoigtParams())
     with pytest.raises(ParameterError, match="`params`"):
         KelvinVoigtContact(HuntCrossleyParams())
+
+
+# ----------------------------------------------------------------------------- kernels and fast paths
+
+
+def test_kernels_closed_forms():
+    """Oracle: PHYSICS.md §4 at d = 10 mm: f = k dⁿ(1 + αḋ), P = λdⁿḋ², the clamp P = −k dⁿ ḋ;
+    Kelvin–Voigt f = k d + cḋ; the storages U = k dⁿ⁺¹/(n+1), ½kd² with ∂U/∂d."""
+    k, n, lam = 5e3, 1.5, 1.5e4
+    d = 0.01
+    f, p = hunt_crossley(d, 0.1, k, n, lam)
+    assert_close([f, p], [k * d**n * (1 + 3.0 * 0.1), lam * d**n * 0.01], rtol=1e-14)
+    assert hunt_crossley(d, -1.0, k, n, lam) == (0.0, k * d**n * 1.0)
+    assert hunt_crossley(-d, 1.0, k, n, lam) == (0.0, 0.0)
+    assert_close(hunt_crossley_storage(d, k, n), [k * d**2.5 / 2.5, k * d**n], rtol=1e-14)
+    assert kelvin_voigt(d, 0.1, 1e3, 10.0) == NormalForce(11.0, 0.1)
+    assert kelvin_voigt(d, -2.0, 1e3, 10.0) == (0.0, 1e3 * d * 2.0)
+    assert_close(kelvin_voigt_storage(d, 1e3), [0.05, 10.0], rtol=1e-14)
+
+
+@pytest.mark.parametrize("law", [HuntCrossleyContact(), KelvinVoigtContact()], ids=["hc", "kv"])
+def test_kernel_is_the_element_and_the_array_path(law, rng):
+    """Bitwise, on every branch (d ≤ 0, unclamped, the clamp and its edge): the kernel is the law's
+    ``force``/``dissipated_power``, the PH element's ``outputs``/``dissipated_power`` and the
+    array path; the storage kernel is the element's H and ∂H."""
+    k = law.params.stiffness
+    c = law.params.damping
+    ds = np.array([-1e-3, 0.0, 1e-9, 2e-3, 8e-3])
+    vs = np.array([*rng.normal(0, 0.1, 6), -k / c, -2.0 * k / c, 0.0])
+    if isinstance(law, KelvinVoigtContact):
+        vs = np.concatenate((vs, -k * ds[3:] / c))  # the KV clamp edge k d + c ḋ = 0
+    for d in ds.tolist():
+        for v in vs.tolist():
+            r = law.kernel(d, v, *law.coefficients)
+            assert r == law.force_and_power(d, v) == (law.force(d, v), law.dissipated_power(d, v))
+            x, u = np.array([d]), np.array([v])
+            assert (law.outputs(x, u)[0], law.dissipated_power(x, u)) == r
+            assert r.force >= 0.0 and r.power >= 0.0
+            assert law.force_and_power_partials(d, v)[:2] == r
+        U, fe = law.storage_kernel(d, *law.storage_coefficients)
+        assert (law.hamiltonian(np.array([d])), law.grad_hamiltonian(np.array([d]))[0]) == (U, fe)
+    D, V = np.meshgrid(ds, vs)
+    assert np.array_equal(law.force(D, V), [[law.force(a, b) for a, b in zip(r, s)] for r, s in zip(D, V)])
+    assert np.array_equal(law.stored_energy(ds), [law.stored_energy(a) for a in ds.tolist()])
+
+
+@pytest.mark.parametrize("law", [HuntCrossleyContact(), KelvinVoigtContact()], ids=["hc", "kv"])
+def test_element_against_the_contract_defaults_and_its_feedthrough(law, rng):
+    """The feed-through ``(0, ∂f/∂ḋ at ḋ = 0)`` against central differences of the outputs and
+    the closed form (λdⁿ, c), P ⪰ 0 (check_structure); where the law is unclamped the element's
+    outputs, ẋ and P equal the contract's defaults ``gᵀ∂H + Pu``, ``(J − R)∂H + gu``, ``uᵀPu``
+    (1e-12 relative: the law is affine in ḋ there)."""
+    assert law.has_feedthrough and "has_feedthrough" not in vars(type(law))
+    base = AbstractPHSystem
+    p = law.params
+    for _ in range(50):
+        d = float(rng.uniform(-0.005, 0.02))
+        x = np.array([d])
+        S, P = law.feedthrough(x)
+        check_structure(law, x, name="tissue")
+        kappa = (
+            (p.damping * d**p.exponent if isinstance(law, HuntCrossleyContact) else p.damping)
+            if d > 0
+            else 0.0
+        )
+        assert S[0, 0] == 0.0
+        assert_close(P[0, 0], kappa, rtol=1e-14)
+        h = 1e-7
+        num = (law.outputs(x, np.array([h]))[0] - law.outputs(x, np.array([-h]))[0]) / (2 * h)
+        assert_close(P[0, 0], num, rtol=1e-6, atol=1e-9)
+        u = np.array([rng.uniform(-0.1, 0.1)])
+        assert_close(law.state_derivative(x, u), base.state_derivative(law, x, u), rtol=1e-15)
+        if law.force(d, float(u[0])) > 0.0:  # d > 0, unclamped
+            assert_close(law.outputs(x, u), base.outputs(law, x, u), rtol=1e-12)
+            assert_close(law.dissipated_power(x, u), base.dissipated_power(law, x, u), rtol=1e-12)

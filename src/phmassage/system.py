@@ -121,6 +121,9 @@ def _make_context(t, mode, signals, cache=None) -> Context:
     return ctx
 
 
+_MISSING = object()
+
+
 def cached(ctx: Context | None, key, compute):
     """``compute()``, evaluated once per evaluation point and `key` when the network caches.
 
@@ -138,11 +141,10 @@ def cached(ctx: Context | None, key, compute):
     cache = None if ctx is None else ctx.cache
     if cache is None:
         return compute()
-    try:
-        return cache[key]
-    except KeyError:
+    value = cache.get(key, _MISSING)  # not try/except: a miss (once per point and key) raises nothing
+    if value is _MISSING:
         value = cache[key] = compute()
-        return value
+    return value
 
 
 def _min_symmetric_eigenvalue(A) -> float:

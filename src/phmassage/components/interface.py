@@ -71,7 +71,13 @@ from .tissue import (
     KelvinVoigtParams,
 )
 
-__all__ = ["ContactInterface", "ContactState", "ContactEvaluation", "InterfaceGeometry"]
+__all__ = [
+    "ContactInterface",
+    "ContactState",
+    "ContactEvaluation",
+    "InterfaceGeometry",
+    "JunctionCoefficients",
+]
 
 SEPARATED, CONTACT = 0, 1
 _POSE_NAMES = ("head_pose", "surface_pose")
@@ -93,6 +99,14 @@ def _float_array(a) -> np.ndarray:
     if type(a) is not _NDARRAY or a.dtype is not _F64:
         return np.asarray(a, dtype=float)
     return a
+
+
+class JunctionCoefficients(NamedTuple):
+    """The contact junction's scalars in one mode (PHYSICS.md §7; 1, −1, 1 in contact, 0 separated)."""
+
+    w_hum: float  # W_hum = w_hum Gᵀw_c
+    w_head: float  # W_head = w_head Gᵀw_c
+    xi: float  # ξ = xi G ΔV
 
 
 class ContactEvaluation(NamedTuple):
@@ -211,7 +225,7 @@ class ContactInterface(AbstractPHSystem):
         G0 = np.eye(6)[[0, 1, 2, 5]]
         e6, e4 = np.eye(6)[0], np.eye(4)[0]
         self.junction_coefficients = tuple(
-            (float(w_hum[0]), float(w_head[0]), float(xi[0]))
+            JunctionCoefficients(float(w_hum[0]), float(w_head[0]), float(xi[0]))
             for w_hum, w_head, xi in (self.junction.apply(m, G0, np.zeros(6), e6, e4) for m in range(2))
         )
         self._is_plane = type(surface) is Plane

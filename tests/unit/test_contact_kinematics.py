@@ -150,6 +150,30 @@ def test_closed_forms_sphere_plane(rng):
         assert_close(cv0.v2, -Pi @ v, atol=1e-12) and assert_close(cv0.p1_dot, np.zeros(3), atol=1e-12)
 
 
+def test_sphere_plane_frame_kernel(rng):
+    """The kernel on flat poses against the closed forms of PHYSICS.md §5 (1e-12) and the frame of
+    :func:`phmassage.lie.split.contact_frame` (1e-15; its basis bitwise: ``tangent_basis``);
+    ``signed_distance`` returns the kernel's floats; the unchecked path equals the checked one."""
+    from phmassage.contact.kinematics import ContactFrame, plane_distance, sphere_plane_frame
+    from phmassage.lie.split import contact_frame, tangent_basis
+
+    for _ in range(50):
+        T_w1, T_w2 = exp6(rng.normal(size=6)), exp6(rng.normal(size=6))
+        c1, n, p0 = T_w1[:3, 3], T_w2[:3, 2], T_w2[:3, 3]
+        H, S = T_w1.ravel().tolist(), T_w2.ravel().tolist()
+        f = sphere_plane_frame(H, S, R1)
+        assert isinstance(f, ContactFrame) and f.delta == plane_distance(H, S) - R1
+        assert abs(f.delta - (n @ (c1 - p0) - R1)) < 1e-12
+        assert_close(f.p_c, c1 - (n @ (c1 - p0)) * n, atol=1e-12)
+        assert (f.x_c, f.y_c) == tangent_basis(*f.z_c)
+        assert_close(f.matrix(), contact_frame(f.p_c, f.z_c), atol=1e-15)  # (it normalizes n)
+        assert_close(f.matrix()[:3, :3].T @ f.matrix()[:3, :3], np.eye(3), atol=1e-15)
+        g = signed_distance(Sphere(R1), T_w1, Plane(), T_w2)
+        assert g.delta == f.delta and np.array_equal(g.frame, f.matrix())
+        g2 = signed_distance(Sphere(R1), T_w1, Plane(), T_w2, check=False)
+        assert g2.delta == g.delta and np.array_equal(g2.frame, g.frame)
+
+
 def test_closed_forms_sphere_sphere(rng):
     # PHYSICS.md §5: u = (c₂ − c₁)/|c₂ − c₁|, Δ = |c₂ − c₁| − r₁ − r₂, p₁ = c₁ + r₁u, p₂ = c₂ − r₂u,
     # Δ̇ = ⟨u, ċ₂ − ċ₁⟩. Tolerance 1e-12.

@@ -101,6 +101,22 @@ def _float_array(a) -> np.ndarray:
     return a
 
 
+class _LeverMoments(NamedTuple):
+    """The moments ``r × B`` of the contact-frame axes about the two port points (the Jacobian's)."""
+
+    hx: tuple  # h × x_c
+    hy: tuple  # h × y_c
+    hn: tuple  # h × z_c
+    sx: tuple  # s × x_c
+    sy: tuple  # s × y_c
+    sn: tuple  # s × z_c
+
+    @classmethod
+    def of(cls, geo: InterfaceGeometry) -> _LeverMoments:
+        (_, xc, yc, nc, _), h, s = geo
+        return cls(_cross(h, xc), _cross(h, yc), _cross(h, nc), _cross(s, xc), _cross(s, yc), _cross(s, nc))
+
+
 class JunctionCoefficients(NamedTuple):
     """The contact junction's scalars in one mode (PHYSICS.md §7; 1, −1, 1 in contact, 0 separated)."""
 
@@ -427,7 +443,7 @@ class ContactInterface(AbstractPHSystem):
             return np.zeros(12)
         if u is None:  # not the point's input: not cached
             return np.array(self._evaluate(x, _U0, ctx.without_cache()).y)
-        return np.array(self.evaluation(x, u, ctx).y)
+        return np.array(cached(ctx, "evaluation", lambda: self._evaluate(x, u, ctx)).y)  # = evaluation(...)
 
     def state_derivative(self, x, u, ctx: Context | None = None):
         if self.tangential is None:
@@ -449,7 +465,7 @@ class ContactInterface(AbstractPHSystem):
         """
         if ctx.mode == SEPARATED:
             return (None if self.tangential is None else np.zeros(3)), 0.0, 0.0, 0.0
-        ev = self.evaluation(x, u, ctx)
+        ev = cached(ctx, "evaluation", lambda: self._evaluate(x, u, ctx))  # = evaluation(...), one call less
         return (None if self.tangential is None else np.array(ev.q_dot)), ev.power, 0.0, 0.0
 
     def feedthrough(self, x, ctx: Context | None = None):
@@ -507,12 +523,13 @@ class ContactInterface(AbstractPHSystem):
             O_s = {name: np.zeros((R, T.shape[1])) for name, T in tangents.items()}
             return self._split(n, O_x, O_u, O_s)
         ev = self.evaluation(x, u, ctx)
-        O_z, O_x = self._inner_and_state_rows(x, ev, ctx.mode, R)
-        O_u = O_z[:, :4] @ self._xi_input_rows(ev.geometry, ctx.mode)
-        O_s = self._signal_rows(u, ev, ctx, O_z, tangents) if tangents else {}
+        moments = _LeverMoments.of(ev.geometry)
+        O_z, O_x = self._inner_and_state_rows(x, ev, moments, ctx.mode, R)
+        O_u = O_z[:, :4] @ self._xi_input_rows(ev.geometry, moments, ctx.mode)
+        O_s = self._signal_rows(u, ev, ctx, O_z, tangents, n) if tangents else {}
         return self._split(n, O_x, O_u, O_s)
 
-    def _inner_and_state_rows(self, x, ev: ContactEvaluation, mode: int, R: int):
+    def _inner_and_state_rows(self, x, ev: ContactEvaluation, moments: _LeverMoments, mode: int, R: int):
         """``∂O/∂ζ`` (R, 5), columns ``(ξ₀, ξ₁, ξ₂, ξ₃, d)``, and ``∂O/∂x`` (R, n) at fixed ζ.
 
         y depends on ζ through f only, with ``∂y/∂f = (a_head (z_c, h × z_c), a_hum (z_c, s × z_c))``;
@@ -523,9 +540,10 @@ class ContactInterface(AbstractPHSystem):
         (_, xc, yc, nc, _), h, s = ev.geometry
         a_hum, a_head, _ = self.junction_coefficients[mode]
         n0, n1, n2 = nc
-        f, _, f_d, f_v, pn_d, pn_v = self.normal.force_and_power_partials(ev.d, ev.d_dot)
+        normal = self.normal
+        f, _, f_d, f_v, pn_d, pn_v = normal.partials_kernel(ev.d, ev.d_dot, *normal.coefficients)
         f_2, pn_2 = -f_v, -pn_v  # ∂/∂ξ₂ = −∂/∂ḋ
-        hN, sN = _cross(h, nc), _cross(s, nc)
+        hX, hY, hN, sX, sY, sN = moments
         if self._slider is not None:
             q0, q1, q2 = x.tolist()
             w_q, qd_q, a, b, ps_q, ps_f = spring_slider_partials(q0, q1, q2, ev.xi[3], f, self._slider)
@@ -547,7 +565,6 @@ class ContactInterface(AbstractPHSystem):
         if self._slider is None:
             return O_z, np.zeros((R, 0))
         kt, _, kp = w_q
-        hX, hY, sX, sY = _cross(h, xc), _cross(h, yc), _cross(s, xc), _cross(s, yc)
         ah, au = -a_head, -a_hum
         O_x = np.array(
             [
@@ -573,13 +590,12 @@ class ContactInterface(AbstractPHSystem):
         ).reshape(R, 3)
         return O_z, O_x
 
-    def _xi_input_rows(self, geo: InterfaceGeometry, mode: int) -> np.ndarray:
+    def _xi_input_rows(self, geo: InterfaceGeometry, moments: _LeverMoments, mode: int) -> np.ndarray:
         """``∂ξ/∂u`` (4, 12) = c (B, h × B, −B, B × s) for B = x_c, y_c, z_c, and c (0, z_c, 0, −z_c)."""
-        (_, xc, yc, nc, _), h, s = geo
-        c_xi = self.junction_coefficients[mode][2]
+        (_, xc, yc, nc, _), _, _ = geo
+        c_xi = self.junction_coefficients[mode].xi
         n0, n1, n2 = nc
-        hX, hY, hN = _cross(h, xc), _cross(h, yc), _cross(h, nc)  # h × B
-        sX, sY, sN = _cross(s, xc), _cross(s, yc), _cross(s, nc)  # s × B
+        hX, hY, hN, sX, sY, sN = moments
         X_u = np.array(
             [
                 *(*xc, *hX, -xc[0], -xc[1], -xc[2], -sX[0], -sX[1], -sX[2]),
@@ -593,10 +609,9 @@ class ContactInterface(AbstractPHSystem):
             X_u *= c_xi
         return X_u
 
-    def _signal_rows(self, u, ev: ContactEvaluation, ctx: Context, O_z, tangents) -> dict:
+    def _signal_rows(self, u, ev: ContactEvaluation, ctx: Context, O_z, tangents, n: int) -> dict:
         """``∂O/∂σ · T`` per pose tangent: ``∂O/∂g`` (through ζ, plus y directly at fixed (w_R, f))
         times the geometry tangent ``dg`` (closed form for a Plane, differences otherwise)."""
-        n = self.n_states
         R = n + 15
         geo = ev.geometry
         (delta, xc, yc, nc, _), h, s = geo
@@ -607,7 +622,11 @@ class ContactInterface(AbstractPHSystem):
         )
         wtx, wty, _, wtz = ev.w_c
         f = ev.normal_force
-        F = tuple(wtx * xc[i] + wty * yc[i] - f * nc[i] for i in range(3))
+        F = (
+            wtx * xc[0] + wty * yc[0] - f * nc[0],
+            wtx * xc[1] + wty * yc[1] - f * nc[1],
+            wtx * xc[2] + wty * yc[2] - f * nc[2],
+        )
         O_g[n : n + 12] += np.array(
             port_geometry_rows(a_head, h, F, wtx, wty, wtz, f, 0)
             + port_geometry_rows(a_hum, s, F, wtx, wty, wtz, f, 1),

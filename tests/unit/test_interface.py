@@ -318,7 +318,7 @@ def test_fast_paths_equal_the_reference_paths(rng, name, gap, mode):
                     assert _same(st.w_c, (r.w_x, r.w_y, -st.normal_force, r.tau))
             else:
                 assert not y.any() and got[1] == 0.0 and st.q_dot.shape == (3,)
-            T_h, T_s = ci._poses(ctx)
+            T_h, T_s = (np.reshape(ctx.signals[k], (4, 4)) for k in ("head_pose", "surface_pose"))
             assert_close(st.frame, signed_distance(ci.head, T_h, surface, T_s).frame, atol=1e-15)
 
 
@@ -347,7 +347,7 @@ def test_switching_function_reads_any_pose_format(rng, name):
     ci = ContactInterface(surface)
     ctx, x, u = _point(rng, surface, -0.003)
     st = ci.evaluate(x, u, ctx)
-    assert ci.switching_function(x, ctx) == st.delta == ci.contact_geometry(ctx).frame.delta < 0.0
+    assert ci.switching_function(x, ctx) == st.delta == ci.contact_frame(ctx).delta < 0.0
     ctx44 = Context(ctx.t, 1, {k: np.reshape(v, (4, 4)) for k, v in ctx.signals.items()})
     ctxl = Context(ctx.t, 1, {k: list(v) for k, v in ctx.signals.items()})
     for c in (ctx44, ctxl):
@@ -377,10 +377,10 @@ def test_feedthrough_is_the_incremental_input_jacobian(rng, name, normal):
         )
         assert_close(S + P, D, atol=1e-7 * np.max(np.abs(D)), what="S + P")
         assert np.max(np.abs(S)) <= 1e-12 * np.max(np.abs(P))
-        geo = ci.contact_geometry(ctx)
-        n, hh, ss = np.array(geo.frame.z_c), np.array(geo.head_arm), np.array(geo.surface_arm)
+        geo = ci.contact_frame(ctx)
+        n, hh, ss = np.array(geo.z_c), np.array(geo.head_arm), np.array(geo.surface_arm)
         w = np.concatenate((n, np.cross(hh, n), -n, -np.cross(ss, n)))
-        d = -geo.frame.delta
+        d = -geo.delta
         kappa = law.damping * d**law.exponent if normal == "hc" else law.damping
         assert_close(P, kappa * np.outer(w, w), rtol=1e-12, atol=1e-12 * kappa, what="P")
         sep = dataclasses.replace(ctx, mode=0)

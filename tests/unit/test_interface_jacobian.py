@@ -311,7 +311,7 @@ def test_cached_point_gives_the_uncached_jacobian(surface, rng):
                 np.testing.assert_array_equal(A[k], B[k])
         else:
             np.testing.assert_array_equal(A, B)
-    assert set(cached.cache) >= {"geometry", "evaluation"}
+    assert set(cached.cache) >= {"frame", "evaluation"}
     np.testing.assert_array_equal(ci.outputs(x, u, cached), y)
     np.testing.assert_array_equal(ci.outputs(x, u, ctx), y)
 

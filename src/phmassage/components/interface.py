@@ -35,9 +35,11 @@ the normal law's (:func:`~phmassage.components.tissue.hunt_crossley`,
 :func:`~phmassage.components.tissue.kelvin_voigt`), the slider's
 (:func:`~phmassage.components.springs.spring_slider`) and the sphere–plane frame
 (:func:`~phmassage.contact.kinematics.sphere_plane_frame`, through
-:mod:`phmassage.components.interface_geometry`).  The geometry and the contact-mode pass are
-kept in the network's evaluation cache of the point (:func:`phmassage.system.cached`, keys
-``"geometry"``, ``"delta"`` and ``"evaluation"``); the interface keeps no memo of its own.
+:func:`~phmassage.contact.kinematics.sphere_contact_frame`); the derivatives of the geometry for
+the closed-form Jacobian are in :mod:`phmassage.components.interface_geometry`.  The frame and
+the contact-mode pass are kept in the network's evaluation cache of the point
+(:func:`phmassage.system.cached`, keys ``"frame"``, ``"delta"`` and ``"evaluation"``); the
+interface keeps no memo of its own.
 """
 
 from __future__ import annotations
@@ -47,7 +49,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .._validation import require_positive
-from ..contact.kinematics import plane_distance
+from ..contact.kinematics import ContactFrame, plane_distance, sphere_contact_frame
 from ..contact.surfaces import AbstractSurface, Plane, Sphere
 from ..dirac.switched import ContactJunction
 from ..errors import ParameterError
@@ -55,10 +57,8 @@ from ..linearization import LocalJacobian
 from ..ports import EFFORT_OUT, PortKind, PowerPort, SignalPort
 from ..system import AbstractPHSystem, Context, cached
 from .interface_geometry import (
-    InterfaceGeometry,
     fd_geometry_tangent,
     inner_geometry_rows,
-    interface_geometry,
     plane_geometry_map,
     port_geometry_rows,
 )
@@ -75,7 +75,6 @@ __all__ = [
     "ContactInterface",
     "ContactState",
     "ContactEvaluation",
-    "InterfaceGeometry",
     "JunctionCoefficients",
 ]
 
@@ -112,8 +111,8 @@ class _LeverMoments(NamedTuple):
     sn: tuple  # s × z_c
 
     @classmethod
-    def of(cls, geo: InterfaceGeometry) -> _LeverMoments:
-        (_, xc, yc, nc, _), h, s = geo
+    def of(cls, frame: ContactFrame) -> _LeverMoments:
+        _, xc, yc, nc, _, h, s = frame
         return cls(_cross(h, xc), _cross(h, yc), _cross(h, nc), _cross(s, xc), _cross(s, yc), _cross(s, nc))
 
 
@@ -143,7 +142,7 @@ class ContactEvaluation(NamedTuple):
     p_normal: float  # normal-law dissipation, W
     p_slip: float  # slider dissipation, W
     velocity: tuple  # v: velocity of the head relative to the human at p_c, world axes, m/s
-    geometry: InterfaceGeometry
+    frame: ContactFrame  # the contact frame and lever arms of the poses
 
 
 class ContactState(NamedTuple):
@@ -288,10 +287,11 @@ class ContactInterface(AbstractPHSystem):
         T_wh, T_ws = self._poses(ctx)
         return signed_distance(self.head, T_wh, self.surface, T_ws, check=False)
 
-    def contact_geometry(self, ctx: Context) -> InterfaceGeometry:
-        """The :class:`InterfaceGeometry` (frame and lever arms) of the poses in `ctx` (cached)."""
+    def contact_frame(self, ctx: Context) -> ContactFrame:
+        """The :class:`~phmassage.contact.kinematics.ContactFrame` (lever arms included) of the
+        poses in `ctx` (cached)."""
         return cached(
-            ctx, "geometry", lambda: interface_geometry(self.head, self.surface, *self.flat_poses(ctx))
+            ctx, "frame", lambda: sphere_contact_frame(self.head, self.surface, *self.flat_poses(ctx))
         )
 
     def _delta(self, ctx: Context) -> float:
@@ -307,7 +307,7 @@ class ContactInterface(AbstractPHSystem):
         if self._is_plane:  # the Δ of sphere_plane_frame, the same floats
             hp, sp = self.flat_poses(ctx)
             return plane_distance(hp.tolist(), sp.tolist()) - self.head_radius
-        return self.contact_geometry(ctx).frame.delta
+        return self.contact_frame(ctx).delta
 
     @staticmethod
     def _G(T_wc):
@@ -341,8 +341,8 @@ class ContactInterface(AbstractPHSystem):
     def _evaluate(self, x, u, ctx: Context) -> ContactEvaluation:
         if type(u) is not _NDARRAY or u.dtype is not _F64:
             u = np.asarray(u, dtype=float)
-        geo = self.contact_geometry(ctx)
-        (delta, xc, yc, nc, _), (hx, hy, hz), (sx, sy, sz) = geo
+        frame = self.contact_frame(ctx)
+        delta, xc, yc, nc, _, (hx, hy, hz), (sx, sy, sz) = frame
         a_hum, a_head, c_xi = self.junction_coefficients[ctx.mode]
         vhx, vhy, vhz, whx, why, whz, vux, vuy, vuz, wux, wuy, wuz = u.tolist()
         xc0, xc1, xc2 = xc
@@ -406,7 +406,7 @@ class ContactInterface(AbstractPHSystem):
                 p_n,
                 p_s,
                 (vx, vy, vz),
-                geo,
+                frame,
             ),
         )
 
@@ -417,13 +417,13 @@ class ContactInterface(AbstractPHSystem):
         no force, the deformation frozen).
         """
         if ctx.mode == SEPARATED:
-            frame = self.contact_geometry(ctx).frame
+            frame = self.contact_frame(ctx)
             z4 = np.zeros(4)
             return ContactState(
                 frame.delta, 0.0, 0.0, 0.0, z4, z4.copy(), np.zeros(3), 0.0, 0.0, np.zeros(12), frame.matrix()
             )
         ev = self.evaluation(x, u, ctx)
-        frame = ev.geometry.frame
+        frame = ev.frame
         return ContactState(
             frame.delta,
             ev.d,
@@ -523,9 +523,9 @@ class ContactInterface(AbstractPHSystem):
             O_s = {name: np.zeros((R, T.shape[1])) for name, T in tangents.items()}
             return self._split(n, O_x, O_u, O_s)
         ev = self.evaluation(x, u, ctx)
-        moments = _LeverMoments.of(ev.geometry)
+        moments = _LeverMoments.of(ev.frame)
         O_z, O_x = self._inner_and_state_rows(x, ev, moments, ctx.mode, R)
-        O_u = O_z[:, :4] @ self._xi_input_rows(ev.geometry, moments, ctx.mode)
+        O_u = O_z[:, :4] @ self._xi_input_rows(ev.frame, moments, ctx.mode)
         O_s = self._signal_rows(u, ev, ctx, O_z, tangents, n) if tangents else {}
         return self._split(n, O_x, O_u, O_s)
 
@@ -537,7 +537,7 @@ class ContactInterface(AbstractPHSystem):
         (``y = −a (F, τ + r × F)`` with r = h, s and ``F = w_x x_c + w_y y_c − f z_c``,
         ``τ = w_φ z_c``); P through the slider.
         """
-        (_, xc, yc, nc, _), h, s = ev.geometry
+        _, xc, yc, nc, _, h, s = ev.frame
         a_hum, a_head, _ = self.junction_coefficients[mode]
         n0, n1, n2 = nc
         normal = self.normal
@@ -590,9 +590,9 @@ class ContactInterface(AbstractPHSystem):
         ).reshape(R, 3)
         return O_z, O_x
 
-    def _xi_input_rows(self, geo: InterfaceGeometry, moments: _LeverMoments, mode: int) -> np.ndarray:
+    def _xi_input_rows(self, frame: ContactFrame, moments: _LeverMoments, mode: int) -> np.ndarray:
         """``∂ξ/∂u`` (4, 12) = c (B, h × B, −B, B × s) for B = x_c, y_c, z_c, and c (0, z_c, 0, −z_c)."""
-        (_, xc, yc, nc, _), _, _ = geo
+        _, xc, yc, nc = frame[:4]
         c_xi = self.junction_coefficients[mode].xi
         n0, n1, n2 = nc
         hX, hY, hN, sX, sY, sN = moments
@@ -613,8 +613,8 @@ class ContactInterface(AbstractPHSystem):
         """``∂O/∂σ · T`` per pose tangent: ``∂O/∂g`` (through ζ, plus y directly at fixed (w_R, f))
         times the geometry tangent ``dg`` (closed form for a Plane, differences otherwise)."""
         R = n + 15
-        geo = ev.geometry
-        (delta, xc, yc, nc, _), h, s = geo
+        frame = ev.frame
+        delta, xc, yc, nc, _, h, s = frame
         a_hum, a_head, c_xi = self.junction_coefficients[ctx.mode]
         d_delta = -1.0 if delta < 0.0 else 0.0  # ∂d/∂Δ of the branch taken
         O_g = O_z @ inner_geometry_rows(
@@ -646,7 +646,7 @@ class ContactInterface(AbstractPHSystem):
             return O_s
         for name, T in tangents.items():
             if name in _POSE_NAMES:
-                dg = fd_geometry_tangent(self.head, self.surface, hp, sp, geo.frame, name, T)
+                dg = fd_geometry_tangent(self.head, self.surface, hp, sp, frame, name, T)
                 O_s[name] = O_g @ dg
             else:
                 O_s[name] = np.zeros((R, T.shape[1]))
@@ -700,7 +700,7 @@ class ContactInterface(AbstractPHSystem):
         if ctx is None or ctx.mode == SEPARATED or self.tangential is None:
             return np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, 12))
         T_wh, T_ws = self._poses(ctx)
-        frame = self.contact_geometry(ctx).frame
+        frame = self.contact_frame(ctx)
         G = self._G(frame.matrix())[[0, 1, 3]]
 
         def shift(p):

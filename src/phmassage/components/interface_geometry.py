@@ -1,33 +1,25 @@
-"""The geometry of the contact interface: the contact frame, its lever arms and their derivatives.
+"""The derivatives of the contact interface's geometry (its closed-form local Jacobian).
 
 :class:`~phmassage.components.interface.ContactInterface` reads the poses of the head (a sphere of
-radius r centred at the head frame) and of the human surface as signals.  From them it needs the
-contact frame ``T_wc`` (:class:`~phmassage.contact.kinematics.ContactFrame`: Δ, ``x_c``, ``y_c``,
-``z_c``, ``p_c``) and the lever arms from the port points to the contact point, ``h = p_c − c``
-(head centre c) and ``s = p_c − o`` (surface-frame origin o), world axes: one
-:class:`InterfaceGeometry` per pair of poses (:func:`interface_geometry`).
-
-For a :class:`~phmassage.contact.surfaces.Plane` the frame is the closed-form kernel
-:func:`~phmassage.contact.kinematics.sphere_plane_frame`; any other surface goes through
-:func:`~phmassage.contact.kinematics.signed_distance`.  The closed-form local Jacobian of the
-interface differentiates through the geometry ``g = (Δ, x_c, y_c, z_c, h, s)`` (16 entries):
-:func:`inner_geometry_rows` (the relative twist ξ and the penetration d), :func:`port_geometry_rows`
-(the port wrenches at fixed contact wrench), :func:`plane_geometry_map` (``∂g/∂σ`` of the plane
-kernel) and :func:`fd_geometry_tangent` (``dg`` by differences for curved surfaces).
+radius r centred at the head frame) and of the human surface as signals; its geometry is the
+:class:`~phmassage.contact.kinematics.ContactFrame` of the poses
+(:func:`~phmassage.contact.kinematics.sphere_contact_frame`: Δ, ``x_c``, ``y_c``, ``z_c``, ``p_c``
+and the lever arms ``h = p_c − c``, ``s = p_c − o`` from the head centre and the surface-frame
+origin).  The closed-form local Jacobian of the interface differentiates through
+``g = (Δ, x_c, y_c, z_c, h, s)`` (16 entries): :func:`inner_geometry_rows` (the relative twist ξ
+and the penetration d), :func:`port_geometry_rows` (the port wrenches at fixed contact wrench),
+:func:`plane_geometry_map` (``∂g/∂σ`` of the plane kernel
+:func:`~phmassage.contact.kinematics.sphere_plane_frame`) and :func:`fd_geometry_tangent` (``dg``
+by differences for curved surfaces).
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 
-from ..contact.kinematics import ContactFrame, signed_distance, sphere_plane_frame
-from ..contact.surfaces import Plane
+from ..contact.kinematics import ContactFrame, sphere_contact_frame
 
 __all__ = [
-    "InterfaceGeometry",
-    "interface_geometry",
     "inner_geometry_rows",
     "port_geometry_rows",
     "plane_geometry_map",
@@ -35,51 +27,6 @@ __all__ = [
 ]
 
 _SQRT_EPS = float(np.sqrt(np.finfo(float).eps))
-
-_record = tuple.__new__  # a NamedTuple built without its Python-level __new__ (hot paths)
-
-
-class InterfaceGeometry(NamedTuple):
-    """The contact frame of the head against the surface and the lever arms of the two ports."""
-
-    frame: ContactFrame  # Δ and T_wc as floats
-    head_arm: tuple[float, float, float]  # h = p_c − c (head centre), world, m
-    surface_arm: tuple[float, float, float]  # s = p_c − o (surface-frame origin), world, m
-
-
-def interface_geometry(head, surface, head_pose, surface_pose) -> InterfaceGeometry:
-    """The :class:`InterfaceGeometry` of the flat poses `head_pose`, `surface_pose` (unchecked).
-
-    Parameters
-    ----------
-    head : Sphere
-        The massage head, centred at the head frame.
-    surface : AbstractSurface
-        The human surface in its own frame.
-    head_pose, surface_pose : ndarray (16,)
-        Row-major ``T_w,head`` and ``T_w,surface`` (float64).
-    """
-    H = head_pose.tolist()
-    S = surface_pose.tolist()
-    if type(surface) is Plane:
-        frame = sphere_plane_frame(H, S, head.radius)
-    else:
-        geom = signed_distance(
-            head, head_pose.reshape(4, 4), surface, surface_pose.reshape(4, 4), check=False
-        )
-        F = geom.frame.tolist()
-        frame = ContactFrame(
-            float(geom.delta),
-            (F[0][0], F[1][0], F[2][0]),
-            (F[0][1], F[1][1], F[2][1]),
-            (F[0][2], F[1][2], F[2][2]),
-            (F[0][3], F[1][3], F[2][3]),
-        )
-    pcx, pcy, pcz = frame.p_c
-    return _record(
-        InterfaceGeometry,
-        (frame, (pcx - H[3], pcy - H[7], pcz - H[11]), (pcx - S[3], pcy - S[7], pcz - S[11])),
-    )
 
 
 def inner_geometry_rows(c_xi, d_delta, xc, yc, nc, v, wh, wu) -> np.ndarray:
@@ -208,7 +155,8 @@ def _flat(frame: ContactFrame) -> tuple:
 def fd_geometry_tangent(head, surface, head_pose, surface_pose, frame, name, T) -> np.ndarray:
     """``dg`` (16, k) along the tangents `T` of pose `name`: one forward difference per column.
 
-    ``(dΔ, dx_c, dy_c, dz_c, dp_c)`` from :func:`interface_geometry` at the perturbed pose (the
+    ``(dΔ, dx_c, dy_c, dz_c, dp_c)`` from :func:`~phmassage.contact.kinematics.sphere_contact_frame`
+    at the perturbed pose (the
     step of :func:`~phmassage.linearization.fd_local_jacobian`), `frame` the
     :class:`~phmassage.contact.kinematics.ContactFrame` at the poses; the lever arms
     ``dh = dp_c − dc``, ``ds = dp_c − do`` with the centre/origin tangents read off `T`.
@@ -227,10 +175,10 @@ def fd_geometry_tangent(head, surface, head_pose, surface_pose, frame, name, T) 
             rows.append(g0)
             continue
         if name == "head_pose":
-            g = interface_geometry(head, surface, P[j], surface_pose)
+            g = sphere_contact_frame(head, surface, P[j], surface_pose)
         else:
-            g = interface_geometry(head, surface, head_pose, P[j])
-        rows.append(_flat(g.frame))
+            g = sphere_contact_frame(head, surface, head_pose, P[j])
+        rows.append(_flat(g))
     G = np.empty((16, k))
     inv = np.array([1.0 / step if step else 0.0 for step in steps])
     G[:13] = (np.array(rows, dtype=float).reshape(k, 13) - np.array(g0)).T * inv

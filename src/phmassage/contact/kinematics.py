@@ -39,6 +39,7 @@ __all__ = [
     "relative_twist",
     "plane_distance",
     "sphere_plane_frame",
+    "sphere_contact_frame",
     "inverse_2x2",
 ]
 
@@ -48,7 +49,9 @@ class ContactFrame(NamedTuple):
 
     Origin ``p_c`` (the closest point of the surface), axes ``(x_c, y_c, z_c)`` with ``z_c`` the
     surface's outward normal and ``(x_c, y_c)`` its :func:`~phmassage.lie.split.tangent_basis`;
-    ``delta`` the signed distance Δ.  All in world coordinates; vectors are float 3-tuples.
+    ``delta`` the signed distance Δ; the lever arms from the head centre c and from the origin o
+    of the surface frame to the contact point.  All in world coordinates; vectors are float
+    3-tuples.
     """
 
     delta: float  # Δ, m
@@ -56,13 +59,22 @@ class ContactFrame(NamedTuple):
     y_c: tuple[float, float, float]
     z_c: tuple[float, float, float]  # the outward normal n
     p_c: tuple[float, float, float]  # the contact point on the surface, m
+    head_arm: tuple[float, float, float]  # h = p_c − c, m
+    surface_arm: tuple[float, float, float]  # s = p_c − o, m
 
     @classmethod
-    def of(cls, delta: float, normal, point) -> ContactFrame:
-        """The frame of the unit `normal` (floats) at `point`, with the tangent basis of the normal."""
+    def of(cls, delta: float, normal, point, centre, origin) -> ContactFrame:
+        """The frame of the unit `normal` at `point`, with the tangent basis of the normal.
+
+        `centre` and `origin` are the head centre c and the surface-frame origin o (the arms'
+        base points); all 3-vectors, read as floats.
+        """
         nx, ny, nz = float(normal[0]), float(normal[1]), float(normal[2])
         x_c, y_c = tangent_basis(nx, ny, nz)
-        return cls(float(delta), x_c, y_c, (nx, ny, nz), (float(point[0]), float(point[1]), float(point[2])))
+        px, py, pz = float(point[0]), float(point[1]), float(point[2])
+        h = (px - float(centre[0]), py - float(centre[1]), pz - float(centre[2]))
+        s = (px - float(origin[0]), py - float(origin[1]), pz - float(origin[2]))
+        return cls(float(delta), x_c, y_c, (nx, ny, nz), (px, py, pz), h, s)
 
     def matrix(self) -> np.ndarray:
         """``T_wc`` as a 4×4 array."""
@@ -87,23 +99,38 @@ def sphere_plane_frame(head_pose, plane_pose, radius: float) -> ContactFrame:
     The kernel of the sphere–plane contact (PHYSICS.md §5), on the row-major 16 entries of
     ``T_w,head`` and ``T_w,plane`` (see :func:`plane_distance`): with ``dist = ⟨n, c − o⟩``,
 
-        Δ = dist − r,    p_c = c − dist n,    z_c = n,    (x_c, y_c) = tangent_basis(n).
+        Δ = dist − r,    p_c = c − dist n,    z_c = n,    (x_c, y_c) = tangent_basis(n),
 
-    :func:`signed_distance` and the contact interface's hot path both use it.
+    and the arms ``p_c − c``, ``p_c − o``.  :func:`signed_distance` and the contact interface's
+    hot path both use it.
 
     Examples
     --------
     >>> T_h = np.eye(4); T_h[:3, 3] = [0.1, 0.2, 0.015]
     >>> f = sphere_plane_frame(T_h.ravel().tolist(), np.eye(4).ravel().tolist(), 0.02)
-    >>> round(f.delta, 12), f.p_c, f.z_c
-    (-0.005, (0.1, 0.2, 0.0), (0.0, 0.0, 1.0))
+    >>> round(f.delta, 12), f.p_c, f.z_c, f.surface_arm
+    (-0.005, (0.1, 0.2, 0.0), (0.0, 0.0, 1.0), (0.1, 0.2, 0.0))
     """
-    S = plane_pose
+    H, S = head_pose, plane_pose
     nx, ny, nz = S[2], S[6], S[10]
-    dist = plane_distance(head_pose, S)
+    dist = plane_distance(H, S)
     x_c, y_c = tangent_basis(nx, ny, nz)
-    p_c = (head_pose[3] - dist * nx, head_pose[7] - dist * ny, head_pose[11] - dist * nz)
-    return _record(ContactFrame, (dist - radius, x_c, y_c, (nx, ny, nz), p_c))
+    px, py, pz = H[3] - dist * nx, H[7] - dist * ny, H[11] - dist * nz
+    h = (px - H[3], py - H[7], pz - H[11])
+    s = (px - S[3], py - S[7], pz - S[11])
+    return _record(ContactFrame, (dist - radius, x_c, y_c, (nx, ny, nz), (px, py, pz), h, s))
+
+
+def sphere_contact_frame(surface_1, surface_2, head_pose, surface_pose) -> ContactFrame:
+    """The :class:`ContactFrame` of the head sphere `surface_1` against `surface_2` (unchecked).
+
+    `head_pose`, `surface_pose`: the row-major float64 16-vectors of ``T_w1`` and ``T_w2``.  A
+    :class:`Plane` goes through the kernel :func:`sphere_plane_frame`, any other convex surface
+    through the closest point of :func:`signed_distance` (the same floats as its ``frame``).
+    """
+    if type(surface_2) is Plane:
+        return sphere_plane_frame(head_pose.tolist(), surface_pose.tolist(), surface_1.radius)
+    return _closest(surface_1, head_pose.reshape(4, 4), surface_2, surface_pose.reshape(4, 4))[0]
 
 
 @dataclass(frozen=True)
@@ -211,9 +238,9 @@ def signed_distance(surface_1, T_w1, surface_2, T_w2, *, check: bool = True) -> 
     return _signed_distance(surface_1, T_w1, surface_2, T_w2)
 
 
-def _signed_distance(surface_1, T_w1, surface_2, T_w2) -> ContactGeometry:
+def _closest(surface_1, T_w1, surface_2, T_w2):
+    """``(frame, normal, point_2, p2, n2)`` of :func:`_signed_distance` (the closest point query)."""
     r1 = surface_1.radius
-    R1 = T_w1[:3, :3]
     c1 = T_w1[:3, 3]
     R2 = T_w2[:3, :3]
     o2 = T_w2[:3, 3]
@@ -239,7 +266,15 @@ def _signed_distance(surface_1, T_w1, surface_2, T_w2) -> ContactGeometry:
         normal = R2 @ n2
         point_2 = R2 @ p2 + o2
     if kind is not Plane:
-        frame = ContactFrame.of(dist - r1, normal, point_2)
+        frame = ContactFrame.of(dist - r1, normal, point_2, c1, o2)
+    return frame, normal, point_2, p2, n2
+
+
+def _signed_distance(surface_1, T_w1, surface_2, T_w2) -> ContactGeometry:
+    frame, normal, point_2, p2, n2 = _closest(surface_1, T_w1, surface_2, T_w2)
+    r1 = surface_1.radius
+    R1 = T_w1[:3, :3]
+    c1 = T_w1[:3, 3]
     point_1 = c1 - r1 * normal
     n1 = -(R1.T @ normal)
     return ContactGeometry(

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..contact.kinematics import signed_distance
+from ..contact.kinematics import _signed_distance
 
 __all__ = ["TaskAnalysis", "analyze", "EVIDENCE_TOLERANCES"]
 
@@ -194,7 +194,7 @@ def analyze(scenario, result) -> TaskAnalysis:
         xi = x[i]
         T_surf = human.surface_pose(xi[net.component_slice("human")])
         T_head = arm.head_pose(xi[sl_q][: arm.n_joints])
-        normals[i] = signed_distance(contact.head, T_head, contact.surface, T_surf, check=False).normal
+        normals[i] = _signed_distance(contact.head, T_head, contact.surface, T_surf).normal
         R = T_head[:3, :3]
         sensor[i, :3] = R.T @ W[i, :3]
         sensor[i, 3:] = R.T @ W[i, 3:]

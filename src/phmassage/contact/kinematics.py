@@ -24,7 +24,7 @@ import numpy as np
 
 from .._validation import as_pose, as_vector
 from ..errors import ParameterError
-from ..lie.se3 import _adjoint, _inverse
+from ..lie.se3 import adjoint, inverse
 from ..lie.split import tangent_basis
 from .surfaces import AbstractSurface, Plane, Sphere
 
@@ -314,7 +314,7 @@ def relative_twist(T_w1, V_w1, V_w2):
     """
     T_w1 = as_pose("T_w1", T_w1)
     dV = as_vector("V_w2", V_w2, 6) - as_vector("V_w1", V_w1, 6)
-    return _adjoint(_inverse(T_w1)) @ dV
+    return adjoint(inverse(T_w1)) @ dV
 
 
 def contact_velocities(surface_1, T_w1, surface_2, T_w2, V, geometry=None) -> ContactVelocities:

@@ -28,7 +28,7 @@ import numpy as np
 
 from .._validation import as_vector, require_finite
 from ..errors import ParameterError
-from ..lie.se3 import _adjoint, _inverse
+from ..lie.se3 import adjoint, inverse
 from .kinematics import inverse_2x2
 from .surfaces import AbstractSurface
 
@@ -207,7 +207,7 @@ def _montana_rates(surface_1, alpha_1, surface_2, alpha_2, psi, V) -> MontanaRat
     T_1L = np.eye(4)
     T_1L[:3, :3] = F1
     T_1L[:3, 3] = f1
-    twist = -(_adjoint(_inverse(T_1L)) @ V)  # (v_M, ω_M), PHYSICS.md §5
+    twist = -(adjoint(inverse(T_1L)) @ V)  # (v_M, ω_M), PHYSICS.md §5
     v_t = twist[:2]
     w = twist[3:]
     c, s = math.cos(psi), math.sin(psi)

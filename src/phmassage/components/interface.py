@@ -49,7 +49,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .._validation import require_positive
-from ..contact.kinematics import ContactFrame, plane_distance, sphere_contact_frame
+from ..contact.kinematics import ContactFrame, plane_distance, signed_distance, sphere_contact_frame
 from ..contact.surfaces import AbstractSurface, Plane, Sphere
 from ..dirac.switched import ContactJunction
 from ..errors import ParameterError
@@ -282,8 +282,6 @@ class ContactInterface(AbstractPHSystem):
 
     def geometry(self, ctx: Context):
         """:class:`~phmassage.contact.kinematics.ContactGeometry` of the head and the surface."""
-        from ..contact.kinematics import signed_distance
-
         T_wh, T_ws = self._poses(ctx)
         return signed_distance(self.head, T_wh, self.surface, T_ws, check=False)
 
@@ -297,9 +295,9 @@ class ContactInterface(AbstractPHSystem):
     def _delta(self, ctx: Context) -> float:
         """Δ of the poses in `ctx` (cached).
 
-        For a Plane only Δ is computed (the guards and the save points rarely need the frame;
-        the same floats as the frame's Δ); other surfaces compute the geometry: the distance
-        query gives the frame anyway.
+        For a Plane only Δ is computed, under its own key (the guards and the save points rarely
+        need the frame; the same floats as the frame's Δ); other surfaces read the cached frame:
+        the distance query gives it anyway.
         """
         return cached(ctx, "delta", lambda: self._compute_delta(ctx))
 

@@ -716,11 +716,6 @@ class ContactInterface(AbstractPHSystem):
         _, R, _ = self.tangential.structure(x, Context(signals={"normal_force": np.array([fn])}))
         return np.zeros((3, 3)), R, g
 
-    def feedthrough(self, x, ctx: Context | None = None):
-        """The incremental ``∂y/∂u`` at ``u = 0`` split into skew and symmetric parts."""
-        D = self.local_jacobian(x, np.zeros(12), None if ctx is None else ctx.without_cache()).yu
-        return 0.5 * (D - D.T), 0.5 * (D + D.T)
-
     # ------------------------------------------------------------------ switching
     def switching_function(self, x, ctx: Context) -> float:
         """Δ (m), the signed distance head–surface (PHYSICS.md §5)."""

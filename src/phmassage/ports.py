@@ -1,7 +1,7 @@
 """Power ports and signal ports (docs/conventions.md, "Ports").
 
 A *power port* carries a conjugate pair (effort e, flow f) of equal dimension whose pairing
-``eᵀf`` is the power flowing **into** the component that owns the port (PHYSICS.md §1: a
+``eᵀf`` is the power flowing **into** the component that owns the port (docs/physics.md §1: a
 mechanical port is (W, V), W the wrench applied on the body, V its twist).
 
 Each power port has a fixed *causality*: the component either receives the effort and returns

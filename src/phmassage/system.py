@@ -1,4 +1,4 @@
-"""The port-Hamiltonian system interface every component implements (PHYSICS.md §1).
+"""The port-Hamiltonian system interface every component implements (docs/physics.md §1).
 
 A component is an explicit input–state–output PH system
 

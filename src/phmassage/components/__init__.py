@@ -1,7 +1,7 @@
 """phmassage.components: the physical elements and the controller as PH systems (docs/developer.md).
 
 Each implements :class:`phmassage.system.AbstractPHSystem` and states its storage function and
-dissipation in its docstring, with the PHYSICS.md equation it implements.
+dissipation in its docstring, with the docs/physics.md equation it implements.
 
 The arm (Pinocchio) and the controller are imported on first use (PEP 562), so that
 ``import phmassage.components.linear`` and ``import phmassage.components`` do not load Pinocchio.

@@ -1,4 +1,4 @@
-"""The human body: an inertial mass on a spatial spring and damper to its support (PHYSICS.md §2).
+"""The human body: an inertial mass on a spatial spring and damper to its support (docs/physics.md §2).
 
 Paper V.C.3, corrected (erratum 15).  Default 3-DOF translational model: state ``(q_I, p_I)`` with
 ``q_I`` the world position of the body-surface frame origin and ``p_I = M_I q̇_I``;
@@ -12,7 +12,7 @@ chair already carries ``M_I g``), so neither gravity nor the support preload app
 only deviations from rest are stored.  The rotational part τ of ``W_hum`` does no work on a body that
 cannot rotate (ω = 0) and is dropped by ``J_Iᵀ``.
 
-Optional 6-DOF body (``HumanParams.rotational_inertia`` set; PHYSICS.md §9.3): the surface frame
+Optional 6-DOF body (``HumanParams.rotational_inertia`` set; docs/physics.md §9.3): the surface frame
 also rotates, ``R = R₀ exp(ψ̂)`` about its origin, with body inertia I about that origin, a rotational
 support spring K_r on the exponential coordinates ψ (support-frame axes) and damping D_r on the body
 angular velocity ω_b.  State ``(q, ψ, p, L)`` with ``L = I ω_b`` the body angular momentum;
@@ -60,7 +60,7 @@ _F64 = np.dtype(np.float64)  # the canonical float64 dtype (a fast `is` test; ot
 
 
 def damping_for_ratio(ratio, stiffness, mass: float) -> np.ndarray:
-    """Viscous damping ``c = 2ζ√(k m)`` per axis, N·s/m, for damping ratio ζ (PHYSICS.md §9.3).
+    """Viscous damping ``c = 2ζ√(k m)`` per axis, N·s/m, for damping ratio ζ (docs/physics.md §9.3).
 
     >>> round(float(damping_for_ratio(0.3, 1.5e4, 30.0)[0]), 1)
     402.5
@@ -81,7 +81,7 @@ def _rotation_with_normal(normal) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class HumanParams:
-    """Parameters of the human body support (PHYSICS.md §2, §9.3).
+    """Parameters of the human body support (docs/physics.md §2, §9.3).
 
     Parameters
     ----------
@@ -100,10 +100,10 @@ class HumanParams:
     rotational_inertia : None, float, array_like (3,) or (3, 3)
         I, body inertia about the surface-frame origin in surface-frame axes, kg·m², symmetric
         positive definite (a scalar or a vector is a diagonal); None (default) = the 3-DOF
-        translational body.  Trunk ~1 kg·m² (PHYSICS.md §9.3).
+        translational body.  Trunk ~1 kg·m² (docs/physics.md §9.3).
     rotational_stiffness : float or array_like, shape (3,)
         K_r, rotational support stiffness on ψ (support-frame axes), N·m/rad, ≥ 0; default 200
-        (PHYSICS.md §9.3: 100–300).  Used only with `rotational_inertia`.
+        (docs/physics.md §9.3: 100–300).  Used only with `rotational_inertia`.
     rotational_damping : None, float or array_like, shape (3,)
         D_r, damping on the body angular velocity ω_b (body axes), N·m·s/rad, ≥ 0; None (default)
         = ζ = 0.3 per axis, ``2ζ√(K_r,i I_ii)``.  Used only with `rotational_inertia`.
@@ -178,7 +178,7 @@ class HumanParams:
 
     @classmethod
     def lying(cls, **changes) -> HumanParams:
-        """Lying prone on a bed, back massage (PHYSICS.md §9.3), placed for the bundled arm.
+        """Lying prone on a bed, back massage (docs/physics.md §9.3), placed for the bundled arm.
 
         30 kg; normal support stiffness 1.5e4 N/m, tangential 5e3 N/m; ζ = 0.3 on every axis
         (c = 2ζ√(km): 402.5 N·s/m normal, 232.4 N·s/m tangential).  Surface: a Plane with outward
@@ -196,7 +196,7 @@ class HumanParams:
 
     @classmethod
     def sitting(cls, **changes) -> HumanParams:
-        """Sitting on a chair, shoulder / upper back, push ~horizontal (PHYSICS.md §9.3).
+        """Sitting on a chair, shoulder / upper back, push ~horizontal (docs/physics.md §9.3).
 
         15 kg; 5e3 N/m on every axis (relaxed); ζ = 0.5 (c = 273.9 N·s/m).  Surface: a Plane whose
         outward normal points back toward the robot (−x world), at rest at q_I⁰ = (0.55, 0, 0.05) m:
@@ -326,7 +326,7 @@ class AbstractHumanBody(AbstractPHSystem):
 
 @final
 class HumanBody(AbstractHumanBody):
-    """3-DOF translational human body on a spring–damper support (PHYSICS.md §2, erratum 15).  Final.
+    """3-DOF translational human body on a spring–damper support (docs/physics.md §2, erratum 15).  Final.
 
     Parameters
     ----------

@@ -1,7 +1,7 @@
-"""The switched contact interface between the massage head and the human (PHYSICS.md §6, §7).
+"""The switched contact interface between the massage head and the human (docs/physics.md §6, §7).
 
 :class:`ContactInterface` joins the head (a sphere of radius r centred at the head frame) and the
-human surface through the corrected contact Dirac structure of PHYSICS.md §7
+human surface through the corrected contact Dirac structure of docs/physics.md §7
 (:class:`phmassage.dirac.switched.ContactJunction`) and the tissue elements of §4 and §6:
 
 * normal: Hunt–Crossley ``f = max(0, k dⁿ + λ dⁿ ḋ)`` with the *geometric* ``d = max(0, −Δ)``
@@ -22,7 +22,7 @@ are the efforts of the interface's ports, ``y = −W`` (power into the interface
 
 **Modes** ``("separated", "contact")``: switching function Δ, ``mode_for(Δ) = 0 if Δ > 0 else 1``
 (Δ = 0 is contact, erratum 9). Separated: no force, the tangential deformation is frozen and keeps
-P(g) (PHYSICS.md §6 "contact break", option 1); at make ``g ← I`` and ``E_reset = P(g_before)`` is
+P(g) (docs/physics.md §6 "contact break", option 1); at make ``g ← I`` and ``E_reset = P(g_before)`` is
 booked by :meth:`reset`. In contact, as ``f → 0`` before a break the slider unloads the spring
 continuously (option 2), so E_reset is usually tiny.
 
@@ -117,7 +117,7 @@ class _LeverMoments(NamedTuple):
 
 
 class JunctionCoefficients(NamedTuple):
-    """The contact junction's scalars in one mode (PHYSICS.md §7; 1, −1, 1 in contact, 0 separated)."""
+    """The contact junction's scalars in one mode (docs/physics.md §7; 1, −1, 1 in contact, 0 separated)."""
 
     w_hum: float  # W_hum = w_hum Gᵀw_c
     w_head: float  # W_head = w_head Gᵀw_c
@@ -162,7 +162,7 @@ class ContactState(NamedTuple):
 
 
 class ContactInterface(AbstractPHSystem):
-    """Switched contact element: head sphere against the human surface (PHYSICS.md §6, §7).
+    """Switched contact element: head sphere against the human surface (docs/physics.md §6, §7).
 
     Parameters
     ----------
@@ -178,7 +178,7 @@ class ContactInterface(AbstractPHSystem):
     Notes
     -----
     Signals in: ``head_pose`` (16, row-major T_w,head), ``surface_pose`` (16, T_w,surface).
-    State: ``tangential`` (3) = ``(x, y, φ)`` of the deformation g ∈ SE(2)×ℝ (PHYSICS.md §6).
+    State: ``tangential`` (3) = ``(x, y, φ)`` of the deformation g ∈ SE(2)×ℝ (docs/physics.md §6).
     Feed-through: declared by :meth:`feedthrough` (the incremental ``∂y/∂u`` at u = 0 of the
     nonlinear normal law, ``P = λdⁿ wwᵀ ⪰ 0``); :meth:`outputs` and :meth:`dissipated_power` keep
     the law itself.
@@ -235,7 +235,7 @@ class ContactInterface(AbstractPHSystem):
         )
         self._layout = (("tangential", 3),) if tangential is not None else ()
         # The junction's per-mode scalars (W_hum = a_hum Gᵀw_c, W_head = a_head Gᵀw_c, ξ = c G ΔV;
-        # PHYSICS.md §7: 1, −1, 1 in contact), read once through its public map so that the hot
+        # docs/physics.md §7: 1, −1, 1 in contact), read once through its public map so that the hot
         # path can apply G = P Ad_{T_CA} in closed form (see evaluate).
         G0 = np.eye(6)[[0, 1, 2, 5]]
         e6, e4 = np.eye(6)[0], np.eye(4)[0]
@@ -325,7 +325,7 @@ class ContactInterface(AbstractPHSystem):
     def evaluation(self, x, u, ctx: Context) -> ContactEvaluation:
         """The contact-mode pass at ``(x, u)`` and the poses of `ctx` (cached; `ctx.mode` ≠ 0).
 
-        The junction of PHYSICS.md §7 in closed form: with ``ΔV`` the relative twist of the head
+        The junction of docs/physics.md §7 in closed form: with ``ΔV`` the relative twist of the head
         with respect to the human and ``G = P Ad_{T_CA}``,
         ``ξ = c G ΔV = c (x_cᵀv, y_cᵀv, z_cᵀv, z_cᵀΔω)`` where ``v`` is the relative velocity at
         the contact point p_c (world axes; each port twist moved from its own point p there,
@@ -668,14 +668,14 @@ class ContactInterface(AbstractPHSystem):
 
     # ------------------------------------------------------------------ storage
     def normal_energy(self, ctx: Context) -> float:
-        """``U(d)`` of the geometric penetration (J), 0 in the separated mode (PHYSICS.md §4, §6)."""
+        """``U(d)`` of the geometric penetration (J), 0 in the separated mode (docs/physics.md §4, §6)."""
         if ctx.mode == SEPARATED:
             return 0.0
         delta = self._delta(ctx)
         return float(self.normal.stored_energy(-delta)) if delta < 0.0 else 0.0
 
     def tangential_energy(self, x) -> float:
-        """``P(g)`` (J) (PHYSICS.md §6)."""
+        """``P(g)`` (J) (docs/physics.md §6)."""
         return 0.0 if self.tangential is None else self.tangential.stored_energy(x)
 
     def hamiltonian(self, x, ctx: Context | None = None) -> float:
@@ -718,7 +718,7 @@ class ContactInterface(AbstractPHSystem):
 
     # ------------------------------------------------------------------ switching
     def switching_function(self, x, ctx: Context) -> float:
-        """Δ (m), the signed distance head–surface (PHYSICS.md §5)."""
+        """Δ (m), the signed distance head–surface (docs/physics.md §5)."""
         return self._delta(ctx)
 
     def mode_for(self, value: float) -> int:
@@ -726,7 +726,7 @@ class ContactInterface(AbstractPHSystem):
         return SEPARATED if value > 0.0 else CONTACT
 
     def reset(self, x, new_mode: int, ctx: Context):
-        """At make: ``g ← I`` and ``E_reset = P(g_before)`` (PHYSICS.md §6, option 1); at break: frozen."""
+        """At make: ``g ← I`` and ``E_reset = P(g_before)`` (docs/physics.md §6, option 1); at break: frozen."""
         x = np.array(x, dtype=float)
         if new_mode == CONTACT and self.tangential is not None:
             e = self.tangential.stored_energy(x)

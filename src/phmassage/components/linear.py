@@ -1,4 +1,4 @@
-"""Linear port-Hamiltonian components, for tests and examples (PHYSICS.md §1).
+"""Linear port-Hamiltonian components, for tests and examples (docs/physics.md §1).
 
 * :class:`LinearPHSystem` — the generic quadratic system ``H = ½xᵀQx``,
   ``ẋ = (J − R)Qx + g u``, ``y = gᵀQx``.
@@ -70,7 +70,7 @@ class LinearPHSystem(AbstractPHSystem):
 
     Notes
     -----
-    PHYSICS.md §1: ``Ḣ = −(Qx)ᵀR(Qx) + yᵀu``.
+    docs/physics.md §1: ``Ḣ = −(Qx)ᵀR(Qx) + yᵀu``.
 
     Examples
     --------
@@ -166,7 +166,7 @@ class Mass(AbstractPHSystem):
 
     Notes
     -----
-    ``ṗ = Σ_i F_i``, ``y_i = p/m`` (PHYSICS.md §1: g = (1, …, 1), J = R = 0).
+    ``ṗ = Σ_i F_i``, ``y_i = p/m`` (docs/physics.md §1: g = (1, …, 1), J = R = 0).
 
     Examples
     --------
@@ -261,7 +261,7 @@ class Damper(AbstractPHSystem):
 
     Notes
     -----
-    Dissipated power ``uᵀy = c(v_r − v_l)² ≥ 0`` (PHYSICS.md §1, a resistive port closed by c).
+    Dissipated power ``uᵀy = c(v_r − v_l)² ≥ 0`` (docs/physics.md §1, a resistive port closed by c).
 
     Examples
     --------

@@ -1,8 +1,8 @@
-"""Setpoint references q_d(t) and x_d(t) for the impedance controller (PHYSICS.md §3.3, §3.4).
+"""Setpoint references q_d(t) and x_d(t) for the impedance controller (docs/physics.md §3.3, §3.4).
 
 A reference is a value ``r(t)`` of fixed size together with its time derivative ``ṙ(t)``: the
 controller needs both, the value for its potential and the derivative for the setpoint power
-``∂H_c/∂t`` (PHYSICS.md §3.3, e.g. ``−(q̄ − q_d)ᵀK_q q̇_d`` for variant A).  Three concrete
+``∂H_c/∂t`` (docs/physics.md §3.3, e.g. ``−(q̄ − q_d)ᵀK_q q̇_d`` for variant A).  Three concrete
 references:
 
 * :class:`ConstantReference` — a fixed setpoint, ``ṙ = 0``;
@@ -14,7 +14,7 @@ references:
 pair or a reference) into one of these, checking the size.
 
 References are parameters (STYLE.md §3): immutable, pure in ``t``, no state.  The energy tank
-(PHYSICS.md §3.4) holds a setpoint by freezing the *reference time* at which it is evaluated,
+(docs/physics.md §3.4) holds a setpoint by freezing the *reference time* at which it is evaluated,
 not by changing the reference (see :class:`phmassage.components.controller.ImpedanceController`).
 """
 
@@ -38,7 +38,7 @@ __all__ = [
 
 
 class AbstractReference(ABC):
-    """A setpoint ``r(t) ∈ ℝ^size`` with its time derivative (PHYSICS.md §3.4).
+    """A setpoint ``r(t) ∈ ℝ^size`` with its time derivative (docs/physics.md §3.4).
 
     Subclasses define :attr:`size`, :meth:`value` and :meth:`derivative`; calling the
     reference is the same as :meth:`value`.
@@ -116,7 +116,7 @@ class FunctionReference(AbstractReference):
         ``value(t) -> array_like (size,)``.
     derivative : callable
         ``derivative(t) -> array_like (size,)``, the exact time derivative of `value`.  It is
-        required: the setpoint power of PHYSICS.md §3.3 is booked from it, and a numerical
+        required: the setpoint power of docs/physics.md §3.3 is booked from it, and a numerical
         derivative would put its error straight into the energy ledger.
     size : int, optional
         Expected size; by default taken from ``value(0.0)``.
@@ -182,7 +182,7 @@ class SampledReference(AbstractReference):
     Notes
     -----
     The derivative is that of the interpolant, so ``value`` and ``derivative`` are exactly
-    consistent and the setpoint power of PHYSICS.md §3.3 integrates to the change of the
+    consistent and the setpoint power of docs/physics.md §3.3 integrates to the change of the
     potential.  With ``"hold"`` and a non-clamped spline the derivative jumps at the ends.
 
     Examples

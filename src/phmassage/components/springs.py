@@ -1,13 +1,13 @@
-"""Springs, dampers and friction: linear spatial elements and the tangential tissue element (PHYSICS.md §6).
+"""Springs, dampers and friction: linear spatial elements and the tangential tissue element (docs/physics.md §6).
 
 * :class:`SpatialSpring` — linear 6-D spring ``H = ½ δᵀKδ`` on a small deflection δ (state),
   port twist in / wrench out; :class:`SpatialDamper` — ``W = D V``, dissipation ``VᵀDV``.
-  For the human support (PHYSICS.md §9.3) or generic use.
+  For the human support (docs/physics.md §9.3) or generic use.
 * :class:`KineticFriction` — regularized kinetic Coulomb friction in the contact frame
-  (PHYSICS.md §6 "Damper and friction"): ``f_t = μ f_n v_t/√(|v_t|² + ε_v²)``,
+  (docs/physics.md §6 "Damper and friction"): ``f_t = μ f_n v_t/√(|v_t|² + ε_v²)``,
   ``τ_z = μ r_c f_n ω_z/√(ω_z² + ε_ω²)`` (the efforts the element presents; the wrench on the
   head is their negative), dissipation ≥ 0.
-* :class:`TangentialSpringSlider` — the recommended tangential tissue element (PHYSICS.md §6):
+* :class:`TangentialSpringSlider` — the recommended tangential tissue element (docs/physics.md §6):
   the SE(2)×ℝ spring ``P = ½k_t(x² + y²) + ½k_φφ²`` **in series** with a regularized kinetic
   Coulomb slider (elasto-plastic, Dahl type), continuous in the state (no clips in the ODE).
 
@@ -80,7 +80,7 @@ def _as_6x6(name: str, value, *, definite: bool) -> np.ndarray:
 
 
 class SpatialSpring(AbstractPHSystem):
-    """Linear spatial spring on a small 6-D deflection (PHYSICS.md §9.3, human support).
+    """Linear spatial spring on a small 6-D deflection (docs/physics.md §9.3, human support).
 
     State ``δ = (δp, δθ)`` (m, rad; linear first), ``δ̇ = V``; ``H = ½ δᵀKδ``; port ``port``
     (6, spatial, effort_out): twist V in, wrench ``W = Kδ`` out (the wrench the body applies on
@@ -127,7 +127,7 @@ class SpatialSpring(AbstractPHSystem):
 
 
 class SpatialDamper(AbstractPHSystem):
-    """Linear spatial damper, state-less (PHYSICS.md §6 "Damper"): ``W = D V``, dissipation ``VᵀDV``.
+    """Linear spatial damper, state-less (docs/physics.md §6 "Damper"): ``W = D V``, dissipation ``VᵀDV``.
 
     Port ``port`` (6, spatial, effort_out): twist V in, wrench ``W = D V`` out.  Declared by its
     feed-through ``(S, P) = (0, D)`` alone; outputs and dissipated power are the contract's
@@ -169,7 +169,7 @@ class SpatialDamper(AbstractPHSystem):
 
 @dataclass(frozen=True)
 class KineticFrictionParams:
-    """Regularized kinetic Coulomb friction (PHYSICS.md §6; defaults §9.4).
+    """Regularized kinetic Coulomb friction (docs/physics.md §6; defaults §9.4).
 
     Parameters
     ----------
@@ -228,7 +228,7 @@ def kinetic_friction(
     velocity_regularization_2: float,
     angular_regularization_2: float,
 ) -> FrictionEffort:
-    """Regularized kinetic Coulomb friction on floats (PHYSICS.md §6 "Damper and friction").
+    """Regularized kinetic Coulomb friction on floats (docs/physics.md §6 "Damper and friction").
 
     No storage; for the slip ``(v_x, v_y, ω_z)`` and ``f_n`` (negative values read as 0)
 
@@ -251,7 +251,7 @@ def kinetic_friction(
 
 
 class KineticFriction(AbstractPHSystem):
-    """Regularized kinetic Coulomb friction in the contact frame (PHYSICS.md §6, erratum 18).
+    """Regularized kinetic Coulomb friction in the contact frame (docs/physics.md §6, erratum 18).
 
     Law (kernel :func:`kinetic_friction`): for the tangential slip ``(v_x, v_y, ω_z)`` of the
     head relative to the human (contact frame) and the normal force ``f_n ≥ 0``, the element
@@ -327,7 +327,7 @@ class KineticFriction(AbstractPHSystem):
 
 @dataclass(frozen=True)
 class TangentialTissueParams:
-    """Series spring–slider tangential tissue element on SE(2)×ℝ (PHYSICS.md §6; defaults §9.4).
+    """Series spring–slider tangential tissue element on SE(2)×ℝ (docs/physics.md §6; defaults §9.4).
 
     Parameters
     ----------
@@ -340,7 +340,7 @@ class TangentialTissueParams:
     contact_radius : float
         r_c > 0, m.
     velocity_regularization : float
-        ε_v > 0, m/s: the slider obeys ``f = μ f_n v_s/√(|v_s|² + ε_v²)`` (PHYSICS.md §6).
+        ε_v > 0, m/s: the slider obeys ``f = μ f_n v_s/√(|v_s|² + ε_v²)`` (docs/physics.md §6).
     angular_regularization : float or None
         ε_ω > 0, rad/s; ``ε_v / r_c`` if None.
     force_regularization : float
@@ -451,7 +451,7 @@ def _smooth_gap(gap: float, eps4: float, half_eps4: float) -> tuple[float, float
 def spring_slider(
     x: float, y: float, phi: float, vx: float, vy: float, wz: float, normal_force: float, coefficients
 ) -> SliderRates:
-    """The series spring–slider on SE(2)×ℝ, on floats (PHYSICS.md §6).
+    """The series spring–slider on SE(2)×ℝ, on floats (docs/physics.md §6).
 
     Storage ``P = ½k_t(x² + y²) + ½k_φφ²`` with the right wrench ``w_R = (k_t x, k_t y, k_φφ)``
     and the left one ``w_L = Ad_gᵀ w_R``; the slider's slip (left basis) is the inverse
@@ -569,13 +569,13 @@ class SliderEvaluation(NamedTuple):
 
 
 class TangentialSpringSlider(AbstractPHSystem):
-    """Tangential tissue element: SE(2)×ℝ spring in series with a Coulomb slider (PHYSICS.md §6).
+    """Tangential tissue element: SE(2)×ℝ spring in series with a Coulomb slider (docs/physics.md §6).
 
     **State** ``q = (x, y, φ)``: the spring's deformation ``g ∈ SE(2)×ℝ`` (the z coordinate is
     not needed: the normal part is the Hunt–Crossley ``U(d)`` of the geometric d). ``g = I`` at
     contact make.
 
-    **Spring** ``P = ½k_t(x² + y²) + ½k_φφ²``, left-invariant form (PHYSICS.md §6): the wrench
+    **Spring** ``P = ½k_t(x² + y²) + ½k_φφ²``, left-invariant form (docs/physics.md §6): the wrench
     in the left basis is ``w_L = (k_t(x cosφ + y sinφ), k_t(−x sinφ + y cosφ), k_φφ)``, in the
     right basis (paired with ξ resolved in the contact frame C) ``w_R = (k_t x, k_t y, k_φφ)``,
     ``w_L = Ad_gᵀ w_R``.
@@ -592,7 +592,7 @@ class TangentialSpringSlider(AbstractPHSystem):
     with ``smoothmax(a, 0; ε²) = ½(a + √(a² + ε⁴))``: exactly the inverse of the regularized
     Coulomb law inside the yield surface (``Y² − |w|² ≫ ε_f²``), finite and smooth everywhere,
     and a fast (viscoplastic) unloading outside it — in particular when ``f_n → 0`` before
-    contact break (PHYSICS.md §6 "contact break", option 2), with no singularity.
+    contact break (docs/physics.md §6 "contact break", option 2), with no singularity.
 
     In coordinates this is a PH system with state-dependent dissipation (no clips, no events):
 
@@ -631,7 +631,7 @@ class TangentialSpringSlider(AbstractPHSystem):
 
     # -- energy and wrenches ----------------------------------------------------------------
     def stored_energy(self, q) -> float:
-        """``P(g) = ½k_t(x² + y²) + ½k_φφ²`` (J) (PHYSICS.md §6)."""
+        """``P(g) = ½k_t(x² + y²) + ½k_φφ²`` (J) (docs/physics.md §6)."""
         if type(q) is np.ndarray and q.shape == (3,):
             x, y, p = q.tolist()
         else:
@@ -640,12 +640,12 @@ class TangentialSpringSlider(AbstractPHSystem):
         return 0.5 * kt * (x * x + y * y) + 0.5 * kp * p * p
 
     def wrench_right(self, q) -> np.ndarray:
-        """``w_R = (k_t x, k_t y, k_φφ)``, paired with ξ in the contact frame (PHYSICS.md §6)."""
+        """``w_R = (k_t x, k_t y, k_φφ)``, paired with ξ in the contact frame (docs/physics.md §6)."""
         kt, kp = self.coefficients[:2]
         return np.array([kt * q[0], kt * q[1], kp * q[2]], dtype=float)
 
     def wrench_left(self, q) -> np.ndarray:
-        """``w_L = (k_t(x cosφ + y sinφ), k_t(−x sinφ + y cosφ), k_φφ) = Ad_gᵀ w_R`` (PHYSICS.md §6)."""
+        """``w_L = (k_t(x cosφ + y sinφ), k_t(−x sinφ + y cosφ), k_φφ) = Ad_gᵀ w_R`` (docs/physics.md §6)."""
         kt, kp = self.coefficients[:2]
         c, s = math.cos(q[2]), math.sin(q[2])
         return np.array([kt * (q[0] * c + q[1] * s), kt * (-q[0] * s + q[1] * c), kp * q[2]], dtype=float)

@@ -1,4 +1,4 @@
-"""Normal soft-tissue contact laws: Hunt–Crossley and Kelvin–Voigt (PHYSICS.md §4, §9.2).
+"""Normal soft-tissue contact laws: Hunt–Crossley and Kelvin–Voigt (docs/physics.md §4, §9.2).
 
 The laws are functions of the penetration ``d`` (m, ``d = max(0, −Δ)``) and its rate ``ḋ``
 (m/s). Both are clamped, ``f ≥ 0`` (no adhesion, erratum 8):
@@ -16,9 +16,9 @@ The law objects (:class:`HuntCrossleyContact`, :class:`KelvinVoigtContact`) serv
   used by :class:`phmassage.components.interface.ContactInterface` with the *geometric* ``d``
   (no state), and
 * as a one-state PH element (state ``d``, port ``normal``: velocity ``ḋ`` in, force ``f``
-  out, PHYSICS.md §4 "PH element"), used by the impact tests.
+  out, docs/physics.md §4 "PH element"), used by the impact tests.
 
-Restitution (PHYSICS.md §4): with ``χ = λ v_in / k`` the free 1-DOF impact returns with
+Restitution (docs/physics.md §4): with ``χ = λ v_in / k`` the free 1-DOF impact returns with
 ``e_eff(χ)`` solving ``−χe − ln(1 − χe) = χ − ln(1 + χ)``; :func:`effective_restitution`,
 :func:`max_penetration` and :func:`dissipated_energy` give the closed forms and
 :meth:`HuntCrossleyParams.from_restitution` inverts them (or uses one of the classical tables).
@@ -61,7 +61,7 @@ __all__ = [
     "dissipated_energy",
 ]
 
-#: Names accepted by :meth:`HuntCrossleyParams.from_restitution` (PHYSICS.md §4 table + exact).
+#: Names accepted by :meth:`HuntCrossleyParams.from_restitution` (docs/physics.md §4 table + exact).
 RESTITUTION_RELATIONS = (
     "hunt-crossley",
     "marhefka-orin",
@@ -94,7 +94,7 @@ _RTOL = 4 * float(np.finfo(float).eps)
 
 
 def effective_restitution(chi: float) -> float:
-    """Exact restitution of a free 1-DOF Hunt–Crossley impact (PHYSICS.md §4).
+    """Exact restitution of a free 1-DOF Hunt–Crossley impact (docs/physics.md §4).
 
     Parameters
     ----------
@@ -135,7 +135,7 @@ def effective_restitution(chi: float) -> float:
 
 
 def chi_from_restitution(restitution: float) -> float:
-    """Inverse of :func:`effective_restitution`: the χ ≥ 0 with ``e_eff(χ) = e`` (PHYSICS.md §4).
+    """Inverse of :func:`effective_restitution`: the χ ≥ 0 with ``e_eff(χ) = e`` (docs/physics.md §4).
 
     One scalar root find of ``−χe − ln(1 − χe) = χ − ln(1 + χ)`` for χ in ``(0, 1/e)``
     (written in ``s = −ln(1 − χe)``, ``χ = (1 − e^{−s})/e``).
@@ -176,7 +176,7 @@ def chi_from_restitution(restitution: float) -> float:
 
 
 def max_penetration(m: float, v_in: float, k: float, n: float, chi: float) -> float:
-    """Maximum penetration of a free Hunt–Crossley impact (PHYSICS.md §4).
+    """Maximum penetration of a free Hunt–Crossley impact (docs/physics.md §4).
 
     ``d_max = [(n+1) m v_in² (χ − ln(1 + χ)) / (k χ²)]^{1/(n+1)}``, and
     ``[(n+1) m v_in²/(2k)]^{1/(n+1)}`` for χ = 0.
@@ -209,7 +209,7 @@ def max_penetration(m: float, v_in: float, k: float, n: float, chi: float) -> fl
 
 
 def dissipated_energy(m: float, v_in: float, chi: float) -> float:
-    """Energy dissipated by a free Hunt–Crossley impact, ``½ m v_in² (1 − e_eff(χ)²)`` (PHYSICS.md §4).
+    """Energy dissipated by a free Hunt–Crossley impact, ``½ m v_in² (1 − e_eff(χ)²)`` (docs/physics.md §4).
 
     Examples
     --------
@@ -235,9 +235,9 @@ def _check_restitution(restitution) -> float:
 
 @dataclass(frozen=True)
 class HuntCrossleyParams:
-    """Hunt–Crossley tissue parameters (PHYSICS.md §4; defaults §9.2).
+    """Hunt–Crossley tissue parameters (docs/physics.md §4; defaults §9.2).
 
-    The third field is the damping ``λ`` in N·s/m^{n+1} (PHYSICS.md writes λ). The ratio
+    The third field is the damping ``λ`` in N·s/m^{n+1} (docs/physics.md writes λ). The ratio
     ``α = λ/k`` (s/m, the "damping" of STYLE.md's example and of Marhefka–Orin) is the property
     :attr:`alpha`; :meth:`from_alpha` builds the record from it.
 
@@ -293,7 +293,7 @@ class HuntCrossleyParams:
         impact_velocity: float,
         relation: str = "exact",
     ) -> HuntCrossleyParams:
-        """Damping from a coefficient of restitution at a reference impact speed (PHYSICS.md §4).
+        """Damping from a coefficient of restitution at a reference impact speed (docs/physics.md §4).
 
         Parameters
         ----------
@@ -355,7 +355,7 @@ class HuntCrossleyParams:
 
 @dataclass(frozen=True)
 class KelvinVoigtParams:
-    """Kelvin–Voigt (linear spring–damper) tissue parameters, for comparison (PHYSICS.md §4).
+    """Kelvin–Voigt (linear spring–damper) tissue parameters, for comparison (docs/physics.md §4).
 
     Parameters
     ----------
@@ -377,7 +377,7 @@ class KelvinVoigtParams:
         return self.damping / (2.0 * math.sqrt(self.stiffness * require_positive("mass", mass)))
 
     def restitution(self, mass: float) -> float:
-        """Unclamped free-impact restitution ``exp(−πζ/√(1 − ζ²))`` (PHYSICS.md §4); 0 if ζ ≥ 1."""
+        """Unclamped free-impact restitution ``exp(−πζ/√(1 − ζ²))`` (docs/physics.md §4); 0 if ζ ≥ 1."""
         z = self.damping_ratio(mass)
         return 0.0 if z >= 1.0 else math.exp(-math.pi * z / math.sqrt(1.0 - z * z))
 
@@ -421,7 +421,7 @@ _record = tuple.__new__  # a NamedTuple built without its Python-level __new__ (
 
 
 def hunt_crossley(d: float, d_dot: float, stiffness: float, exponent: float, damping: float) -> NormalForce:
-    """The Hunt–Crossley law, clamped (no adhesion), on floats (PHYSICS.md §4).
+    """The Hunt–Crossley law, clamped (no adhesion), on floats (docs/physics.md §4).
 
     Storage ``U = k dⁿ⁺¹/(n + 1)`` (:func:`hunt_crossley_storage`); for d > 0 (0 otherwise)
 
@@ -474,14 +474,14 @@ def hunt_crossley_partials(
 
 
 def hunt_crossley_storage(d: float, stiffness: float, exponent: float) -> NormalStorage:
-    """``U = k dⁿ⁺¹/(n + 1)`` and ``∂U/∂d = k dⁿ`` for d > 0, zeros otherwise (PHYSICS.md §4)."""
+    """``U = k dⁿ⁺¹/(n + 1)`` and ``∂U/∂d = k dⁿ`` for d > 0, zeros otherwise (docs/physics.md §4)."""
     if not d > 0.0:
         return _NO_STORAGE
     return NormalStorage(stiffness * d ** (exponent + 1.0) / (exponent + 1.0), stiffness * d**exponent)
 
 
 def kelvin_voigt(d: float, d_dot: float, stiffness: float, damping: float) -> NormalForce:
-    """The Kelvin–Voigt law, clamped (no adhesion), on floats (PHYSICS.md §4).
+    """The Kelvin–Voigt law, clamped (no adhesion), on floats (docs/physics.md §4).
 
     Storage ``U = ½ k d²`` (:func:`kelvin_voigt_storage`); for d > 0 (0 otherwise)
 
@@ -519,7 +519,7 @@ def kelvin_voigt_partials(d: float, d_dot: float, stiffness: float, damping: flo
 
 
 def kelvin_voigt_storage(d: float, stiffness: float) -> NormalStorage:
-    """``U = ½ k d²`` and ``∂U/∂d = k d`` for d > 0, zeros otherwise (PHYSICS.md §4)."""
+    """``U = ½ k d²`` and ``∂U/∂d = k d`` for d > 0, zeros otherwise (docs/physics.md §4)."""
     if not d > 0.0:
         return _NO_STORAGE
     return NormalStorage(0.5 * stiffness * d * d, stiffness * d)
@@ -541,7 +541,7 @@ _NORMAL_PORT = PowerPort("normal", 1, EFFORT_OUT, PortKind.TRANSLATIONAL, "norma
 
 
 class AbstractNormalLaw(AbstractPHSystem):
-    """A normal tissue law, as plain force law and as one-state PH element (PHYSICS.md §4).
+    """A normal tissue law, as plain force law and as one-state PH element (docs/physics.md §4).
 
     A final law sets three kernels (class attributes: :attr:`kernel` ``(d, ḋ, *c) ->``
     :class:`NormalForce`, :attr:`partials_kernel` and :attr:`storage_kernel` ``(d, *c_e) ->``
@@ -550,7 +550,7 @@ class AbstractNormalLaw(AbstractPHSystem):
 
     As a PH element: state ``d``, port ``normal`` (ḋ in, f out); ``ḋ = u``, ``H = U(d)``,
     ``y = f(d, u)`` with the resistive feed-through declared by :meth:`feedthrough` (the
-    incremental ``∂f/∂ḋ`` at ḋ = 0); dU/dt = f ḋ − P (PHYSICS.md §4).
+    incremental ``∂f/∂ḋ`` at ḋ = 0); dU/dt = f ḋ − P (docs/physics.md §4).
     """
 
     coefficients: tuple  # the floats after (d, ḋ) of `kernel` and `partials_kernel`
@@ -571,7 +571,7 @@ class AbstractNormalLaw(AbstractPHSystem):
     def storage_kernel(self):
         """``(d, *storage_coefficients) ->`` :class:`NormalStorage`."""
 
-    # -- laws (PHYSICS.md §4) -------------------------------------------------------------
+    # -- laws (docs/physics.md §4) -------------------------------------------------------------
     def force_and_power(self, d: float, d_dot: float) -> NormalForce:
         """The :class:`NormalForce` ``(f, P)`` at ``(d, ḋ)`` (floats)."""
         return self.kernel(d, d_dot, *self.coefficients)
@@ -647,7 +647,7 @@ class AbstractNormalLaw(AbstractPHSystem):
 
 
 class HuntCrossleyContact(AbstractNormalLaw):
-    """Hunt–Crossley normal contact, clamped (no adhesion) (PHYSICS.md §4).
+    """Hunt–Crossley normal contact, clamped (no adhesion) (docs/physics.md §4).
 
     As a law: :meth:`force`, :meth:`stored_energy`, :meth:`dissipated_power` of ``(d, ḋ)``
     (kernel :func:`hunt_crossley`).  As a one-state PH element: state ``d`` (m), port
@@ -685,7 +685,7 @@ class HuntCrossleyContact(AbstractNormalLaw):
 
 
 class KelvinVoigtContact(AbstractNormalLaw):
-    """Kelvin–Voigt normal contact, clamped (PHYSICS.md §4), for comparison with Hunt–Crossley.
+    """Kelvin–Voigt normal contact, clamped (docs/physics.md §4), for comparison with Hunt–Crossley.
 
     ``f = max(0, k d + c ḋ)`` for d > 0, ``U = ½ k d²``, ``P = c ḋ²`` or ``−k d ḋ`` (clamped)
     (kernel :func:`kelvin_voigt`).  Same PH-element interface as :class:`HuntCrossleyContact`.

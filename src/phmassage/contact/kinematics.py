@@ -1,4 +1,4 @@
-"""Signed distance and contact kinematics of the massage head against the body (PHYSICS.md §5).
+"""Signed distance and contact kinematics of the massage head against the body (docs/physics.md §5).
 
 Body 1 is the massage head, a :class:`~phmassage.contact.surfaces.Sphere` centred at the origin
 of frame 1; body 2 is the human, any convex surface (Plane, Sphere, Ellipsoid, Capsule) in
@@ -45,7 +45,7 @@ __all__ = [
 
 
 class ContactFrame(NamedTuple):
-    """The contact frame ``T_wc`` of the head against a surface, as floats (PHYSICS.md §5).
+    """The contact frame ``T_wc`` of the head against a surface, as floats (docs/physics.md §5).
 
     Origin ``p_c`` (the closest point of the surface), axes ``(x_c, y_c, z_c)`` with ``z_c`` the
     surface's outward normal and ``(x_c, y_c)`` its :func:`~phmassage.lie.split.tangent_basis`;
@@ -87,7 +87,7 @@ def plane_distance(head_pose, plane_pose) -> float:
 
     `head_pose` and `plane_pose` are the row-major 16 entries of ``T_w,head`` and ``T_w,plane``
     (sequences of floats): c is the head-frame origin, n the z axis and o the origin of the plane
-    frame (PHYSICS.md §5).  ``Δ = plane_distance − r`` for a head sphere of radius r.
+    frame (docs/physics.md §5).  ``Δ = plane_distance − r`` for a head sphere of radius r.
     """
     H, S = head_pose, plane_pose
     return S[2] * (H[3] - S[3]) + S[6] * (H[7] - S[7]) + S[10] * (H[11] - S[11])
@@ -96,7 +96,7 @@ def plane_distance(head_pose, plane_pose) -> float:
 def sphere_plane_frame(head_pose, plane_pose, radius: float) -> ContactFrame:
     """The contact frame of a head sphere of `radius` against a :class:`Plane` (floats, unchecked).
 
-    The kernel of the sphere–plane contact (PHYSICS.md §5), on the row-major 16 entries of
+    The kernel of the sphere–plane contact (docs/physics.md §5), on the row-major 16 entries of
     ``T_w,head`` and ``T_w,plane`` (see :func:`plane_distance`): with ``dist = ⟨n, c − o⟩``,
 
         Δ = dist − r,    p_c = c − dist n,    z_c = n,    (x_c, y_c) = tangent_basis(n),
@@ -135,7 +135,7 @@ def sphere_contact_frame(surface_1, surface_2, head_pose, surface_pose) -> Conta
 
 @dataclass(frozen=True)
 class ContactGeometry:
-    """The closest points of two bodies and their signed distance (PHYSICS.md §5).
+    """The closest points of two bodies and their signed distance (docs/physics.md §5).
 
     World quantities are in the world frame; ``p1``, ``n1`` in frame 1 and ``p2``, ``n2`` in frame 2.
     """
@@ -153,7 +153,7 @@ class ContactGeometry:
 
 @dataclass(frozen=True)
 class ContactVelocities:
-    """Rates of the contact coordinates (PHYSICS.md §5), resolved in frame 1."""
+    """Rates of the contact coordinates (docs/physics.md §5), resolved in frame 1."""
 
     delta_dot: float  # Δ̇, m/s
     v2: np.ndarray  # R_12 ṗ₂: velocity of the contact point over surface 2 (relative to body 2), (3,), m/s
@@ -189,7 +189,7 @@ def _check_pair(surface_1, surface_2):
 
 
 def signed_distance(surface_1, T_w1, surface_2, T_w2, *, check: bool = True) -> ContactGeometry:
-    """Signed distance Δ between the head (sphere, body 1) and a convex body 2 (PHYSICS.md §5).
+    """Signed distance Δ between the head (sphere, body 1) and a convex body 2 (docs/physics.md §5).
 
     Parameters
     ----------
@@ -303,7 +303,7 @@ def relative_twist(T_w1, V_w1, V_w2):
     Returns
     -------
     ndarray, shape (6,)
-        ``(Ṫ_12 T_12⁻¹)^∨`` with ``T_12 = T_w1⁻¹ T_w2`` (PHYSICS.md §1, §5).
+        ``(Ṫ_12 T_12⁻¹)^∨`` with ``T_12 = T_w1⁻¹ T_w2`` (docs/physics.md §1, §5).
 
     Examples
     --------
@@ -318,7 +318,7 @@ def relative_twist(T_w1, V_w1, V_w2):
 
 
 def contact_velocities(surface_1, T_w1, surface_2, T_w2, V, geometry=None) -> ContactVelocities:
-    """Montana's contact equations extended to Δ ≠ 0, resolved in frame 1 (PHYSICS.md §5).
+    """Montana's contact equations extended to Δ ≠ 0, resolved in frame 1 (docs/physics.md §5).
 
     Parameters
     ----------

@@ -1,4 +1,4 @@
-"""Montana's contact equations at Δ = 0 in surface coordinates (PHYSICS.md §5; MLS ch. 5).
+"""Montana's contact equations at Δ = 0 in surface coordinates (docs/physics.md §5; MLS ch. 5).
 
 Two bodies touch at one point and stay in contact (rolling, sliding and spinning). The contact
 configuration is given by Montana's coordinates ``(α₁, α₂, ψ)``: the chart coordinates of the
@@ -9,7 +9,7 @@ twist of the bodies (Montana 1988; Murray, Li, Sastry 1994, ch. 5, "Kinematics o
 :func:`~phmassage.contact.kinematics.contact_velocities`, written in surface coordinates, for any
 pair of charted surfaces (not only a spherical head).
 
-Conventions (PHYSICS.md §1, §5): body 1 is the massage head, body 2 the human; ``V = V^1_{2/1}``
+Conventions (docs/physics.md §1, §5): body 1 is the massage head, body 2 the human; ``V = V^1_{2/1}``
 is the twist of body 2 relative to body 1 resolved in frame 1, linear first, as in
 :func:`~phmassage.contact.kinematics.contact_velocities`. Montana's twist ``(v_M, ω_M)`` is the
 opposite relative motion, body 1 relative to body 2, resolved in the contact frame
@@ -37,7 +37,7 @@ __all__ = ["MontanaRates", "contact_pose", "montana_rates"]
 
 @dataclass(frozen=True)
 class MontanaRates:
-    """Rates of Montana's contact coordinates (α₁, α₂, ψ) (PHYSICS.md §5; MLS ch. 5)."""
+    """Rates of Montana's contact coordinates (α₁, α₂, ψ) (docs/physics.md §5; MLS ch. 5)."""
 
     alpha_dot_1: np.ndarray  # α̇₁, (2,), chart units per second (rad/s for a sphere, m/s for a plane)
     alpha_dot_2: np.ndarray  # α̇₂, (2,), chart units per second
@@ -62,7 +62,7 @@ def _check_coordinates(surface_1, alpha_1, surface_2, alpha_2, psi):
 
 
 def contact_pose(surface_1, alpha_1, surface_2, alpha_2, psi) -> np.ndarray:
-    """The relative pose ``T_12`` described by Montana's coordinates (α₁, α₂, ψ) (PHYSICS.md §5).
+    """The relative pose ``T_12`` described by Montana's coordinates (α₁, α₂, ψ) (docs/physics.md §5).
 
     Parameters
     ----------
@@ -113,7 +113,7 @@ def _contact_pose(surface_1, alpha_1, surface_2, alpha_2, psi) -> np.ndarray:
 def montana_rates(
     surface_1, alpha_1, surface_2, alpha_2, psi, V, *, normal_tol: float = 1e-9
 ) -> MontanaRates:
-    """Montana's contact equations at Δ = 0: the rates of (α₁, α₂, ψ) (PHYSICS.md §5; MLS ch. 5).
+    """Montana's contact equations at Δ = 0: the rates of (α₁, α₂, ψ) (docs/physics.md §5; MLS ch. 5).
 
     Parameters
     ----------
@@ -207,7 +207,7 @@ def _montana_rates(surface_1, alpha_1, surface_2, alpha_2, psi, V) -> MontanaRat
     T_1L = np.eye(4)
     T_1L[:3, :3] = F1
     T_1L[:3, 3] = f1
-    twist = -(adjoint(inverse(T_1L)) @ V)  # (v_M, ω_M), PHYSICS.md §5
+    twist = -(adjoint(inverse(T_1L)) @ V)  # (v_M, ω_M), docs/physics.md §5
     v_t = twist[:2]
     w = twist[3:]
     c, s = math.cos(psi), math.sin(psi)

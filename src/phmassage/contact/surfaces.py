@@ -1,4 +1,4 @@
-"""Surfaces of the bodies in contact, each in its own frame (PHYSICS.md §5).
+"""Surfaces of the bodies in contact, each in its own frame (docs/physics.md §5).
 
 A surface is the boundary of a closed convex body; ``normal(p)`` is the outward unit normal
 (the Gauss map) and ``shape_operator(p)`` its differential, the Weingarten map ``dn`` written
@@ -10,7 +10,7 @@ Subclass obligations (:class:`AbstractSurface`): ``_closest_point(x)``, ``_norma
 methods validate and call them. Concrete surfaces are frozen dataclasses validated in
 ``__post_init__``.
 
-Charts (Montana's Δ = 0 contact form, PHYSICS.md §5; Murray–Li–Sastry ch. 5): a surface with
+Charts (Montana's Δ = 0 contact form, docs/physics.md §5; Murray–Li–Sastry ch. 5): a surface with
 ``has_chart`` implements ``_chart_jet(alpha)`` (the chart point f(α) and its first and second
 partial derivatives, closed form) and ``_chart_coordinates(p)`` (its inverse); the base class turns
 the jet into the normalized Gauss frame ``(x, y, n)`` and the metric, curvature and torsion forms
@@ -77,7 +77,7 @@ class ChartPoint(NamedTuple):
 
 
 class ChartForms(NamedTuple):
-    """Metric, curvature and torsion forms of a chart at α (PHYSICS.md §5; MLS ch. 5)."""
+    """Metric, curvature and torsion forms of a chart at α (docs/physics.md §5; MLS ch. 5)."""
 
     M: np.ndarray  # metric, (2, 2), m per chart unit: [x y]ᵀ[f_u f_v], upper triangular, G = MᵀM
     K: np.ndarray  # curvature form, (2, 2) symmetric, 1/m: the shape operator in the frame (x, y)
@@ -85,7 +85,7 @@ class ChartForms(NamedTuple):
 
 
 class AbstractSurface(ABC):
-    """A closed convex surface in its own frame (PHYSICS.md §5).
+    """A closed convex surface in its own frame (docs/physics.md §5).
 
     Subclasses implement ``_closest_point``, ``_normal``, ``_shape_operator`` and ``_support``
     on unchecked float arrays; the public methods here validate the arguments and delegate.
@@ -134,7 +134,7 @@ class AbstractSurface(ABC):
         return bool(np.linalg.eigvalsh(self.shape_operator(p))[0] >= -tol)
 
     def chart(self, alpha) -> ChartPoint:
-        """The chart point f(α) and its normalized Gauss frame ``[x y n]`` (PHYSICS.md §5; MLS ch. 5).
+        """The chart point f(α) and its normalized Gauss frame ``[x y n]`` (docs/physics.md §5; MLS ch. 5).
 
         Parameters
         ----------
@@ -166,7 +166,7 @@ class AbstractSurface(ABC):
         return ChartPoint(f, frame)
 
     def chart_forms(self, alpha) -> ChartForms:
-        """Metric M, curvature form K and torsion form T of the chart at α (PHYSICS.md §5; MLS ch. 5).
+        """Metric M, curvature form K and torsion form T of the chart at α (docs/physics.md §5; MLS ch. 5).
 
         Parameters
         ----------

@@ -1,6 +1,6 @@
 """phmassage.lie: SO(3), SE(3) and the contact splitting se(3) = R_xy ⊕ (se(2) × ℝ_z).
 
-Twists linear first, V = (v, ω); wrenches W = (f, τ) (docs/conventions.md, PHYSICS.md §1).
+Twists linear first, V = (v, ω); wrenches W = (f, τ) (docs/conventions.md, docs/physics.md §1).
 """
 
 from .se3 import ad, adjoint, coad, coadjoint, exp6, hat6, inverse, log6, vee6

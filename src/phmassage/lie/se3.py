@@ -1,4 +1,4 @@
-"""The rigid-motion group SE(3), linear-first (PHYSICS.md §1, docs/conventions.md).
+"""The rigid-motion group SE(3), linear-first (docs/physics.md §1, docs/conventions.md).
 
 Twists ``V = (v, ω)``, ``V̂ = [[ω̂, v], [0, 0]]``; wrenches ``W = (f, τ)``;
 ``Ad_T = [[R, p̂R], [0, R]]`` so that ``V_a = Ad_{T_ab} V_b`` and ``W_b = Ad_{T_ab}ᵀ W_a``.
@@ -67,7 +67,7 @@ def _vee6(X):
 
 
 def exp6(V):
-    """The pose ``exp(V̂)`` of a twist ``V = (v, ω)`` (PHYSICS.md §1).
+    """The pose ``exp(V̂)`` of a twist ``V = (v, ω)`` (docs/physics.md §1).
 
     Parameters
     ----------
@@ -167,7 +167,7 @@ def _inverse(T):
 
 
 def adjoint(T):
-    """The adjoint ``Ad_T = [[R, p̂R], [0, R]]`` (6×6): ``V_a = adjoint(T_ab) @ V_b`` (PHYSICS.md §1).
+    """The adjoint ``Ad_T = [[R, p̂R], [0, R]]`` (6×6): ``V_a = adjoint(T_ab) @ V_b`` (docs/physics.md §1).
 
     Parameters
     ----------
@@ -209,7 +209,7 @@ def _adjoint(T, out=None):
 
 
 def coadjoint(T):
-    """The transpose ``Ad_Tᵀ``: wrenches ``W_b = coadjoint(T_ab) @ W_a`` (PHYSICS.md §1).
+    """The transpose ``Ad_Tᵀ``: wrenches ``W_b = coadjoint(T_ab) @ W_a`` (docs/physics.md §1).
 
     With it the power is frame independent: ``(coadjoint(T_ab) @ W_a) · V_b = W_a · (adjoint(T_ab) @ V_b)``.
 

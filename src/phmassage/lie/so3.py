@@ -1,4 +1,4 @@
-"""The rotation group SO(3): hat, vee, exponential, logarithm, Jacobians (PHYSICS.md §1).
+"""The rotation group SO(3): hat, vee, exponential, logarithm, Jacobians (docs/physics.md §1).
 
 ``ω̂ x = ω × x``. The exponential is Rodrigues' formula with Taylor series below a small angle;
 the logarithm takes the angle from ``atan2(|sin θ u|, cos θ)`` and, near θ = π, the axis from
@@ -96,7 +96,7 @@ def _coefficients(theta):
 
 
 def exp3(omega):
-    """Rotation ``exp(ω̂)`` by Rodrigues' formula ``I + A ω̂ + B ω̂²`` (PHYSICS.md §1).
+    """Rotation ``exp(ω̂)`` by Rodrigues' formula ``I + A ω̂ + B ω̂²`` (docs/physics.md §1).
 
     Parameters
     ----------

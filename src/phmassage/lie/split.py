@@ -1,4 +1,4 @@
-"""The contact splitting se(3) = R_xy ⊕ (se(2) × ℝ_z) and the group SE(2) × ℝ (PHYSICS.md §1, §6).
+"""The contact splitting se(3) = R_xy ⊕ (se(2) × ℝ_z) and the group SE(2) × ℝ (docs/physics.md §1, §6).
 
 Twists are linear first, ``V = (v, ω)`` (docs/conventions.md). The contact sub-algebra keeps
 ``ξ = P V = (v_x, v_y, v_z, ω_z)``, the rolling part ``r = (ω_x, ω_y)``. Its group SE(2) × ℝ_z
@@ -49,11 +49,11 @@ _CONTACT_ROWS = (0, 1, 2, 5)
 _ROLLING_ROWS = (3, 4)
 
 CONTACT_PROJECTION = np.eye(6)[list(_CONTACT_ROWS)]
-"""P (4×6): rows 1, 2, 3, 6 of I₆; ``P @ V = (v_x, v_y, v_z, ω_z)`` (PHYSICS.md §1, §6)."""
+"""P (4×6): rows 1, 2, 3, 6 of I₆; ``P @ V = (v_x, v_y, v_z, ω_z)`` (docs/physics.md §1, §6)."""
 CONTACT_PROJECTION.setflags(write=False)
 
 ROLLING_PROJECTION = np.eye(6)[list(_ROLLING_ROWS)]
-"""(2×6): rows 4, 5 of I₆; ``ROLLING_PROJECTION @ V = (ω_x, ω_y)``, the R_xy part (PHYSICS.md §6)."""
+"""(2×6): rows 4, 5 of I₆; ``ROLLING_PROJECTION @ V = (ω_x, ω_y)``, the R_xy part (docs/physics.md §6)."""
 ROLLING_PROJECTION.setflags(write=False)
 
 
@@ -71,7 +71,7 @@ def split(V):
     Returns
     -------
     xi : ndarray, shape (4,)
-        ``(v_x, v_y, v_z, ω_z) = P V`` (PHYSICS.md §6).
+        ``(v_x, v_y, v_z, ω_z) = P V`` (docs/physics.md §6).
     r : ndarray, shape (2,)
         ``(ω_x, ω_y)``.
 
@@ -133,7 +133,7 @@ def _lift(xi, r):
 
 
 def contact_frame(point, normal, tangent=None):
-    """Contact frame ``T_wc``: origin at `point`, z axis along `normal` (PHYSICS.md §6).
+    """Contact frame ``T_wc``: origin at `point`, z axis along `normal` (docs/physics.md §6).
 
     Parameters
     ----------
@@ -238,7 +238,7 @@ def _contact_frame(point, n, out=None):
 
 
 def se2r_matrix(g):
-    """The 4×4 matrix of ``g = (x, y, z, φ) ∈ SE(2)×ℝ`` (PHYSICS.md §6).
+    """The 4×4 matrix of ``g = (x, y, z, φ) ∈ SE(2)×ℝ`` (docs/physics.md §6).
 
     Parameters
     ----------
@@ -314,7 +314,7 @@ def _se2r_hat(xi):
 
 
 def se2r_adjoint(g):
-    """Adjoint ``Ad_g`` of SE(2)×ℝ on ``ξ = (v_x, v_y, v_z, ω_z)`` (PHYSICS.md §6).
+    """Adjoint ``Ad_g`` of SE(2)×ℝ on ``ξ = (v_x, v_y, v_z, ω_z)`` (docs/physics.md §6).
 
     ``(Ad_g ξ)^ = G ξ̂ G⁻¹``; it is ``P Ad_G Pᵀ`` of the SE(3) adjoint.
 
@@ -343,7 +343,7 @@ def _se2r_adjoint(g):
 
 
 def se2r_right_rate(g, xi):
-    """Coordinate rate ġ for the right-invariant kinematics ``Ġ = ξ̂ G`` (PHYSICS.md §6).
+    """Coordinate rate ġ for the right-invariant kinematics ``Ġ = ξ̂ G`` (docs/physics.md §6).
 
     Parameters
     ----------
@@ -370,7 +370,7 @@ def _se2r_right_rate(g, xi):
 
 
 def se2r_left_rate(g, xi_b):
-    """Coordinate rate ġ for the left-invariant kinematics ``Ġ = G ξ̂_b`` (PHYSICS.md §6).
+    """Coordinate rate ġ for the left-invariant kinematics ``Ġ = G ξ̂_b`` (docs/physics.md §6).
 
     Examples
     --------
@@ -381,7 +381,7 @@ def se2r_left_rate(g, xi_b):
 
 
 def se2r_body_velocity(g, xi):
-    """Body velocity ``ξ_b = Ad_g⁻¹ ξ``, so that ``ξ̂ G = G ξ̂_b`` (PHYSICS.md §6).
+    """Body velocity ``ξ_b = Ad_g⁻¹ ξ``, so that ``ξ̂ G = G ξ̂_b`` (docs/physics.md §6).
 
     Examples
     --------
@@ -403,7 +403,7 @@ def se2r_right_fields(g):
     """The right-invariant fields R̂_x, R̂_y, R̂_z, R̂_φ as columns, in coordinates (x, y, z, φ).
 
     ``ġ = se2r_right_fields(g) @ ξ`` for ``Ġ = ξ̂ G``; a spring's right wrench is
-    ``w_R = se2r_right_fields(g).T @ dP`` (PHYSICS.md §6).
+    ``w_R = se2r_right_fields(g).T @ dP`` (docs/physics.md §6).
 
     Examples
     --------
@@ -423,7 +423,7 @@ def se2r_left_fields(g):
     """The left-invariant fields L̂_x, L̂_y, L̂_z, L̂_φ as columns, in coordinates (x, y, z, φ).
 
     ``ġ = se2r_left_fields(g) @ ξ_b`` for ``Ġ = G ξ̂_b``; ``left = right @ Ad_g``, hence
-    ``w_L = Ad_gᵀ w_R`` (PHYSICS.md §6).
+    ``w_L = Ad_gᵀ w_R`` (docs/physics.md §6).
 
     Examples
     --------

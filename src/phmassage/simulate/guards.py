@@ -1,4 +1,4 @@
-"""Guards: the zero crossings that switch the discrete mode (STYLE.md §4, PHYSICS.md §1, §6).
+"""Guards: the zero crossings that switch the discrete mode (STYLE.md §4, docs/physics.md §1, §6).
 
 A :class:`Guard` is a scalar function of ``(t, x, mode)`` whose zero crossing, in its
 ``direction``, stops the integration; ``reset`` then names the next mode (or ``None``: the run
@@ -117,7 +117,7 @@ def mode_region_sign(network, name: str, mode_index: int) -> int:
     """The sign of the switching function inside mode ``mode_index`` of component ``name``.
 
     Uses the component's ``mode_for(value)`` when it has one; otherwise the contact convention of
-    PHYSICS.md §1 (mode 0 = separated ⇔ Δ > 0, mode 1 = contact ⇔ Δ ≤ 0).
+    docs/physics.md §1 (mode 0 = separated ⇔ Δ > 0, mode 1 = contact ⇔ Δ ≤ 0).
     """
     comp = network.components.get(name) if hasattr(network.components, "get") else None
     mode_for = getattr(comp, "mode_for", None)

@@ -1,4 +1,4 @@
-"""The energy ledger of a run (PHYSICS.md §6, "Ledger identity"; STYLE.md §4).
+"""The energy ledger of a run (docs/physics.md §6, "Ledger identity"; STYLE.md §4).
 
 Lines (cumulative energies in J, sampled at the result's save points)::
 
@@ -11,7 +11,7 @@ Lines (cumulative energies in J, sampled at the result's save points)::
     dwell.<c>        energy that vanished at mode switches delayed by the dwell rule, beyond the
                          reset's own E_removed (H_before − H_after − E_removed at those switches)
 
-Residual (PHYSICS.md §6)::
+Residual (docs/physics.md §6)::
 
     r(t) = ΣH(t) − ΣH(0) + Σ∫P_diss + ΣE_reset + ΣE_dwell − Σ∫P_supplied − Σ∫P_time − Σ∫P_nonpassive
 

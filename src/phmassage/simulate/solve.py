@@ -217,7 +217,7 @@ def simulate(
     :class:`~.policies.SavePolicy`, an :class:`~.policies.EventPolicy` and a
     :class:`~.policies.LimitPolicy` (each validates its own fields); a
     :class:`~.run.SimulationRun` integrates, and the result is assembled from its samples
-    (:mod:`.assemble`).  Ledger identity (PHYSICS.md §6): see
+    (:mod:`.assemble`).  Ledger identity (docs/physics.md §6): see
     :mod:`phmassage.simulate.ledger`.
     """
     # validation (nothing allocated yet): the policies check their own fields

@@ -1,4 +1,4 @@
-"""Massage reference motions on the body surface (PHYSICS.md §9.5).
+"""Massage reference motions on the body surface (docs/physics.md §9.5).
 
 Each motion is a head-centre trajectory in the *tangent frame* S of the body surface at the
 massage site: origin at the surface point, z along the outward normal, x, y tangent. Depths are
@@ -10,7 +10,7 @@ A smooth ramp (quintic smoothstep, C² continuous) blends from the start positio
 rest above the surface) into the motion, so the reference starts with zero velocity and
 acceleration.
 
-Motions (defaults of PHYSICS.md §9.5):
+Motions (defaults of docs/physics.md §9.5):
 
 * pressing (an fa): ``z = −d0 − A (1 − cos 2πft)/2``; d0 = 10 mm, A = 10 mm, f = 0.5 Hz.
 * kneading (rou fa): a circle of radius r in the tangent plane at constant preload; r = 15 mm,
@@ -84,7 +84,7 @@ class PluckingParams:
 
 
 def default_motion_params(task: str):
-    """The PHYSICS.md §9.5 defaults for `task`."""
+    """The docs/physics.md §9.5 defaults for `task`."""
     require_choice("task", task, TASKS)
     return {"pressing": PressingParams, "kneading": KneadingParams, "plucking": PluckingParams}[task]()
 
@@ -125,7 +125,7 @@ class MassageMotion:
     Notes
     -----
     ``x_d(t) = (1 − s) start + s · x_m(t)`` with the smoothstep ``s(t/ramp_time)`` and the motion
-    ``x_m`` of PHYSICS.md §9.5 mapped to world by ``T_ws``; the motion's phase starts at 0 at
+    ``x_m`` of docs/physics.md §9.5 mapped to world by ``T_ws``; the motion's phase starts at 0 at
     t = 0, so the blend meets a motion already running, at zero reference velocity at t = 0.
     """
 
@@ -194,7 +194,7 @@ class CompensatedMotion:
     head must be *commanded* deeper by the deflection of the controller's static stiffness and
     of the human support under the tissue force ``f(d)``. With ``n`` the surface normal, the
     head compliance ``C`` (3×3, world, m/N; ``J_v K_q⁻¹ J_vᵀ`` for the joint variants, whose static
-    link stiffness is exactly ``K_q``, PHYSICS.md §3.3; ``K_x⁻¹`` for the Cartesian one) and the
+    link stiffness is exactly ``K_q``, docs/physics.md §3.3; ``K_x⁻¹`` for the Cartesian one) and the
     normal support compliance ``c_s`` (m/N)::
 
         x_cmd(t) = x_m(t) − b f(d(t)),   ẋ_cmd = ẋ_m − b f'(d) ḋ,   b = (c_s I + C) n,

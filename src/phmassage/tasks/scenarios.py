@@ -6,14 +6,14 @@ configuration it was made from. Every parameter is overridable by dotted name
 (``tissue.stiffness``, ``human.mass``, ``controller.stiffness``, ``motion.preload``, …; see
 :func:`scenario_config` and :func:`phmassage.tasks.config.parameter_names`).
 
-Wiring (PHYSICS.md §2, §3, §7)::
+Wiring (docs/physics.md §2, §3, §7)::
 
     controller.motor ── arm.motor          (motor torque / rotor velocity)
     arm.tool ───────── contact.head        (wrench / twist of the head, world axes)
     human.surface ──── contact.hum         (wrench / twist of the body, world axes)
     arm.joint_state ─▶ controller          arm.head_pose ─▶ contact ◀─ human.surface_pose
 
-Controllers: ``"A"``, ``"B"``, ``"C"`` are the joint impedances of PHYSICS.md §3.3 following a
+Controllers: ``"A"``, ``"B"``, ``"C"`` are the joint impedances of docs/physics.md §3.3 following a
 joint reference q_d(t) obtained from the head reference by damped-least-squares inverse
 kinematics (sampled and splined); ``"cartesian"`` is the Cartesian version of variant A
 following the head reference x_d(t) directly.
@@ -65,7 +65,7 @@ __all__ = [
 
 @dataclass(frozen=True)
 class ControllerParams:
-    """Impedance-controller gains (PHYSICS.md §9.1 defaults)."""
+    """Impedance-controller gains (docs/physics.md §9.1 defaults)."""
 
     stiffness: np.ndarray = dataclasses.field(default_factory=lambda: np.array([150.0, 150.0, 80.0, 80.0]))
     # K_q, N·m/rad (joint variants)
@@ -88,7 +88,7 @@ class ControllerParams:
 
 @dataclass(frozen=True)
 class TankOption:
-    """Energy tank of the controller (PHYSICS.md §3.4), off by default."""
+    """Energy tank of the controller (docs/physics.md §3.4), off by default."""
 
     enabled: bool = False
     initial_energy: float = 4.0  # T(0), J (a pressing cycle draws ~2 J of setpoint energy)

@@ -1,4 +1,4 @@
-"""Flexible-joint robot arm in port-Hamiltonian form (PHYSICS.md §2, Spong's reduced model).
+"""Flexible-joint robot arm in port-Hamiltonian form (docs/physics.md §2, Spong's reduced model).
 
 State ``x = (q, θ, p, p_θ) ∈ ℝ⁴ⁿ`` with ``p = M(q)q̇`` and ``p_θ = Bθ̇``; storage
 

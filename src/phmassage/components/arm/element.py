@@ -1,4 +1,4 @@
-"""The flexible-joint arm as a port-Hamiltonian element (PHYSICS.md §2, Spong's reduced model).
+"""The flexible-joint arm as a port-Hamiltonian element (docs/physics.md §2, Spong's reduced model).
 
 State ``x = (q, θ, p, p_θ) ∈ ℝ⁴ⁿ`` with ``p = M(q)q̇`` and ``p_θ = Bθ̇``; storage
 
@@ -52,7 +52,7 @@ _forward_kinematics = pin.forwardKinematics
 
 @final
 class FlexibleJointArm(AbstractPHSystem):
-    """A flexible-joint serial arm as a PH system (PHYSICS.md §2).  Final.
+    """A flexible-joint serial arm as a PH system (docs/physics.md §2).  Final.
 
     Build it with :meth:`bundled`, :meth:`from_urdf`, :meth:`from_model` or
     :meth:`from_example_robot_data`.
@@ -70,7 +70,7 @@ class FlexibleJointArm(AbstractPHSystem):
     State ``(q, θ, p, p_θ)`` (4n).  Input ``u = (τ_m, W)`` (n + 6): motor torque (link side, N·m) and
     the wrench on the head ``(f, τ)`` at the head-frame origin in world axes.  Output ``y = (θ̇, V_head)``
     with ``V_head = J_R(q)q̇`` the head twist ``(v, ω)`` at the same point and axes
-    (LOCAL_WORLD_ALIGNED).  Power balance (PHYSICS.md §2):
+    (LOCAL_WORLD_ALIGNED).  Power balance (docs/physics.md §2):
     ``Ḣ = −(θ̇ − q̇)ᵀD_j(θ̇ − q̇) − θ̇ᵀD_mθ̇ + θ̇ᵀτ_m + V_headᵀW``.
 
     Examples
@@ -138,7 +138,7 @@ class FlexibleJointArm(AbstractPHSystem):
 
     @classmethod
     def bundled(cls, params: ArmParams | None = None) -> FlexibleJointArm:
-        """Our 4-DOF anthropomorphic compliant arm (PHYSICS.md §9.1; ``data/arm4.urdf``).
+        """Our 4-DOF anthropomorphic compliant arm (docs/physics.md §9.1; ``data/arm4.urdf``).
 
         `params` defaults to :meth:`ArmParams.default`.  The head frame ``massage_head`` is the centre
         of the R = 0.02 m head sphere, 0.36 m from the elbow.
@@ -359,7 +359,7 @@ class FlexibleJointArm(AbstractPHSystem):
         return k
 
     def _fill(self, k: _Kinematics) -> None:
-        """Complete the record `k`: C(q,q̇)ᵀq̇, g, τ, τ_J, J_R, ṗ without W, P_d (PHYSICS.md §2)."""
+        """Complete the record `k`: C(q,q̇)ᵀq̇, g, τ, τ_J, J_R, ṗ without W, P_d (docs/physics.md §2)."""
         m, d, n, fid = self._model, self._data, self._n, self._fid
         js, dq, dth = k.js, k.dq, k.dth
         q = js[:n]
@@ -412,7 +412,7 @@ class FlexibleJointArm(AbstractPHSystem):
 
     # ------------------------------------------------------------------ PH structure
     def hamiltonian(self, x, ctx: Context | None = None) -> float:
-        """H = ½pᵀM⁻¹p + ½p_θᵀB⁻¹p_θ + ½(θ − q)ᵀK(θ − q) + U_g(q), J (PHYSICS.md §2)."""
+        """H = ½pᵀM⁻¹p + ½p_θᵀB⁻¹p_θ + ½(θ − q)ᵀK(θ − q) + U_g(q), J (docs/physics.md §2)."""
         x, k = self._point(x, ctx)
         H = k.H
         if H is None:
@@ -433,12 +433,12 @@ class FlexibleJointArm(AbstractPHSystem):
         return H
 
     def grad_hamiltonian(self, x, ctx: Context | None = None) -> np.ndarray:
-        """∂H/∂x = (−C(q,q̇)ᵀq̇ − τ + g(q), τ, q̇, θ̇), τ = K(θ − q) (PHYSICS.md §2)."""
+        """∂H/∂x = (−C(q,q̇)ᵀq̇ − τ + g(q), τ, q̇, θ̇), τ = K(θ − q) (docs/physics.md §2)."""
         _, k = self._point_full(x, ctx)
         return np.concatenate([-k.cq - k.tau + k.g, k.tau, k.dq, k.dth])
 
     def structure(self, x, ctx: Context | None = None):
-        """``(J, R, g)`` of PHYSICS.md §2: J = [[0, I₂ₙ], [−I₂ₙ, 0]],
+        """``(J, R, g)`` of docs/physics.md §2: J = [[0, I₂ₙ], [−I₂ₙ, 0]],
         R = blkdiag(0₂ₙ, [[D_j, −D_j], [−D_j, D_j + D_m]]), g = [G_m | G_e(q)]."""
         n = self._n
         N = 4 * n
@@ -463,7 +463,7 @@ class FlexibleJointArm(AbstractPHSystem):
         return np.concatenate((k.dth, k.Jr.dot(k.dq)))
 
     def state_derivative(self, x, u, ctx: Context | None = None) -> np.ndarray:
-        """ẋ = (J − R)∂H/∂x + G_m τ_m + G_e(q)W, evaluated in component form (PHYSICS.md §2).
+        """ẋ = (J − R)∂H/∂x + G_m τ_m + G_e(q)W, evaluated in component form (docs/physics.md §2).
 
         ``q̇ = M⁻¹p``, ``θ̇ = B⁻¹p_θ``, ``ṗ = C(q,q̇)ᵀq̇ + τ_J − g(q) + J_RᵀW``,
         ``ṗ_θ = τ_m − τ_J − D_mθ̇``.  Pinocchio calls on the private Data, once per point
@@ -565,7 +565,7 @@ class FlexibleJointArm(AbstractPHSystem):
         return cached(ctx, "derivatives", compute)
 
     def local_jacobian(self, x, u, ctx: Context | None = None, signal_tangents=None) -> LocalJacobian:
-        """Closed-form derivatives of ``(ẋ, y)`` and of the powers (PHYSICS.md §2).
+        """Closed-form derivatives of ``(ẋ, y)`` and of the powers (docs/physics.md §2).
 
         The formulas are in :mod:`phmassage.components.arm.jacobians`: exact but for the
         second-order curvature terms, by n forward differences of Pinocchio kernels.  The arm reads

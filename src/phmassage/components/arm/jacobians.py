@@ -1,4 +1,4 @@
-"""Closed-form local Jacobians of the flexible-joint arm (PHYSICS.md §2), from Pinocchio's derivatives.
+"""Closed-form local Jacobians of the flexible-joint arm (docs/physics.md §2), from Pinocchio's derivatives.
 
 With ``q̇ = M⁻¹p``, ``D = [∂M/∂q_k q̇]_k``, ``∂q̇/∂q|_p = −M⁻¹D`` and ``c = C(q,q̇)ᵀq̇ = ∂T/∂q|_q̇``
 (so ``∂c/∂q̇ = Dᵀ``):

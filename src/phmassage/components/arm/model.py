@@ -1,7 +1,7 @@
-"""The rigid-link Pinocchio model of a flexible-joint arm: loading and validation (PHYSICS.md §2).
+"""The rigid-link Pinocchio model of a flexible-joint arm: loading and validation (docs/physics.md §2).
 
 The model is a parameter of the arm (constant, shared): loaded from a URDF, the bundled 4-DOF arm
-(``data/arm4.urdf``, PHYSICS.md §9.1) or a robot of ``example-robot-data``, and checked to be a
+(``data/arm4.urdf``, docs/physics.md §9.1) or a robot of ``example-robot-data``, and checked to be a
 fixed-base chain of revolute joints (nq = nv = n) with the head frame among its frames.
 """
 
@@ -41,7 +41,7 @@ _ROBOT_DEFAULTS = {
 
 
 def check_model(model, what: str = "`model`") -> None:
-    """Refuse a model that is not a fixed-base chain of revolute joints with nq = nv (PHYSICS.md §2).
+    """Refuse a model that is not a fixed-base chain of revolute joints with nq = nv (docs/physics.md §2).
 
     Raises
     ------
@@ -144,7 +144,7 @@ def load_urdf(path):
 
 
 def bundled_model():
-    """The model of our 4-DOF anthropomorphic arm (``data/arm4.urdf``, PHYSICS.md §9.1)."""
+    """The model of our 4-DOF anthropomorphic arm (``data/arm4.urdf``, docs/physics.md §9.1)."""
     with resources.as_file(resources.files("phmassage") / "data" / BUNDLED_URDF) as path:
         return load_urdf(path)
 

@@ -1,4 +1,4 @@
-"""Parameters of a flexible-joint arm: elasticity, rotors, damping, the head (PHYSICS.md §2, §9.1).
+"""Parameters of a flexible-joint arm: elasticity, rotors, damping, the head (docs/physics.md §2, §9.1).
 
 A frozen record, validated in ``__post_init__``, shareable between arms, networks and threads.
 Nothing here needs Pinocchio.
@@ -15,7 +15,7 @@ from ...errors import ParameterError
 
 __all__ = ["ArmParams", "BUNDLED_URDF"]
 
-#: Name of the bundled 4-DOF arm's URDF inside the package data (PHYSICS.md §9.1).
+#: Name of the bundled 4-DOF arm's URDF inside the package data (docs/physics.md §9.1).
 BUNDLED_URDF = "arm4.urdf"
 
 
@@ -36,7 +36,7 @@ def _vector_field(name: str, value, size: int | None) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class ArmParams:
-    """Elasticity, rotor and damping parameters of a flexible-joint arm (PHYSICS.md §2, §9.1).
+    """Elasticity, rotor and damping parameters of a flexible-joint arm (docs/physics.md §2, §9.1).
 
     Diagonal matrices are given as vectors of length n (the number of joints); a diagonal (n, n)
     matrix is accepted too.  `motor_friction` may be a scalar (the same for every joint).
@@ -98,7 +98,7 @@ class ArmParams:
 
     @classmethod
     def default(cls) -> ArmParams:
-        """The defaults of the bundled 4-DOF arm (PHYSICS.md §9.1)."""
+        """The defaults of the bundled 4-DOF arm (docs/physics.md §9.1)."""
         return cls(
             stiffness=np.array([400.0, 400.0, 200.0, 200.0]),
             rotor_inertia=np.array([0.30, 0.30, 0.10, 0.10]),

@@ -1,4 +1,4 @@
-"""Impedance controller of the flexible-joint arm (PHYSICS.md §3; [1], [2] of its §10).
+"""Impedance controller of the flexible-joint arm (docs/physics.md §3; sources [1], [2] in its §10).
 
 The controller is a port-Hamiltonian element connected to the arm's ``motor`` port.  It reads
 the arm's joint state ``(q, θ, q̇, θ̇)`` (signal ``joint_state``) and returns the motor torque

@@ -1,4 +1,4 @@
-"""The cartesian variant: variant A with a head-position potential ([2]; PHYSICS.md §3.3).
+"""The cartesian variant: variant A with a head-position potential ([2]; docs/physics.md §3.3).
 
 ::
 
@@ -108,7 +108,7 @@ class CartesianImpedance(AbstractOuterLoop):
         return CartesianTerms(qb, u, self.inner.torque(u, js), dH_ds, P_c, 0.0, xt)
 
     def potential(self, th, q_bar, setpoint, kq=None) -> float:
-        """W(θ) at its q̄ (PHYSICS.md §3.3), J."""
+        """W(θ) at its q̄ (docs/physics.md §3.3), J."""
         val = super().potential(th, q_bar, setpoint)
         xt = self.arm.head_pose(q_bar)[:3, 3] - setpoint
         e = q_bar - self._qn
@@ -140,12 +140,12 @@ class CartesianImpedance(AbstractOuterLoop):
                 f"`stiffness` K_x = {np.diag(kx).tolist()} N/m (with `posture_stiffness`) is too stiff "
                 f"for the joint stiffness K = {k.tolist()}: K + ∂g/∂q − J_vᵀK_xJ_v − K_n has "
                 f"eigenvalue {margin:.3g} N·m/rad ≤ 0 on the sampled joint range, so q̄(θ) is not "
-                f"unique (PHYSICS.md §3.3). Hint: lower K_x below about λ_min(K)/reach²."
+                f"unique (docs/physics.md §3.3). Hint: lower K_x below about λ_min(K)/reach²."
             )
         if self.method == "fixed_point" and rho >= 1:
             raise ParameterError(
                 f"`method` 'fixed_point' does not contract for these gains: sampled "
-                f"ρ = max ‖K⁻¹∂l/∂q‖₂ = {rho:.3f} ≥ 1 (PHYSICS.md §3.2). Hint: use 'newton'."
+                f"ρ = max ‖K⁻¹∂l/∂q‖₂ = {rho:.3f} ≥ 1 (docs/physics.md §3.2). Hint: use 'newton'."
             )
         return ContractionBound(
             samples.alpha_sampled, samples.alpha_bound, samples.alpha, rho, margin, len(samples.q)

@@ -1,4 +1,4 @@
-"""Variant A: exact gradient with the combined static equivalent (PHYSICS.md §3.3; default, exactly passive).
+"""Variant A: exact gradient with the combined static equivalent (docs/physics.md §3.3; default, exactly passive).
 
 ::
 
@@ -87,7 +87,7 @@ class CombinedImpedance(AbstractJointOuterLoop):
             qb = self.solver.solve(th, r).q_bar
             e = qb - r
             dH_ds = -float(e.dot(kq * r_s))
-        else:  # time-varying K_q(s): ∂H_c/∂s = −eᵀK_q q_d' + ½eᵀK_q'e (PHYSICS.md §3.3)
+        else:  # time-varying K_q(s): ∂H_c/∂s = −eᵀK_q q_d' + ½eᵀK_q'e (docs/physics.md §3.3)
             kq, kq_s = sg.at(s)
             qb = self.solver.solve(th, r, kq).q_bar
             e = qb - r
@@ -98,7 +98,7 @@ class CombinedImpedance(AbstractJointOuterLoop):
         return CombinedTerms(qb, None, tau_m, dH_ds, None, 0.0, kq, kq_s)
 
     def potential(self, th, q_bar, setpoint, kq=None) -> float:
-        """W(θ) at its q̄ (PHYSICS.md §3.3), J; `kq` K_q(s), None: the constant K_q."""
+        """W(θ) at its q̄ (docs/physics.md §3.3), J; `kq` K_q(s), None: the constant K_q."""
         val = super().potential(th, q_bar, setpoint)
         e = q_bar - setpoint
         val -= 0.5 * float(e.dot((self._kq if kq is None else kq) * e))
@@ -114,7 +114,7 @@ class CombinedImpedance(AbstractJointOuterLoop):
         return self._k * (js[n : 2 * n] - terms.q_bar) - self._d * js[3 * n :]
 
     def contraction(self, samples) -> ContractionBound:
-        """``ρ = max_i k_{q,i}/k_i + α/λ_min(K)`` with the upper bound of K_q (PHYSICS.md §3.2)."""
+        """``ρ = max_i k_{q,i}/k_i + α/λ_min(K)`` with the upper bound of K_q (docs/physics.md §3.2)."""
         k = self._k
         kmin = float(np.min(k))
         kq = self.stiffness_gain.upper  # = K_q, or the upper bound of a time-varying K_q(t)
@@ -127,7 +127,7 @@ class CombinedImpedance(AbstractJointOuterLoop):
                 f"`stiffness` K_q{upper} = {kq.tolist()} N·m/rad cannot guarantee convergence of the "
                 f"combined static equivalent: ρ = max_i k_q,i/k_i + α/λ_min(K) = {np.max(kq / k):.3f} + "
                 f"{alpha:.3g}/{kmin:.3g} = {rho:.3f} ≥ 1 (α = sup‖∂g/∂q‖₂ by {samples.bound_kind}; sampled "
-                f"{samples.alpha_sampled:.3g} N·m/rad; PHYSICS.md §3.2). Hint: keep K_q well below K."
+                f"{samples.alpha_sampled:.3g} N·m/rad; docs/physics.md §3.2). Hint: keep K_q well below K."
             )
         return ContractionBound(
             samples.alpha_sampled, samples.alpha_bound, alpha, rho, margin, len(samples.q)
@@ -148,7 +148,7 @@ class CombinedImpedance(AbstractJointOuterLoop):
         row -= w @ MK
 
     def setpoint_derivatives(self, terms, s, MK, MKq, kq) -> SetpointDerivatives:
-        """``∂(∂H_c/∂s)/∂θ``, ``∂u/∂s = −K ∂q̄/∂s`` and ``∂²H_c/∂s²`` (PHYSICS.md §3.4).
+        """``∂(∂H_c/∂s)/∂θ``, ``∂u/∂s = −K ∂q̄/∂s`` and ``∂²H_c/∂s²`` (docs/physics.md §3.4).
 
         ``∂q̄/∂s = (K + ∂l/∂q)⁻¹(K_q'(q̄ − q_d) − K_q q_d')``.
         """

@@ -1,4 +1,4 @@
-"""Convergence guarantees of the static equivalent: the bound α on ‖∂g/∂q‖₂ (PHYSICS.md §3.2, §9.1).
+"""Convergence guarantees of the static equivalent: the bound α on ‖∂g/∂q‖₂ (docs/physics.md §3.2, §9.1).
 
 The fixed point ``q̄ ← θ − K⁻¹l(q̄)`` contracts when ``ρ = sup_q ‖K⁻¹∂l/∂q‖₂ < 1``.  With
 revolute joints ``‖∂g/∂q‖₂ ≤ α`` globally, and α has a closed-form bound
@@ -30,7 +30,7 @@ __all__ = [
 
 @dataclass(frozen=True)
 class ContractionBound:
-    """Bounds behind the convergence guarantee of the static equivalent (PHYSICS.md §3.2).
+    """Bounds behind the convergence guarantee of the static equivalent (docs/physics.md §3.2).
 
     Attributes
     ----------
@@ -158,7 +158,7 @@ def joint_range(value, n):
 
 
 def sample_gravity(arm, n: int, value_range=None, n_samples: int = 256, seed: int = 0) -> GravitySamples:
-    """Uniform samples of the joint range (seeded) with ∂g/∂q there, and α (PHYSICS.md §3.2).
+    """Uniform samples of the joint range (seeded) with ∂g/∂q there, and α (docs/physics.md §3.2).
 
     `value_range` None: the arm's ``joint_limits`` clipped to [−π, π] (the closed-form bound on
     α is global anyway).  The configuration q = 0 is appended to the `n_samples` draws.
@@ -177,7 +177,7 @@ def sample_gravity(arm, n: int, value_range=None, n_samples: int = 256, seed: in
 
 
 def gravity_hessian_bound(arm, *, joint_range=None, n_samples: int = 256, seed: int = 0):
-    """Estimate and bound ``α = sup_q ‖∂g/∂q‖₂`` of an arm (PHYSICS.md §3.2, §9.1).
+    """Estimate and bound ``α = sup_q ‖∂g/∂q‖₂`` of an arm (docs/physics.md §3.2, §9.1).
 
     Parameters
     ----------
@@ -222,6 +222,6 @@ def gravity_only_contraction(k: np.ndarray, samples: GravitySamples) -> Contract
         raise ParameterError(
             f"joint stiffness K = {k.tolist()} N·m/rad is too soft for gravity-only compensation: "
             f"ρ = α/λ_min(K) = {alpha:.3g}/{kmin:.3g} = {rho:.3f} ≥ 1 (α by {samples.bound_kind}; "
-            f"PHYSICS.md §3.2)."
+            f"docs/physics.md §3.2)."
         )
     return ContractionBound(samples.alpha_sampled, samples.alpha_bound, alpha, rho, margin, len(samples.q))

@@ -1,9 +1,9 @@
-"""Controller gains from user input: diagonal joint gains, cartesian matrices, K_q(s) (PHYSICS.md §3.3, §3.4).
+"""Controller gains from user input: diagonal joint gains, cartesian matrices, K_q(s) (docs/physics.md §3.3, §3.4).
 
 :class:`JointStiffness` is the link stiffness K_q of the joint variants: a constant diagonal, or
 a reference ``K_q(s)`` (evaluated at the same time s as the setpoint) whose range is known
 exactly (a held :class:`~phmassage.components.references.SampledReference`) or given as
-``stiffness_bounds``; the contraction bound of PHYSICS.md §3.2 is checked with its upper bound.
+``stiffness_bounds``; the contraction bound of docs/physics.md §3.2 is checked with its upper bound.
 
 >>> JointStiffness.parse([150, 150, 80, 80], None, 4, "A").at(0.3)[0]  # constant: K_q at any s
 array([150., 150.,  80.,  80.])
@@ -174,7 +174,7 @@ class JointStiffness:
         if not (np.all(kq >= lo - slack) and np.all(kq <= hi + slack)):
             raise SimulationError(
                 f"`stiffness` reference K_q(s = {s:g}) = {kq.tolist()} N·m/rad left its bounds "
-                f"[{lo.tolist()}, {hi.tolist()}] (the contraction bound of PHYSICS.md §3.2 was checked "
+                f"[{lo.tolist()}, {hi.tolist()}] (the contraction bound of docs/physics.md §3.2 was checked "
                 f"on them).",
                 hint="widen `stiffness_bounds`, or keep the stiffness reference inside them.",
             )

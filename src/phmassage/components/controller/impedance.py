@@ -42,21 +42,21 @@ from .tank import (
 
 __all__ = ["OUTER_LOOPS", "VARIANTS", "ControllerTerms", "ImpedanceController"]
 
-#: The outer loop of each variant (PHYSICS.md §3.3).
+#: The outer loop of each variant (docs/physics.md §3.3).
 OUTER_LOOPS = {
     "A": CombinedImpedance,
     "B": JointImpedance,
     "C": PaperImpedance,
     "cartesian": CartesianImpedance,
 }
-#: Outer-loop variants (PHYSICS.md §3.3).
+#: Outer-loop variants (docs/physics.md §3.3).
 VARIANTS = tuple(OUTER_LOOPS)
 
 _NO_TANK = TankGates(0.0, 1.0, 1.0)  # T = 0, h = σ = 1: the setpoint time is t, P_c is dissipated
 
 
 class ControllerTerms(NamedTuple):
-    """Every quantity of one controller evaluation (PHYSICS.md §3.1, §3.3, §3.4).
+    """Every quantity of one controller evaluation (docs/physics.md §3.1, §3.3, §3.4).
 
     Attributes
     ----------
@@ -93,7 +93,7 @@ class ControllerTerms(NamedTuple):
 
 
 class ImpedanceController(AbstractPHSystem):
-    """Flexible-joint impedance controller with motor-inertia shaping (PHYSICS.md §3).
+    """Flexible-joint impedance controller with motor-inertia shaping (docs/physics.md §3).
 
     Parameters
     ----------
@@ -102,7 +102,7 @@ class ImpedanceController(AbstractPHSystem):
         parameters K, B, D_j, D_m are read from it (``arm.params.stiffness``,
         ``rotor_inertia``, ``joint_damping``, ``motor_friction``).
     variant : {"A", "B", "C", "cartesian"}
-        Outer loop (PHYSICS.md §3.3); see the package docstring.
+        Outer loop (docs/physics.md §3.3); see the package docstring.
     stiffness : array_like, AbstractReference or (callable, callable)
         Joint variants: link stiffness K_q, diagonal (scalar, (n,) or diagonal (n, n)),
         N·m/rad.  Cartesian: head stiffness K_x (scalar, (3,) or SPD (3, 3)), N/m.
@@ -120,7 +120,7 @@ class ImpedanceController(AbstractPHSystem):
         Setpoint q_d(t) (n, rad) for the joint variants, head position x_d(t) (3, m, world
         axes) for the cartesian one; see :mod:`phmassage.components.references`.
     shaped_inertia : array_like or None
-        B_θ, diagonal, ``0 < B_θ < B`` elementwise, kg·m²; None gives B/5 (PHYSICS.md §9.1).
+        B_θ, diagonal, ``0 < B_θ < B`` elementwise, kg·m²; None gives B/5 (docs/physics.md §9.1).
     motor_stiffness : array_like or None
         Variant B only: K_θ (diagonal, N·m/rad); None gives ``(K_q⁻¹ − K⁻¹)⁻¹``.
     posture : array_like or None
@@ -205,7 +205,7 @@ class ImpedanceController(AbstractPHSystem):
         if tank is not None and not loop_class.is_passive:
             raise ParameterError(
                 f"`tank` requires an exactly passive variant ('A', 'B' or 'cartesian'); variant {variant!r} "
-                "has no damping power to fill it (its power P_C is non-passive, PHYSICS.md §3.3)."
+                "has no damping power to fill it (its power P_C is non-passive, docs/physics.md §3.3)."
             )
         self.arm = arm
         self.variant = variant
@@ -298,7 +298,7 @@ class ImpedanceController(AbstractPHSystem):
     def solve_static_equivalent(
         self, theta, setpoint=None, *, method: str | None = None, tol: float | None = None, initial_guess=None
     ) -> StaticEquivalent:
-        """Solve ``θ = q̄ + K⁻¹l(q̄)`` for q̄ (PHYSICS.md §3.2), with diagnostics.
+        """Solve ``θ = q̄ + K⁻¹l(q̄)`` for q̄ (docs/physics.md §3.2), with diagnostics.
 
         Parameters
         ----------
@@ -332,14 +332,14 @@ class ImpedanceController(AbstractPHSystem):
         return self._solve(th, sp, method=method, tol=tol, initial_guess=initial_guess)
 
     def static_equivalent(self, theta, setpoint=None, *, method: str | None = None, tol: float | None = None):
-        """q̄(θ) of the variant (PHYSICS.md §3.2): combined (A), gravity-only (B, C), cartesian.
+        """q̄(θ) of the variant (docs/physics.md §3.2): combined (A), gravity-only (B, C), cartesian.
 
         See :meth:`solve_static_equivalent` for the parameters; returns q̄, shape (n,), rad.
         """
         return self.solve_static_equivalent(theta, setpoint, method=method, tol=tol).q_bar.copy()
 
     def static_equivalent_jacobian(self, theta, setpoint=None) -> np.ndarray:
-        """Sensitivity ``∂q̄/∂θ = (K + ∂l/∂q)⁻¹K`` at q̄(θ) (PHYSICS.md §3.2), shape (n, n).
+        """Sensitivity ``∂q̄/∂θ = (K + ∂l/∂q)⁻¹K`` at q̄(θ) (docs/physics.md §3.2), shape (n, n).
 
         For the cartesian variant the ``∂J_v/∂q`` part of ∂l/∂q is taken by central differences
         (relative accuracy ~1e-9).
@@ -351,7 +351,7 @@ class ImpedanceController(AbstractPHSystem):
         return np.linalg.solve(K + self._outer.load(sp)(q, True)[1], K)
 
     def shaped_potential(self, theta, setpoint=None) -> float:
-        """The shaped potential of θ, J (PHYSICS.md §3.3).
+        """The shaped potential of θ, J (docs/physics.md §3.3).
 
         A: ``W(θ) = U_g(q̄) + ½(θ − q̄)ᵀK(θ − q̄) − ½(q̄ − q_d)ᵀK_q(q̄ − q_d)``;
         cartesian: ``W(θ) = U_g(q̄) + ½(θ − q̄)ᵀK(θ − q̄) − V_d(q̄)``;
@@ -405,11 +405,11 @@ class ImpedanceController(AbstractPHSystem):
         )
 
     def motor_torque(self, x, ctx: Context) -> np.ndarray:
-        """τ_m = BB_θ⁻¹u + (I − BB_θ⁻¹)τ_J − BB_θ⁻¹D_sτ̇ (PHYSICS.md §3.1), N·m (link side)."""
+        """τ_m = BB_θ⁻¹u + (I − BB_θ⁻¹)τ_J − BB_θ⁻¹D_sτ̇ (docs/physics.md §3.1), N·m (link side)."""
         return self.terms(x, ctx).outer.tau_m.copy()
 
     def control_input(self, x, ctx: Context) -> np.ndarray:
-        """The outer-loop input u of the variant (PHYSICS.md §3.3), N·m."""
+        """The outer-loop input u of the variant (docs/physics.md §3.3), N·m."""
         t = self.terms(x, ctx)
         return np.array(self._outer.control_input(t.outer, t.joint_state))
 
@@ -445,7 +445,7 @@ class ImpedanceController(AbstractPHSystem):
         return -self.terms(x, ctx).outer.tau_m
 
     def state_derivative(self, x, u=None, ctx: Context | None = None) -> np.ndarray:
-        """``(ẋ_t, ṡ) = ((σP_c − h ∂H_c/∂s)/x_t, h)`` with a tank (PHYSICS.md §3.4); empty without."""
+        """``(ẋ_t, ṡ) = ((σP_c − h ∂H_c/∂s)/x_t, h)`` with a tank (docs/physics.md §3.4); empty without."""
         if self.tank is None:
             return np.zeros(0)
         t = self.terms(x, ctx)
@@ -468,18 +468,18 @@ class ImpedanceController(AbstractPHSystem):
         return (1.0 - t.gates.sigma) * t.damping if self.tank is not None else t.damping
 
     def time_power(self, x, ctx: Context | None = None) -> float:
-        """∂H_c/∂t, W: the setpoint power of PHYSICS.md §3.3.
+        """∂H_c/∂t, W: the setpoint power of docs/physics.md §3.3.
 
         A: ``−(q̄ − q_d)ᵀK_q q̇_d``; B: ``−(θ − θ_d)ᵀK_θ θ̇_d``; C: ``−(q̄_g − q_d)ᵀK_q q̇_d``;
         cartesian: ``∂V_d/∂t = −x̃ᵀK_x ẋ_d``.  Zero with a tank: the reference time is then a
-        state and this power is drawn from the tank (PHYSICS.md §3.4).
+        state and this power is drawn from the tank (docs/physics.md §3.4).
         """
         if not self._has_time_power:
             return 0.0
         return self.terms(x, ctx).outer.dH_ds
 
     def nonpassive_power(self, x, u=None, ctx: Context | None = None) -> float:
-        """Power that is neither stored, dissipated nor port power, W (PHYSICS.md §3.1, §3.3).
+        """Power that is neither stored, dissipated nor port power, W (docs/physics.md §3.1, §3.3).
 
         Sum of the motor-friction compensation ``θ̇ᵀ(I − B_θB⁻¹)D_mθ̇`` (≥ 0), the
         torque-derivative term ``−θ̇ᵀD_sK(θ̇ − q̇)`` and, for variant C,
@@ -541,7 +541,7 @@ class ImpedanceController(AbstractPHSystem):
         return np.concatenate([x_arm[:n], x_arm[n : 2 * n], vel[:n], vel[n : 2 * n]])
 
     def closed_loop_storage(self, x_arm, x=None, t: float = 0.0) -> float:
-        """``H_c = H_arm + H_ctrl`` of PHYSICS.md §3.3 (+ T with a tank), J.
+        """``H_c = H_arm + H_ctrl`` of docs/physics.md §3.3 (+ T with a tank), J.
 
         Parameters
         ----------
@@ -564,7 +564,7 @@ class ImpedanceController(AbstractPHSystem):
         return tank_energy(x)
 
     def tank_episodes(self, t, x) -> tuple[TankEpisode, ...]:
-        """Intervals of a trajectory during which the tank was full or empty (PHYSICS.md §3.4).
+        """Intervals of a trajectory during which the tank was full or empty (docs/physics.md §3.4).
 
         See :func:`~.tank.tank_episodes`: `t` (N,) sample times, s; `x` (N, 2) controller states
         (x_t, s), time-first.

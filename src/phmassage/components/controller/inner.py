@@ -1,4 +1,4 @@
-"""The inner torque loop of the flexible-joint arm: motor-inertia shaping (PHYSICS.md §3.1).
+"""The inner torque loop of the flexible-joint arm: motor-inertia shaping (docs/physics.md §3.1).
 
 ::
 
@@ -35,7 +35,7 @@ def _frozen(a: np.ndarray) -> np.ndarray:
 
 
 class InnerLoop:
-    """Motor-inertia shaping ``τ_m = BB_θ⁻¹u + (I − BB_θ⁻¹)τ_J − BB_θ⁻¹D_sτ̇`` (PHYSICS.md §3.1).
+    """Motor-inertia shaping ``τ_m = BB_θ⁻¹u + (I − BB_θ⁻¹)τ_J − BB_θ⁻¹D_sτ̇`` (docs/physics.md §3.1).
 
     Parameters
     ----------
@@ -81,7 +81,7 @@ class InnerLoop:
     def from_arm(cls, arm, shaped_inertia=None, torque_derivative_damping=0.0) -> InnerLoop:
         """The loop of `arm` (its ``params``: stiffness, rotor_inertia, joint_damping, motor_friction).
 
-        `shaped_inertia` None gives B/5 (PHYSICS.md §9.1).
+        `shaped_inertia` None gives B/5 (docs/physics.md §9.1).
 
         Raises
         ------

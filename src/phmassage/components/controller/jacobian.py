@@ -6,7 +6,7 @@ tank).  Neither ẋ nor y depends on the port input θ̇ (it is read from the si
 ``yu = 0``.  The signal block is the full ``∂(ẋ, y)/∂(q, θ, q̇, θ̇)`` (4n columns) times the
 tangents of ``joint_state``.
 
-* Inner loop (PHYSICS.md §3.1): ``∂τ_m/∂(q, θ, q̇, θ̇) = BB_θ⁻¹∂u/∂(…) + (I − BB_θ⁻¹)(−K, K, −D_j,
+* Inner loop (docs/physics.md §3.1): ``∂τ_m/∂(q, θ, q̇, θ̇) = BB_θ⁻¹∂u/∂(…) + (I − BB_θ⁻¹)(−K, K, −D_j,
   D_j) − BB_θ⁻¹D_sK(0, 0, −I, I)``; the motor-friction compensation changes the power books only.
 * Static equivalent (§3.2): ``∂q̄/∂θ = (K + ∂l/∂q)⁻¹K`` at q̄ (the solver's
   :meth:`~.solvers.AbstractStaticSolver.sensitivity`, reused from its workspace when it was

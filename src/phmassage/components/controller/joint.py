@@ -1,4 +1,4 @@
-"""Variant B: the joint impedance of [1] with the gravity-only static equivalent (PHYSICS.md §3.3).
+"""Variant B: the joint impedance of [1] with the gravity-only static equivalent (docs/physics.md §3.3).
 
 ::
 
@@ -155,7 +155,7 @@ class JointImpedance(AbstractJointOuterLoop):
             row += outer.ktheta_rate * (terms.joint_state[self.n : 2 * self.n] - outer.theta_d)
 
     def setpoint_derivatives(self, terms, s, MK, MKq, kq) -> SetpointDerivatives:
-        """``∂(∂H_c/∂s)/∂θ``, ``∂u/∂s = K_θθ_d' − K_θ'(θ − θ_d)`` and ``∂²H_c/∂s²`` (PHYSICS.md §3.4).
+        """``∂(∂H_c/∂s)/∂θ``, ``∂u/∂s = K_θθ_d' − K_θ'(θ − θ_d)`` and ``∂²H_c/∂s²`` (docs/physics.md §3.4).
 
         θ_d'' holds ``∂g/∂q(q_d)``: a central difference of θ_d' in s.
         """

@@ -1,4 +1,4 @@
-"""The outer loops of the impedance controller: what every variant provides (PHYSICS.md §3.3).
+"""The outer loops of the impedance controller: what every variant provides (docs/physics.md §3.3).
 
 An outer loop chooses the input ``u`` of the inner loop (:mod:`.inner`) from the joint state
 ``js = (q, θ, q̇, θ̇)`` and the setpoint of the reference at the reference time s.  It owns
@@ -49,7 +49,7 @@ class GainArguments(NamedTuple):
 
 
 class AbstractOuterLoop(ABC):
-    """One outer loop ``u`` of PHYSICS.md §3.3 (see the module docstring).
+    """One outer loop ``u`` of docs/physics.md §3.3 (see the module docstring).
 
     Subclass obligations: the gains (:attr:`stiffness`, :attr:`damping`), :meth:`load`,
     :meth:`evaluate`, :meth:`storage_potential`, :meth:`contraction` (and :meth:`potential` when
@@ -116,7 +116,7 @@ class AbstractOuterLoop(ABC):
         """The variant's terms at joint state `js`, reference time `s`, setpoint `r` and ``dr/ds``."""
 
     def potential(self, th, q_bar, setpoint, kq=None) -> float:
-        """The shaped potential W(θ) (A, cartesian) or V_ḡ(θ) (B, C) at its q̄, J (PHYSICS.md §3.3).
+        """The shaped potential W(θ) (A, cartesian) or V_ḡ(θ) (B, C) at its q̄, J (docs/physics.md §3.3).
 
         This base part is ``U_g(q̄) + ½(θ − q̄)ᵀK(θ − q̄)``; A and the cartesian variant subtract
         their setpoint potential.  In all cases ``∂/∂θ = K(θ − q̄(θ))`` (envelope identity).
@@ -136,7 +136,7 @@ class AbstractOuterLoop(ABC):
     @abstractmethod
     def contraction(self, samples):
         """:class:`~.contraction.ContractionBound` of the gains on `samples`; ParameterError if
-        the static equivalent is not guaranteed to converge (PHYSICS.md §3.2)."""
+        the static equivalent is not guaranteed to converge (docs/physics.md §3.2)."""
 
 
 class AbstractJointOuterLoop(AbstractOuterLoop):

@@ -1,4 +1,4 @@
-"""Run-time solvers of the static equivalent, each owning its warm start (PHYSICS.md §3.2).
+"""Run-time solvers of the static equivalent, each owning its warm start (docs/physics.md §3.2).
 
 A controller asks its solver for q̄(θ; q_d, K_q) once per evaluation point.  Two solvers:
 
@@ -173,7 +173,7 @@ class ChordState(NamedTuple):
 
 
 class ChordSolver(AbstractStaticSolver):
-    """Run-time Newton solve of ``θ = q̄ + K⁻¹l(q̄)`` for the joint loads (PHYSICS.md §3.2).
+    """Run-time Newton solve of ``θ = q̄ + K⁻¹l(q̄)`` for the joint loads (docs/physics.md §3.2).
 
     Parameters
     ----------

@@ -1,10 +1,10 @@
-"""The static equivalent q̄(θ) of the flexible-joint arm: its record, loads and solver steps (PHYSICS.md §3.2).
+"""The static equivalent q̄(θ) of the flexible-joint arm: its record, loads and solver steps (docs/physics.md §3.2).
 
 q̄(θ) solves ``θ = q̄ + K⁻¹l(q̄)`` for the load ``l`` of an outer loop:
 
 * ``l = g`` (:func:`gravity_load`, variants B and C: the gravity-only q̄_g),
 * ``l = g − K_q(q − q_d)`` (:func:`combined_load`, variant A),
-* ``l = g − J_vᵀK_x x̃ − K_n(q − q_n)`` (:func:`cartesian_load`, the cartesian variant, PHYSICS.md §3.3).
+* ``l = g − J_vᵀK_x x̃ − K_n(q − q_n)`` (:func:`cartesian_load`, the cartesian variant, docs/physics.md §3.3).
 
 A load is a function ``load(q, jac) -> (l(q), ∂l/∂q or None)``.  :func:`solve_static` iterates
 Newton (with backtracking on the residual norm) or the fixed point ``q̄ ← θ − K⁻¹l(q̄)`` until
@@ -53,7 +53,7 @@ _HEAD_JACOBIAN_STEP = 1e-6
 
 
 class StaticEquivalent(NamedTuple):
-    """Result of a static-equivalent solve (PHYSICS.md §3.2).
+    """Result of a static-equivalent solve (docs/physics.md §3.2).
 
     Attributes
     ----------
@@ -76,7 +76,7 @@ class StaticEquivalent(NamedTuple):
 def singular_newton(theta) -> SimulationError:
     """The error of a singular Newton matrix ``K + ∂l/∂q`` in a static-equivalent solve."""
     return SimulationError(
-        "static equivalent: singular Newton matrix K + ∂l/∂q (PHYSICS.md §3.2).",
+        "static equivalent: singular Newton matrix K + ∂l/∂q (docs/physics.md §3.2).",
         x=np.array(theta, dtype=float),
         hint="the potential is not convex here; lower the controller stiffness.",
     )
@@ -86,7 +86,7 @@ def not_converged(theta, residual: float, iterations: int, method: str, tol: flo
     """The error of a static-equivalent solve that reached its iteration limit."""
     return SimulationError(
         f"static equivalent q̄(θ) did not converge: residual ‖q̄ + K⁻¹l(q̄) − θ‖ = {residual:.2e} rad "
-        f"after {iterations} {method} iterations (tolerance {tol:.0e} rad, PHYSICS.md §3.2).",
+        f"after {iterations} {method} iterations (tolerance {tol:.0e} rad, docs/physics.md §3.2).",
         x=np.array(theta, dtype=float),
         hint="lower the controller stiffness, or use method='newton'.",
     )
@@ -113,7 +113,7 @@ def combined_load(arm, kq: np.ndarray, setpoint: np.ndarray):
 
 
 def cartesian_load(arm, kx: np.ndarray, kn: np.ndarray, qn: np.ndarray, setpoint: np.ndarray):
-    """``l = g − J_vᵀK_x x̃ − K_n(q − q_n)`` with ``x̃ = x(q) − x_d`` (PHYSICS.md §3.3).
+    """``l = g − J_vᵀK_x x̃ − K_n(q − q_n)`` with ``x̃ = x(q) − x_d`` (docs/physics.md §3.3).
 
     ``∂l/∂q = ∂g/∂q − J_vᵀK_xJ_v − K_n − (∂J_v/∂q)ᵀK_x x̃``, the last part by central differences of
     the head Jacobian (h = 1e-6 rad): the quasi-Newton step without it has the same fixed point
@@ -141,7 +141,7 @@ def cartesian_load(arm, kx: np.ndarray, kn: np.ndarray, qn: np.ndarray, setpoint
 
 # ---------------------------------------------------------------------------------- solver steps
 def solve_static(load, k: np.ndarray, theta: np.ndarray, q0: np.ndarray, *, method: str, tol: float):
-    """Solve ``θ = q̄ + K⁻¹l(q̄)`` from `q0` by Newton or the fixed point (PHYSICS.md §3.2).
+    """Solve ``θ = q̄ + K⁻¹l(q̄)`` from `q0` by Newton or the fixed point (docs/physics.md §3.2).
 
     Parameters
     ----------
@@ -241,7 +241,7 @@ def newton_schulz_inverse(A: np.ndarray, X: np.ndarray | None, eye: np.ndarray, 
 
 
 def newton_sensitivities(arm, k: np.ndarray, q_bar: np.ndarray, kq: np.ndarray | None):
-    """``((K + ∂l/∂q)⁻¹K, (K + ∂l/∂q)⁻¹K_q or None)`` at q̄, factorized (PHYSICS.md §3.2).
+    """``((K + ∂l/∂q)⁻¹K, (K + ∂l/∂q)⁻¹K_q or None)`` at q̄, factorized (docs/physics.md §3.2).
 
     ``∂l/∂q = ∂g/∂q − K_q`` (combined load, `kq` given) or ``∂g/∂q`` (`kq` None): the sensitivities
     ``∂q̄/∂θ`` and ``−∂q̄/∂q_d``.

@@ -1,4 +1,4 @@
-"""The energy tank of the controller (PHYSICS.md §3.4; Ferraguti et al. 2013, 2015).
+"""The energy tank of the controller (docs/physics.md §3.4; Ferraguti et al. 2013, 2015).
 
 With a tank the controller's state is ``(x_t, s)``: the tank ``x_t`` with ``T = ½x_t²`` and the
 *reference time* s at which the setpoint (and a time-varying stiffness) is evaluated::
@@ -45,7 +45,7 @@ __all__ = [
 
 @dataclass(frozen=True)
 class TankParams:
-    """Energy tank of the controller (PHYSICS.md §3.4; Ferraguti et al. 2013, 2015).
+    """Energy tank of the controller (docs/physics.md §3.4; Ferraguti et al. 2013, 2015).
 
     Parameters
     ----------
@@ -130,7 +130,7 @@ class TankGates(NamedTuple):
 
 
 class SetpointDerivatives(NamedTuple):
-    """What the tank's Jacobian needs from an outer loop (PHYSICS.md §3.4), ``' = d/ds``.
+    """What the tank's Jacobian needs from an outer loop (docs/physics.md §3.4), ``' = d/ds``.
 
     Attributes
     ----------
@@ -162,7 +162,7 @@ def tank_state_derivative(x, gates: TankGates, damping: float, dH_ds: float) -> 
 def tank_jacobian(
     params: TankParams, x, gates: TankGates, damping, dH_ds, sd: SetpointDerivatives, ratio, d, dth
 ):
-    """``(fx (2, 2), yx (n, 2), ∂ẋ/∂(q, θ, q̇, θ̇) (2, 4n), px (3, 2))`` of the tank (PHYSICS.md §3.4).
+    """``(fx (2, 2), yx (n, 2), ∂ẋ/∂(q, θ, q̇, θ̇) (2, 4n), px (3, 2))`` of the tank (docs/physics.md §3.4).
 
     ``ẋ_t = (σ(T)P_c − h(T)∂H_c/∂s)/x_t``, ``ṡ = h(T)``, ``T = ½x_t²``, with ``P_c = θ̇ᵀD_θθ̇``
     (`d` = D_θ): the gates' slopes are the right derivatives at their kinks (the side forward
@@ -200,7 +200,7 @@ def tank_energy(x) -> np.ndarray | float:
 
 
 def tank_episodes(params: TankParams, t, x) -> tuple[TankEpisode, ...]:
-    """Intervals of a trajectory during which the tank was full or empty (PHYSICS.md §3.4).
+    """Intervals of a trajectory during which the tank was full or empty (docs/physics.md §3.4).
 
     Parameters
     ----------

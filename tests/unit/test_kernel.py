@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from phmassage.dirac.kernel import KernelDirac, compose, default_tolerance
+from phmassage.dirac.kernel import KernelDirac, compose, default_tolerance, join
 from phmassage.errors import DiracError, ParameterError, PortError
 
 # The junction f_a = f_b, e_a = -e_b of two 1-D ports.
@@ -87,13 +87,44 @@ def test_image_basis_spans_and_is_lossless(rng):
 
 
 def test_compose_two_junctions_is_a_junction():
+    """Oracle: with the pairing f₁ = f₂, e₁ = −e₂ of docs/conventions.md, x and y see
+    f_x = f_s1 = f_s2 = f_y and e_x = −e_s1 = e_s2 = −e_y: the junction itself."""
     a = KernelDirac(E_J, F_J, port_dims={"x": 1, "s": 1})
     b = KernelDirac(E_J, F_J, port_dims={"s": 1, "y": 1})
     c = compose(a, b, ["s"])
     assert list(c.ports) == ["x", "y"]
-    # x and y see f_x = f_s1 = -f_s2 = -f_y, e_x = -e_s1 = -e_s2 = e_y
-    assert c.contains([1.0, 1.0], [2.0, -2.0])
-    assert not c.contains([1.0, -1.0], [2.0, -2.0])
+    assert c.contains([1.0, -1.0], [2.0, 2.0])
+    assert not c.contains([1.0, 1.0], [2.0, -2.0])
+
+
+def _lever(n):
+    """``f₁ = n f₀``, ``e₀ = −n e₁`` (the transformer of docs/conventions.md)."""
+    return KernelDirac([[1.0, n], [0.0, 0.0]], [[0.0, 0.0], [-n, 1.0]], port_dims={"in": 1, "out": 1})
+
+
+def test_lever_and_gear_compose_to_plus_three():
+    """Oracle: a lever of 2 followed by a gear of 1.5 is a transformer of ratio +3 (the worked
+    example of docs/conventions.md); the former pairing f₁ = −f₂, e₁ = e₂ gave −3."""
+    c = compose(_lever(2.0), _lever(1.5), [("out", "in")])
+    assert list(c.ports) == ["in", "out"]
+    assert c.contains([-3.0, 1.0], [1.0, 3.0])
+    assert not c.contains([3.0, 1.0], [1.0, -3.0])
+    j = join({"lever": _lever(2.0), "gear": _lever(1.5)}, [("lever.out", "gear.in")])
+    assert list(j.ports) == ["lever.in", "gear.out"]
+    assert j.contains([-3.0, 1.0], [1.0, 3.0])
+
+
+def test_join_errors():
+    a = _lever(2.0)
+    with pytest.raises(PortError, match="unknown port `a.nope`"):
+        join({"a": a}, [("a.in", "a.nope")])
+    with pytest.raises(PortError, match="bonded twice"):
+        join({"a": a, "b": a}, [("a.out", "b.in"), ("a.out", "b.out")])
+    wide = KernelDirac(np.zeros((3, 3)), np.eye(3), port_dims={"s": 2, "y": 1})
+    with pytest.raises(PortError, match="dimensions differ"):
+        join({"a": a, "w": wide}, [("a.out", "w.s")])
+    with pytest.raises(ParameterError, match="structure `w` must be a KernelDirac"):
+        join({"w": "x"}, [])
 
 
 def test_compose_pairs_and_name_clashes():

@@ -1,6 +1,6 @@
 """phmassage.dirac: Dirac structures (PHYSICS.md §1, §7; docs/developer.md).
 
-* :mod:`.kernel` — :class:`KernelDirac` (checks, power residual, image basis), :func:`compose`.
+* :mod:`.kernel` — :class:`KernelDirac` (checks, power residual, image basis), :func:`join`, :func:`compose`.
 * :mod:`.explicit` — :func:`reduce_to_explicit` to ``ExplicitPH(J, R, g, S, P)``,
   :func:`close_resistive_ports`, :func:`explicit_to_kernel`.
 * :mod:`.switched` — :class:`SwitchedDirac`, :func:`contact_dirac`, :func:`paper_contact_dirac`,
@@ -8,7 +8,7 @@
 """
 
 from .explicit import ExplicitPH, KernelForm, close_resistive_ports, explicit_to_kernel, reduce_to_explicit
-from .kernel import KernelDirac, compose, default_tolerance
+from .kernel import KernelDirac, compose, default_tolerance, join
 from .switched import (
     CONTACT_PORTS,
     ContactJunction,
@@ -21,6 +21,7 @@ from .switched import (
 __all__ = [
     "KernelDirac",
     "compose",
+    "join",
     "default_tolerance",
     "ExplicitPH",
     "KernelForm",

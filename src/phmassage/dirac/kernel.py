@@ -11,8 +11,10 @@ of flows f and efforts e, given by ``m × n`` matrices ``E``, ``F`` (``m ≥ n``
 so that ``eᵀf = 0`` for every ``(f, e) ∈ D`` (power continuity) and ``dim D = n``.
 
 Ports: the n flow (and effort) entries are grouped into named ports by ``port_dims``; the power
-``eᵀf`` summed over all ports is zero.  :func:`compose` joins two structures over shared ports
-with ``f₁ = −f₂``, ``e₁ = e₂`` (what flows out of one enters the other).
+``eᵀf`` summed over all ports is zero.  :func:`join` and :func:`compose` join structures over
+shared ports with the pairing of docs/conventions.md, ``f₁ = f₂``, ``e₁ = −e₂`` (each port's
+``eᵀf`` is the power into its own structure, so what enters one leaves the other): the same rule
+as a network connection.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from scipy.linalg import null_space
 from .._validation import as_matrix, as_vector
 from ..errors import DiracError, ParameterError, PortError
 
-__all__ = ["KernelDirac", "compose", "default_tolerance"]
+__all__ = ["KernelDirac", "compose", "join", "default_tolerance"]
 
 _EPS = np.finfo(float).eps
 
@@ -207,6 +209,107 @@ class KernelDirac:
         return f"KernelDirac(n={self.n}, rows={self.E.shape[0]}, ports={{{ports}}})"
 
 
+def join(structures: Mapping[str, KernelDirac], bonds) -> KernelDirac:
+    """One Dirac structure from named structures whose ports are joined pairwise by `bonds`.
+
+    Parameters
+    ----------
+    structures : mapping name → KernelDirac
+        The structures; their ports are named ``"name.port"`` here.
+    bonds : sequence of (str, str)
+        Pairs of ports ``("a.p", "b.q")`` (of the same or of different structures, equal dims)
+        joined by the pairing of docs/conventions.md, ``f₁ = f₂``, ``e₁ = −e₂``; each port at
+        most once.
+
+    Returns
+    -------
+    KernelDirac
+        On the ports left open, named ``"name.port"``, in the order of `structures` and of their
+        ports.
+
+    Raises
+    ------
+    PortError
+        An unknown port, a port bonded twice, dimensions that differ.
+    DiracError
+        The result fails the checks (only through rounding: a composition of Dirac structures is
+        Dirac).
+
+    Notes
+    -----
+    With ``(f_s, e_s) := (f₁, e₁)`` on each bond the rows of all structures read
+
+        F_open f + E_open e + M (f_s; e_s) = 0,   M = [F₁ₛ + F₂ₛ,  E₁ₛ − E₂ₛ] per bond,
+
+    and the shared variables are eliminated by the left null space L of M: ``(L E_open, L F_open)``
+    is Dirac (Cervera, van der Schaft, Baños 2007).
+
+    Examples
+    --------
+    A lever of ratio 2 (``f₁ = 2f₀``, ``e₀ = −2e₁``) joined to a gear of ratio 1.5 is a lever of 3:
+
+    >>> lever = KernelDirac([[1.0, 2.0], [0.0, 0.0]], [[0.0, 0.0], [-2.0, 1.0]], port_dims=[1, 1])
+    >>> gear = KernelDirac([[1.0, 1.5], [0.0, 0.0]], [[0.0, 0.0], [-1.5, 1.0]], port_dims=[1, 1])
+    >>> both = join({"lever": lever, "gear": gear}, [("lever.1", "gear.0")])
+    >>> list(both.ports), both.contains(np.array([-3.0, 1.0]), np.array([1.0, 3.0]))
+    (['lever.0', 'gear.1'], True)
+    """
+    items = []
+    for name, d in structures.items():
+        if not isinstance(d, KernelDirac):
+            raise ParameterError(f"structure `{name}` must be a KernelDirac; got {type(d).__name__}.")
+        items.append((str(name), d))
+    where: dict[str, tuple[int, slice, int]] = {}  # full port -> (structure index, columns, dim)
+    for k, (name, d) in enumerate(items):
+        for p, dim in d.ports.items():
+            where[f"{name}.{p}"] = (k, d.slice(p), dim)
+    bonded: dict[str, str] = {}
+    for a, b in bonds:
+        for p in (a, b):
+            if p not in where:
+                raise PortError(f"unknown port `{p}` in bond ({a}, {b}); ports: {', '.join(where)}.")
+            if p in bonded:
+                raise PortError(f"port `{p}` is bonded twice (to `{bonded[p]}` and in ({a}, {b})).")
+        if a == b:
+            raise PortError(f"cannot bond port `{a}` to itself.")
+        if where[a][2] != where[b][2]:
+            raise PortError(
+                f"cannot bond `{a}` (dim {where[a][2]}) to `{b}` (dim {where[b][2]}): dimensions differ."
+            )
+        bonded[a], bonded[b] = b, a
+    offsets, m = [], 0
+    for _, d in items:
+        offsets.append(m)
+        m += d.E.shape[0]
+    open_ports = [(p, w) for p, w in where.items() if p not in bonded]
+    n_open = sum(w[2] for _, w in open_ports)
+    F_open, E_open = np.zeros((m, n_open)), np.zeros((m, n_open))
+    j = 0
+    for _, (k, cols, dim) in open_ports:
+        d, r = items[k][1], offsets[k]
+        F_open[r : r + d.E.shape[0], j : j + dim] = d.F[:, cols]
+        E_open[r : r + d.E.shape[0], j : j + dim] = d.E[:, cols]
+        j += dim
+    n_shared = sum(where[a][2] for a, _ in bonds)
+    M = np.zeros((m, 2 * n_shared))
+    j = 0
+    for a, b in bonds:
+        dim = where[a][2]
+        for p, sign in ((a, 1.0), (b, -1.0)):  # f_b = f_a, e_b = −e_a
+            k, cols, _ = where[p]
+            d, r = items[k][1], offsets[k]
+            rows = slice(r, r + d.E.shape[0])
+            M[rows, j : j + dim] += d.F[:, cols]
+            M[rows, n_shared + j : n_shared + j + dim] += sign * d.E[:, cols]
+        j += dim
+    L = null_space(M.T).T if n_shared else np.eye(m)
+    F, E = L @ F_open, L @ E_open
+    # L is orthonormal: the rounding scales with the operands' norms
+    tol = max([d.tol for _, d in items] + [default_tolerance(E, F)])
+    names = {p: w[2] for p, w in open_ports}
+    return KernelDirac(E, F, port_dims=names or None, tol=tol)
+
+
 def _shared_pairs(d1: KernelDirac, d2: KernelDirac, shared) -> list[tuple[str, str]]:
     if isinstance(shared, str):
         shared = [shared]
@@ -233,7 +336,11 @@ def _shared_pairs(d1: KernelDirac, d2: KernelDirac, shared) -> list[tuple[str, s
 
 
 def compose(d1: KernelDirac, d2: KernelDirac, shared) -> KernelDirac:
-    """Compose two Dirac structures over shared ports: ``f₁ = −f₂``, ``e₁ = e₂`` on each.
+    """Compose two Dirac structures over shared ports: ``f₁ = f₂``, ``e₁ = −e₂`` on each.
+
+    The pairing of docs/conventions.md (the same as :meth:`NetworkBuilder.connect
+    <phmassage.network.NetworkBuilder.connect>` and the network's interconnection elements):
+    what one structure's port variables carry into it, the other's carry out of it.
 
     Parameters
     ----------
@@ -249,56 +356,28 @@ def compose(d1: KernelDirac, d2: KernelDirac, shared) -> KernelDirac:
 
     Notes
     -----
-    Stacking the two kernel representations with ``f_s := f₁ = −f₂``, ``e_s := e₁ = e₂``,
-
-        [F₁ₐ 0; 0 F₂ᵦ] f + [E₁ₐ 0; 0 E₂ᵦ] e + [F₁ₛ E₁ₛ; −F₂ₛ E₂ₛ] (f_s; e_s) = 0,
-
-    the shared variables are eliminated by the left null space L of the last block; ``(L[·], L[·])``
-    is again Dirac (Cervera, van der Schaft, Baños 2007).  The result is checked.
+    :func:`join` of ``{"d1": d1, "d2": d2}`` over the shared pairs, ports renamed.
 
     Examples
     --------
-    Two junctions in series are a junction:
+    Two junctions ``f_a = f_b``, ``e_a = −e_b`` in series are the same junction:
 
     >>> F = np.array([[1.0, -1.0], [0.0, 0.0]]); E = np.array([[0.0, 0.0], [1.0, 1.0]])
     >>> a = KernelDirac(E, F, port_dims={"x": 1, "s": 1})
     >>> b = KernelDirac(E, F, port_dims={"s": 1, "y": 1})
     >>> c = compose(a, b, ["s"])
-    >>> list(c.ports), c.contains(np.array([1.0, 1.0]), np.array([2.0, -2.0]))
+    >>> list(c.ports), c.contains(np.array([1.0, -1.0]), np.array([2.0, 2.0]))
     (['x', 'y'], True)
     """
     if not isinstance(d1, KernelDirac) or not isinstance(d2, KernelDirac):
         raise ParameterError("`d1` and `d2` must be KernelDirac instances.")
     pairs = _shared_pairs(d1, d2, shared)
-    s1 = np.concatenate([np.arange(d1.n)[d1.slice(a)] for a, _ in pairs]) if pairs else np.zeros(0, int)
-    s2 = np.concatenate([np.arange(d2.n)[d2.slice(b)] for _, b in pairs]) if pairs else np.zeros(0, int)
+    joined = join({"d1": d1, "d2": d2}, [(f"d1.{a}", f"d2.{b}") for a, b in pairs])
     r1 = [p for p in d1.ports if p not in {a for a, _ in pairs}]
     r2 = [p for p in d2.ports if p not in {b for _, b in pairs}]
-    i1 = np.concatenate([np.arange(d1.n)[d1.slice(p)] for p in r1]) if r1 else np.zeros(0, int)
-    i2 = np.concatenate([np.arange(d2.n)[d2.slice(p)] for p in r2]) if r2 else np.zeros(0, int)
-    m1, m2 = d1.E.shape[0], d2.E.shape[0]
-    k = s1.size
-    M = np.zeros((m1 + m2, 2 * k))
-    M[:m1, :k] = d1.F[:, s1]
-    M[:m1, k:] = d1.E[:, s1]
-    M[m1:, :k] = -d2.F[:, s2]
-    M[m1:, k:] = d2.E[:, s2]
-    L = null_space(M.T).T if k else np.eye(m1 + m2)
-    na, nb = i1.size, i2.size
-    Fab = np.zeros((m1 + m2, na + nb))
-    Eab = np.zeros((m1 + m2, na + nb))
-    Fab[:m1, :na] = d1.F[:, i1]
-    Eab[:m1, :na] = d1.E[:, i1]
-    Fab[m1:, na:] = d2.F[:, i2]
-    Eab[m1:, na:] = d2.E[:, i2]
-    names: dict[str, int] = {}
     clash = set(r1) & set(r2)
-    for p in r1:
-        names[f"d1.{p}" if p in clash else p] = d1.ports[p]
-    for p in r2:
-        names[f"d2.{p}" if p in clash else p] = d2.ports[p]
-    F = L @ Fab
-    E = L @ Eab
-    # Tolerance from the operands: L is orthonormal, so rounding scales with d1's and d2's norms.
-    tol = max(d1.tol, d2.tol, default_tolerance(E, F))
-    return KernelDirac(E, F, port_dims=names or None, tol=tol)
+    names = {}
+    for full, dim in joined.ports.items():
+        which, p = full.split(".", 1)
+        names[full if p in clash else p] = dim
+    return KernelDirac(joined.E, joined.F, port_dims=names or None, tol=joined.tol)

@@ -243,13 +243,17 @@ def test_build_refuses_unconnected_ports_and_loops():
         NetworkBuilder().build()
 
 
-def test_feedthrough_to_feedthrough_is_an_algebraic_loop():
+def test_feedthrough_to_feedthrough_is_a_solved_loop():
+    """Oracle: a damper (velocity in, force out) joined to a feed-through element that returns
+    the velocity 2·F of the force F it receives closes the loop v = 2F, F = −c v, whose only
+    solution is v = F = 0 (formerly refused as an algebraic loop; now solved, issue 14)."""
+
     class Gyrator(AbstractPHSystem):
         state_layout = ()
         ports = (PowerPort("a", 1, FLOW_OUT),)
 
         def feedthrough(self, x, ctx=None):
-            return np.zeros((1, 1)), np.zeros((1, 1))
+            return np.zeros((1, 1)), np.full((1, 1), 2.0)
 
         def hamiltonian(self, x, ctx=None):
             return 0.0
@@ -264,8 +268,10 @@ def test_feedthrough_to_feedthrough_is_an_algebraic_loop():
     b.add("d", Damper(1.0, ports=("a",)))
     b.add("g", Gyrator())
     b.connect("d.a", "g.a")
-    with pytest.raises(PortError, match="algebraic loop"):
-        b.build()
+    net = b.build()
+    ev = net.evaluate(0.0, np.zeros(0))
+    assert ev.inputs["d.a"] == pytest.approx([0.0]) and ev.inputs["g.a"] == pytest.approx([0.0])
+    assert "loop through `d`, `g` (solved)" in net.describe()
 
 
 def test_add_and_export_errors():
@@ -283,8 +289,10 @@ def test_add_and_export_errors():
     with pytest.raises(ParameterError, match="`source`"):
         b.export("m.right", source=3.0)
     b.add("tach", Tachometer())
-    with pytest.raises(PortError, match="only power ports"):
-        b.export("tach.v")
+    b.export("tach.v")  # a signal output: visible when the network is added to another
+    b.add("probe", Probe())
+    with pytest.raises(PortError, match="only power ports and signal outputs"):
+        b.export("probe.v")
 
 
 # ---------------------------------------------------------------------------------------------- signals

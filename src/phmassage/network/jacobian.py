@@ -166,12 +166,14 @@ def _local_blocks(plan, x, U, ctxs, tangents, with_powers):
     return local, sig_cols
 
 
-def compose_jacobian(plan: JacobianPlan, x, U, Y, ctxs, with_powers: bool):
+def compose_jacobian(plan: JacobianPlan, x, U, Y, ctxs, with_powers: bool, tangents=None):
     """``(J, JP)``: ∂ẋ/∂x and (if `with_powers`, else None) ∂(powers)/∂x at one point.
 
     `U`, `Y` and `ctxs` are the network's inputs, outputs and contexts at ``x``; the rows of
     ``JP`` are those of ``Network.rhs_and_powers``' power vector.  Products are written in place
-    into the rows of ``dY``, ``J`` and ``JP``.
+    into the rows of ``dY``, ``J`` and ``JP``.  `tangents`, for a network formed by causal plans
+    (:mod:`.general`), is ``tangents(local, sig_cols, add_signals) -> (dY, dU)``; without it the
+    outputs' and inputs' tangents follow the index arrays of the plan.
     """
     N = plan.n_states
     local, sig_cols = _local_blocks(plan, x, U, ctxs, _signal_tangents(plan, x, ctxs), with_powers)
@@ -183,6 +185,9 @@ def compose_jacobian(plan: JacobianPlan, x, U, Y, ctxs, with_powers: bool):
                 if d is not None:
                     block[:, cols] += d
 
+    if tangents is not None:
+        dY, dU = tangents(local, sig_cols, add_signals)
+        return _assemble(plan, local, sig_cols, add_signals, dY, dU, U, Y, with_powers)
     dY = np.zeros((plan.ny, N))
     for _, i, xs, us, _, _, _, _ in plan.plain:
         L = local[i]
@@ -202,6 +207,12 @@ def compose_jacobian(plan: JacobianPlan, x, U, Y, ctxs, with_powers: bool):
     dU = dY[plan.src]
     if plan.sign is not None:
         dU *= plan.sign
+    return _assemble(plan, local, sig_cols, add_signals, dY, dU, U, Y, with_powers)
+
+
+def _assemble(plan, local, sig_cols, add_signals, dY, dU, U, Y, with_powers):
+    """J (and JP) from the inputs' tangents ``dU`` (and the outputs' ``dY``)."""
+    N = plan.n_states
     J = np.empty((N, N))
     for s, i, xs, us, _, _, _, _ in plan.owners:
         L = local[i]

@@ -20,7 +20,10 @@ import numpy as np
 
 from ..errors import ParameterError, PortError
 from ..system import AbstractPHSystem, StateLayout, check_structure, make_context
+from .declaration import Declaration, owner
 from .describe import describe, interconnection_dirac
+from .elements import ModeCarrier
+from .general import GeneralInputs, needs_general
 from .jacobian import JacobianPlan, compose_jacobian
 from .wiring import make_slots, wire
 from .workspace import Workspace
@@ -150,13 +153,22 @@ class Network:
     every other component mode 0.
     """
 
-    def __init__(self, components, power, signals, exports):
+    def __init__(self, declaration: Declaration):
+        self.declaration = declaration
+        components = dict(declaration.components)
+        for name, el in declaration.elements.items():
+            if el.modes:  # a switched element's mode, carried like a switched component's
+                components[name] = ModeCarrier(el)
+        power, signals, exports = declaration.power, declaration.signals, dict(declaration.exports)
         self._components = components
         self.components = types.MappingProxyType(components)
         self.connections = tuple(power)
         self.signal_connections = tuple(signals)
         self._exports = exports
         self.exported = tuple(exports)
+        self.elements = declaration.elements
+        self.element_connections = declaration.bonds
+        self.exported_signals = declaration.exported_signals
 
         names = list(components)
         entries = []
@@ -190,6 +202,13 @@ class Network:
         self._sources = wiring.sources
         slots = make_slots(components, self._xslices, self._uslices, signals, self.switched_components)
         self._slots = slots
+        self._general = None
+        if needs_general(components, power, declaration.elements):
+            # junctions, transformers, Dirac structures or feed-through loops: causal plans per mode
+            self._general = GeneralInputs(
+                slots, self._port_index, wiring, declaration, self.switched_components
+            )
+            self._inputs = self._general_inputs
         self._build_call_tables(slots)
         self._workspace = Workspace(len(slots))
         self._jac_plan = JacobianPlan.build(slots, wiring, self._exported_slices, self.n_states)
@@ -352,7 +371,7 @@ class Network:
                 ctxs[i] = make_context(t, mode[mpos] if mpos >= 0 else 0, sig, caches[i])
         return ctxs, published
 
-    def _inputs(self, t, x, ctxs, xv=None):
+    def _inputs(self, t, x, ctxs, xv=None, mode=()):
         if xv is None:
             xv = self._views(x)
         Y = np.empty(self._ny)
@@ -368,6 +387,10 @@ class Network:
         U *= self._sign
         return U, Y
 
+    def _general_inputs(self, t, x, ctxs, xv=None, mode=()):
+        """:meth:`_inputs` of a network with elements or loops (:mod:`.general`); set in ``__init__``."""
+        return self._general.inputs(t, mode, self._views(x) if xv is None else xv, ctxs)
+
     def rhs(self, t: float, x: np.ndarray, mode=()) -> np.ndarray:
         """ẋ of the whole network in network mode `mode` (a tuple; ``()`` when unswitched).
 
@@ -376,7 +399,7 @@ class Network:
         """
         xv = self._views(x)
         ctxs, _ = self._contexts(t, x, mode, xv=xv)
-        U, _ = self._inputs(t, x, ctxs, xv)
+        U, _ = self._inputs(t, x, ctxs, xv, mode)
         xdot = np.empty(self.n_states)
         xsl = self._x_slices
         for sd, i, us in self._sd_calls:
@@ -387,7 +410,7 @@ class Network:
         """Per component ``(ẋ, P_diss, P_time, P_nonpassive)``, the powers as a list, in one pass."""
         xv = self._views(x)
         ctxs, _ = self._contexts(t, x, mode, xv=xv)
-        U, Y = self._inputs(t, x, ctxs, xv)
+        U, Y = self._inputs(t, x, ctxs, xv, mode)
         res = [fn(xv[k], U[us], ctxs[k]) for k, fn, us in self._sdp_calls]
         _, diss, tp, npow = zip(*res)
         powers = [*diss, *tp, *npow]
@@ -481,8 +504,15 @@ class Network:
 
     def _jacobian(self, t, x, mode, with_powers):
         ctxs, _ = self._contexts(t, x, mode)
-        U, Y = self._inputs(t, x, ctxs)
-        return compose_jacobian(self._jac_plan, x, U, Y, ctxs, with_powers)
+        U, Y = self._inputs(t, x, ctxs, None, mode)
+        general = self._general
+        if general is None:
+            return compose_jacobian(self._jac_plan, x, U, Y, ctxs, with_powers)
+
+        def tangents(local, sig_cols, add_signals):
+            return general.tangents(mode, local, sig_cols, add_signals, self.n_states)
+
+        return compose_jacobian(self._jac_plan, x, U, Y, ctxs, with_powers, tangents)
 
     def storages(self, t: float, x: np.ndarray, mode=()) -> np.ndarray:
         """Stored energy H of every component (in ``components`` order), J; no inputs needed.
@@ -515,6 +545,32 @@ class Network:
         for s in self._slots:
             check_structure(s.comp, x[s.xs], ctxs[s.index], name=s.name)
 
+    def check_loops(self, t: float, x: np.ndarray, mode=()) -> None:
+        """Refuse an algebraic loop that is not affine or not uniquely solvable at state `x`.
+
+        For every combination of the modes of the switched elements (the other entries of `mode`
+        kept); nothing to check for a network without loops.  The builder calls it at the
+        initial state.
+
+        Raises
+        ------
+        PortError
+            Naming the loop's components (:mod:`.general`).
+        """
+        if self._general is None:
+            return
+        t = float(t)
+        x = self._check_state(x)
+        mode = self._check_mode(mode)
+        rng = np.random.default_rng(20261213)
+        for combo in self._general.plans:
+            m = list(mode)
+            for pos, v in zip(self._general.element_modes, combo):
+                m[pos] = v
+            m = tuple(m)
+            ctxs, _ = self._contexts(t, x, m)
+            self._general.check_loops(m, self._views(x), ctxs, rng)
+
     def port_values(self, t: float, x: np.ndarray, mode=(), ports=None) -> dict[str, tuple]:
         """``{"comp.port": (input, output)}`` of the named ports (all if None), at one state.
 
@@ -529,7 +585,7 @@ class Network:
             if p not in self._port_index:
                 raise PortError(f"unknown port `{p}`; known: {', '.join(self._port_index)}.")
         ctxs, _ = self._contexts(t, x, mode)
-        U, Y = self._inputs(t, x, ctxs)
+        U, Y = self._inputs(t, x, ctxs, None, mode)
         return {p: (U[self._port_index[p][0]].copy(), Y[self._port_index[p][0]].copy()) for p in names}
 
     def evaluate(self, t: float, x: np.ndarray, mode=()) -> NetworkEvaluation:
@@ -538,7 +594,7 @@ class Network:
         x = self._check_state(x)
         mode = self._check_mode(mode)
         ctxs, published = self._contexts(t, x, mode)
-        U, Y = self._inputs(t, x, ctxs)
+        U, Y = self._inputs(t, x, ctxs, None, mode)
         for p in self.exported:
             sl, port = self._port_index[p]
             if U[sl].shape != (port.dim,):
@@ -565,9 +621,10 @@ class Network:
         supplied = {p: port_power[p] for p in self.exported}
         signals = {}
         if published is not None:
+            order = list(self._components)
             for out, _ in self.signal_connections:
-                c, n = out.split(".")
-                signals[out] = np.array(published[list(self._components).index(c)][n], dtype=float)
+                c, n = owner(out)
+                signals[out] = np.array(published[order.index(c)][n], dtype=float)
         return NetworkEvaluation(
             t, xdot, storage, rate, diss, tp, npow, port_power, supplied, inputs, outputs, signals
         )
@@ -623,20 +680,45 @@ class Network:
         except KeyError:
             raise PortError(f"unknown port `{full_name}`; known: {', '.join(self._port_index)}.") from None
 
-    def interconnection_dirac(self):
-        """The junction of all connections as a :class:`~phmassage.dirac.kernel.KernelDirac`.
+    def interconnection_dirac(self, mode=None):
+        """The interconnection of all ports as a :class:`~phmassage.dirac.kernel.KernelDirac`.
 
         Ports: every component power port (named ``"component.port"``, in component and port
-        order), then for every exported port its environment side ``"env:component.port"``.  Each
+        order) with its component-side variables ``(f, e)`` (``eᵀf`` into the component), then
+        for every exported port its environment side ``"env:component.port"``.  A pairwise
         connection (and each export, with the environment as partner) contributes the rows
-        ``f_a − f_b = 0`` and ``e_a + e_b = 0``; so ``EFᵀ + FEᵀ = 0`` and ``rank [F|E] = n``.
+        ``f_a − f_b = 0`` and ``e_a + e_b = 0``; the elements contribute their structures,
+        joined to the component ports by the same pairing (docs/conventions.md).  So every
+        ``(f, e)`` of a network state lies in it and the powers into the components sum to zero.
+
+        Parameters
+        ----------
+        mode : tuple, optional
+            The network mode, for switched elements; default the first mode of each.
         """
-        return interconnection_dirac(self._port_index, self.connections, self.exported)
+        rows = None
+        if self._general is not None:
+            g = self._general
+            key = (0,) * len(g.element_modes) if mode is None else tuple(mode[i] for i in g.element_modes)
+            F, E = g.rows[key]
+            rows = (g.ports, F, E)
+        return interconnection_dirac(self._port_index, self.connections, self.exported, rows)
 
     def describe(self) -> str:
-        """Components, state layout with slices, and wiring, as text (``print(network.describe())``)."""
+        """Components, elements, state layout with slices, wiring and causality, as text.
+
+        ``print(network.describe())``; for a network with elements, the causal steps of each mode
+        (:mod:`.causality`).
+        """
         return describe(
-            self._components, self.layout, self.connections, self._exports, self.signal_connections
+            self._components,
+            self.layout,
+            self.connections,
+            self._exports,
+            self.signal_connections,
+            self.elements,
+            self.element_connections,
+            self._general.describe() if self._general is not None else (),
         )
 
     def __repr__(self) -> str:

@@ -136,8 +136,8 @@ def make_slots(components: Mapping, xslices: Mapping, uslices: Mapping, signals,
     published: dict[str, set] = {}
     sig_in: dict[str, list] = {}
     for out, inp in signals:
-        oc, on = out.split(".")
-        ic, iname = inp.split(".")
+        oc, _, on = out.rpartition(".")
+        ic, _, iname = inp.rpartition(".")
         published.setdefault(oc, set()).add(on)
         sig_in.setdefault(ic, []).append((iname, names.index(oc), on))
     slots = []

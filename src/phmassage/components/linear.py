@@ -269,6 +269,9 @@ class Damper(AbstractPHSystem):
     array([ 1.5, -1.5])
     """
 
+    #: Its (S, P) depend on nothing: a network solves a loop through it once, at build.
+    has_constant_feedthrough = True
+
     def __init__(self, c: float, *, ports=("left", "right")):
         self.c = require_positive("c", c)
         names = _port_names(ports, (1, 2))

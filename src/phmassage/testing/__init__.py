@@ -251,7 +251,7 @@ def _network_balances(network, x, t, mode) -> dict:
     rates, errs = _flow_rate(lambda xx, tt: network.storages(tt, xx, mode), x, ev.xdot, t)
     out = {}
     for k, c in enumerate(names):
-        ports = {p: v for p, v in ev.port_power.items() if p.split(".")[0] == c}
+        ports = {p: v for p, v in ev.port_power.items() if p.rpartition(".")[0] == c}
         out[c] = _Balance(
             float(rates[k]), ports, ev.dissipated[c], ev.time_power[c], ev.nonpassive[c], float(errs)
         )

@@ -237,15 +237,10 @@ def _probed(network):
     from .network import NetworkBuilder
 
     b = NetworkBuilder()
-    for name, comp in network.components.items():
-        b.add(name, comp)
-    for fo, eo in network.connections:
-        b.connect(fo, eo)
-    for out, inp in network.signal_connections:
-        b.connect(out, inp)
+    b.include(network, sources=False)  # its parts, elements and wiring; the exports left open
     ports = []
     for full in network.exported:
-        comp, port = full.split(".")
+        comp, _, port = full.rpartition(".")
         ports.append(network.components[comp].port(port))
     probe_name = "probe"
     while probe_name in network.components:
@@ -259,7 +254,7 @@ def _probed(network):
 def _port_entries(network) -> tuple[str, ...]:
     out = []
     for full in network.exported:
-        comp, port = full.split(".")
+        comp, _, port = full.rpartition(".")
         dim = network.components[comp].port(port).dim
         out.extend([full] if dim == 1 else [f"{full}[{k}]" for k in range(dim)])
     return tuple(out)
@@ -489,7 +484,7 @@ def find_equilibrium(
 def _dims(network) -> list[int]:
     out = []
     for full in network.exported:
-        comp, port = full.split(".")
+        comp, _, port = full.rpartition(".")
         out.append(network.components[comp].port(port).dim)
     return out
 

@@ -12,6 +12,7 @@ each component's ``structure`` (and declared ``feedthrough``) is checked with
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 
 from ..errors import DiracError, ParameterError, PortError
@@ -110,12 +111,14 @@ class NetworkBuilder:
         self._components[name] = component
         return None
 
-    def include(self, network: Network) -> None:
+    def include(self, network: Network, *, sources: bool = True) -> None:
         """Add the parts of a built `network` under their own names (``add`` without a prefix).
 
         Its components, elements and wiring join this builder as if added here one by one; its
         exported ports without a source may be connected (else they keep zero input), its
         exported signals read.  For assembling a network from parts that keep their names.
+        With ``sources=False`` every exported port is open, its source dropped (for closing the
+        network by another component, as :func:`phmassage.linearize` does).
 
         Raises
         ------
@@ -128,6 +131,8 @@ class NetworkBuilder:
         for n in list(decl.components) + list(decl.elements):
             if n in self._components or n in self._elements or n in self._groups:
                 raise ParameterError(f"the included network's `{n}` is already in this builder.")
+        if not sources:
+            decl = dataclasses.replace(decl, exports=dict.fromkeys(decl.exports))
         self._merge(decl, "")
 
     def _merge(self, decl: Declaration, group: str) -> None:

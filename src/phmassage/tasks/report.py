@@ -240,7 +240,7 @@ def _partner(net, port: str) -> str:
 
 def _robot(net, contact: str, head_side: str) -> set:
     """Components joined to `head_side` by power connections that avoid the contact (arm, controller)."""
-    edges = [(a.split(".")[0], b.split(".")[0]) for a, b in net.connections]
+    edges = [(a.rpartition(".")[0], b.rpartition(".")[0]) for a, b in net.connections]
     robot, grew = {head_side}, True
     while grew:
         grew = False
@@ -270,9 +270,9 @@ def _contact_samples(sub: _Subject, t, x, modes):
     in_contact = modes[:, j] == comp.modes.index("contact")
     sources = {}  # the contact's pose inputs: (publisher, its state slice, signal name)
     for out, inp in net.signal_connections:
-        c_in, s_in = inp.split(".")
+        c_in, _, s_in = inp.rpartition(".")
         if c_in == name:
-            c_out, s_out = out.split(".")
+            c_out, _, s_out = out.rpartition(".")
             sources[s_in] = (net.components[c_out], net.component_slice(c_out), s_out)
     normals = np.empty((len(t), 3))
     poses = np.empty((len(t), 4, 4))
@@ -337,7 +337,7 @@ def analyze(
     fn = np.einsum("ij,ij->i", W[:, :3], normals)
     ft = np.linalg.norm(W[:, :3] - fn[:, None] * normals, axis=1)
     metrics = _metrics(t, fn, ft, delta, in_contact, sub.ramp_time, result)
-    head_owner = _partner(sub.network, f"{sub.contact}.head").split(".")[0]
+    head_owner = _partner(sub.network, f"{sub.contact}.head").rpartition(".")[0]
     robot = _robot(sub.network, sub.contact, head_owner)
     return TaskAnalysis(
         task=sub.task,

@@ -6,12 +6,15 @@ configuration it was made from. Every parameter is overridable by dotted name
 (``tissue.stiffness``, ``human.mass``, ``controller.stiffness``, ``motion.preload``, …; see
 :func:`scenario_config` and :func:`phmassage.tasks.config.parameter_names`).
 
-Wiring (PHYSICS.md §2, §3, §7)::
+Wiring (PHYSICS.md §2, §3, §7): two subnetworks, the robot (:func:`robot_network`) and the
+body (:func:`body_network`), joined by the contact interface::
 
-    controller.motor ── arm.motor          (motor torque / rotor velocity)
+    controller.motor ── arm.motor          (motor torque / rotor velocity; inside the robot)
     arm.tool ───────── contact.head        (wrench / twist of the head, world axes)
     human.surface ──── contact.hum         (wrench / twist of the body, world axes)
     arm.joint_state ─▶ controller          arm.head_pose ─▶ contact ◀─ human.surface_pose
+
+``build_scenario(..., nested=True)`` keeps the subnetworks' names (``"robot.arm.q"``).
 
 Controllers: ``"A"``, ``"B"``, ``"C"`` are the joint impedances of PHYSICS.md §3.3 following a
 joint reference q_d(t) obtained from the head reference by damped-least-squares inverse
@@ -50,6 +53,8 @@ __all__ = [
     "Scenario",
     "scenario_config",
     "build_scenario",
+    "robot_network",
+    "body_network",
 ]
 
 
@@ -199,6 +204,7 @@ def build_scenario(
     controller: str = "A",
     overrides=(),
     duration: float | None = None,
+    nested: bool = False,
 ) -> Scenario:
     """Build a ready-to-simulate massage scenario.
 
@@ -211,6 +217,13 @@ def build_scenario(
         Dotted-name overrides (``("tissue.stiffness", 6e3)``), validated by the records.
     duration : float or None
         Simulated time, s (overrides ``sim.duration``).
+    nested : bool
+        The network is assembled from two subnetworks, :func:`robot_network` (arm +
+        controller) and :func:`body_network` (the human on its support), joined by the contact
+        interface.  False (default): their parts keep today's names (``"arm.q"``,
+        ``"controller"``; the same network as before, bit for bit).  True: nested names
+        (``"robot.arm.q"``, ``"body.human.q"``, ledger lines ``"dissipated.robot.arm"``), the same
+        results.
 
     Raises
     ------
@@ -291,21 +304,24 @@ def build_scenario(
         human.surface, head_radius=r, normal=config["tissue"], tangential=config["friction"]
     )
 
+    robot, body = robot_network(arm, ctrl_component), body_network(human)
     builder = NetworkBuilder()
-    builder.add("arm", arm)
-    builder.add("controller", ctrl_component)
-    builder.add("human", human)
+    if nested:  # names "robot.arm.q", "body.human.q"
+        builder.add("robot", robot)
+        builder.add("body", body)
+    else:  # the same parts under today's names ("arm.q"), the same network
+        builder.include(robot)
+        builder.include(body)
+    r, h = ("robot.", "body.") if nested else ("", "")
     builder.add("contact", contact)
-    builder.connect("controller.motor", "arm.motor")
-    builder.connect("arm.tool", "contact.head")
-    builder.connect("human.surface", "contact.hum")
-    builder.connect("arm.joint_state", "controller.joint_state")
-    builder.connect("arm.head_pose", "contact.head_pose")
-    builder.connect("human.surface_pose", "contact.surface_pose")
+    builder.connect(f"{r}arm.tool", "contact.head")
+    builder.connect(f"{h}human.surface", "contact.hum")
+    builder.connect(f"{r}arm.head_pose", "contact.head_pose")
+    builder.connect(f"{h}human.surface_pose", "contact.surface_pose")
     network = builder.build()
 
     x0 = network.initial_state()
-    x0[network.component_slice("arm")] = arm.rest_state(q0)
+    x0[network.component_slice(f"{r}arm")] = arm.rest_state(q0)
     return Scenario(
         name=scenario,
         task=task,
@@ -318,6 +334,35 @@ def build_scenario(
         t_span=(0.0, float(sim.duration)),
         site_pose=T_ws,
     )
+
+
+def robot_network(arm: FlexibleJointArm, controller: ImpedanceController):
+    """The robot as a network: the arm and its impedance controller.
+
+    Wiring: ``controller.motor ── arm.motor``, ``arm.joint_state ─▶ controller``; its port is
+    ``arm.tool`` (the head's wrench / twist, exported without a source: zero wrench alone), its
+    signal ``arm.head_pose``.
+    """
+    b = NetworkBuilder()
+    b.add("arm", arm)
+    b.add("controller", controller)
+    b.connect("controller.motor", "arm.motor")
+    b.connect("arm.joint_state", "controller.joint_state")
+    b.export("arm.tool")
+    b.export("arm.head_pose")
+    return b.build()
+
+
+def body_network(human: HumanBody):
+    """The body as a network: the human on its support.
+
+    Its port is ``human.surface`` (exported without a source), its signal ``human.surface_pose``.
+    """
+    b = NetworkBuilder()
+    b.add("human", human)
+    b.export("human.surface")
+    b.export("human.surface_pose")
+    return b.build()
 
 
 def _preload_for_target(config) -> float:

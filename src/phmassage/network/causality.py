@@ -97,7 +97,7 @@ class LoopStep:
 
     With ``y_L = y₀ + D u_L`` for the loop's components (``D`` block diagonal, ``(S + P)`` of
     each, rows and columns in the order of ``idx``, the loop components' port ranges) and T the
-    rows of the interconnection left after the determined inputs:
+    rows of the interconnection left after the determined inputs::
 
         (TR_uX + TR_yL D[r, x_pos] at x_order) u_X
             = −TR_uD U[d_idx] − TR_yK Y[y_idx] − TR_yL (y₀[r] + D[r, k_pos] U[idx[k_pos]]),

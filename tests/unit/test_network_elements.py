@@ -17,7 +17,7 @@ from phmassage.components.linear import Damper, Mass, Spring
 from phmassage.dirac import KernelDirac, SwitchedDirac, gyrator_dirac, junction_dirac, transformer_dirac
 from phmassage.errors import DiracError, ParameterError, PortError
 from phmassage.network import NetworkBuilder
-from phmassage.ports import EFFORT_OUT, PortKind, PowerPort
+from phmassage.ports import EFFORT_OUT, PortKind, PowerPort, SignalPort
 from phmassage.system import AbstractPHSystem
 from phmassage.testing import assert_dirac
 
@@ -358,3 +358,68 @@ def test_a_kernel_dirac_element_keeps_its_port_names():
     direct.connect("mass.p", "spring.p")
     x = np.array([0.4, -0.02])
     np.testing.assert_allclose(net.rhs(0.0, x), direct.build().rhs(0.0, x), rtol=1e-14)
+
+
+def test_linearize_a_network_with_elements():
+    """Oracle: the DC motor's linear state equations, λ̇ = V − (R/L)λ − (K/J)p, ṗ = (K/L)λ − (b/J)p,
+    with its voltage port as the one input (B = (1, 0)ᵀ, C = (1/L, 0): the port's output is the
+    current); the probe of ``linearize`` closes the network through ``include(network, sources=False)``."""
+    from phmassage.analysis import linearize
+
+    R, L, K, J, b = 2.0, 0.05, 0.1, 0.01, 0.02
+    lin = linearize(dc_motor(12.0, R, L, K, J, b), np.array([0.01, 0.002]))
+    np.testing.assert_allclose(lin.A, [[-R / L, -K / J], [K / L, -b / J]], rtol=1e-9)
+    np.testing.assert_allclose(lin.B, [[1.0], [0.0]], atol=1e-9)
+    np.testing.assert_allclose(lin.C, [[1.0 / L, 0.0]], rtol=1e-9, atol=1e-9)
+    assert lin.input_names == ("winding.source",)
+
+
+class Tach(AbstractPHSystem):
+    """A mass (m = 2) on one port, publishing its velocity."""
+
+    signal_outputs = (SignalPort("v", 1),)
+    state_layout = (("p", 1),)
+    ports = (PowerPort("p", 1, "flow_out", PortKind.TRANSLATIONAL),)
+
+    def hamiltonian(self, x, ctx=None):
+        return 0.25 * float(x[0] ** 2)
+
+    def grad_hamiltonian(self, x, ctx=None):
+        return x / 2.0
+
+    def structure(self, x, ctx=None):
+        return np.zeros((1, 1)), np.zeros((1, 1)), np.ones((1, 1))
+
+    def signals(self, x, ctx=None):
+        return {"v": x / 2.0}
+
+
+def test_a_switched_element_reads_its_signals():
+    """Oracle: a gear whose switching function is the mass's velocity signal (published by the
+    mass) switches where v changes sign: the network's switching function is v, the ratio is that
+    of the mode (ẋ_spring = n·v), and an unwired signal input of the element is refused."""
+    gear = SwitchedDirac({"forward": transformer_dirac(2.0), "back": transformer_dirac(0.5)})
+
+    def builder(wire=True):
+        b = NetworkBuilder()
+        b.add("mass", Tach())
+        b.add("spring", Spring(10.0, ports=("p",)))
+        b.interconnect(
+            "gear", gear, switching_function=lambda t, s: float(s["v"][0]), signal_inputs=[("v", 1)]
+        )
+        b.connect("mass.p", "gear.0")
+        b.connect("gear.1", "spring.p")
+        if wire:
+            b.connect("mass.v", "gear.v")
+        return b
+
+    with pytest.raises(PortError, match="signal input `gear.v` .* is not wired"):
+        builder(wire=False).build()
+    net = builder().build()
+    x = np.array([0.6, 0.01])  # v = 0.3
+    assert net.switched_components == ("gear",) and net.initial_mode(x) == (0,)
+    np.testing.assert_allclose(net.switching_functions(0.0, x, (0,)), [0.3])
+    assert net.rhs(0.0, x, (0,))[1] == pytest.approx(2.0 * 0.3)
+    assert net.rhs(0.0, x, (1,))[1] == pytest.approx(0.5 * 0.3)
+    assert net.power_labels[:2] == ("dissipated.mass", "dissipated.spring")  # the carrier comes last
+    assert "gear: switched Dirac structure, modes forward/back" in net.describe()

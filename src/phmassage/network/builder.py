@@ -87,7 +87,8 @@ class NetworkBuilder:
         exported ports without a source become its ports (``"name.<inner port>"``, e.g.
         ``"osc.mass.right"``: connect them here, or leave them at zero input), its exported
         signals its signals; its exports with a source stay driven.  The build flattens: the
-        network runs as fast as the same parts added one by one.
+        network runs as fast as the same parts added one by one.  The inner components are
+        shared with `network`, not copied (components are pure: parameters and workspace only).
 
         Raises
         ------

@@ -94,7 +94,8 @@ def describe(
     for name, size in layout.entries:
         sl = layout.slice(name)
         lines.append(f"  [{sl.start}:{sl.stop}] {name} ({size})")
-    lines.append("power connections (flow_out -> effort_out; f_a = f_b, e_a = -e_b):")
+    if connections or not bonds:
+        lines.append("power connections (flow_out -> effort_out; f_a = f_b, e_a = -e_b):")
     for fo, eo in connections:
         lines.append(f"  {fo} <-> {eo}")
     if bonds:

@@ -1,13 +1,15 @@
 """The frozen network: its right-hand side, ledger powers, Jacobian and named evaluations.
 
 Built by :class:`~phmassage.network.NetworkBuilder` (docs/developer.md, "network").  Everything
-the right-hand side needs is resolved at build into index arrays (:mod:`.wiring`): ``rhs`` stacks
-every port output into one vector ``Y`` and forms every port input as ``U = sign · Y[src]``.
+the right-hand side needs is resolved at build: ``rhs`` stacks every port output into one vector
+``Y`` and forms every port input from it, by index arrays ``U = sign · Y[src]`` (:mod:`.wiring`)
+for a network of pairwise connections, or by the causal plan of its mode (:mod:`.general`) for a
+network with interconnection elements or feed-through loops.
 
 Evaluation order in :meth:`Network.rhs`: signals of all components that publish wired signals →
-outputs of components without feedthrough → outputs of feedthrough components (inputs from the
-first group and from sources only; a feedthrough → feedthrough connection is refused at build, it
-would be an algebraic loop) → every ``state_derivative``.  Each component is evaluated through a
+outputs of components without feedthrough → outputs of feedthrough components (pairwise: inputs
+from the first group and from sources only; with a causal plan: in its order, a loop solved
+last) → every ``state_derivative``.  Each component is evaluated through a
 :class:`~phmassage.system.Context` holding the network's cache of the point (:mod:`.workspace`).
 """
 
@@ -137,11 +139,21 @@ class Network:
     switched_components : tuple of str
         Names of the switched components, in the order of the entries of a network mode.
     connections : tuple of (str, str)
-        Power connections ``(flow_out port, effort_out port)``.
+        Component-to-component power connections ``(flow_out port, effort_out port)``.
+    elements : mapping
+        Interconnection elements by name (:mod:`.elements`); a switched one also appears among
+        the components as a :class:`~.elements.ModeCarrier`.
+    element_connections : tuple of (str, str)
+        Connections with an element port.
     signal_connections : tuple of (str, str)
         ``(signal output, signal input)``.
     exported : tuple of str
         Exported power ports.
+    exported_signals : tuple of str
+        Signal outputs visible when the network is added to another.
+    declaration : Declaration
+        What it was built from (:mod:`.declaration`); ``NetworkBuilder.add(name, network)``
+        copies it under ``name.``.
     mode_data : mapping
         Per switched component, the per-mode Dirac data it holds (its ``junction`` or
         ``switched_dirac`` attribute, reduced once at its construction), or None.

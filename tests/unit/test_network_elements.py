@@ -423,3 +423,20 @@ def test_a_switched_element_reads_its_signals():
     assert net.rhs(0.0, x, (1,))[1] == pytest.approx(0.5 * 0.3)
     assert net.power_labels[:2] == ("dissipated.mass", "dissipated.spring")  # the carrier comes last
     assert "gear: switched Dirac structure, modes forward/back" in net.describe()
+
+
+def test_a_feedthrough_chain_through_two_transformers_is_accepted():
+    """Oracle: a damper c behind a lever of 2 and a gear of 1.5 acts on the mass as c·3² (the
+    chain is a transformer of +3, docs/conventions.md): ṗ = −9c·p/m; no loop, the damper is
+    evaluated once its input is known (formerly refused as an algebraic loop)."""
+    b = NetworkBuilder()
+    b.add("mass", Mass(2.0, ports=("p",)))
+    b.add("damper", Damper(0.5, ports=("p",)))
+    b.transformer("lever", 2.0)
+    b.transformer("gear", 1.5)
+    b.connect("mass.p", "lever.0")
+    b.connect("lever.1", "gear.0")
+    b.connect("gear.1", "damper.p")
+    net = b.build()
+    assert "loop" not in net.describe()
+    assert net.rhs(0.0, np.array([1.0]))[0] == pytest.approx(-9.0 * 0.5 * 1.0 / 2.0, rel=1e-14)

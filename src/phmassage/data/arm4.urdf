@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!--
-  phmassage 4-DOF anthropomorphic compliant massage arm (PHYSICS.md §9.1).
+  phmassage 4-DOF anthropomorphic compliant massage arm (docs/physics.md §9.1).
 
   Joints: J1 shoulder yaw (z), J2 shoulder pitch (y), J3 upper-arm roll (x, along the upper arm),
   J4 elbow pitch (y).  At q = 0 the arm points along +x; gravity is -z.  SI units (m, kg, kg·m², rad).

@@ -1,6 +1,6 @@
 """Reduction of an implicit PH system in kernel form to the explicit input–state–output form.
 
-The implicit PH system (paper §II.B.2 with PHYSICS.md errata 1–2) is
+The implicit PH system (paper §II.B.2 with docs/errata.md errata 1–2) is
 
     (f, e) = (−ẋ, f_b, ∂H/∂x, e_b) ∈ D,     D = {F f + E e = 0},
 
@@ -206,7 +206,7 @@ def reduce_to_explicit(dirac: KernelDirac, n_states: int, inputs=None, *, resist
 
     Notes
     -----
-    Paper §II.B.2 with PHYSICS.md errata 1–2; see the module docstring.  A representation with
+    Paper §II.B.2 with docs/errata.md errata 1–2; see the module docstring.  A representation with
     more rows than n is first compressed to n orthonormal rows (:meth:`KernelDirac.kernel_rows`).
 
     Examples

@@ -1,14 +1,14 @@
-"""Switched Dirac structures and the contact Dirac structure (PHYSICS.md §7, erratum 10).
+"""Switched Dirac structures and the contact Dirac structure (docs/physics.md §7, erratum 10).
 
 * :class:`SwitchedDirac` — one checked :class:`~phmassage.dirac.kernel.KernelDirac` per mode.
-* :func:`contact_dirac` — the corrected contact structure of PHYSICS.md §7 on the ports
+* :func:`contact_dirac` — the corrected contact structure of docs/physics.md §7 on the ports
   ``(W_hum, V_hum)``, ``(W_head, V_head)`` (ℝ⁶, one frame A) and ``(w_stor, V_stor)``,
   ``(w_diss, V_diss)`` (ℝ⁴, contact frame C), with ``G = P Ad_{T_CA}`` (4×6).
 * :func:`paper_contact_dirac` — the E, F printed in the paper (§V.C.1); not Dirac for s = 0.
 * :class:`ContactJunction` — the constant core of the contact structure, in contact-frame
   coordinates, reduced once per mode; :meth:`ContactJunction.apply` is the run-time map.
 
-Switch: ``s = 1`` separated (Δ > 0), ``s = 0`` contact (PHYSICS.md §1, erratum 9).
+Switch: ``s = 1`` separated (Δ > 0), ``s = 0`` contact (docs/physics.md §1, erratum 9).
 """
 
 from __future__ import annotations
@@ -114,7 +114,7 @@ class SwitchedDirac:
 
 # ---------------------------------------------------------------------------------------------- contact
 def contact_matrices(s: float, G: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The E, F of PHYSICS.md §7 for any k×q coupling G (G = P Ad_{T_CA} is 4×6); no checks.
+    """The E, F of docs/physics.md §7 for any k×q coupling G (G = P Ad_{T_CA} is 4×6); no checks.
 
     Rows ``(W_hum, W_head)`` then ``(V_stor, V_diss)``; columns in the order of
     ``e = (W_hum, W_head, w_stor, w_diss)``, ``f = (V_hum, V_head, V_stor, V_diss)``.
@@ -139,7 +139,7 @@ def contact_matrices(s: float, G: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def contact_dirac(s: float, G) -> KernelDirac:
-    """The corrected contact Dirac structure of PHYSICS.md §7 (20 × 20), checked.
+    """The corrected contact Dirac structure of docs/physics.md §7 (20 × 20), checked.
 
     Parameters
     ----------
@@ -158,7 +158,7 @@ def contact_dirac(s: float, G) -> KernelDirac:
     -----
     ``E e + F f = 0`` ⇔ ``V_stor = V_diss = (1 − s)G(V_head − V_hum)``,
     ``W_hum = (1 − s)Gᵀw_c``, ``W_head = −(1 − s)Gᵀw_c``, ``w_c = w_stor + w_diss``
-    (PHYSICS.md §7; erratum 10: one common ``Ad_{T_CA}``, F's second block column negated).
+    (docs/physics.md §7; erratum 10: one common ``Ad_{T_CA}``, F's second block column negated).
 
     Examples
     --------
@@ -191,7 +191,7 @@ def paper_contact_dirac(s: float, Ad_a, Ad_c) -> tuple[np.ndarray, np.ndarray]:
 
     Notes
     -----
-    ``KernelDirac(E, F)`` rejects it for s = 0 (PHYSICS.md §7, erratum 10): the (head, stor) block
+    ``KernelDirac(E, F)`` rejects it for s = 0 (docs/physics.md §7, erratum 10): the (head, stor) block
     of ``EFᵀ + FEᵀ`` is ``2(s − 1)Ad_aᵀPᵀ ≠ 0``, and its flow rows give
     ``V_stor = (s − 1)P Ad_a(V_hum + V_head)``, a sum of twists.
     """
@@ -217,7 +217,7 @@ def paper_contact_dirac(s: float, Ad_a, Ad_c) -> tuple[np.ndarray, np.ndarray]:
 class ContactJunction:
     """The contact structure's constant core, reduced once per mode; ``apply`` at run time.
 
-    In contact-frame coordinates (G = I₄) the structure of PHYSICS.md §7 is a constant 16 × 16
+    In contact-frame coordinates (G = I₄) the structure of docs/physics.md §7 is a constant 16 × 16
     Dirac structure per mode on ``(w_hum, ξ_hum)``, ``(w_head, ξ_head)``, ``(w_stor, V_stor)``,
     ``(w_diss, V_diss)``.  At construction each mode's core is checked and reduced
     (:func:`~phmassage.dirac.explicit.reduce_to_explicit`, n_states = 0, flows in for hum and
@@ -295,7 +295,7 @@ class ContactJunction:
                 or abs(scal["xi_hum"] + scal["xi_head"]) > 1e-12
             ):
                 raise DiracError(
-                    f"contact core of mode s = {s} does not have the structure of PHYSICS.md §7."
+                    f"contact core of mode s = {s} does not have the structure of docs/physics.md §7."
                 )
             coeffs.append((scal["hum_w"], scal["head_w"], scal["xi_head"]))
         self._coeffs = tuple(coeffs)

@@ -726,7 +726,7 @@ class ContactInterface(AbstractPHSystem):
         return SEPARATED if value > 0.0 else CONTACT
 
     def reset(self, x, new_mode: int, ctx: Context):
-        """At make: ``g ← I`` and ``E_reset = P(g_before)`` (docs/physics.md §6, option 1); at break: frozen."""
+        """At make: ``g ← I``, ``E_reset = P(g_before)`` (docs/physics.md §6, option 1); at break: frozen."""
         x = np.array(x, dtype=float)
         if new_mode == CONTACT and self.tangential is not None:
             e = self.tangential.stored_energy(x)

@@ -1,4 +1,4 @@
-"""Springs, dampers and friction: linear spatial elements and the tangential tissue element (docs/physics.md §6).
+"""Springs, dampers and friction: linear spatial elements, the tangential tissue element (docs/physics.md §6).
 
 * :class:`SpatialSpring` — linear 6-D spring ``H = ½ δᵀKδ`` on a small deflection δ (state),
   port twist in / wrench out; :class:`SpatialDamper` — ``W = D V``, dissipation ``VᵀDV``.

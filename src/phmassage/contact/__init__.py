@@ -1,4 +1,7 @@
-"""phmassage.contact: surfaces, signed distance, contact kinematics, Montana's Δ = 0 form (docs/physics.md §5)."""
+"""phmassage.contact: surfaces, signed distance, contact kinematics, Montana's Δ = 0 form.
+
+See docs/physics.md §5.
+"""
 
 from .kinematics import (
     ContactGeometry,

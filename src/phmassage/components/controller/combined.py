@@ -1,4 +1,4 @@
-"""Variant A: exact gradient with the combined static equivalent (docs/physics.md §3.3; default, exactly passive).
+"""Variant A: exact gradient, combined static equivalent (docs/physics.md §3.3; default, exactly passive).
 
 ::
 

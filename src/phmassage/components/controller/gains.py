@@ -1,4 +1,4 @@
-"""Controller gains from user input: diagonal joint gains, cartesian matrices, K_q(s) (docs/physics.md §3.3, §3.4).
+"""Controller gains from user input: joint diagonals, cartesian matrices, K_q(s) (docs/physics.md §3.3, §3.4).
 
 :class:`JointStiffness` is the link stiffness K_q of the joint variants: a constant diagonal, or
 a reference ``K_q(s)`` (evaluated at the same time s as the setpoint) whose range is known

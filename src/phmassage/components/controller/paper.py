@@ -1,4 +1,4 @@
-"""Variant C: the paper's eq. (6) literally, gravity-only static equivalent (docs/physics.md §3.3; NOT passive).
+"""Variant C: the paper's eq. (6), gravity-only static equivalent (docs/physics.md §3.3; not passive).
 
 ::
 

@@ -1,4 +1,4 @@
-"""The static equivalent q̄(θ) of the flexible-joint arm: its record, loads and solver steps (docs/physics.md §3.2).
+"""The static equivalent q̄(θ) of the flexible-joint arm: record, loads, solver steps (docs/physics.md §3.2).
 
 q̄(θ) solves ``θ = q̄ + K⁻¹l(q̄)`` for the load ``l`` of an outer loop:
 

@@ -384,6 +384,20 @@ def _on_sigterm(signum, frame):
     raise _Terminated
 
 
+def _stopped_by_signal(exc: BaseException):
+    """``("terminated", "terminated")`` or ``("interrupted", "interrupted")`` when `exc` was caused
+    by SIGTERM or Ctrl-C (its cause or context chain holds the signal's exception), else None."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        seen.add(id(exc))
+        if isinstance(exc, _Terminated):
+            return "terminated", "terminated"
+        if isinstance(exc, KeyboardInterrupt):
+            return "interrupted", "interrupted"
+        exc = exc.__cause__ or exc.__context__
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line `argv` (default ``sys.argv[1:]``); return the exit code (module docstring)."""
     parser = build_parser()
@@ -414,6 +428,13 @@ def main(argv: list[str] | None = None) -> int:
         print("phmassage: terminated", file=sys.stderr)
         return EXIT_CODES["terminated"]
     except Exception as exc:
+        # a signal that arrives while an extension module initializes surfaces as that import's
+        # ImportError ("initialization failed"), with the signal's exception as its context
+        stopped = _stopped_by_signal(exc)
+        if stopped is not None:
+            word, key = stopped
+            print(f"phmassage: {word}", file=sys.stderr)
+            return EXIT_CODES[key]
         if debug:
             import traceback
 

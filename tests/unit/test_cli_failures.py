@@ -158,3 +158,20 @@ def test_interrupt_is_clean_and_writes_nothing(tmp_path, sig, code, word):
     assert proc.returncode == code, err
     assert _one_line(err) == f"phmassage: {word}"
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_signal_during_an_extension_import_is_reported_as_the_signal():
+    """pybind11 modules turn an exception raised while they initialize into ``ImportError
+    ("initialization failed")`` raised from it: the CLI follows the chain to the signal (seen
+    under load: SIGTERM during ``import pinocchio`` was reported as an internal error)."""
+    from phmassage import cli
+
+    for signal_exc, word in ((cli._Terminated(), "terminated"), (KeyboardInterrupt(), "interrupted")):
+        try:
+            try:
+                raise signal_exc
+            except BaseException as inner:
+                raise ImportError("initialization failed") from inner
+        except ImportError as exc:
+            assert cli._stopped_by_signal(exc) == (word, word)
+    assert cli._stopped_by_signal(ImportError("no module named x")) is None

@@ -187,7 +187,7 @@ class _PortProbe(AbstractPHSystem):
     """
 
     def __init__(self, exported_ports):
-        self._ports = tuple(
+        self.ports = tuple(
             PowerPort(f"p{k}", p.dim, EFFORT_OUT if p.causality == FLOW_OUT else FLOW_OUT)
             for k, p in enumerate(exported_ports)
         )
@@ -197,15 +197,7 @@ class _PortProbe(AbstractPHSystem):
         self._sigma = np.array(sign)
         m = self._sigma.size
         self._m = m
-        self._layout = (("s", m), ("z", m))
-
-    @property
-    def state_layout(self):
-        return self._layout
-
-    @property
-    def ports(self):
-        return self._ports
+        self.state_layout = (("s", m), ("z", m))
 
     def hamiltonian(self, x, ctx=None) -> float:
         return 0.0

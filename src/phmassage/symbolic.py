@@ -421,8 +421,8 @@ class SymbolicComponent(AbstractPHSystem):
         _prove_skew("S", num(Sm))
         _prove_symmetric("P", num(Pm))
 
-        self._layout = layout
-        self._ports = port_list
+        self.state_layout = layout
+        self.ports = port_list
         self._n, self._m = n, m
         self._has_ft = feedthrough is not None
         self._compile_all(xs, us, num, grad, xdot, y, p_diss)
@@ -543,21 +543,13 @@ class SymbolicComponent(AbstractPHSystem):
 
     # ------------------------------------------------------------------ declaration
     @property
-    def state_layout(self):
-        return self._layout
-
-    @property
-    def ports(self):
-        return self._ports
-
-    @property
     def has_feedthrough(self) -> bool:
         """True when the component was given a ``feedthrough`` (its outputs read its inputs)."""
         return self._has_ft
 
     def __repr__(self) -> str:
-        states = ", ".join(f"{n}" if s == 1 else f"{n}[{s}]" for n, s in self._layout)
-        ports = ", ".join(p.name for p in self._ports)
+        states = ", ".join(f"{n}" if s == 1 else f"{n}[{s}]" for n, s in self.state_layout)
+        ports = ", ".join(p.name for p in self.ports)
         return f"SymbolicComponent(states=({states}), ports=({ports}), H={self.symbolic.hamiltonian})"
 
     # ------------------------------------------------------------------ PH structure

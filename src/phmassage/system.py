@@ -37,9 +37,12 @@ R, g)``.  Everything else has a default built from them.
 * **Switching** (optional part): ``modes``, ``switching_function(x, ctx)``, ``mode_for(value)``,
   ``reset(x, new_mode, ctx)``.
 
-Attributes vs properties: what is fixed at construction and cheap (``modes``, ``signal_inputs``,
-``signal_outputs``) is a plain attribute; what is derived from other members (``n_states``,
-``n_inputs``, ``layout``, ``has_feedthrough``) is a read-only property.
+Attributes vs properties: what is fixed at construction and cheap (``state_layout``, ``ports``,
+``modes``, ``signal_inputs``, ``signal_outputs``) is a plain attribute, of the class or set in
+``__init__``; what is derived from other members (``n_states``, ``n_inputs``, ``layout``,
+``has_feedthrough``) is a read-only property.  A subclass may still define ``state_layout`` or
+``ports`` as a property when it derives them; :meth:`~AbstractPHSystem.missing_members` reports
+either when it is not declared at all.
 
 All methods are pure functions of ``(t, x, u, signals)``: components keep parameters on
 ``self`` (frozen) and scratch workspace in private attributes, never state, and hold no memo of
@@ -52,7 +55,7 @@ speed.
 
 from __future__ import annotations
 
-from abc import ABC, abstractmethod
+from abc import ABC
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -271,15 +274,11 @@ class AbstractPHSystem(ABC):
     modes: tuple[str, ...] = ()
 
     # ------------------------------------------------------------------ declaration
-    @property
-    @abstractmethod
-    def state_layout(self) -> tuple[tuple[str, int], ...]:
-        """Tuple of ``(name, size)`` in state order."""
-
-    @property
-    @abstractmethod
-    def ports(self) -> tuple[PowerPort, ...]:
-        """Power ports in the order their inputs are stacked in ``u``."""
+    #: Tuple of ``(name, size)`` in state order.  Required: a class attribute, an instance
+    #: attribute set in ``__init__``, or a property when derived from other members.
+    state_layout: tuple[tuple[str, int], ...]
+    #: Power ports in the order their inputs are stacked in ``u``.  Required, like ``state_layout``.
+    ports: tuple[PowerPort, ...]
 
     @property
     def has_feedthrough(self) -> bool:
@@ -352,8 +351,9 @@ class AbstractPHSystem(ABC):
 
     def missing_members(self) -> tuple[str, ...]:
         """The contract members this component must define and does not (empty when complete)."""
-        if not self.n_states:
-            return ()
+        undeclared = tuple(m for m in ("state_layout", "ports") if not hasattr(self, m))
+        if undeclared or not self.n_states:
+            return undeclared
         members = ("hamiltonian", "grad_hamiltonian", "structure")
         return tuple(m for m in members if getattr(type(self), m) is getattr(AbstractPHSystem, m))
 

@@ -206,6 +206,34 @@ def test_incomplete_components_and_feedthrough_flags_are_refused_at_add():
     assert NoStructure().missing_members() == ("grad_hamiltonian", "structure")
 
 
+def test_undeclared_state_layout_or_ports_is_refused_at_add():
+    """Oracle: the contract's first two members are plain declarations without a value on the base
+    class, so a component that sets neither (or only one) is reported by `missing_members()` and
+    refused by `add` naming what is missing; one set in `__init__` or as a property is complete."""
+
+    class Bare(AbstractPHSystem):
+        pass
+
+    class LayoutOnly(AbstractPHSystem):
+        def __init__(self):
+            self.state_layout = ()
+
+    class AsProperty(LayoutOnly):
+        @property
+        def ports(self):
+            return ()
+
+    assert Bare().missing_members() == ("state_layout", "ports")
+    assert LayoutOnly().missing_members() == ("ports",)
+    assert AsProperty().missing_members() == ()
+    b = NetworkBuilder()
+    with pytest.raises(ParameterError, match=r"`bare` \(Bare\) does not declare `state_layout`, `ports`"):
+        b.add("bare", Bare())
+    with pytest.raises(ParameterError, match=r"`half` \(LayoutOnly\) does not declare `ports`;"):
+        b.add("half", LayoutOnly())
+    b.add("whole", AsProperty())
+
+
 # ---------------------------------------------------------------------------------------------- caching
 def test_caching_off_gives_the_same_chain_run_bit_for_bit():
     x0 = np.array([0.01, 0.2, 0.1, -0.3])

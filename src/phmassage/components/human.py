@@ -283,7 +283,7 @@ class AbstractHumanBody(AbstractPHSystem):
     signal_outputs = (
         SignalPort("surface_pose", 16, "T_w,surface: pose of the body-surface frame in world, row-major"),
     )
-    _ports = (PowerPort("surface", 6, FLOW_OUT, PortKind.SPATIAL, "world"),)
+    ports = (PowerPort("surface", 6, FLOW_OUT, PortKind.SPATIAL, "world"),)
 
     def __init__(self, params: HumanParams):
         as_params("params", params, HumanParams)
@@ -297,10 +297,6 @@ class AbstractHumanBody(AbstractPHSystem):
         self._surface = Plane() if params.surface is None else params.surface
 
     # ------------------------------------------------------------------ declaration
-    @property
-    def ports(self):
-        return self._ports
-
     @property
     def params(self) -> HumanParams:
         return self._params
@@ -356,6 +352,8 @@ class HumanBody(AbstractHumanBody):
     [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     """
 
+    state_layout = (("q", 3), ("p", 3))
+
     def __init__(self, params: HumanParams):
         super().__init__(params)
         if params.rotates:
@@ -371,10 +369,6 @@ class HumanBody(AbstractHumanBody):
         self._jac_blocks = _linear_jacobian_blocks(self._minv, self._K, self._D)
 
     # ------------------------------------------------------------------ declaration
-    @property
-    def state_layout(self):
-        return (("q", 3), ("p", 3))
-
     def default_state(self) -> np.ndarray:
         """At rest: q_I = q_I⁰, p_I = 0."""
         return np.concatenate([self._q0, np.zeros(3)])
@@ -517,6 +511,8 @@ class HumanBody6(AbstractHumanBody):
     (12, 0.0)
     """
 
+    state_layout = (("q", 3), ("psi", 3), ("p", 3), ("L", 3))
+
     def __init__(self, params: HumanParams):
         super().__init__(params)
         if not params.rotates:
@@ -530,10 +526,6 @@ class HumanBody6(AbstractHumanBody):
         self._Kr = np.array(params.rotational_stiffness)
         self._Dr = params.rotational_damping_value
         self._R0 = params.support_pose[:3, :3].copy()
-
-    @property
-    def state_layout(self):
-        return (("q", 3), ("psi", 3), ("p", 3), ("L", 3))
 
     @property
     def inertia_matrix(self) -> np.ndarray:

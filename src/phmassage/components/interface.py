@@ -229,11 +229,11 @@ class ContactInterface(AbstractPHSystem):
             )
         self.tangential = tangential
         self.junction = ContactJunction(self.modes, (1.0, 0.0))
-        self._ports = (
+        self.ports = (
             PowerPort("head", 6, EFFORT_OUT, PortKind.SPATIAL, "world"),
             PowerPort("hum", 6, EFFORT_OUT, PortKind.SPATIAL, "world"),
         )
-        self._layout = (("tangential", 3),) if tangential is not None else ()
+        self.state_layout = (("tangential", 3),) if tangential is not None else ()
         # The junction's per-mode scalars (W_hum = a_hum Gᵀw_c, W_head = a_head Gᵀw_c, ξ = c G ΔV;
         # docs/physics.md §7: 1, −1, 1 in contact), read once through its public map so that the hot
         # path can apply G = P Ad_{T_CA} in closed form (see evaluate).
@@ -253,15 +253,6 @@ class ContactInterface(AbstractPHSystem):
             f"ContactInterface({self.surface!r}, head_radius={self.head_radius}, normal={self.normal!r}, "
             f"tangential={self.tangential!r})"
         )
-
-    # ------------------------------------------------------------------ declaration
-    @property
-    def state_layout(self):
-        return self._layout
-
-    @property
-    def ports(self):
-        return self._ports
 
     # ------------------------------------------------------------------ geometry
     @staticmethod

@@ -116,19 +116,11 @@ class LinearPHSystem(AbstractPHSystem):
             if sum(b for _, b in layout) != n:
                 raise ParameterError(f"`state_names` must have sizes adding up to {n}; got {layout}.")
         self.J, self.R, self.g, self.Q = J, R, g, Q
-        self._ports = port_list
-        self._layout = layout
+        self.ports = port_list
+        self.state_layout = layout
         self._A = (J - R) @ Q
         self._C = g.T @ Q
         self._RQ = R @ Q
-
-    @property
-    def state_layout(self):
-        return self._layout
-
-    @property
-    def ports(self):
-        return self._ports
 
     def hamiltonian(self, x, ctx=None) -> float:
         return 0.5 * float(x @ self.Q @ x)
@@ -150,7 +142,7 @@ class LinearPHSystem(AbstractPHSystem):
         return float(e @ self.R @ e)
 
     def __repr__(self) -> str:
-        return f"LinearPHSystem(n={self.J.shape[0]}, ports={[p.name for p in self._ports]})"
+        return f"LinearPHSystem(n={self.J.shape[0]}, ports={[p.name for p in self.ports]})"
 
 
 class Mass(AbstractPHSystem):
@@ -174,20 +166,14 @@ class Mass(AbstractPHSystem):
     array([-2.])
     """
 
+    state_layout = (("p", 1),)
+
     def __init__(self, m: float, *, ports=("left", "right")):
         self.m = require_positive("m", m)
         names = _port_names(ports, (1, 2, 3, 4))
-        self._ports = tuple(PowerPort(n, 1, FLOW_OUT, PortKind.TRANSLATIONAL) for n in names)
+        self.ports = tuple(PowerPort(n, 1, FLOW_OUT, PortKind.TRANSLATIONAL) for n in names)
         self._k = len(names)
         self._g = np.ones((1, self._k))
-
-    @property
-    def state_layout(self):
-        return (("p", 1),)
-
-    @property
-    def ports(self):
-        return self._ports
 
     def hamiltonian(self, x, ctx=None) -> float:
         return 0.5 * float(x[0] * x[0]) / self.m
@@ -220,19 +206,13 @@ class Spring(AbstractPHSystem):
     array([-1.,  1.])
     """
 
+    state_layout = (("x", 1),)
+
     def __init__(self, k: float, *, ports=("left", "right")):
         self.k = require_positive("k", k)
         names = _port_names(ports, (1, 2))
-        self._ports = tuple(PowerPort(n, 1, EFFORT_OUT, PortKind.TRANSLATIONAL) for n in names)
+        self.ports = tuple(PowerPort(n, 1, EFFORT_OUT, PortKind.TRANSLATIONAL) for n in names)
         self._g = np.array([[-1.0, 1.0]]) if len(names) == 2 else np.ones((1, 1))
-
-    @property
-    def state_layout(self):
-        return (("x", 1),)
-
-    @property
-    def ports(self):
-        return self._ports
 
     def hamiltonian(self, x, ctx=None) -> float:
         return 0.5 * self.k * float(x[0] * x[0])
@@ -269,21 +249,15 @@ class Damper(AbstractPHSystem):
     array([ 1.5, -1.5])
     """
 
+    state_layout = ()
+
     def __init__(self, c: float, *, ports=("left", "right")):
         self.c = require_positive("c", c)
         names = _port_names(ports, (1, 2))
-        self._ports = tuple(PowerPort(n, 1, EFFORT_OUT, PortKind.TRANSLATIONAL) for n in names)
+        self.ports = tuple(PowerPort(n, 1, EFFORT_OUT, PortKind.TRANSLATIONAL) for n in names)
         d = np.array([-1.0, 1.0]) if len(names) == 2 else np.ones(1)
         self._S = np.zeros((len(names), len(names)))
         self._P = self.c * np.outer(d, d)
-
-    @property
-    def state_layout(self):
-        return ()
-
-    @property
-    def ports(self):
-        return self._ports
 
     def feedthrough(self, x, ctx=None):
         return self._S, self._P

@@ -102,19 +102,13 @@ class SpatialSpring(AbstractPHSystem):
     (0.1, [10.0, 1.0])
     """
 
+    state_layout = (("deflection", 6),)
+
     def __init__(self, stiffness, *, frame: str = "world"):
         self.stiffness = _as_6x6("stiffness", stiffness, definite=True)
-        self._ports = (PowerPort("port", 6, EFFORT_OUT, PortKind.SPATIAL, frame),)
+        self.ports = (PowerPort("port", 6, EFFORT_OUT, PortKind.SPATIAL, frame),)
         self._g = np.eye(6)
         self._zero = np.zeros((6, 6))
-
-    @property
-    def state_layout(self):
-        return (("deflection", 6),)
-
-    @property
-    def ports(self):
-        return self._ports
 
     def hamiltonian(self, x, ctx: Context | None = None) -> float:
         return 0.5 * float(x @ self.stiffness @ x)
@@ -146,18 +140,12 @@ class SpatialDamper(AbstractPHSystem):
     ([2.0, 0.0, 0.0, 0.0, 0.0, 1.0], 2.5)
     """
 
+    state_layout = ()
+
     def __init__(self, damping, *, frame: str = "world"):
         self.damping = _as_6x6("damping", damping, definite=False)
-        self._ports = (PowerPort("port", 6, EFFORT_OUT, PortKind.SPATIAL, frame),)
+        self.ports = (PowerPort("port", 6, EFFORT_OUT, PortKind.SPATIAL, frame),)
         self._skew = np.zeros((6, 6))
-
-    @property
-    def state_layout(self):
-        return ()
-
-    @property
-    def ports(self):
-        return self._ports
 
     def feedthrough(self, x, ctx: Context | None = None):
         """``(S, P) = (0, D)``: exact, the damper is linear."""
@@ -271,6 +259,8 @@ class KineticFriction(AbstractPHSystem):
     (5.0, True)
     """
 
+    state_layout = ()
+    ports = (_TANGENT_PORT,)
     signal_inputs = (_NORMAL_FORCE,)
 
     def __init__(self, params: KineticFrictionParams | None = None):
@@ -297,14 +287,6 @@ class KineticFriction(AbstractPHSystem):
     def dissipated_power_of(self, slip, normal_force: float) -> float:
         """``μ f_n |v_t|²/√(|v_t|² + ε_v²) + μ r_c f_n ω_z²/√(ω_z² + ε_ω²) ≥ 0`` (W)."""
         return self.effort(slip, normal_force).power
-
-    @property
-    def state_layout(self):
-        return ()
-
-    @property
-    def ports(self):
-        return (_TANGENT_PORT,)
 
     def feedthrough(self, x, ctx: Context | None = None):
         """``(S, P) = (0, diag(a, a, b))`` at zero slip: ``a = μ f_n/ε_v``, ``b = μ r_c f_n/ε_ω``.
@@ -618,6 +600,8 @@ class TangentialSpringSlider(AbstractPHSystem):
     (0.002, [2.0, 0.0, 0.0])
     """
 
+    state_layout = (("deformation", 3),)
+    ports = (_TANGENT_PORT,)
     signal_inputs = (_NORMAL_FORCE,)
 
     def __init__(self, params: TangentialTissueParams | None = None):
@@ -683,14 +667,6 @@ class TangentialSpringSlider(AbstractPHSystem):
         return SliderEvaluation(np.array(r[0:3]), np.array(r[3:6]), np.array(r[6:9]), r.power)
 
     # -- PH element -------------------------------------------------------------------------
-    @property
-    def state_layout(self):
-        return (("deformation", 3),)
-
-    @property
-    def ports(self):
-        return (_TANGENT_PORT,)
-
     def hamiltonian(self, x, ctx: Context | None = None) -> float:
         return self.stored_energy(x)
 

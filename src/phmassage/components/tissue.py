@@ -553,6 +553,8 @@ class AbstractNormalLaw(AbstractPHSystem):
     incremental ``∂f/∂ḋ`` at ḋ = 0); dU/dt = f ḋ − P (docs/physics.md §4).
     """
 
+    state_layout = (("d", 1),)
+    ports = (_NORMAL_PORT,)
     coefficients: tuple  # the floats after (d, ḋ) of `kernel` and `partials_kernel`
     storage_coefficients: tuple  # the floats after d of `storage_kernel`
 
@@ -611,14 +613,6 @@ class AbstractNormalLaw(AbstractPHSystem):
         return self.storage_kernel(d, *self.storage_coefficients)[0]
 
     # -- PH element -------------------------------------------------------------------------
-    @property
-    def state_layout(self):
-        return (("d", 1),)
-
-    @property
-    def ports(self):
-        return (_NORMAL_PORT,)
-
     def hamiltonian(self, x, ctx: Context | None = None) -> float:
         return float(self.stored_energy(float(x[0])))
 

@@ -240,6 +240,12 @@ def _check_contract(name: str, component: AbstractPHSystem) -> None:
                 "declaration; without one the outputs do not read the inputs)."
             )
     missing = component.missing_members()
+    if missing and missing[0] in ("state_layout", "ports"):
+        raise ParameterError(
+            f"component `{name}` ({cls.__name__}) does not declare "
+            f"{', '.join(f'`{m}`' for m in missing)}; every component sets `state_layout` (tuple of "
+            "(name, size)) and `ports` (tuple of PowerPort), e.g. as attributes in `__init__`."
+        )
     if missing:
         raise ParameterError(
             f"component `{name}` ({cls.__name__}) has {component.n_states} states and does not define "

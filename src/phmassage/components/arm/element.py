@@ -99,8 +99,8 @@ class FlexibleJointArm(AbstractPHSystem):
         self._Dj = params.joint_damping
         self._Dm = params.motor_friction
         self._has_motor_friction = bool(np.any(self._Dm != 0))
-        self._layout = (("q", n), ("theta", n), ("p", n), ("p_theta", n))
-        self._ports = (
+        self.state_layout = (("q", n), ("theta", n), ("p", n), ("p_theta", n))
+        self.ports = (
             PowerPort("motor", n, FLOW_OUT, PortKind.JOINT, "joint"),
             PowerPort("tool", 6, FLOW_OUT, PortKind.SPATIAL, "world"),
         )
@@ -199,14 +199,6 @@ class FlexibleJointArm(AbstractPHSystem):
         return cls(model, params)
 
     # ------------------------------------------------------------------ declaration
-    @property
-    def state_layout(self):
-        return self._layout
-
-    @property
-    def ports(self):
-        return self._ports
-
     @property
     def params(self) -> ArmParams:
         return self._params

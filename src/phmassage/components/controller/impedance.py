@@ -226,17 +226,10 @@ class ImpedanceController(AbstractPHSystem):
         self.signal_inputs = (
             SignalPort("joint_state", 4 * n, "arm joint state (q, θ, q̇, θ̇): rad, rad, rad/s, rad/s"),
         )
-        self._ports = (PowerPort("motor", n, EFFORT_OUT, PortKind.JOINT, "joint"),)
+        self.ports = (PowerPort("motor", n, EFFORT_OUT, PortKind.JOINT, "joint"),)
+        self.state_layout = (("tank", 1), ("reference_time", 1)) if tank is not None else ()
 
     # ------------------------------------------------------------------ declaration
-    @property
-    def state_layout(self) -> tuple[tuple[str, int], ...]:
-        return (("tank", 1), ("reference_time", 1)) if self.tank is not None else ()
-
-    @property
-    def ports(self) -> tuple[PowerPort, ...]:
-        return self._ports
-
     @property
     def stiffness(self):
         """The stiffness gain, read-only: K_q (n,) N·m/rad (A, B, C; the reference K_q(s) when

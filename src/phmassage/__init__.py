@@ -9,15 +9,8 @@ from __future__ import annotations
 from importlib.metadata import PackageNotFoundError, version
 
 from ._lazy import lazy_getattr
-from .errors import (
-    DiracError,
-    EnergyBalanceError,
-    ParameterError,
-    PHMassageError,
-    PHMassageWarning,
-    PortError,
-    SimulationError,
-)
+from .errors import *  # noqa: F403  (the exception hierarchy, listed in errors.__all__)
+from .errors import __all__ as _error_names
 
 try:
     __version__ = version("phmassage")
@@ -55,14 +48,4 @@ _LAZY = {
 __getattr__ = lazy_getattr(__name__, _LAZY, globals())
 
 
-__all__ = [
-    *sorted(_LAZY),
-    "__version__",
-    "PHMassageError",
-    "ParameterError",
-    "PortError",
-    "DiracError",
-    "SimulationError",
-    "EnergyBalanceError",
-    "PHMassageWarning",
-]
+__all__ = [*sorted(_LAZY), "__version__", *_error_names]

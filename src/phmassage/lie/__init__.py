@@ -3,54 +3,12 @@
 Twists linear first, V = (v, ω); wrenches W = (f, τ) (docs/conventions.md, docs/physics.md §1).
 """
 
-from .se3 import ad, adjoint, coad, coadjoint, exp6, hat6, inverse, log6, vee6
-from .so3 import exp3, hat3, left_jacobian3, log3, right_jacobian3, right_jacobian3_inverse, vee3
-from .split import (
-    CONTACT_PROJECTION,
-    ROLLING_PROJECTION,
-    contact_frame,
-    lift,
-    se2r_adjoint,
-    se2r_body_velocity,
-    se2r_coordinates,
-    se2r_hat,
-    se2r_left_fields,
-    se2r_left_rate,
-    se2r_matrix,
-    se2r_right_fields,
-    se2r_right_rate,
-    split,
-)
+# each module's public names, listed once in its own ``__all__``
+from .se3 import *  # noqa: F403
+from .se3 import __all__ as _se3_names
+from .so3 import *  # noqa: F403
+from .so3 import __all__ as _so3_names
+from .split import *  # noqa: F403
+from .split import __all__ as _split_names
 
-__all__ = [
-    "hat3",
-    "vee3",
-    "exp3",
-    "log3",
-    "left_jacobian3",
-    "right_jacobian3",
-    "right_jacobian3_inverse",
-    "hat6",
-    "vee6",
-    "exp6",
-    "log6",
-    "inverse",
-    "adjoint",
-    "coadjoint",
-    "ad",
-    "coad",
-    "CONTACT_PROJECTION",
-    "ROLLING_PROJECTION",
-    "split",
-    "lift",
-    "contact_frame",
-    "se2r_matrix",
-    "se2r_coordinates",
-    "se2r_hat",
-    "se2r_adjoint",
-    "se2r_right_rate",
-    "se2r_left_rate",
-    "se2r_body_velocity",
-    "se2r_left_fields",
-    "se2r_right_fields",
-]
+__all__ = [*_so3_names, *_se3_names, *_split_names]

@@ -89,22 +89,11 @@ def build_parser() -> argparse.ArgumentParser:
         description="Simulate a massage task in a scenario; write .npz/CSV data, forces.png, "
         "energy.png, contact.png, report.md and report.json into DIR.",
     )
-    run.add_argument("--task", choices=TASKS, default="pressing", help="massage motion (default: pressing)")
-    run.add_argument("--scenario", choices=SCENARIOS, default="lying", help="set-up (default: lying)")
-    run.add_argument("--duration", type=float, default=None, metavar="S", help="simulated time, s")
-    run.add_argument(
-        "--controller", choices=CONTROLLERS, default="A", help="impedance controller variant (default: A)"
-    )
-    run.add_argument(
-        "--out", default=None, metavar="DIR", help="output folder (default results/<task>-<scenario>)"
-    )
-    run.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="override a parameter by dotted name, e.g. tissue.stiffness=6e3 (repeatable)",
+    _add_common_arguments(
+        run,
+        duration_help="simulated time, s",
+        set_help="override a parameter by dotted name, e.g. tissue.stiffness=6e3 (repeatable)",
+        out_default="results/<task>-<scenario>",
     )
     run.add_argument(
         "--timeout",
@@ -114,23 +103,39 @@ def build_parser() -> argparse.ArgumentParser:
         help="stop a simulation after S wall-clock seconds (a failure, exit code 3; default: no limit)",
     )
     run.add_argument("--all", action="store_true", help="run the 3 × 2 task × scenario grid and a summary")
-    run.add_argument("--no-plots", action="store_true", help="skip the figures")
     run.add_argument(
         "--animate", action="store_true", help="also write animation.html and animation.gif (3-D)"
     )
     run.add_argument(
         "--list-parameters", action="store_true", help="print the overridable parameters and exit"
     )
-    run.add_argument("--allow-implausible", action="store_true", help=_IMPLAUSIBLE_HELP)
     _add_sweep_parser(sub)
     _add_animate_parser(sub)
     return parser
 
 
-_IMPLAUSIBLE_HELP = (
-    "run settings the plausibility rules call implausible (the same as --set sim.allow_implausible=true): "
-    "values outside their physical range without a warning, the step, memory and reference limits as warnings"
-)
+def _add_common_arguments(parser, *, duration_help: str, set_help: str, out_default: str) -> None:
+    """The arguments `run` and `sweep` share: what to run, its overrides, where and how to write."""
+    parser.add_argument(
+        "--task", choices=TASKS, default="pressing", help="massage motion (default: pressing)"
+    )
+    parser.add_argument("--scenario", choices=SCENARIOS, default="lying", help="set-up (default: lying)")
+    parser.add_argument(
+        "--controller", choices=CONTROLLERS, default="A", help="impedance controller variant (default: A)"
+    )
+    parser.add_argument("--duration", type=float, default=None, metavar="S", help=duration_help)
+    parser.add_argument(
+        "--set", dest="overrides", action="append", default=[], metavar="NAME=VALUE", help=set_help
+    )
+    parser.add_argument("--out", default=None, metavar="DIR", help=f"output folder (default {out_default})")
+    parser.add_argument("--no-plots", action="store_true", help="skip the figures")
+    parser.add_argument(
+        "--allow-implausible",
+        action="store_true",
+        help="run settings the plausibility rules call implausible (the same as --set "
+        "sim.allow_implausible=true): values outside their physical range without a warning, the "
+        "step, memory and reference limits as warnings",
+    )
 
 
 def _add_animate_parser(sub) -> None:
@@ -176,12 +181,12 @@ def _add_sweep_parser(sub) -> None:
         "--list-parameters); write sweep.csv, sweep.parquet and heat maps or line plots into DIR. "
         "An interrupted sweep, run again with the same arguments, resumes from its journal.",
     )
-    sweep.add_argument("--task", choices=TASKS, default="pressing", help="massage motion (default: pressing)")
-    sweep.add_argument("--scenario", choices=SCENARIOS, default="lying", help="set-up (default: lying)")
-    sweep.add_argument(
-        "--controller", choices=CONTROLLERS, default="A", help="impedance controller variant (default: A)"
+    _add_common_arguments(
+        sweep,
+        duration_help="simulated time per run, s",
+        set_help="fixed parameter override at every point (repeatable)",
+        out_default="results/sweep-<task>-<scenario>",
     )
-    sweep.add_argument("--duration", type=float, default=None, metavar="S", help="simulated time per run, s")
     points = sweep.add_mutually_exclusive_group(required=True)
     points.add_argument(
         "--grid",
@@ -202,17 +207,6 @@ def _add_sweep_parser(sub) -> None:
         choices=SAMPLINGS,
         default="lhs",
         help="Latin hypercube or uniform (default lhs)",
-    )
-    sweep.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="fixed parameter override at every point (repeatable)",
-    )
-    sweep.add_argument(
-        "--out", default=None, metavar="DIR", help="output folder (default results/sweep-<task>-<scenario>)"
     )
     sweep.add_argument(
         "--backend",
@@ -251,9 +245,7 @@ def _add_sweep_parser(sub) -> None:
         metavar="S",
         help="wall-clock limit of one point, s: a point past it is a failed row (default: none)",
     )
-    sweep.add_argument("--no-plots", action="store_true", help="skip the figures")
     sweep.add_argument("--quiet", action="store_true", help="no progress output")
-    sweep.add_argument("--allow-implausible", action="store_true", help=_IMPLAUSIBLE_HELP)
 
 
 def _sweep(args) -> int:

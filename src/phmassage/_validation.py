@@ -232,29 +232,28 @@ def require_in_range(name: str, value, low: float, high: float, *, low_open=Fals
     return v
 
 
-def require_spd(name: str, value, size: int | None = None) -> np.ndarray:
-    """Symmetric positive definite matrix (symmetry to 1e-12 relative)."""
+def _symmetric_spectrum(name: str, value, size: int | None):
+    """``(A, eigenvalues ascending, scale)`` of a square matrix symmetric to 1e-12 relative."""
     A = as_matrix(name, value, (size, size) if size else (None, None))
     if A.shape[0] != A.shape[1]:
         raise ParameterError(f"`{name}` must be square; got {_shape_text(A.shape)}.")
     scale = max(1.0, float(np.max(np.abs(A))))
     if np.max(np.abs(A - A.T)) > 1e-12 * scale:
         raise ParameterError(f"`{name}` must be symmetric.")
-    w = np.linalg.eigvalsh(A)
+    return A, np.linalg.eigvalsh(A), scale
+
+
+def require_spd(name: str, value, size: int | None = None) -> np.ndarray:
+    """Symmetric positive definite matrix (symmetry to 1e-12 relative)."""
+    A, w, _ = _symmetric_spectrum(name, value, size)
     if not w[0] > 0:
         raise ParameterError(f"`{name}` must be positive definite; smallest eigenvalue {w[0]:.3e}.")
     return A
 
 
 def require_psd(name: str, value, size: int | None = None) -> np.ndarray:
-    """Symmetric positive semidefinite matrix."""
-    A = as_matrix(name, value, (size, size) if size else (None, None))
-    if A.shape[0] != A.shape[1]:
-        raise ParameterError(f"`{name}` must be square; got {_shape_text(A.shape)}.")
-    scale = max(1.0, float(np.max(np.abs(A))))
-    if np.max(np.abs(A - A.T)) > 1e-12 * scale:
-        raise ParameterError(f"`{name}` must be symmetric.")
-    w = np.linalg.eigvalsh(A)
+    """Symmetric positive semidefinite matrix (eigenvalues ≥ −1e-12 relative)."""
+    A, w, scale = _symmetric_spectrum(name, value, size)
     if w[0] < -1e-12 * scale:
         raise ParameterError(f"`{name}` must be positive semidefinite; smallest eigenvalue {w[0]:.3e}.")
     return A

@@ -52,6 +52,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import sympy as sp
 
+from ._validation import require_finite
 from .errors import ParameterError
 from .linearization import LocalJacobian
 from .ports import FLOW_OUT, PortKind, PowerPort
@@ -186,13 +187,7 @@ def _parse_parameters(parameters) -> dict:
         sym = sp.Symbol(key) if isinstance(key, str) else key
         if not isinstance(sym, sp.Symbol):
             raise ParameterError(f"`parameters` keys must be sympy symbols (or names); got {key!r}.")
-        try:
-            v = float(value)
-        except (TypeError, ValueError) as exc:
-            raise ParameterError(f"parameter `{sym}` must be a number; got {value!r}.") from exc
-        if not np.isfinite(v):
-            raise ParameterError(f"parameter `{sym}` must be finite; got {value!r}.")
-        out[sym] = sp.Float(v)
+        out[sym] = sp.Float(require_finite(f"parameters[{sym}]", value))
     return out
 
 

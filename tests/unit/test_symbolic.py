@@ -277,7 +277,7 @@ def test_declaration_errors():
         SymbolicComponent([th, p], th**2, g=[[1], [0]], ports=[("u", 3)])
     with pytest.raises(ParameterError, match="`states` must be distinct"):
         SymbolicComponent([th, th], th**2)
-    with pytest.raises(ParameterError, match="parameter `k` must be finite"):
+    with pytest.raises(ParameterError, match=r"`parameters\[k\]` must be finite"):
         SymbolicComponent([th], k * th**2, parameters={k: float("inf")})
     with pytest.raises(ParameterError, match="math module does not provide"):
         SymbolicComponent([th], sp.besselj(0, th))

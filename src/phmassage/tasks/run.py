@@ -294,31 +294,13 @@ class GridResult:
         return sum(1 for r in self.rows if r.get("error"))
 
 
-def run_all(
-    *,
-    duration=None,
-    controller="A",
-    out=None,
-    overrides=(),
-    plots=True,
-    save_dt: float | None = None,
-    timeout_s: float | None = None,
-    animate: bool = False,
-) -> str:
+def run_all(**options) -> str:
     """Run the 3 × 2 task × scenario grid; write ``summary.md`` and ``summary.json``; return the table.
 
-    See :func:`run_grid` (which also returns the rows and the number of failed runs).
+    Takes the keywords of :func:`run_grid` (which also returns the rows and the number of failed
+    runs) and forwards them.
     """
-    return run_grid(
-        duration=duration,
-        controller=controller,
-        out=out,
-        overrides=overrides,
-        plots=plots,
-        save_dt=save_dt,
-        timeout_s=timeout_s,
-        animate=animate,
-    ).table
+    return run_grid(**options).table
 
 
 def run_grid(

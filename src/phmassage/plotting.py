@@ -27,6 +27,23 @@ def _shade_ramp(ax, analysis):
     ax.axvspan(0.0, analysis.ramp_time, color="0.9", zorder=0, lw=0)
 
 
+def _sensor_panel(ax, analysis, first: int, names, ylabel: str) -> None:
+    """Three components of the wrist sensor's wrench, from column `first`, on one axis."""
+    _shade_ramp(ax, analysis)
+    for k, name in enumerate(names):
+        ax.plot(analysis.t, analysis.sensor_wrench[:, first + k], label=name)
+    ax.set_ylabel(ylabel)
+    ax.legend(loc="upper right", ncol=3)
+    ax.grid(alpha=0.3)
+
+
+def _save(plt, fig, path) -> Path:
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def plot_forces(analysis, path) -> Path:
     """Contact forces (top) and the wrist sensor's six components (bottom)."""
     plt = _pyplot()
@@ -40,25 +57,10 @@ def plot_forces(analysis, path) -> Path:
     ax.set_title(f"{analysis.task} — {analysis.scenario} (controller {analysis.controller})")
     ax.legend(loc="upper right")
     ax.grid(alpha=0.3)
-    ax = axes[1]
-    _shade_ramp(ax, analysis)
-    for k, name in enumerate(("$f_x$", "$f_y$", "$f_z$")):
-        ax.plot(t, analysis.sensor_wrench[:, k], label=name)
-    ax.set_ylabel("sensor force (N)")
-    ax.legend(loc="upper right", ncol=3)
-    ax.grid(alpha=0.3)
-    ax = axes[2]
-    _shade_ramp(ax, analysis)
-    for k, name in enumerate(("$τ_x$", "$τ_y$", "$τ_z$")):
-        ax.plot(t, analysis.sensor_wrench[:, 3 + k], label=name)
-    ax.set_ylabel("sensor torque (N·m)")
-    ax.set_xlabel("time (s)")
-    ax.legend(loc="upper right", ncol=3)
-    ax.grid(alpha=0.3)
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    _sensor_panel(axes[1], analysis, 0, ("$f_x$", "$f_y$", "$f_z$"), "sensor force (N)")
+    _sensor_panel(axes[2], analysis, 3, ("$τ_x$", "$τ_y$", "$τ_z$"), "sensor torque (N·m)")
+    axes[2].set_xlabel("time (s)")
+    return _save(plt, fig, path)
 
 
 def plot_energy(analysis, path) -> Path:
@@ -91,10 +93,7 @@ def plot_energy(analysis, path) -> Path:
     ax.set_ylabel("ledger residual (J)")
     ax.set_xlabel("time (s)")
     ax.grid(alpha=0.3)
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def plot_contact(analysis, path) -> Path:
@@ -115,10 +114,7 @@ def plot_contact(analysis, path) -> Path:
     ax.fill_between(t, 0, analysis.in_contact.astype(float), step="post", color="C3", alpha=0.6)
     ax.set_yticks([0, 1], ["separated", "contact"])
     ax.set_xlabel("time (s)")
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def save_all(analysis, folder) -> list[Path]:

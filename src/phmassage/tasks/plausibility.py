@@ -149,6 +149,17 @@ def _motion_depth(motion) -> float:
     return float(motion.preload + getattr(motion, "amplitude", 0.0))
 
 
+def _depth_finding(motion, severity: str, limit: str) -> Finding:
+    """The commanded indentation (preload, plus the amplitude of a motion that has one) beyond `limit`."""
+    names = ("motion.preload", "motion.amplitude") if hasattr(motion, "amplitude") else ("motion.preload",)
+    return Finding(
+        names,
+        severity,
+        f"the commanded indentation {' + '.join(f'`{n}`' for n in names)} = "
+        f"{_motion_depth(motion):g} m is deeper than {limit}.",
+    )
+
+
 def _sampling(config, controller: str, out: list[Finding]) -> None:
     sim, motion, site = config["sim"], config["motion"], config["site"]
     duration, save_dt, max_step = float(sim.duration), float(sim.save_dt), float(sim.max_step)
@@ -266,17 +277,7 @@ def _magnitudes(config, out: list[Finding]) -> None:
                 )
     motion = config.get("motion")
     if motion is not None and _motion_depth(motion) > MAX_DEPTH:
-        names = (
-            ("motion.preload", "motion.amplitude") if hasattr(motion, "amplitude") else ("motion.preload",)
-        )
-        out.append(
-            Finding(
-                names,
-                "error",
-                f"the commanded indentation {' + '.join(f'`{n}`' for n in names)} = "
-                f"{_motion_depth(motion):g} m is deeper than a body is thick ({MAX_DEPTH:g} m).",
-            )
-        )
+        out.append(_depth_finding(motion, "error", f"a body is thick ({MAX_DEPTH:g} m)"))
 
 
 def _ranges(config, out: list[Finding]) -> None:
@@ -324,18 +325,8 @@ def _ranges(config, out: list[Finding]) -> None:
             )
     motion = config.get("motion")
     if motion is not None and _DEPTH < _motion_depth(motion) <= MAX_DEPTH:
-        names = (
-            ("motion.preload", "motion.amplitude") if hasattr(motion, "amplitude") else ("motion.preload",)
-        )
-        out.append(
-            Finding(
-                names,
-                "warning",
-                f"the commanded indentation {' + '.join(f'`{n}`' for n in names)} = "
-                f"{_motion_depth(motion):g} m is deeper than {_DEPTH:g} m (soft tissue over bone is a few "
-                "centimetres thick).",
-            )
-        )
+        limit = f"{_DEPTH:g} m (soft tissue over bone is a few centimetres thick)"
+        out.append(_depth_finding(motion, "warning", limit))
 
 
 def check_plausibility(config: Mapping[str, object], controller: str = "A") -> list[Finding]:

@@ -52,6 +52,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import sympy as sp
 
+from ._validation import require_finite
 from .errors import ParameterError
 from .linearization import LocalJacobian
 from .ports import FLOW_OUT, PortKind, PowerPort
@@ -186,13 +187,7 @@ def _parse_parameters(parameters) -> dict:
         sym = sp.Symbol(key) if isinstance(key, str) else key
         if not isinstance(sym, sp.Symbol):
             raise ParameterError(f"`parameters` keys must be sympy symbols (or names); got {key!r}.")
-        try:
-            v = float(value)
-        except (TypeError, ValueError) as exc:
-            raise ParameterError(f"parameter `{sym}` must be a number; got {value!r}.") from exc
-        if not np.isfinite(v):
-            raise ParameterError(f"parameter `{sym}` must be finite; got {value!r}.")
-        out[sym] = sp.Float(v)
+        out[sym] = sp.Float(require_finite(f"parameters[{sym}]", value))
     return out
 
 
@@ -421,8 +416,8 @@ class SymbolicComponent(AbstractPHSystem):
         _prove_skew("S", num(Sm))
         _prove_symmetric("P", num(Pm))
 
-        self._layout = layout
-        self._ports = port_list
+        self.state_layout = layout
+        self.ports = port_list
         self._n, self._m = n, m
         self._has_ft = feedthrough is not None
         self._compile_all(xs, us, num, grad, xdot, y, p_diss)
@@ -543,21 +538,13 @@ class SymbolicComponent(AbstractPHSystem):
 
     # ------------------------------------------------------------------ declaration
     @property
-    def state_layout(self):
-        return self._layout
-
-    @property
-    def ports(self):
-        return self._ports
-
-    @property
     def has_feedthrough(self) -> bool:
         """True when the component was given a ``feedthrough`` (its outputs read its inputs)."""
         return self._has_ft
 
     def __repr__(self) -> str:
-        states = ", ".join(f"{n}" if s == 1 else f"{n}[{s}]" for n, s in self._layout)
-        ports = ", ".join(p.name for p in self._ports)
+        states = ", ".join(f"{n}" if s == 1 else f"{n}[{s}]" for n, s in self.state_layout)
+        ports = ", ".join(p.name for p in self.ports)
         return f"SymbolicComponent(states=({states}), ports=({ports}), H={self.symbolic.hamiltonian})"
 
     # ------------------------------------------------------------------ PH structure

@@ -8,35 +8,11 @@
   :class:`ContactJunction`.
 """
 
-from .elements import gyrator_dirac, junction_dirac, transformer_dirac
-from .explicit import ExplicitPH, KernelForm, close_resistive_ports, explicit_to_kernel, reduce_to_explicit
-from .kernel import KernelDirac, compose, default_tolerance, join
-from .switched import (
-    CONTACT_PORTS,
-    ContactJunction,
-    SwitchedDirac,
-    contact_dirac,
-    contact_matrices,
-    paper_contact_dirac,
-)
+from . import elements, explicit, kernel, switched
+from .elements import *  # noqa: F403
+from .explicit import *  # noqa: F403
+from .kernel import *  # noqa: F403
+from .switched import *  # noqa: F403
 
-__all__ = [
-    "KernelDirac",
-    "compose",
-    "join",
-    "default_tolerance",
-    "ExplicitPH",
-    "KernelForm",
-    "reduce_to_explicit",
-    "close_resistive_ports",
-    "explicit_to_kernel",
-    "SwitchedDirac",
-    "contact_dirac",
-    "contact_matrices",
-    "paper_contact_dirac",
-    "ContactJunction",
-    "CONTACT_PORTS",
-    "junction_dirac",
-    "transformer_dirac",
-    "gyrator_dirac",
-]
+#: each public name is listed once, in its module
+__all__ = [*kernel.__all__, *explicit.__all__, *switched.__all__, *elements.__all__]

@@ -90,6 +90,13 @@ def as_ratio(name: str, value) -> np.ndarray:
     return as_matrix(name, value)
 
 
+def _two_port(M):
+    """Zero ``(E, F)`` (n × n, n = d₀ + d₁) of a two-port coupled by the d₁ × d₀ matrix `M`, and d₀, d₁."""
+    d1, d0 = M.shape
+    n = d0 + d1
+    return np.zeros((n, n)), np.zeros((n, n)), d0, d1
+
+
 def transformer_dirac(ratio) -> KernelDirac:
     """``f₁ = N f₀``, ``e₀ = −Nᵀ e₁`` on ports ``"0"`` (dim d₀) and ``"1"`` (dim d₁), N d₁ × d₀.
 
@@ -99,12 +106,10 @@ def transformer_dirac(ratio) -> KernelDirac:
     True
     """
     N = as_ratio("ratio", ratio)
-    d1, d0 = N.shape
-    F = np.zeros((d0 + d1, d0 + d1))
-    E = np.zeros((d0 + d1, d0 + d1))
-    F[:d1, :d0] = -N
+    E, F, d0, d1 = _two_port(N)
+    F[:d1, :d0] = -N  # f₁ − N f₀ = 0
     F[:d1, d0:] = np.eye(d1)
-    E[d1:, :d0] = np.eye(d0)
+    E[d1:, :d0] = np.eye(d0)  # e₀ + Nᵀ e₁ = 0
     E[d1:, d0:] = N.T
     return KernelDirac(E, F, port_dims=[d0, d1])
 
@@ -118,11 +123,9 @@ def gyrator_dirac(modulus) -> KernelDirac:
     True
     """
     G = as_ratio("modulus", modulus)
-    d1, d0 = G.shape
-    F = np.zeros((d0 + d1, d0 + d1))
-    E = np.zeros((d0 + d1, d0 + d1))
-    F[:d1, :d0] = -G
+    E, F, d0, d1 = _two_port(G)
+    F[:d1, :d0] = -G  # e₁ − G f₀ = 0
     E[:d1, d0:] = np.eye(d1)
-    F[d1:, d0:] = G.T
+    F[d1:, d0:] = G.T  # e₀ + Gᵀ f₁ = 0
     E[d1:, :d0] = np.eye(d0)
     return KernelDirac(E, F, port_dims=[d0, d1])

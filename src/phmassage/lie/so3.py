@@ -121,11 +121,14 @@ def exp3(omega):
     return _exp3(as_vector("omega", omega, 3))
 
 
-def _exp3(w):
-    theta = math.sqrt(float(w @ w))
-    a, b, _ = _coefficients(theta)
-    W = _hat3(w)
+def _identity_plus(W, a, b):
+    """``I + a Ŵ + b Ŵ²``: the closed form shared by exp3 and the SO(3) Jacobians."""
     return np.eye(3) + a * W + b * (W @ W)
+
+
+def _exp3(w):
+    a, b, _ = _coefficients(math.sqrt(float(w @ w)))
+    return _identity_plus(_hat3(w), a, b)
 
 
 def log3(R):
@@ -205,10 +208,8 @@ def left_jacobian3(omega):
 
 
 def _left_jacobian3(w):
-    theta = math.sqrt(float(w @ w))
-    _, b, c = _coefficients(theta)
-    W = _hat3(w)
-    return np.eye(3) + b * W + c * (W @ W)
+    _, b, c = _coefficients(math.sqrt(float(w @ w)))
+    return _identity_plus(_hat3(w), b, c)
 
 
 def right_jacobian3(omega):
@@ -247,10 +248,7 @@ def right_jacobian3_inverse(omega):
 
 
 def _right_jacobian3_inverse(w):
-    theta = math.sqrt(float(w @ w))
-    d = _inverse_coefficient(theta)
-    W = _hat3(w)
-    return np.eye(3) + 0.5 * W + d * (W @ W)
+    return _identity_plus(_hat3(w), 0.5, _inverse_coefficient(math.sqrt(float(w @ w))))
 
 
 def _left_jacobian3_inverse(w):

@@ -8,7 +8,7 @@ scipy or Pinocchio before a run starts).
 Examples
 --------
 >>> TASKS
-('pressing', 'kneading', 'plucking')
+('pressing', 'kneading', 'plucking', 'tapping', 'rolling')
 >>> "cartesian" in CONTROLLERS
 True
 """
@@ -17,8 +17,8 @@ from __future__ import annotations
 
 __all__ = ["TASKS", "SCENARIOS", "CONTROLLERS", "BACKENDS", "SAMPLINGS"]
 
-#: massage motions (docs/getting-started.md, "What to swap")
-TASKS = ("pressing", "kneading", "plucking")
+#: massage motions (docs/getting-started.md, "What to swap"); tapping and rolling: docs/physics.md
+TASKS = ("pressing", "kneading", "plucking", "tapping", "rolling")
 
 #: set-ups of the human body
 SCENARIOS = ("lying", "sitting")

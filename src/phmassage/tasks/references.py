@@ -17,6 +17,8 @@ Motions (defaults of PHYSICS.md §9.5):
   f = 1 Hz, d0 = 12 mm.
 * plucking (bo fa): ``x = (S/2) sin 2πft`` across the fibres at preload d0; S = 30 mm, f = 0.5 Hz,
   d0 = 15 mm.
+* tapping and rolling (the paper's future work): :mod:`phmassage.tasks.tapping` and
+  :mod:`phmassage.tasks.rolling`; their strokes begin after the ramp-in.
 """
 
 from __future__ import annotations
@@ -28,11 +30,15 @@ import numpy as np
 
 from .._validation import as_pose, as_vector, require_choice, require_nonnegative, require_positive
 from .names import TASKS
+from .rolling import RollingParams, rolling_local
+from .tapping import TappingParams, tapping_local
 
 __all__ = [
     "PressingParams",
     "KneadingParams",
     "PluckingParams",
+    "TappingParams",
+    "RollingParams",
     "MassageMotion",
     "TASKS",
     "default_motion_params",
@@ -86,7 +92,9 @@ class PluckingParams:
 def default_motion_params(task: str):
     """The PHYSICS.md §9.5 defaults for `task`."""
     require_choice("task", task, TASKS)
-    return {"pressing": PressingParams, "kneading": KneadingParams, "plucking": PluckingParams}[task]()
+    kinds = {"pressing": PressingParams, "kneading": KneadingParams, "plucking": PluckingParams}
+    kinds.update(tapping=TappingParams, rolling=RollingParams)
+    return kinds[task]()
 
 
 def smoothstep(tau: float) -> tuple[float, float, float]:
@@ -111,8 +119,8 @@ class MassageMotion:
 
     Parameters
     ----------
-    task : {"pressing", "kneading", "plucking"}
-    params : PressingParams | KneadingParams | PluckingParams
+    task : {"pressing", "kneading", "plucking", "tapping", "rolling"}
+    params : PressingParams | KneadingParams | PluckingParams | TappingParams | RollingParams
     T_ws : (4, 4) array
         Pose of the tangent frame S at the massage site in world (z = outward normal).
     head_radius : float
@@ -144,6 +152,13 @@ class MassageMotion:
         self._R = self.T_ws[:3, :3].copy()
         self._RT = self._R.T.copy()
         self._p = self.T_ws[:3, 3].copy()
+        if self.task in ("tapping", "rolling"):  # strokes that begin after the ramp-in
+            self._local_floats = self._stroke_floats
+
+    def _stroke_floats(self, t: float):
+        """:meth:`_local_floats` of tapping and rolling (their strokes begin at the ramp time)."""
+        stroke = tapping_local if self.task == "tapping" else rolling_local
+        return stroke(self.params, t - self.ramp_time, self.head_radius)
 
     # motion in the tangent frame ------------------------------------------------
     def _local_floats(self, t: float):

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ParameterError
+from .sections import add_task_section
 
 __all__ = ["TaskAnalysis", "analyze", "EVIDENCE_TOLERANCES"]
 
@@ -58,6 +59,7 @@ class TaskAnalysis:
     message: str
     metrics: dict = field(default_factory=dict)
     evidence: list = field(default_factory=list)
+    sections: dict = field(default_factory=dict)  # task sections by report.json key (tasks/sections.py)
 
     @property
     def coupled_stable(self) -> bool:
@@ -69,6 +71,7 @@ class TaskAnalysis:
             "scenario": self.scenario,
             "controller": self.controller,
             **self.metrics,
+            **{key: section.data for key, section in self.sections.items()},
             "coupled_stable": bool(self.coupled_stable),
             "evidence": self.evidence,
         }
@@ -85,6 +88,7 @@ class TaskAnalysis:
             f"contact {100 * m['contact_fraction']:.1f} % of the time",
             f"  energy dissipated {m['energy_dissipated_J']:.4f} J; ledger residual max "
             f"{m['ledger_residual_max_J']:.2e} J ({m['ledger_residual_rel']:.2e} of the dissipated)",
+            *(section.summary for section in self.sections.values()),
             f"  coupled stable: {'yes' if self.coupled_stable else 'NO'}",
         ]
         for e in self.evidence:
@@ -133,7 +137,7 @@ Simulated {m["duration_s"]:.2f} s in {m["wall_time_s"]:.2f} s of wall time
 | check | value | criterion | result |
 |---|---|---|---|
 {rows}
-
+{"".join(chr(10) + section.markdown for section in self.sections.values())}
 Figures: `forces.png`, `energy.png`, `contact.png`. Data: `result.npz`, `result.csv`.
 """
 
@@ -184,9 +188,11 @@ class _Subject:
 
 
 def _contact_name(net, contact) -> str:
+    from ..components.ball import BallContactInterface
     from ..components.interface import ContactInterface
 
-    found = [n for n, c in net.components.items() if isinstance(c, ContactInterface)]
+    kinds = (ContactInterface, BallContactInterface)
+    found = [n for n, c in net.components.items() if isinstance(c, kinds)]
     if contact is not None:
         if contact not in found:
             raise ParameterError(
@@ -339,7 +345,7 @@ def analyze(
     metrics = _metrics(t, fn, ft, delta, in_contact, sub.ramp_time, result)
     head_owner = _partner(sub.network, f"{sub.contact}.head").split(".")[0]
     robot = _robot(sub.network, sub.contact, head_owner)
-    return TaskAnalysis(
+    analysis = TaskAnalysis(
         task=sub.task,
         scenario=sub.scenario,
         controller=sub.controller,
@@ -357,6 +363,8 @@ def analyze(
         metrics=metrics,
         evidence=_evidence(result, metrics, robot),
     )
+    add_task_section(analysis, sub.network, sub.contact, result)  # tapping, rolling
+    return analysis
 
 
 def _metrics(t, fn, ft, delta, in_contact, ramp, result) -> dict:

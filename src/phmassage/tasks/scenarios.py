@@ -39,6 +39,7 @@ from .config import apply_overrides
 from .ik import solve_head_position
 from .names import CONTROLLERS, SCENARIOS, TASKS
 from .references import CompensatedMotion, MassageMotion, default_motion_params
+from .rolling import ball_contact, finish_network
 
 __all__ = [
     "SCENARIOS",
@@ -163,7 +164,27 @@ def scenario_config(scenario: str, task: str) -> dict[str, object]:
         "motion": default_motion_params(task),
         "site": SiteParams(),
         "sim": SimulationParams(),
-    }
+    } | _task_sections(task)
+
+
+def _task_sections(task: str) -> dict[str, object]:
+    """The sections tapping and rolling change or add (docs/physics.md, "Tapping", "Rolling").
+
+    Tighter tolerances (the ledger within 1e-7 of the dissipated energy; 1 ms samples resolve
+    each tap's peak force); rolling adds the ball head (``head.rolling``: compliant or ideal)
+    and presses with 10 N, so that the indentation stays well inside the ball (r_b − δ ≈ 15 mm).
+    """
+    if task == "tapping":
+        return {"sim": SimulationParams(rtol=1e-9, atol=1e-11, save_dt=1e-3)}
+    if task == "rolling":
+        from ..components.ball import BallParams
+
+        return {
+            "sim": SimulationParams(rtol=1e-9, atol=1e-11),
+            "site": SiteParams(target_force=10.0),
+            "head": BallParams(),
+        }
+    return {}
 
 
 @dataclass(frozen=True)
@@ -225,7 +246,8 @@ def build_scenario(
     config = apply_overrides(scenario_config(scenario, task), items)
     if duration is not None:
         config = apply_overrides(config, [("sim.duration", float(require_positive("duration", duration)))])
-    if "motion.preload" not in {name for name, _ in items}:
+    has_preload = hasattr(config["motion"], "preload")  # tapping strikes from above: none
+    if has_preload and "motion.preload" not in {name for name, _ in items}:
         config = apply_overrides(config, [("motion.preload", _preload_for_target(config))])
     sim: SimulationParams = config["sim"]
     site: SiteParams = config["site"]
@@ -236,7 +258,7 @@ def build_scenario(
     n = arm.n_joints
     T_ws = _site_pose(human, site)
     normal = T_ws[:3, 2]
-    r = arm.head_radius
+    r = config["head"].radius if "head" in config else arm.head_radius  # rolling: the ball's
     start = T_ws[:3, 3] + normal * (r + site.start_gap)
     motion = MassageMotion(
         task, config["motion"], T_ws=T_ws, head_radius=r, start=start, ramp_time=site.ramp_time
@@ -287,9 +309,12 @@ def build_scenario(
             shaped_inertia=b_theta,
             tank=tank,
         )
-    contact = ContactInterface(
-        human.surface, head_radius=r, normal=config["tissue"], tangential=config["friction"]
-    )
+    if "head" in config:  # rolling: the ball head in its socket (tasks/rolling.py)
+        contact = ball_contact(human.surface, config)
+    else:
+        contact = ContactInterface(
+            human.surface, head_radius=r, normal=config["tissue"], tangential=config["friction"]
+        )
 
     builder = NetworkBuilder()
     builder.add("arm", arm)
@@ -302,7 +327,10 @@ def build_scenario(
     builder.connect("arm.joint_state", "controller.joint_state")
     builder.connect("arm.head_pose", "contact.head_pose")
     builder.connect("human.surface_pose", "contact.surface_pose")
-    network = builder.build()
+    network = finish_network(builder, contact) if "head" in config else builder.build()
+    if network.jacobian_and_powers is None and sim.jacobian == "network":
+        # the ideal rolling constraint has no composed Jacobian: whole-network differences
+        config = apply_overrides(config, [("sim.jacobian", "fd")])
 
     x0 = network.initial_state()
     x0[network.component_slice("arm")] = arm.rest_state(q0)

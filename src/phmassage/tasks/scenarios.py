@@ -175,7 +175,7 @@ def _task_sections(task: str) -> dict[str, object]:
     and presses with 10 N, so that the indentation stays well inside the ball (r_b − δ ≈ 15 mm).
     """
     if task == "tapping":
-        return {"sim": SimulationParams(rtol=1e-9, atol=1e-11, save_dt=1e-3)}
+        return {"sim": SimulationParams(rtol=1e-10, atol=1e-12, save_dt=1e-3)}
     if task == "rolling":
         from ..components.ball import BallParams
 

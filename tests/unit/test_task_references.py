@@ -50,6 +50,6 @@ def test_bad_input():
     with pytest.raises(ParameterError, match="`frequency`"):
         PressingParams(frequency=0.0)
     with pytest.raises(ParameterError, match="`task`"):
-        MassageMotion("rolling", T_ws=np.eye(4), head_radius=0.02, start=[0, 0, 0])
+        MassageMotion("stroking", T_ws=np.eye(4), head_radius=0.02, start=[0, 0, 0])
     with pytest.raises(ParameterError, match="`params`"):
         MassageMotion("kneading", PressingParams(), T_ws=np.eye(4), head_radius=0.02, start=[0, 0, 0])

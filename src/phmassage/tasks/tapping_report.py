@@ -68,13 +68,21 @@ class FreeImpact(NamedTuple):
     max_penetration: float  # d_max, m
 
 
-def _penetration(u: float, v: float, mass: float, k: float, n: float, a: float) -> float:
-    """d at relative speed u of a free impact at speed v (``m u du/dd = −k dⁿ(1 + a u)``, a = λ/k)."""
-    if a * v < 1e-8:  # elastic limit: ½m(v² − u²) = k d^{n+1}/(n + 1)
-        w = 0.5 * (v * v - u * u)
-    else:  # ∫ u/(1 + a u) du = u/a − ln(1 + a u)/a²
-        w = ((v - u) / a - math.log((1.0 + a * v) / (1.0 + a * u)) / (a * a)) if u != v else 0.0
-    return max((n + 1.0) * mass * w / k, 0.0) ** (1.0 / (n + 1.0))
+def _work(eps: float, v: float, a: float) -> float:
+    """``k d^{n+1}/((n + 1) m)`` at the relative speed ``u = v − eps`` of a free impact at speed v.
+
+    ``m u du/dd = −k dⁿ(1 + a u)`` (a = λ/k ≥ 0) integrates with ``∫ u/(1 + a u) du = u/a −
+    ln(1 + a u)/a²`` to ``eps/a + ln(1 − z)/a²``, ``z = a eps/(1 + a v)``, written without
+    cancellation as ``eps v/(1 + a v) − R(z)/a²``, ``R(z) = −ln(1 − z) − z = z²/2 + z³/3 + …`` (a
+    series for small z: the elastic limit ``a → 0`` is ``eps v − eps²/2``).
+    """
+    q = eps / (1.0 + a * v)
+    z = a * q
+    if z < 1e-3:
+        r = q * q * (0.5 + z * (1.0 / 3.0 + z * (0.25 + z * (0.2 + z * (1.0 / 6.0 + z / 7.0)))))
+    else:
+        r = -(math.log1p(-z) + z) / (a * a)
+    return eps * v / (1.0 + a * v) - r
 
 
 def free_impact(
@@ -88,8 +96,9 @@ def free_impact(
         d(u)^{n+1} = (n + 1) m [(v − u)/a − ln((1 + a v)/(1 + a u))/a²] / k,
 
     from u = v (make) to u = −e v (break); the force is ``f(u) = k d(u)ⁿ(1 + a u)`` and the
-    duration ``∫ m du / f(u)``.  Restitution, deepest penetration and energy lost are the closed
-    forms of :mod:`phmassage.components.tissue`.
+    duration ``∫ m du / f(u)``, taken over each half with ``w = |u − u_end|^{1/(n+1)}`` (d ∝ w near
+    either end, so the integrand is regular).  Restitution, deepest penetration and energy lost
+    are the closed forms of :mod:`phmassage.components.tissue`.
 
     Parameters
     ----------
@@ -103,11 +112,11 @@ def free_impact(
     Examples
     --------
     >>> p = free_impact(1.4, 0.3, 5e3, 1.5, 1.5e4)
-    >>> round(p.restitution, 4), round(p.impulse, 4), p.peak_force > 0.0
-    (0.5941, 0.6695, True)
+    >>> round(p.restitution, 4), round(p.impulse, 4), round(p.peak_force, 3), round(p.duration, 4)
+    (0.6197, 0.6803, 9.015, 0.1663)
     """
     from scipy.integrate import quad
-    from scipy.optimize import minimize_scalar
+    from scipy.optimize import brentq, minimize_scalar
 
     m, v, k, n, lam = float(mass), float(impact_speed), float(stiffness), float(exponent), float(damping)
     a = lam / k
@@ -116,14 +125,34 @@ def free_impact(
     d_max = max_penetration(m, v, k, n, chi)
     energy = dissipated_energy(m, v, chi)
 
-    def force(u):
-        return k * _penetration(u, v, m, k, n, a) ** n * (1.0 + a * u)
+    def force(eps):  # at u = v − eps
+        d = max((n + 1.0) * m * _work(eps, v, a) / k, 0.0) ** (1.0 / (n + 1.0))
+        return k * d**n * (1.0 + a * (v - eps))
 
+    # the break: the root of the work beyond d_max (eps = v), (1 + e) v up to round-off
+    span = brentq(lambda s: _work(s, v, a), v, (1.0 + e) * v * (1.0 + 1e-9) + 1e-300, xtol=1e-15 * v)
     best = minimize_scalar(
-        lambda u: -force(u), bounds=(-e * v, v), method="bounded", options={"xatol": 1e-12 * v}
+        lambda s: -force(s), bounds=(0.0, span), method="bounded", options={"xatol": 1e-12 * v}
     )
-    peak = max(force(float(best.x)), force(0.0))
-    duration = quad(lambda u: m / force(u), -e * v, v, limit=200, epsabs=0.0, epsrel=1e-10)[0]
+    peak = max(force(float(best.x)), force(v))
+    p = n + 1.0
+    # the integrands tend to finite values at w = 0, where the work is lost in round-off: below
+    # w⁽ⁿ⁺¹⁾ = 1e-7 v they are taken at that point (an error of second order, ~1e-10 relative)
+    floor = (1e-7 * v) ** (1.0 / p)
+
+    def compression(w):  # eps = w^(n+1), from the make to d_max (u = 0)
+        w = max(w, floor)
+        return m * p * w**n / force(w**p)
+
+    def restitution(w):  # eps = span − w^(n+1), from the break back to d_max
+        w = max(w, floor)
+        return m * p * w**n / force(span - w**p)
+
+    opts = {"limit": 200, "epsabs": 0.0, "epsrel": 1e-10}
+    duration = (
+        quad(compression, 0.0, v ** (1.0 / p), **opts)[0]
+        + quad(restitution, 0.0, (span - v) ** (1.0 / p), **opts)[0]
+    )
     return FreeImpact(m, v, peak, duration, m * v * (1.0 + e), e, energy, d_max)
 
 

@@ -79,7 +79,12 @@ def _integrated(m, v, k, n, lam):
 
 @pytest.mark.parametrize(
     "m, v, k, n, lam",
-    [(1.4, 0.3, 5e3, 1.5, 1.5e4), (0.5, 0.1, 4e3, 1.5, 1.2e4), (2.0, 0.25, 6e3, 2.0, 3e3), (1.0, 0.2, 5e3, 1.5, 1e-6)],
+    [
+        (1.4, 0.3, 5e3, 1.5, 1.5e4),
+        (0.5, 0.1, 4e3, 1.5, 1.2e4),
+        (2.0, 0.25, 6e3, 2.0, 3e3),
+        (1.0, 0.2, 5e3, 1.5, 1e-6),  # nearly elastic
+    ],
 )
 def test_free_impact_against_integration(m, v, k, n, lam):
     """Peak force, duration, restitution and d_max match a direct integration of the impact."""

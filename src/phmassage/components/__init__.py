@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import importlib
 
+from .ball import BallContactInterface, BallParams
 from .human import HumanBody, HumanBody6, HumanParams, human_body
 from .interface import ContactInterface
 from .linear import Damper, LinearPHSystem, Mass, Spring
@@ -66,6 +67,8 @@ __all__ = [
     "TangentialTissueParams",
     "TangentialSpringSlider",
     "ContactInterface",
+    "BallParams",
+    "BallContactInterface",
     "ImpedanceController",
     "TankParams",
     "ConstantReference",

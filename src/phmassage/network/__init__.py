@@ -21,10 +21,13 @@ The package, by idea:
 * :mod:`.wiring` — the index arrays ``U = sign · Y[src]`` and the per-component slots;
 * :mod:`.workspace` — the evaluation cache of the last point (the library's one cache);
 * :mod:`.jacobian` — the network Jacobian by the chain rule over the local Jacobians;
-* :mod:`.describe` — the wiring as text and as a Dirac structure.
+* :mod:`.describe` — the wiring as text and as a Dirac structure;
+* :mod:`.constraint` — :class:`ConstrainedNetwork`: an exported constraint port (zero flow, free
+  effort), its multiplier eliminated at every evaluation (the ideal rolling head).
 """
 
 from .builder import NetworkBuilder
+from .constraint import ConstrainedNetwork, ConstraintInput
 from .network import Network, NetworkEvaluation
 
-__all__ = ["NetworkBuilder", "Network", "NetworkEvaluation"]
+__all__ = ["NetworkBuilder", "Network", "NetworkEvaluation", "ConstrainedNetwork", "ConstraintInput"]

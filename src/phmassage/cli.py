@@ -45,7 +45,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="NAME=VALUE",
         help="override a parameter by dotted name, e.g. tissue.stiffness=6e3 (repeatable)",
     )
-    run.add_argument("--all", action="store_true", help="run every task in both scenarios (5 × 2) and a summary")
+    run.add_argument("--all", action="store_true", help="run all 5 tasks × 2 scenarios and a summary")
     run.add_argument("--no-plots", action="store_true", help="skip the figures")
     run.add_argument(
         "--list-parameters", action="store_true", help="print the overridable parameters and exit"

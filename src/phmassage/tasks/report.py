@@ -25,6 +25,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from .sections import add_task_section
+from .sections import check as _check
 
 __all__ = ["TaskAnalysis", "analyze", "EVIDENCE_TOLERANCES"]
 
@@ -163,16 +164,6 @@ def _jsonable(obj):
         v = float(obj)
         return v if math.isfinite(v) else None
     return obj
-
-
-def _check(name, value, passed, criterion, *, stability=True) -> dict:
-    return {
-        "check": name,
-        "value": float(value),
-        "passed": bool(passed),
-        "criterion": criterion,
-        "stability": stability,
-    }
 
 
 @dataclass(frozen=True)

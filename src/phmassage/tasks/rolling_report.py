@@ -132,6 +132,7 @@ def rolling_section(network, contact: str, result, analysis) -> TaskSection:
             fig["slip_ratio"],
             fig["slip_ratio"] <= SLIP_LIMIT,
             f"≤ {SLIP_LIMIT:g}: distance slipped / distance rolled (rolling)",
+            stability=False,
         )
     ]
     lines = [
@@ -167,6 +168,7 @@ def rolling_section(network, contact: str, result, analysis) -> TaskSection:
                 rel,
                 rel <= CONSTRAINT_LIMIT,
                 f"≤ {CONSTRAINT_LIMIT:g} of the rolling dissipation (ideal constraint)",
+                stability=False,
             )
         )
     summary = (

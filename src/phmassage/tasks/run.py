@@ -136,7 +136,7 @@ def run_task(
 def run_all(
     *, duration=None, controller="A", out=None, overrides=(), plots=True, save_dt: float | None = None
 ) -> str:
-    """Run every task in both scenarios (5 × 2); write ``summary.md`` and ``summary.json``; return the table."""
+    """Run the 5 × 2 task × scenario grid; write ``summary.md`` and ``summary.json``; return the table."""
     import json
 
     root = Path(out) if out is not None else Path("results")

@@ -40,8 +40,8 @@ class TaskSection(NamedTuple):
     replaces: tuple  # names of generic task checks that do not apply
 
 
-def check(name: str, value, passed, criterion: str, *, stability: bool = False) -> dict:
-    """One evidence row (the layout of the report's ``evidence`` list)."""
+def check(name: str, value, passed, criterion: str, *, stability: bool = True) -> dict:
+    """One evidence row of a report (``stability``: whether it counts for coupled stability)."""
     return {
         "check": name,
         "value": float(value),

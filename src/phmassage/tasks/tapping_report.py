@@ -331,6 +331,7 @@ def tapping_section(network, contact: str, result, analysis) -> TaskSection:
             len(taps),
             len(taps) >= 1 and makes - len(taps) <= 1 and breaks == len(taps),
             "every make has its break (the last may be cut by the end of the run)",
+            stability=False,
         )
     ]
     summary = f"  taps: {len(taps)} complete ({makes} makes, {breaks} breaks)"
@@ -344,6 +345,7 @@ def tapping_section(network, contact: str, result, analysis) -> TaskSection:
                     dep,
                     abs(dep) <= DEPARTURE_LIMIT,
                     f"|measured/predicted − 1| ≤ {DEPARTURE_LIMIT:g} (free impact, docs/physics.md)",
+                    stability=False,
                 )
             )
         summary += (

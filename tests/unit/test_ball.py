@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from tests.helpers import assert_close
 
-from phmassage.components.ball import BallContactInterface, BallParams
+from phmassage.components.ball import BallContactInterface, BallParams, ball_orientations
 from phmassage.contact.surfaces import Plane, Sphere
 from phmassage.errors import ParameterError
 from phmassage.system import Context, check_structure
@@ -170,3 +170,15 @@ def test_bad_parameters():
         BallContactInterface("plane")
     with pytest.raises(ParameterError, match="`ball`"):
         BallContactInterface(Plane(), ball=0.03)
+
+
+def test_orientation_for_display(rng):
+    """A constant spin ω turns the ball by exp3(ω t) (Rodrigues), whatever the sampling."""
+    from phmassage.lie.so3 import exp3
+
+    w = np.array([0.3, -1.2, 2.0])
+    t = np.sort(rng.uniform(0.0, 2.0, 40))
+    t[0] = 0.0
+    R = ball_orientations(t, np.tile(w, (t.size, 1)))
+    assert_close(R[-1], exp3(w * t[-1]), atol=1e-12, what="R_b(t_end)")
+    assert_close(R[-1] @ R[-1].T, np.eye(3), atol=1e-12, what="orthogonality")

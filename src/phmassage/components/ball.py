@@ -4,7 +4,9 @@ The head is a ball of radius r_b held in a socket at the tool point of any arm: 
 with bearing damping D_b (torque ``−D_b(ω_b − ω_t)`` on the ball, ω_t the tool's angular
 velocity), its centre fixed to the tool point and its mass lumped into the last link.  Its
 rotation is the one new state: the angular momentum L_b (world axes) of the isotropic inertia
-``I_b = 2/5 m_b r_b²``, with ``H_b = |L_b|²/(2I_b)`` and ``ω_b = ∂H_b/∂L_b = L_b/I_b``.
+``I_b = 2/5 m_b r_b²``, with ``H_b = |L_b|²/(2I_b)`` and ``ω_b = ∂H_b/∂L_b = L_b/I_b``. Its orientation
+does not enter the dynamics; :func:`ball_orientations` integrates it from the saved spin, for
+display.
 
 :class:`BallContactInterface` is the ball and its contact with the body in one element.  It wraps
 a :class:`~phmassage.components.interface.ContactInterface` (the same Dirac structure and tissue
@@ -54,7 +56,7 @@ from ..ports import EFFORT_OUT, FLOW_OUT, PortKind, PowerPort
 from ..system import AbstractPHSystem, Context, cached
 from .interface import ContactInterface
 
-__all__ = ["BallParams", "BallContactInterface", "BallEvaluation", "ROLLING_MODELS"]
+__all__ = ["BallParams", "BallContactInterface", "BallEvaluation", "ROLLING_MODELS", "ball_orientations"]
 
 #: the rolling models of :class:`BallParams` (module docstring)
 ROLLING_MODELS = ("compliant", "ideal")
@@ -90,6 +92,42 @@ class BallParams:
     def inertia(self) -> float:
         """I_b = 2/5 m_b r_b², kg·m² (a solid ball)."""
         return 0.4 * self.mass * self.radius * self.radius
+
+
+def ball_orientations(t, spin, R0=None) -> np.ndarray:
+    """The ball's orientation R_b at the samples `t`, for display (PHYSICS.md §11: ``Ṙ_b = [ω_b]×R_b``).
+
+    The dynamics do not depend on it, so it is not a state: each interval takes the rotation
+    ``exp3(ω̄ Δt)`` of the mean spin of its two samples (second order in Δt).
+
+    Parameters
+    ----------
+    t : ndarray (N,)
+        Sample times, s (non-decreasing; a repeated event time gives no rotation).
+    spin : ndarray (N, 3)
+        ω_b at the samples, rad/s, world axes (``ball.spin`` of the saved states).
+    R0 : ndarray (3, 3), optional
+        R_b at ``t[0]`` (default the identity).
+
+    Returns
+    -------
+    ndarray (N, 3, 3)
+
+    Examples
+    --------
+    >>> R = ball_orientations(np.array([0.0, 0.5, 1.0]), np.tile([0.0, 0.0, np.pi], (3, 1)))
+    >>> np.round(R[-1], 12).tolist()         # half a turn about z
+    [[-1.0, -0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0]]
+    """
+    from ..lie.so3 import exp3
+
+    t = np.asarray(t, dtype=float)
+    w = np.asarray(spin, dtype=float).reshape(t.size, 3)
+    out = np.empty((t.size, 3, 3))
+    out[0] = np.eye(3) if R0 is None else np.asarray(R0, dtype=float)
+    for k in range(1, t.size):
+        out[k] = exp3(0.5 * (w[k] + w[k - 1]) * (t[k] - t[k - 1])) @ out[k - 1]
+    return out
 
 
 class BallEvaluation(NamedTuple):

@@ -102,7 +102,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="S",
         help="stop a simulation after S wall-clock seconds (a failure, exit code 3; default: no limit)",
     )
-    run.add_argument("--all", action="store_true", help="run the 3 × 2 task × scenario grid and a summary")
+    run.add_argument("--all", action="store_true", help="run all 5 tasks × 2 scenarios and a summary")
     run.add_argument(
         "--animate", action="store_true", help="also write animation.html and animation.gif (3-D)"
     )

@@ -24,6 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ParameterError
+from .sections import add_task_section
+from .sections import check as _check
 
 __all__ = ["TaskAnalysis", "analyze", "EVIDENCE_TOLERANCES"]
 
@@ -58,6 +60,7 @@ class TaskAnalysis:
     message: str
     metrics: dict = field(default_factory=dict)
     evidence: list = field(default_factory=list)
+    sections: dict = field(default_factory=dict)  # task sections by report.json key (tasks/sections.py)
 
     @property
     def coupled_stable(self) -> bool:
@@ -69,6 +72,7 @@ class TaskAnalysis:
             "scenario": self.scenario,
             "controller": self.controller,
             **self.metrics,
+            **{key: section.data for key, section in self.sections.items()},
             "coupled_stable": bool(self.coupled_stable),
             "evidence": self.evidence,
         }
@@ -85,6 +89,7 @@ class TaskAnalysis:
             f"contact {100 * m['contact_fraction']:.1f} % of the time",
             f"  energy dissipated {m['energy_dissipated_J']:.4f} J; ledger residual max "
             f"{m['ledger_residual_max_J']:.2e} J ({m['ledger_residual_rel']:.2e} of the dissipated)",
+            *(section.summary for section in self.sections.values()),
             f"  coupled stable: {'yes' if self.coupled_stable else 'NO'} (from the checks below)",
         ]
         deciding, targets = self._split_evidence()
@@ -151,6 +156,7 @@ The verdict is "yes" exactly when every check of this table passes.
 | check | value | criterion | result |
 |---|---|---|---|
 {rows}
+{"".join(chr(10) + section.markdown for section in self.sections.values())}
 
 ## Task targets (informative: they do not decide the verdict)
 
@@ -185,16 +191,6 @@ def _jsonable(obj):
     return obj
 
 
-def _check(name, value, passed, criterion, *, stability=True) -> dict:
-    return {
-        "check": name,
-        "value": float(value),
-        "passed": bool(passed),
-        "criterion": criterion,
-        "stability": stability,
-    }
-
-
 @dataclass(frozen=True)
 class _Subject:
     """What :func:`analyze` needs to know about the run besides its samples."""
@@ -208,9 +204,11 @@ class _Subject:
 
 
 def _contact_name(net, contact) -> str:
+    from ..components.ball import BallContactInterface
     from ..components.interface import ContactInterface
 
-    found = [n for n, c in net.components.items() if isinstance(c, ContactInterface)]
+    kinds = (ContactInterface, BallContactInterface)
+    found = [n for n, c in net.components.items() if isinstance(c, kinds)]
     if contact is not None:
         if contact not in found:
             raise ParameterError(
@@ -363,7 +361,7 @@ def analyze(
     metrics = _metrics(t, fn, ft, delta, in_contact, sub.ramp_time, result)
     head_owner = _partner(sub.network, f"{sub.contact}.head").rpartition(".")[0]
     robot = _robot(sub.network, sub.contact, head_owner)
-    return TaskAnalysis(
+    analysis = TaskAnalysis(
         task=sub.task,
         scenario=sub.scenario,
         controller=sub.controller,
@@ -381,6 +379,8 @@ def analyze(
         metrics=metrics,
         evidence=_evidence(result, metrics, robot),
     )
+    add_task_section(analysis, sub.network, sub.contact, result)  # tapping, rolling
+    return analysis
 
 
 def _metrics(t, fn, ft, delta, in_contact, ramp, result) -> dict:

@@ -295,7 +295,7 @@ class GridResult:
 
 
 def run_all(**options) -> str:
-    """Run the 3 × 2 task × scenario grid; write ``summary.md`` and ``summary.json``; return the table.
+    """Run the 5 × 2 task × scenario grid; write ``summary.md`` and ``summary.json``; return the table.
 
     Takes the keywords of :func:`run_grid` (which also returns the rows and the number of failed
     runs) and forwards them.
@@ -314,16 +314,16 @@ def run_grid(
     timeout_s: float | None = None,
     animate: bool = False,
 ) -> GridResult:
-    """Run the 3 × 2 task × scenario grid; write ``summary.md`` and ``summary.json``.
+    """Run the 5 × 2 task × scenario grid; write ``summary.md`` and ``summary.json``.
 
-    The overrides are checked against all six configurations before the first run (a bad value
+    The overrides are checked against all ten configurations before the first run (a bad value
     fails at once, not six times); a run that fails later is a row with its error, and the grid
     goes on.
 
     Raises
     ------
     ParameterError
-        For an override or a setting refused by any of the six configurations; nothing runs.
+        For an override or a setting refused by any of the ten configurations; nothing runs.
     ResourceError
         If `out` cannot be written; nothing runs.
     """

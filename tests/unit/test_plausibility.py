@@ -134,3 +134,12 @@ def test_unreachable_reference_names_the_motion_and_feed_forward():
     msg = str(info.value)
     assert "the head reference at t =" in msg and "`motion.stroke` = 0.9 m" in msg
     assert "`site.compensate=false`" in msg and "\n" not in msg
+
+
+@pytest.mark.parametrize("task", TASKS)
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_every_task_passes_the_rules_at_its_defaults(task, scenario):
+    """Every task's motion record meets the rules' expectations (repetition rate, commanded depth):
+    tapping has a rate and a hold depth instead of a frequency and a preload."""
+    config = configure(scenario, task)
+    assert [f for f in check_plausibility(config, "A") if f.severity == "error"] == []

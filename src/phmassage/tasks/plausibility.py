@@ -146,12 +146,22 @@ _DEPTH = 0.08  # m: commanded indentation beyond which the head reaches bone in 
 
 
 def _motion_depth(motion) -> float:
-    return float(motion.preload + getattr(motion, "amplitude", 0.0))
+    """Deepest commanded indentation: preload plus amplitude, or a tapping stroke's hold depth."""
+    return float(
+        getattr(motion, "preload", 0.0) + getattr(motion, "amplitude", 0.0) + getattr(motion, "depth", 0.0)
+    )
+
+
+def _motion_rate(motion) -> tuple[str, float]:
+    """The motion's repetition rate, Hz, and its parameter: ``motion.frequency`` (``motion.rate`` for
+    tapping)."""
+    name = "frequency" if hasattr(motion, "frequency") else "rate"
+    return f"motion.{name}", float(getattr(motion, name))
 
 
 def _depth_finding(motion, severity: str, limit: str) -> Finding:
     """The commanded indentation (preload, plus the amplitude of a motion that has one) beyond `limit`."""
-    names = ("motion.preload", "motion.amplitude") if hasattr(motion, "amplitude") else ("motion.preload",)
+    names = tuple(f"motion.{n}" for n in ("preload", "amplitude", "depth") if hasattr(motion, n))
     return Finding(
         names,
         severity,
@@ -163,7 +173,7 @@ def _depth_finding(motion, severity: str, limit: str) -> Finding:
 def _sampling(config, controller: str, out: list[Finding]) -> None:
     sim, motion, site = config["sim"], config["motion"], config["site"]
     duration, save_dt, max_step = float(sim.duration), float(sim.save_dt), float(sim.max_step)
-    f = float(motion.frequency)
+    rate_name, f = _motion_rate(motion)
     n_samples = duration / save_dt
     if n_samples < MIN_SAMPLES:
         out.append(
@@ -206,9 +216,9 @@ def _sampling(config, controller: str, out: list[Finding]) -> None:
         )
         out.append(
             Finding(
-                ("motion.frequency", name),
+                (rate_name, name),
                 severity,
-                f"`motion.frequency` = {f:g} Hz with `{name}` = {shown} gives {per_period:.3g} {what} per "
+                f"`{rate_name}` = {f:g} Hz with `{name}` = {shown} gives {per_period:.3g} {what} per "
                 f"cycle, {why}; use {fix} or a lower frequency.",
             )
         )

@@ -131,7 +131,7 @@ def test_run_all_exit_codes(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(run_module, "run_task", failing)
     assert main(["run", "--all", "--out", str(tmp_path / "b")]) == FAILED
     captured = capsys.readouterr()
-    assert _one_line(captured.err) == "phmassage: error: 6 of 6 runs failed (see the table)"
+    assert _one_line(captured.err) == "phmassage: error: 10 of 10 runs failed (see the table)"
     assert "error: pressing-lying failed" in captured.out
     assert (tmp_path / "b" / "summary.json").is_file()
 

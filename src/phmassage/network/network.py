@@ -366,7 +366,11 @@ class Network:
         return [x[xs] for xs in self._x_slices]
 
     def _contexts(self, t, x, mode, publishers=None, own_ctx=None, xv=None):
-        caches = self._workspace.caches_at(t, x, mode)
+        ws = self._workspace
+        caches = ws.caches_at(t, x, mode)
+        if ws.contexts is not None:  # this point's contexts, signals published: the same again
+            return ws.contexts
+        full = publishers is None and own_ctx is None
         ctxs = [
             make_context(t, 0 if mpos < 0 else mode[mpos], _EMPTY_SIGNALS, c)
             for mpos, c in zip(self._slot_modes, caches)
@@ -381,6 +385,8 @@ class Network:
             if sig_in:
                 sig = {iname: published[j][on] for iname, j, on in sig_in}
                 ctxs[i] = make_context(t, mode[mpos] if mpos >= 0 else 0, sig, caches[i])
+        if full and ws.enabled:
+            ws.contexts = (ctxs, published)
         return ctxs, published
 
     def _inputs(self, t, x, ctxs, xv=None, mode=()):

@@ -32,18 +32,19 @@ class Workspace:
         ``[None] * n_components``: the caches handed out when caching is off.
     """
 
-    __slots__ = ("key", "caches", "switching", "enabled", "none")
+    __slots__ = ("key", "caches", "switching", "contexts", "enabled", "none")
 
     def __init__(self, n_slots: int):
         self.key = None
         self.caches = None
         self.switching = None
+        self.contexts = None  # (ctxs, published) of the point, built with every publisher
         self.enabled = True
         self.none = [None] * n_slots
 
     def clear(self) -> None:
         """Forget the last point."""
-        self.key = self.caches = self.switching = None
+        self.key = self.caches = self.switching = self.contexts = None
 
     def caches_at(self, t, x, mode) -> list:
         """The per-component caches of point ``(t, x, mode)``: the last point's, or fresh ones.
@@ -59,5 +60,5 @@ class Workspace:
         if self.key == key:
             return self.caches
         caches = [{} for _ in self.none]
-        self.key, self.caches, self.switching = key, caches, None
+        self.key, self.caches, self.switching, self.contexts = key, caches, None, None
         return caches

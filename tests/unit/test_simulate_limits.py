@@ -16,20 +16,21 @@ from phmassage.simulate import LimitPolicy, simulate
 from phmassage.simulate.toys import Oscillator, PressedMass
 
 
-def test_the_hanging_oscillator_is_stopped_by_either_limit():
-    """The issue's example: x0 = (1e150, 0) makes LSODA take steps of ~1e-159 s."""
+def test_a_long_run_is_stopped_by_either_limit():
+    """A run far longer than its limits (10⁶ s of an oscillator at max_step 1e-3 s) stops with the
+    limit's message.  (The issue's x0 = (1e150, 0), which made LSODA take steps of ~1e-159 s, is now
+    refused before integrating: test below.)"""
     net = Oscillator()
+    long_run = dict(max_step=1e-3)
     with pytest.raises(SimulationError) as info:
-        simulate(net, (0.0, 1.0), [1e150, 0.0], max_rhs_calls=2000)
+        simulate(net, (0.0, 1e6), [1.0, 0.0], max_rhs_calls=2000, **long_run)
     err = info.value
-    assert "stopped by `max_rhs_calls` = 2000" in str(
-        err
-    ) and "largest state entry `spring.q` = 1e+150" in str(err)
-    assert err.t == 0.0 and err.mode == () and err.x.shape == (2,) and "tiny steps" in err.hint
+    assert "stopped by `max_rhs_calls` = 2000" in str(err) and "largest state entry `spring" in str(err)
+    assert err.mode == () and err.x.shape == (2,)
     assert "\n" not in str(err)
     with pytest.raises(SimulationError, match=r"stopped by `timeout_s` = 0.3 s"):
-        simulate(net, (0.0, 1.0), [1e150, 0.0], timeout_s=0.3)
-    failed = simulate(net, (0.0, 1.0), [1e150, 0.0], max_rhs_calls=2000, throw=False)
+        simulate(net, (0.0, 1e6), [1.0, 0.0], timeout_s=0.3, **long_run)
+    failed = simulate(net, (0.0, 1e6), [1.0, 0.0], max_rhs_calls=2000, throw=False, **long_run)
     assert failed.status == -1 and "max_rhs_calls" in failed.message
 
 
@@ -90,3 +91,20 @@ def test_an_arithmetic_error_in_the_network_is_a_simulation_error():
         "raised ZeroDivisionError (float division by zero)" in msg and "largest state entry `spring.q`" in msg
     )
     assert info.value.t == 0.0 and "implicit method" in info.value.hint
+
+
+def test_an_absurd_initial_state_is_refused_before_integrating():
+    """The issue's example ``simulate(net, (0, 1), [1e150, 0])`` on a 2-state oscillator ran for
+    ever (LSODA shrinking its steps): now one ParameterError naming the entry, before any work."""
+    from phmassage.components.linear import Mass, Spring
+    from phmassage.errors import ParameterError
+    from phmassage.network import NetworkBuilder
+    from phmassage.simulate import simulate
+
+    b = NetworkBuilder()
+    b.add("spring", Spring(10.0, ports=("left",)))
+    b.add("mass", Mass(1.0, ports=("left",)))
+    b.connect("mass.left", "spring.left")
+    net = b.build()
+    with pytest.raises(ParameterError, match=r"`x0` entry `spring.x` = 1e\+150 is beyond 1e\+30"):
+        simulate(net, (0.0, 1.0), [1e150, 0.0])

@@ -81,7 +81,19 @@ def _check_x0(network, x0) -> np.ndarray:
         bad = int(np.flatnonzero(~np.isfinite(arr))[0])
         name = network.layout.entry_names()[bad]
         raise ParameterError(f"`x0` must be finite; entry `{name}` is {arr[bad]}.")
+    if arr.size and float(np.max(np.abs(arr))) > X0_LIMIT:
+        bad = int(np.argmax(np.abs(arr)))
+        name = network.layout.entry_names()[bad]
+        raise ParameterError(
+            f"`x0` entry `{name}` = {arr[bad]:.3g} is beyond {X0_LIMIT:.0e} in SI units: no physical "
+            "state is that large, and the solver would take ever smaller steps for hours (squares of "
+            "such numbers overflow). Hint: check the units of `x0`."
+        )
     return arr.copy()
+
+
+#: largest |entry| of a state `simulate` accepts (the same bound as the scenarios' parameters)
+X0_LIMIT = 1e30
 
 
 def _check_mode0(network, t0: float, x0: np.ndarray, mode0) -> tuple[int, ...]:

@@ -270,6 +270,15 @@ def configure(
     return config
 
 
+def _finish(builder, contact, config):
+    """The built network, and the config with ``sim.jacobian = "fd"`` where it has no composed one
+    (the ideal rolling constraint)."""
+    network = finish_network(builder, contact) if "head" in config else builder.build()
+    if network.jacobian_and_powers is None and config["sim"].jacobian == "network":
+        config = apply_overrides(config, [("sim.jacobian", "fd")])
+    return network, config
+
+
 def build_scenario(
     scenario: str = "lying",
     task: str = "pressing",
@@ -402,10 +411,7 @@ def build_scenario(
     builder.connect(f"{h}human.surface", "contact.hum")
     builder.connect(f"{r}arm.head_pose", "contact.head_pose")
     builder.connect(f"{h}human.surface_pose", "contact.surface_pose")
-    network = finish_network(builder, contact) if "head" in config else builder.build()
-    if network.jacobian_and_powers is None and sim.jacobian == "network":
-        # the ideal rolling constraint has no composed Jacobian: whole-network differences
-        config = apply_overrides(config, [("sim.jacobian", "fd")])
+    network, config = _finish(builder, contact, config)
 
     x0 = network.initial_state()
     x0[network.component_slice(f"{r}arm")] = arm.rest_state(q0)

@@ -656,10 +656,11 @@ class Network:
         if type(x) is not np.ndarray or x.dtype != np.float64:
             x = np.asarray(x, dtype=float)
         mode = tuple(mode)
-        ctxs, _ = self._contexts(t, x, mode, self._switch_publishers, self._switch_ctx)
         ws = self._workspace
+        ws.caches_at(t, x, mode)  # a new point drops the values kept for the previous one
         if ws.enabled and ws.switching is not None:
             return ws.switching.copy()
+        ctxs, _ = self._contexts(t, x, mode, self._switch_publishers, self._switch_ctx)
         out = np.array([sf(x[xs], ctxs[i]) for sf, xs, i in self._switch_calls], dtype=float)
         if ws.enabled:
             ws.switching = out.copy()

@@ -1,4 +1,4 @@
-"""A ball head in a socket, rolling on the body (docs/physics.md, "Rolling head"; PHYSICS.md §11).
+"""A ball head in a socket, rolling on the body (docs/physics.md §11, "Rolling head").
 
 The head is a ball of radius r_b held in a socket at the tool point of any arm: a spherical joint
 with bearing damping D_b (torque ``−D_b(ω_b − ω_t)`` on the ball, ω_t the tool's angular
@@ -10,7 +10,7 @@ display.
 
 :class:`BallContactInterface` is the ball and its contact with the body in one element.  It wraps
 a :class:`~phmassage.components.interface.ContactInterface` (the same Dirac structure and tissue
-laws, PHYSICS.md §6, §7) and hands it the twist of the *ball*, ``(v_t, ω_b)``, instead of the
+laws, docs/physics.md §6, §7) and hands it the twist of the *ball*, ``(v_t, ω_b)``, instead of the
 tool's ``(v_t, ω_t)``: the tissue elements see the slip of the ball's material point at the
 contact relative to the human's.  The contact wrench on the ball ``(f, τ_c)`` (at its centre)
 spins the ball, ``L̇_b = τ_c − D_b(ω_b − ω_t)``; the socket passes the force to the arm, with the
@@ -20,7 +20,7 @@ bearing torque: the wrench on the arm is ``(f, D_b(ω_b − ω_t))``.  The books
 
 **Two rolling models** (``BallParams.rolling``):
 
-* ``"compliant"`` (default): the series spring–slider of PHYSICS.md §6 acts between the ball and
+* ``"compliant"`` (default): the series spring–slider of docs/physics.md §6 acts between the ball and
   the human.  With a small D_b the ball spins up until the slip is small: rolling emerges, and the
   rolling resistance (bearing damping, Hunt–Crossley damping under the moving contact, slider)
   is booked as dissipation.
@@ -66,7 +66,7 @@ SEPARATED, CONTACT = 0, 1
 
 @dataclass(frozen=True)
 class BallParams:
-    """A ball head in a socket (docs/physics.md, "Rolling head"; PHYSICS.md §11).
+    """A ball head in a socket (docs/physics.md §11, "Rolling head").
 
     Examples
     --------
@@ -95,7 +95,7 @@ class BallParams:
 
 
 def ball_orientations(t, spin, R0=None) -> np.ndarray:
-    """The ball's orientation R_b at the samples `t`, for display (PHYSICS.md §11: ``Ṙ_b = [ω_b]×R_b``).
+    """The ball's orientation R_b at the samples `t`, for display (docs/physics.md §11: ``Ṙ_b = [ω_b]×R_b``).
 
     The dynamics do not depend on it, so it is not a state: each interval takes the rotation
     ``exp3(ω̄ Δt)`` of the mean spin of its two samples (second order in Δt).

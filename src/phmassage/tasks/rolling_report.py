@@ -1,4 +1,4 @@
-"""The rolling figures of a rolling run (docs/physics.md, "Rolling head"; PHYSICS.md §11).
+"""The rolling figures of a rolling run (docs/physics.md §11, "Rolling head").
 
 At every saved sample in contact after the ramp-in, from the ball's
 :class:`~phmassage.components.interface.ContactState` (evaluated with the ball's twist):

@@ -7,7 +7,7 @@ speed), the deepest penetration and the energy the contact element dissipated in
 from the ledger (``dissipated.<contact>`` at the break less at the make: Hunt–Crossley damping,
 and the slider's small share).
 
-**Predicted** (PHYSICS.md §12): during the tap the head carries the link-side operational-space
+**Predicted** (docs/physics.md §12): during the tap the head carries the link-side operational-space
 mass along the normal n, ``Λ_n = (nᵀJ_vM⁻¹J_vᵀn)⁻¹`` (J_v the linear rows of the head Jacobian at
 the ball centre, M the link inertia, at the configuration of the make); with the human's mass m_h
 the two bodies meet with ``m_eff = (1/Λ_n + 1/m_h)⁻¹``.  A free Hunt–Crossley impact of m_eff at
@@ -88,7 +88,7 @@ def _work(eps: float, v: float, a: float) -> float:
 def free_impact(
     mass: float, impact_speed: float, stiffness: float, exponent: float, damping: float
 ) -> FreeImpact:
-    """The free impact of `mass` at `impact_speed` on Hunt–Crossley tissue (PHYSICS.md §4, §12).
+    """The free impact of `mass` at `impact_speed` on Hunt–Crossley tissue (docs/physics.md §4, §12).
 
     Along the impact ``m u du/dd = −k dⁿ(1 + a u)`` (u = ḋ, a = λ/k) integrates to the penetration
     as a function of the speed,

@@ -301,3 +301,46 @@ def assert_overrides_match_defaults(component, samples, *, rtol=1e-12, jacobian_
                 if got is not None:
                     close(got, getattr(F, block), jacobian_rtol, f"local_jacobian.{block}, {at}")
     return names
+
+
+def driven_chain():
+    """Force source sin 3t → mass → damper (feed-through) → mass → spring → wall (built network)."""
+    from phmassage.components.linear import Damper, Mass, Spring
+    from phmassage.network import NetworkBuilder
+
+    b = NetworkBuilder()
+    b.add("m1", Mass(2.0))
+    b.add("d", Damper(3.0))
+    b.add("m2", Mass(1.5))
+    b.add("k", Spring(40.0))
+    b.connect("m1.right", "d.left")
+    b.connect("d.right", "m2.left")
+    b.connect("m2.right", "k.left")
+    b.export("m1.left", lambda t: np.array([np.sin(3.0 * t)]))
+    b.export("k.right")
+    return b.build()
+
+
+def signal_integrator():
+    """A component without power ports that integrates its velocity signal ``v``: ż = v."""
+    from phmassage.ports import SignalPort
+    from phmassage.system import AbstractPHSystem
+
+    class SignalIntegrator(AbstractPHSystem):
+        signal_inputs = (SignalPort("v", 1),)
+        state_layout = (("z", 1),)
+        ports = ()
+
+        def hamiltonian(self, x, ctx=None):
+            return 0.0
+
+        def grad_hamiltonian(self, x, ctx=None):
+            return np.zeros(1)
+
+        def structure(self, x, ctx=None):
+            return np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 0))
+
+        def state_derivative(self, x, u, ctx=None):
+            return ctx.signals["v"].copy()
+
+    return SignalIntegrator()

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from tests.helpers import assert_overrides_match_defaults, chain_builder, random_samples
+from tests.helpers import assert_overrides_match_defaults, chain_builder, random_samples, signal_integrator
 
 from phmassage.components.linear import Damper, LinearPHSystem, Mass
 from phmassage.dirac import explicit, kernel
@@ -16,24 +16,8 @@ from phmassage.system import AbstractPHSystem, Context
 
 
 # ---------------------------------------------------------------------------------------------- helpers
-class Probe(AbstractPHSystem):
-    """Integrates a velocity signal (no power ports): ż = v."""
-
-    signal_inputs = (SignalPort("v", 1),)
-    state_layout = (("z", 1),)
-    ports = ()
-
-    def hamiltonian(self, x, ctx=None):
-        return 0.0
-
-    def grad_hamiltonian(self, x, ctx=None):
-        return np.zeros(1)
-
-    def structure(self, x, ctx=None):
-        return np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 0))
-
-    def state_derivative(self, x, u, ctx=None):
-        return ctx.signals["v"].copy()
+def Probe():
+    return signal_integrator()
 
 
 class Tachometer(AbstractPHSystem):

@@ -14,25 +14,13 @@ import dataclasses
 
 import numpy as np
 import pytest
+from tests.helpers import driven_chain
 
-from phmassage.components.linear import Damper, Mass, Spring
-from phmassage.network import NetworkBuilder
 from phmassage.system import Context, make_context
 
 
 def _chain():
-    """Source → mass → damper (feedthrough) → mass → spring → wall, with an exported force source."""
-    b = NetworkBuilder()
-    b.add("m1", Mass(2.0))
-    b.add("d", Damper(3.0))
-    b.add("m2", Mass(1.5))
-    b.add("k", Spring(40.0))
-    b.connect("m1.right", "d.left")
-    b.connect("d.right", "m2.left")
-    b.connect("m2.right", "k.left")
-    b.export("m1.left", lambda t: np.array([np.sin(3.0 * t)]))
-    b.export("k.right")
-    return b.build()
+    return driven_chain()
 
 
 def _scenario(controller="A"):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from tests.helpers import signal_integrator
 from tests.unit.test_network import ToyContact, _body, contact_network
 
 from phmassage.components.linear import Damper, Mass, Spring
@@ -184,24 +185,8 @@ class Tach(AbstractPHSystem):
         return {"v": x / 2.0}
 
 
-class Meter(AbstractPHSystem):
-    """Integrates a velocity signal: ż = v."""
-
-    signal_inputs = (SignalPort("v", 1),)
-    state_layout = (("z", 1),)
-    ports = ()
-
-    def hamiltonian(self, x, ctx=None):
-        return 0.0
-
-    def grad_hamiltonian(self, x, ctx=None):
-        return np.zeros(1)
-
-    def structure(self, x, ctx=None):
-        return np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 0))
-
-    def state_derivative(self, x, u, ctx=None):
-        return ctx.signals["v"].copy()
+def Meter():
+    return signal_integrator()
 
 
 def test_exported_signals_and_open_ports():

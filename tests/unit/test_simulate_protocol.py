@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from tests.helpers import driven_chain
 
-from phmassage.components.linear import Damper, Mass, Spring
 from phmassage.errors import ParameterError
-from phmassage.network import NetworkBuilder
 from phmassage.simulate import SimulableNetwork, SolverPolicy, simulate
 from phmassage.simulate.plant import Plant, make_jacobian
 from phmassage.simulate.protocol import MEMBERS, missing_members
@@ -16,18 +15,7 @@ from phmassage.simulate.toys import Oscillator, PressedMass
 
 
 def _chain():
-    """Force source → mass → damper (feedthrough) → mass → spring → wall."""
-    b = NetworkBuilder()
-    b.add("m1", Mass(2.0))
-    b.add("d", Damper(3.0))
-    b.add("m2", Mass(1.5))
-    b.add("k", Spring(40.0))
-    b.connect("m1.right", "d.left")
-    b.connect("d.right", "m2.left")
-    b.connect("m2.right", "k.left")
-    b.export("m1.left", lambda t: np.array([np.sin(3.0 * t)]))
-    b.export("k.right")
-    return b.build()
+    return driven_chain()
 
 
 class OnlyProtocol:

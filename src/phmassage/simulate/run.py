@@ -41,11 +41,10 @@ import time as _time
 from typing import NamedTuple, final
 
 import numpy as np
-from scipy.integrate import solve_ivp
-
 from ..errors import ParameterError, SimulationError
 from .assemble import Samples, assemble_result
 from .guards import Guard, mode_for_value, mode_label, network_guards
+from .integrate import integrate_segment
 from .plant import ArithmeticRHS, LimitReached, NonFiniteRHS, Plant, make_jacobian
 from .policies import EventPolicy, LimitPolicy, SavePolicy, SolverPolicy
 from .progress import Progress
@@ -178,14 +177,13 @@ class SimulationRun:
         guards = self._segment_guards()
         t_stop = min([self.t1] + [d for d in self.dwell_until.values() if d > t])
         self.plant.mode = mode
-        sol = solve_ivp(
+        sol = integrate_segment(
             self._fun,
             (t, t_stop),
             self.y,
             method=self.solver.method,
             events=[self._event_function(g) for g in guards] or None,
-            dense_output=True,
-            **self._options,
+            options=self._options,
         )
         self._count(sol)
         if self.check_structure:

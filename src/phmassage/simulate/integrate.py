@@ -1,0 +1,34 @@
+"""One segment's integration: the solver behind :meth:`SimulationRun.step <.run.SimulationRun.step>`.
+
+:func:`integrate_segment` integrates ``y' = fun(t, y)`` over one segment (one mode) with terminal
+events, and returns scipy's ``OdeResult`` fields that the run reads: ``t``, ``y`` (accepted
+steps), ``sol`` (dense output, called at the save points inside the segment), ``t_events``,
+``y_events``, ``status`` (0 end reached, 1 an event fired, -1 failed), ``message``, ``nfev``,
+``njev`` and ``nlu``.  Today it is scipy's ``solve_ivp`` with ``dense_output=True``.
+"""
+
+from __future__ import annotations
+
+from scipy.integrate import solve_ivp
+
+__all__ = ["integrate_segment"]
+
+
+def integrate_segment(fun, t_span, y0, *, method: str, events, options: dict):
+    """Integrate one segment from ``t_span[0]`` to ``t_span[1]`` (module docstring).
+
+    Parameters
+    ----------
+    fun : callable ``fun(t, y) -> ndarray``
+    t_span : (float, float)
+        Start and end of the segment, s.
+    y0 : ndarray
+        State at the start.
+    method : str
+        Solver name (:data:`~.policies.METHODS`).
+    events : list of callable or None
+        Terminal event functions ``g(t, y)`` with ``terminal`` and ``direction`` attributes.
+    options : dict
+        Solver options (tolerances, ``max_step``, ``jac``, ...).
+    """
+    return solve_ivp(fun, t_span, y0, method=method, events=events, dense_output=True, **options)

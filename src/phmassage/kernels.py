@@ -1,0 +1,149 @@
+"""Law kernels: one implementation, run as Python or compiled with numba (docs/developer.md).
+
+A *law kernel* is a plain function of floats and float arrays (a constitutive law, a frame, a
+residual) written in the subset of Python that numba compiles: loops, arithmetic, ``math`` and
+the NumPy array functions numba supports, no objects.  It is written once and called from
+everywhere:
+
+* :func:`jitable` marks a kernel that other kernels call.  Called from Python it *is* the plain
+  function (the reference path); called from a compiled kernel it is compiled with it.
+* :func:`entry` makes a kernel that Python calls on the hot path a :class:`Kernel`: ``k.py`` is
+  the plain function, ``k.jit`` the same function compiled by ``numba.njit(cache=True)`` on first
+  use, and ``k.get(kind)`` picks one by the kernel kind of a network.
+
+The kernel kind is chosen per network at build (``NetworkBuilder.build(kernels=...)``):
+
+* ``"numba"``: compiled kernels (an error naming `kernels` if numba cannot be imported);
+* ``"python"``: the plain functions, identical results to round-off (the fallback);
+* ``"auto"`` (default): ``"numba"`` where numba imports, else ``"python"``; the environment
+  variable ``PHMASSAGE_KERNELS=python`` makes ``"auto"`` pick ``"python"``.
+
+numba is imported only when a kernel is first compiled, never at ``import phmassage``.
+Compiled kernels are cached on disk (numba's ``cache=True``, beside the module); numba checks the
+entry module's time stamp only, so an entry point and the jitable kernels it calls live in one
+module or the cache is cleared after editing them (``NUMBA_CACHE_DIR``, docs/developer.md).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from typing import final
+
+from .errors import ParameterError
+
+__all__ = ["KINDS", "Kernel", "entry", "jitable", "numba_available", "resolve_kind"]
+
+#: The kernel kinds a network can be built with.
+KINDS = ("auto", "numba", "python")
+
+_JITABLE: list[Callable] = []  # kernels called by kernels, registered with numba on first compile
+_REGISTERED = 0  # how many of _JITABLE numba knows
+_NUMBA: list = []  # [module] once imported, [None] when it cannot be
+
+
+def _numba():
+    """The numba module, or None where it cannot be imported (tried once)."""
+    if not _NUMBA:
+        try:
+            import numba
+        except Exception:  # ImportError, or a broken install (llvmlite mismatch)
+            numba = None
+        _NUMBA.append(numba)
+    return _NUMBA[0]
+
+
+def numba_available() -> bool:
+    """True where numba imports (it is then imported)."""
+    return _numba() is not None
+
+
+def resolve_kind(kernels: str) -> str:
+    """``"numba"`` or ``"python"`` for the `kernels` option (module docstring).
+
+    >>> resolve_kind("python")
+    'python'
+    """
+    if kernels not in KINDS:
+        raise ParameterError(f"`kernels` must be one of {', '.join(map(repr, KINDS))}; got {kernels!r}.")
+    if kernels == "auto":
+        if os.environ.get("PHMASSAGE_KERNELS", "").strip().lower() == "python":
+            return "python"
+        return "numba" if numba_available() else "python"
+    if kernels == "numba" and not numba_available():
+        raise ParameterError(
+            "`kernels='numba'`: numba cannot be imported here. Hint: `pip install numba`, or build "
+            "with kernels='python' (same results, slower)."
+        )
+    return kernels
+
+
+def jitable(fn: Callable) -> Callable:
+    """Mark `fn` as a kernel that compiled kernels may call; returns `fn` itself."""
+    _JITABLE.append(fn)
+    return fn
+
+
+def _register_jitables(numba) -> None:
+    global _REGISTERED
+    from numba.extending import register_jitable
+
+    while _REGISTERED < len(_JITABLE):
+        register_jitable(_JITABLE[_REGISTERED])
+        _REGISTERED += 1
+
+
+@final
+class Kernel:
+    """A hot-path kernel: the plain function and, on first use, its compiled twin.
+
+    Parameters
+    ----------
+    fn : callable
+        The kernel, numba-compilable Python.
+
+    Attributes
+    ----------
+    py : callable
+        The plain function (the reference path; what ``kernels="python"`` runs).
+    """
+
+    def __init__(self, fn: Callable):
+        self.py = fn
+        self._jit = None
+        self.__name__ = fn.__name__
+        self.__doc__ = fn.__doc__
+        self.__wrapped__ = fn
+
+    def __call__(self, *args):
+        return self.py(*args)
+
+    def __repr__(self) -> str:
+        return f"Kernel({self.py.__module__}.{self.__name__})"
+
+    @property
+    def jit(self) -> Callable:
+        """The compiled kernel (numba ``njit(cache=True)``), compiled on first use."""
+        if self._jit is None:
+            numba = _numba()
+            if numba is None:
+                raise ParameterError(
+                    f"kernel `{self.__name__}`: numba cannot be imported. Hint: `pip install numba`, "
+                    "or use kernels='python'."
+                )
+            _register_jitables(numba)
+            self._jit = numba.njit(cache=True)(self.py)
+        return self._jit
+
+    def get(self, kind: str) -> Callable:
+        """The function for the kernel kind `kind` (``"numba"`` or ``"python"``)."""
+        if kind == "python":
+            return self.py
+        if kind == "numba":
+            return self.jit
+        raise ParameterError(f"`kind` must be 'numba' or 'python'; got {kind!r}.")
+
+
+def entry(fn: Callable) -> Kernel:
+    """``Kernel(fn)``: a kernel called from Python on the hot path (module docstring)."""
+    return Kernel(fn)

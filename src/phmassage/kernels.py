@@ -18,7 +18,8 @@ The kernel kind is chosen per network at build (``NetworkBuilder.build(kernels=.
 * ``"auto"`` (default): ``"numba"`` where numba imports, else ``"python"``; the environment
   variable ``PHMASSAGE_KERNELS=python`` makes ``"auto"`` pick ``"python"``.
 
-numba is imported only when a kernel is first compiled, never at ``import phmassage``.
+numba is imported only when a kernel is first compiled, never at ``import phmassage`` nor at
+build.
 Compiled kernels are cached on disk (numba's ``cache=True``, beside the module); numba checks the
 entry module's time stamp only, so an entry point and the jitable kernels it calls live in one
 module or the cache is cleared after editing them (``NUMBA_CACHE_DIR``, docs/developer.md).
@@ -26,6 +27,7 @@ module or the cache is cleared after editing them (``NUMBA_CACHE_DIR``, docs/dev
 
 from __future__ import annotations
 
+import importlib.util
 import os
 from collections.abc import Callable
 from typing import final
@@ -54,8 +56,11 @@ def _numba():
 
 
 def numba_available() -> bool:
-    """True where numba imports (it is then imported)."""
-    return _numba() is not None
+    """True where numba is installed (found without importing it; an install that then fails to
+    import is reported when a kernel is first compiled)."""
+    if _NUMBA:
+        return _NUMBA[0] is not None
+    return importlib.util.find_spec("numba") is not None
 
 
 def resolve_kind(kernels: str) -> str:

@@ -58,3 +58,30 @@ def test_resolve_kind_validates_and_honours_environment(monkeypatch):
     assert kernels.resolve_kind("auto") == ("numba" if kernels.numba_available() else "python")
     with pytest.raises(ParameterError, match="`kind`"):
         _fused.get("auto")
+
+
+def test_build_binds_components_and_refuses_unknown_kind():
+    """`NetworkBuilder.build(kernels=...)` resolves the kind once, calls `bind_kernels` on every
+    component that has it, keeps the kind on the network; an unknown kind is refused before
+    anything is built."""
+    from phmassage.components.linear import Mass, Spring
+    from phmassage.network import NetworkBuilder
+
+    bound = []
+
+    class BoundMass(Mass):
+        def bind_kernels(self, kind):
+            bound.append(kind)
+
+    def builder():
+        b = NetworkBuilder()
+        b.add("m", BoundMass(1.0, ports=("p",)))
+        b.add("k", Spring(10.0, ports=("p",)))
+        b.connect("m.p", "k.p")
+        return b
+
+    net = builder().build(kernels="python")
+    assert net.kernels == "python" and bound == ["python"]
+    with pytest.raises(ParameterError, match="`kernels`"):
+        builder().build(kernels="jax")
+    assert bound == ["python"]

@@ -16,6 +16,7 @@ import dataclasses
 from collections.abc import Callable
 
 from ..errors import DiracError, ParameterError, PortError
+from ..kernels import resolve_kind
 from ..ports import FLOW_OUT, PortKind
 from ..system import AbstractPHSystem
 from .checks import check_contract, check_samples
@@ -434,8 +435,17 @@ class NetworkBuilder:
         return None
 
     # ------------------------------------------------------------------ build
-    def build(self) -> Network:
+    def build(self, *, kernels: str = "auto") -> Network:
         """Check the wiring and return the frozen :class:`Network`.
+
+        Parameters
+        ----------
+        kernels : {"auto", "numba", "python"}
+            How the components' law kernels run (:mod:`phmassage.kernels`): compiled by numba,
+            as plain Python (the same functions; results equal to round-off), or ``"auto"``
+            (numba where it imports).  Every component with the optional member
+            ``bind_kernels(kind)`` is bound to the resolved kind (a component bound to two
+            networks runs the kind of the last build); the network keeps it as ``kernels``.
 
         Raises
         ------
@@ -450,6 +460,7 @@ class NetworkBuilder:
             skew, R or P not symmetric ⪰ 0) at one of the sample states, naming the component
             and the matrix's eigenvalue (:func:`phmassage.system.check_structure`).
         """
+        kind = resolve_kind(kernels)
         if not self._components:
             raise PortError("the network has no components; add some with `builder.add(name, component)`.")
         for cname, comp in self._components.items():
@@ -481,7 +492,12 @@ class NetworkBuilder:
             exports=self._exports,
             exported_signals=self._exported_signals,
         )
+        for comp in self._components.values():
+            bind = getattr(comp, "bind_kernels", None)
+            if bind is not None:
+                bind(kind)
         network = Network(declaration)
+        network.kernels = kind
         check_samples(network)
         return network
 

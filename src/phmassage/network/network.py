@@ -167,6 +167,8 @@ class Network:
 
     def __init__(self, declaration: Declaration):
         self.declaration = declaration
+        #: the kind of law kernels the components run ("numba" or "python"; set by the builder)
+        self.kernels = "python"
         components = dict(declaration.components)
         for name, el in declaration.elements.items():
             if el.modes:  # a switched element's mode, carried like a switched component's

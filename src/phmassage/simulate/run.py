@@ -41,6 +41,7 @@ import time as _time
 from typing import NamedTuple, final
 
 import numpy as np
+
 from ..errors import ParameterError, SimulationError
 from .assemble import Samples, assemble_result
 from .guards import Guard, mode_for_value, mode_label, network_guards

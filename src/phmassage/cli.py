@@ -36,6 +36,7 @@ from .errors import (
     ResourceError,
     SimulationError,
 )
+from .kernels import KINDS
 from .tasks.names import BACKENDS, CONTROLLERS, SAMPLINGS, SCENARIOS, TASKS
 
 __all__ = ["main", "build_parser", "EXIT_CODES"]
@@ -126,6 +127,13 @@ def _add_common_arguments(parser, *, duration_help: str, set_help: str, out_defa
     parser.add_argument("--duration", type=float, default=None, metavar="S", help=duration_help)
     parser.add_argument(
         "--set", dest="overrides", action="append", default=[], metavar="NAME=VALUE", help=set_help
+    )
+    parser.add_argument(
+        "--kernels",
+        choices=KINDS,
+        default=None,
+        help="how the components' law kernels run: compiled by numba, plain Python (the same results "
+        "to round-off), or auto (numba where installed; the default); the same as --set sim.kernels=KIND",
     )
     parser.add_argument("--out", default=None, metavar="DIR", help=f"output folder (default {out_default})")
     parser.add_argument("--no-plots", action="store_true", help="skip the figures")
@@ -400,6 +408,8 @@ def main(argv: list[str] | None = None) -> int:
     debug = bool(getattr(args, "debug", False))
     if getattr(args, "allow_implausible", False):
         args.overrides = [*args.overrides, "sim.allow_implausible=true"]
+    if getattr(args, "kernels", None) is not None:
+        args.overrides = [*args.overrides, f"sim.kernels={args.kernels}"]
     previous = None
     with contextlib.suppress(ValueError):  # not the main thread: leave SIGTERM alone
         previous = signal.signal(signal.SIGTERM, _on_sigterm)

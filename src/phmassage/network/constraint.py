@@ -123,6 +123,24 @@ class ConstrainedNetwork:
         """The wrapped network."""
         return self._network
 
+    @property
+    def caching(self) -> bool:
+        """The wrapped network's :attr:`~phmassage.network.Network.caching` (settable)."""
+        return self._network.caching
+
+    @caching.setter
+    def caching(self, value: bool) -> None:
+        self._network.caching = value
+
+    @property
+    def plan(self) -> bool:
+        """The wrapped network's :attr:`~phmassage.network.Network.plan` (settable)."""
+        return self._network.plan
+
+    @plan.setter
+    def plan(self, value: bool) -> None:
+        self._network.plan = value
+
     # ------------------------------------------------------------------ the multiplier
     def is_active(self, mode) -> bool:
         """Whether the constraint holds in network mode `mode`."""

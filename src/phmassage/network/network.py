@@ -16,7 +16,6 @@ last) → every ``state_derivative``.  Each component is evaluated through a
 from __future__ import annotations
 
 import types
-from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -25,82 +24,16 @@ from ..system import AbstractPHSystem, StateLayout, check_structure, make_contex
 from .declaration import Declaration, owner
 from .describe import describe, interconnection_dirac
 from .elements import ModeCarrier
+from .evaluation import NetworkEvaluation
 from .general import GeneralInputs, needs_general
 from .jacobian import JacobianPlan, compose_jacobian
+from .plan import PlanSpec, build_mode_plan
 from .wiring import make_slots, wire
 from .workspace import Workspace
 
 __all__ = ["Network", "NetworkEvaluation"]
 
 _EMPTY_SIGNALS = types.MappingProxyType({})
-
-
-# ---------------------------------------------------------------------------------------------- results
-@dataclass(frozen=True)
-class NetworkEvaluation:
-    """Everything about one network state, by name (for ledgers, reports and tests).
-
-    Attributes
-    ----------
-    t : float
-        Time, s.
-    xdot : ndarray (n_states,)
-        The right-hand side.
-    storage : dict[str, float]
-        H of each component, J.
-    storage_rate : dict[str, float]
-        ``∂H/∂x · ẋ + ∂H/∂t`` of each component, W (equals dH/dt for components whose H depends
-        on their own state only).
-    dissipated, time_power, nonpassive : dict[str, float]
-        Per component, W.
-    port_power : dict[str, float]
-        ``uᵀy`` of every power port by full name: power into its owner, W.
-    supplied : dict[str, float]
-        Power supplied to the network through each exported port (``uᵀy`` into its owner), W.
-    inputs, outputs : dict[str, ndarray]
-        Every power port's input and output by full name.
-    signals : dict[str, ndarray]
-        Every wired signal output by full name.
-    """
-
-    t: float
-    xdot: np.ndarray
-    storage: dict
-    storage_rate: dict
-    dissipated: dict
-    time_power: dict
-    nonpassive: dict
-    port_power: dict
-    supplied: dict
-    inputs: dict
-    outputs: dict
-    signals: dict = field(default_factory=dict)
-
-    @property
-    def total_storage(self) -> float:
-        return float(sum(self.storage.values()))
-
-    @property
-    def total_dissipated(self) -> float:
-        return float(sum(self.dissipated.values()))
-
-    @property
-    def total_supplied(self) -> float:
-        return float(sum(self.supplied.values()))
-
-    @property
-    def power_residual(self) -> float:
-        """``Σ dH/dt + Σ P_diss − Σ P_supplied − Σ ∂H/∂t − Σ P_nonpassive`` (0 for a sound network), W.
-
-        ``storage_rate`` already contains ``∂H/∂t``, so only the non-passive term is subtracted.
-        Meaningful when every component's H depends on its own state only.
-        """
-        return float(
-            sum(self.storage_rate.values())
-            + self.total_dissipated
-            - self.total_supplied
-            - sum(self.nonpassive.values())
-        )
 
 
 def _signal_getter(comp, names: tuple):
@@ -225,6 +158,22 @@ class Network:
             self._inputs = self._general_inputs
         self._build_call_tables(slots)
         self._workspace = Workspace(len(slots))
+        self._plan_spec = PlanSpec(
+            slots,
+            self._src,
+            self._sign,
+            self._sources,
+            self._ny,
+            self._zero_pad,
+            self._exported_slices,
+            self.n_states,
+            self._workspace,
+            self._general,
+            types.MappingProxyType({i: getter for i, getter, _, _ in self._switch_publishers}),
+        )
+        self._mode_plans: dict = {}  # network mode -> ModePlan, generated at the mode's first use
+        self._plan_on = True
+        self._plans = self._mode_plans  # None while the plans are off (`plan` or `caching` False)
         self._jac_plan = JacobianPlan.build(slots, wiring, self._exported_slices, self.n_states)
 
         data = {}
@@ -298,6 +247,38 @@ class Network:
     def caching(self, value: bool) -> None:
         self._workspace.enabled = bool(value)
         self._workspace.clear()
+        self._plans = self._mode_plans if self._plan_on and self._workspace.enabled else None
+
+    @property
+    def plan(self) -> bool:
+        """Whether the hot paths run the per-mode evaluation plans (default True; :mod:`.plan`).
+
+        Off, or with :attr:`caching` off, every evaluation runs the generic reference path, which
+        makes the same calls in the same order: the results are the same floats.
+        """
+        return self._plan_on
+
+    @plan.setter
+    def plan(self, value: bool) -> None:
+        self._plan_on = bool(value)
+        self.caching = self.caching  # clears the workspace and sets the plans on or off
+
+    def mode_plan(self, mode=()):
+        """The :class:`~.plan.ModePlan` of network mode `mode`, generated at its first use.
+
+        Raises
+        ------
+        ParameterError
+            For a `mode` that is not one of the network's modes.
+        """
+        try:
+            return self._mode_plans[mode]
+        except (KeyError, TypeError):
+            mode = self._check_mode(mode)
+        got = self._mode_plans.get(mode)
+        if got is None:
+            got = self._mode_plans[mode] = build_mode_plan(self._plan_spec, mode)
+        return got
 
     # ------------------------------------------------------------------ states and modes
     def initial_state(self) -> np.ndarray:
@@ -417,6 +398,8 @@ class Network:
         Inputs are assumed valid (this runs ~10⁵ times per simulation); use :meth:`evaluate` for a
         checked, named evaluation.
         """
+        if self._plans is not None:
+            return self.mode_plan(mode).rhs(t, x)
         xv = self._views(x)
         ctxs, _ = self._contexts(t, x, mode, xv=xv)
         U, _ = self._inputs(t, x, ctxs, xv, mode)
@@ -470,6 +453,8 @@ class Network:
             Per component (in ``components`` order) the dissipated, time and non-passive powers,
             then per exported port (in ``exported`` order) the supplied power ``uᵀy``, W.
         """
+        if self._plans is not None:
+            return self.mode_plan(mode).rhs_and_powers(t, x)
         res, powers = self._sdp(t, x, mode)
         return self._xdot_from(res), np.array(powers, dtype=float)
 
@@ -478,6 +463,10 @@ class Network:
 
         The entries after the first ``n_states`` are the powers named by :attr:`power_labels`.
         """
+        plans = self._plans
+        if plans is not None:
+            got = plans.get(mode) if type(mode) is tuple else None
+            return (got or self.mode_plan(mode)).rhs_and_powers_stacked(t, x)
         res, powers = self._sdp(t, x, mode)
         return self._xdot_from(res, np.array(powers, dtype=float))
 
@@ -523,8 +512,11 @@ class Network:
         return self._jacobian(t, x, mode, True)
 
     def _jacobian(self, t, x, mode, with_powers):
-        ctxs, _ = self._contexts(t, x, mode)
-        U, Y = self._inputs(t, x, ctxs, None, mode)
+        if self._plans is not None:
+            ctxs, U, Y = self.mode_plan(mode).inputs(t, x)
+        else:
+            ctxs, _ = self._contexts(t, x, mode)
+            U, Y = self._inputs(t, x, ctxs, None, mode)
         general = self._general
         if general is None:
             return compose_jacobian(self._jac_plan, x, U, Y, ctxs, with_powers)
@@ -540,6 +532,8 @@ class Network:
         The cheap path for ledgers that sample storages at many save points: only the contexts
         (signals) and each component's ``hamiltonian`` are evaluated.
         """
+        if self._plans is not None:
+            return self.mode_plan(mode).storages(t, x)
         xv = self._views(x)
         ctxs, _ = self._contexts(t, x, mode, xv=xv)
         return np.array([h(xv[k], ctxs[k]) for k, h in enumerate(self._hamiltonians)], dtype=float)
@@ -604,8 +598,11 @@ class Network:
         for p in names:
             if p not in self._port_index:
                 raise PortError(f"unknown port `{p}`; known: {', '.join(self._port_index)}.")
-        ctxs, _ = self._contexts(t, x, mode)
-        U, Y = self._inputs(t, x, ctxs, None, mode)
+        if self._plans is not None:
+            _, U, Y = self.mode_plan(mode).inputs(t, x)
+        else:
+            ctxs, _ = self._contexts(t, x, mode)
+            U, Y = self._inputs(t, x, ctxs, None, mode)
         return {p: (U[self._port_index[p][0]].copy(), Y[self._port_index[p][0]].copy()) for p in names}
 
     def evaluate(self, t: float, x: np.ndarray, mode=()) -> NetworkEvaluation:
@@ -657,6 +654,8 @@ class Network:
         # the make/break and penetration guards ask at the same (t, x, mode): kept with the point
         if type(x) is not np.ndarray or x.dtype != np.float64:
             x = np.asarray(x, dtype=float)
+        if self._plans is not None:
+            return self.mode_plan(mode).switching_functions(t, x)
         mode = tuple(mode)
         ws = self._workspace
         ws.caches_at(t, x, mode)  # a new point drops the values kept for the previous one

@@ -84,19 +84,20 @@ def ball_contact(surface, config):
     )
 
 
-def finish_network(builder, contact):
+def finish_network(builder, contact, *, kernels: str = "auto"):
     """Build the network of `builder`; for the ideal rolling model, export the constraint port.
 
     Returns the :class:`~phmassage.network.Network`, or for ``head.rolling = "ideal"`` the
     :class:`~phmassage.network.constraint.ConstrainedNetwork` around it (the port
-    ``contact.constraint`` exported with its :class:`~phmassage.network.constraint.ConstraintInput`).
+    ``contact.constraint`` exported with its :class:`~phmassage.network.constraint.ConstraintInput`);
+    `kernels` is passed to :meth:`~phmassage.network.NetworkBuilder.build`.
     """
     if not contact.is_ideal:
-        return builder.build()
+        return builder.build(kernels=kernels)
     from ..network.constraint import ConstrainedNetwork, ConstraintInput
 
     source = ConstraintInput(3)
     builder.export("contact.constraint", source)
     return ConstrainedNetwork(
-        builder.build(), "contact.constraint", source, rate=contact.ball.constraint_rate
+        builder.build(kernels=kernels), "contact.constraint", source, rate=contact.ball.constraint_rate
     )

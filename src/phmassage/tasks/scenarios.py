@@ -45,6 +45,7 @@ from ..components.references import SampledReference
 from ..components.springs import TangentialTissueParams
 from ..components.tissue import HuntCrossleyParams
 from ..errors import ParameterError
+from ..kernels import KINDS
 from ..network import NetworkBuilder
 from .config import apply_overrides
 from .ik import solve_head_position
@@ -153,6 +154,9 @@ class SimulationParams:
     # let implausible settings run: limits become warnings, range warnings are silenced
     # (phmassage.tasks.plausibility); the errors stay
     allow_implausible: bool = False
+    # how the components' law kernels run (phmassage.kernels): "auto" (compiled by numba where it is
+    # installed), "numba", or "python" (the plain functions; the same results to round-off)
+    kernels: str = "auto"
 
     def __post_init__(self):
         require_positive("duration", self.duration)
@@ -162,6 +166,7 @@ class SimulationParams:
         require_positive("max_step", self.max_step)
         require_choice("jacobian", self.jacobian, ("network", "fd", "solver"))
         require_positive("save_dt", self.save_dt)
+        require_choice("kernels", self.kernels, KINDS)
         object.__setattr__(
             self, "allow_implausible", require_bool("allow_implausible", self.allow_implausible)
         )
@@ -239,6 +244,7 @@ def configure(
     controller: str = "A",
     overrides=(),
     duration: float | None = None,
+    kernels: str | None = None,
 ) -> dict[str, object]:
     """The checked configuration of a scenario: defaults, overrides, preload, plausibility.
 
@@ -262,6 +268,12 @@ def configure(
                 f"the duration is given twice: `duration` = {duration!r} and `sim.duration`; give one."
             )
         items.append(("sim.duration", require_positive("duration", duration)))
+    if kernels is not None:
+        if "sim.kernels" in given:
+            raise ParameterError(
+                f"the kernels are given twice: `kernels` = {kernels!r} and `sim.kernels`; give one."
+            )
+        items.append(("sim.kernels", require_choice("kernels", kernels, KINDS)))
     config = apply_overrides(scenario_config(scenario, task), items)
     has_preload = hasattr(config["motion"], "preload")  # tapping strikes from above: none
     if has_preload and "motion.preload" not in given:
@@ -273,10 +285,23 @@ def configure(
 def _finish(builder, contact, config):
     """The built network, and the config with ``sim.jacobian = "fd"`` where it has no composed one
     (the ideal rolling constraint)."""
-    network = finish_network(builder, contact) if "head" in config else builder.build()
+    kernels = config["sim"].kernels
+    if "head" in config:
+        network = finish_network(builder, contact, kernels=kernels)
+    else:
+        network = builder.build(kernels=kernels)
     if network.jacobian_and_powers is None and config["sim"].jacobian == "network":
         config = apply_overrides(config, [("sim.jacobian", "fd")])
     return network, config
+
+
+def _contact(human, head_radius: float, config):
+    """The contact interface; for rolling, the ball head in its socket (tasks/rolling.py)."""
+    if "head" in config:
+        return ball_contact(human.surface, config)
+    return ContactInterface(
+        human.surface, head_radius=head_radius, normal=config["tissue"], tangential=config["friction"]
+    )
 
 
 def build_scenario(
@@ -287,6 +312,7 @@ def build_scenario(
     overrides=(),
     duration: float | None = None,
     nested: bool = False,
+    kernels: str | None = None,
 ) -> Scenario:
     """Build a ready-to-simulate massage scenario.
 
@@ -307,6 +333,10 @@ def build_scenario(
         ``"controller"``; the same network as before, bit for bit).  True: nested names
         (``"robot.arm.q"``, ``"body.human.q"``, ledger lines ``"dissipated.robot.arm"``), the same
         results.
+    kernels : {"auto", "numba", "python"} or None
+        How the components' law kernels run (:mod:`phmassage.kernels`; instead of
+        ``sim.kernels``, default ``"auto"``: compiled by numba where it is installed; giving both
+        is an error).  Passed to :meth:`NetworkBuilder.build <phmassage.network.NetworkBuilder.build>`.
 
     Raises
     ------
@@ -321,7 +351,9 @@ def build_scenario(
     PHMassageWarning
         For values outside their physical range (silenced by ``sim.allow_implausible``).
     """
-    config = configure(scenario, task, controller=controller, overrides=overrides, duration=duration)
+    config = configure(
+        scenario, task, controller=controller, overrides=overrides, duration=duration, kernels=kernels
+    )
     sim: SimulationParams = config["sim"]
     site: SiteParams = config["site"]
     ctrl: ControllerParams = config["controller"]
@@ -390,12 +422,7 @@ def build_scenario(
             shaped_inertia=b_theta,
             tank=tank,
         )
-    if "head" in config:  # rolling: the ball head in its socket (tasks/rolling.py)
-        contact = ball_contact(human.surface, config)
-    else:
-        contact = ContactInterface(
-            human.surface, head_radius=r, normal=config["tissue"], tangential=config["friction"]
-        )
+    contact = _contact(human, r, config)
 
     robot, body = robot_network(arm, ctrl_component), body_network(human)
     builder = NetworkBuilder()

@@ -1,0 +1,359 @@
+"""Per-mode evaluation plans: the network's hot paths as generated functions (docs/developer.md).
+
+A :class:`ModePlan` holds, for one network mode, the functions ``simulate`` and the reports call
+at every point: ẋ with the ledger powers (stacked or as a pair), ẋ alone, the storages, the
+switching functions and the port inputs and outputs (for ``port_values`` and the Jacobian).
+:func:`build_mode_plan` writes each as Python source, unrolled over the components with every
+slice, index array, mode entry, signal name and bound method fixed, and compiles it once
+(``compile``/``exec``): no loop over components, no per-call branching on the kind of component,
+no context built twice, one output buffer per call.  The generic evaluation of
+:class:`~phmassage.network.Network` (its *reference path*, run when ``network.plan`` or
+``network.caching`` is off) makes the same calls with the same arguments in the same order, so the
+plan's results are the same floats, bit for bit (``tests/unit/test_network_plan.py``).
+
+Each generated function evaluates a point as the reference path does: the point's caches from the
+:class:`~.workspace.Workspace` (shared with every other call at the same point), the contexts of
+the point reused when another call built them, else built once each (a publisher's with empty
+signals, a subscriber's with the signals it reads), then the port outputs in evaluation order
+(``U = sign · Y[src]``, or the causal plan of :mod:`.general`), then the components' evaluations.
+A plan is built at the first use of its mode and kept with the network; ``ModePlan.source`` is its
+text.
+"""
+
+from __future__ import annotations
+
+import types
+from dataclasses import dataclass
+from typing import final
+
+import numpy as np
+
+from ..system import make_context
+
+__all__ = ["ModePlan", "PlanSpec", "build_mode_plan"]
+
+_EMPTY = types.MappingProxyType({})
+
+
+@dataclass(frozen=True, eq=False)
+class PlanSpec:
+    """What a network's plans are generated from (mode-independent; built with the network).
+
+    Attributes
+    ----------
+    slots : tuple of Slot
+        The components (:mod:`.wiring`).
+    src, sign : ndarray
+        ``U = sign · Y[src]`` (unused when `general` is set).
+    sources : tuple of (slice, callable)
+        The exported ports' sources, written into ``Y``.
+    ny : int
+        Length of ``Y``.
+    zero_pad : bool
+        Whether ``Y`` ends with a zero some input reads.
+    exported : tuple of slice
+        The exported ports' slices in ``U`` and ``Y`` (their supplied powers ``uᵀy``).
+    n_states : int
+    workspace : Workspace
+        The network's cache of the last point.
+    general : GeneralInputs or None
+        The causal plans of a network with elements or loops.
+    switch_signals : mapping
+        Publisher slot index → ``f(x, ctx)`` giving the signals the switched components read.
+    """
+
+    slots: tuple
+    src: np.ndarray
+    sign: np.ndarray
+    sources: tuple
+    ny: int
+    zero_pad: bool
+    exported: tuple
+    n_states: int
+    workspace: object
+    general: object
+    switch_signals: types.MappingProxyType
+
+
+@final
+class ModePlan:
+    """The evaluations of a network in one mode, each one generated function of ``(t, x)``.
+
+    Attributes
+    ----------
+    mode : tuple of int
+    rhs_and_powers_stacked : callable
+        ``(t, x) -> ndarray (n_states + n_powers,)``: ẋ then the ledger powers.
+    rhs_and_powers : callable
+        ``(t, x) -> (xdot, powers)``, two new arrays.
+    rhs : callable
+        ``(t, x) -> xdot`` (the components' ``state_derivative``).
+    storages : callable
+        ``(t, x) -> ndarray (n_components,)``: H of every component.
+    switching_functions : callable
+        ``(t, x) -> ndarray``: the switched components' switching functions.
+    inputs : callable
+        ``(t, x) -> (contexts, U, Y)``: the port inputs and outputs and the contexts of the point.
+    source : str
+        The generated text.
+    """
+
+    __slots__ = (
+        "mode",
+        "rhs_and_powers_stacked",
+        "rhs_and_powers",
+        "rhs",
+        "storages",
+        "switching_functions",
+        "inputs",
+        "source",
+    )
+
+    def __init__(self, mode, functions: dict, source: str):
+        self.mode = mode
+        for name in self.__slots__[1:-1]:
+            setattr(self, name, functions[name])
+        self.source = source
+
+    def __repr__(self) -> str:
+        return f"ModePlan(mode={self.mode})"
+
+
+# ---------------------------------------------------------------------------------------------- source
+def _sl(s: slice) -> str:
+    return f"{s.start}:{s.stop}"
+
+
+class _Writer:
+    """The source of one plan and the namespace its names refer to."""
+
+    def __init__(self, spec: PlanSpec, mode: tuple):
+        self.spec, self.mode = spec, mode
+        self.ns = {
+            "_ws": spec.workspace,
+            "_caches_at": spec.workspace.caches_at,
+            "_ctx": make_context,
+            "_E": _EMPTY,
+            "_empty": np.empty,
+            "_array": np.array,
+            "_MODE": mode,
+        }
+        self.lines: list[str] = []
+
+    def const(self, name: str, value) -> str:
+        self.ns[name] = value
+        return name
+
+    def emit(self, *lines: str, indent: int = 1) -> None:
+        self.lines.extend("    " * indent + ln for ln in lines)
+
+    def comp_mode(self, s) -> int:
+        return 0 if s.mode_pos < 0 else int(self.mode[s.mode_pos])
+
+    # ------------------------------------------------------------------ blocks
+    def views(self) -> None:
+        for s in self.spec.slots:
+            self.emit(f"x{s.index} = x[{_sl(s.xs)}]")
+
+    def build_contexts(self, slots, publishers, indent: int, view=True, prefix="_pub") -> None:
+        """Contexts of `slots` (with their signals) after calling `publishers` ``{index: fn}``."""
+        subscribers = {s.index for s in slots if s.sig_in}
+        for s in slots:
+            if s.index not in subscribers or s.index in publishers:
+                self.emit(f"c{s.index} = _ctx(t, {self.comp_mode(s)}, _E, caches[{s.index}])", indent=indent)
+        for i, fn in publishers.items():
+            s = self.spec.slots[i]
+            xi = f"x{i}" if view else f"x[{_sl(s.xs)}]"
+            self.emit(f"p{i} = {self.const(f'{prefix}{i}', fn)}({xi}, c{i})", indent=indent)
+        for s in slots:
+            if s.sig_in:
+                sig = ", ".join(f"{iname!r}: p{j}[{on!r}]" for iname, j, on in s.sig_in)
+                self.emit(
+                    f"c{s.index} = _ctx(t, {self.comp_mode(s)}, {{{sig}}}, caches[{s.index}])", indent=indent
+                )
+
+    def contexts(self) -> None:
+        """The point's caches and contexts: reused when another call at the point built them."""
+        slots = self.spec.slots
+        pubs = {s.index: s.comp.signals for s in slots if s.publishes}
+        names = ", ".join(f"c{s.index}" for s in slots)
+        published = ", ".join(f"p{s.index}" if s.publishes else "None" for s in slots) if pubs else None
+        self.emit("caches = _caches_at(t, x, _MODE)", "got = _ws.contexts", "if got is None:")
+        self.build_contexts(slots, pubs, 2)
+        self.emit(f"_ws.contexts = ([{names}], {'[' + published + ']' if published else None})", indent=2)
+        self.emit("else:")
+        self.emit(f"({names}{',' if len(slots) == 1 else ''}), _ = got", indent=2)
+
+    def inputs(self) -> None:
+        """``U`` and ``Y`` at the point, in evaluation order."""
+        spec = self.spec
+        slots = spec.slots
+        if spec.general is not None:
+            xs = ", ".join(f"x{s.index}" for s in slots)
+            cs = ", ".join(f"c{s.index}" for s in slots)
+            self.const("_general_inputs", spec.general.inputs)
+            self.emit(f"U, Y = _general_inputs(t, _MODE, [{xs}], [{cs}])")
+            return
+        self.emit(f"Y = _empty({spec.ny})")
+        if spec.zero_pad:
+            self.emit("Y[-1] = 0.0")
+        for k, (sl, fn) in enumerate(spec.sources):
+            self.emit(f"Y[{_sl(sl)}] = {self.const(f'_source{k}', fn)}(t)")
+        for s in slots:
+            if s.n_u and not s.feedthrough:
+                out = self.const(f"_out{s.index}", s.comp.outputs)
+                self.emit(f"Y[{_sl(s.us)}] = {out}(x{s.index}, None, c{s.index})")
+        for s in slots:
+            if s.n_u and s.feedthrough:
+                out = self.const(f"_out{s.index}", s.comp.outputs)
+                src = self.const(f"_src{s.index}", spec.src[s.us].copy())
+                sg = spec.sign[s.us]
+                u = f"Y[{src}]"
+                if not np.all(sg == 1.0):  # an all-(+1) sign is left out: Y[src] * 1.0 is Y[src]
+                    u += f" * {self.const(f'_sign{s.index}', sg.copy())}"
+                self.emit(f"Y[{_sl(s.us)}] = {out}(x{s.index}, {u}, c{s.index})")
+        self.emit(f"U = Y[{self.const('_SRC', spec.src)}]")
+        self.emit(f"U *= {self.const('_SIGN', spec.sign)}")
+
+    def results(self, stacked: bool) -> None:
+        """Every component's ``(ẋ, P_diss, P_time, P_nonpassive)``, written into the outputs."""
+        spec = self.spec
+        slots, n = spec.slots, spec.n_states
+        for s in slots:
+            fn = self.const(f"_sdp{s.index}", s.comp.state_derivative_and_powers)
+            i = s.index
+            self.emit(f"f{i}, d{i}, q{i}, m{i} = {fn}(x{i}, U[{_sl(s.us)}], c{i})")
+        supplied = [f"U[{_sl(sl)}] @ Y[{_sl(sl)}]" for sl in spec.exported]
+        powers = [f"{k}{s.index}" for k in "dqm" for s in slots] + supplied
+        n_p = len(powers)
+        if stacked:
+            self.emit(f"out = _empty({n + n_p})")
+            xd, p0 = "out", n
+        else:
+            self.emit(f"out = _empty({n})", f"powers = _empty({n_p})")
+            xd, p0 = "out", 0
+        for s in slots:
+            if s.xs.stop > s.xs.start:
+                self.emit(f"{xd}[{_sl(s.xs)}] = f{s.index}")
+        target = "out" if stacked else "powers"
+        self.emit(f"{target}[{p0}:{p0 + n_p}] = ({', '.join(powers)},)")
+        self.emit("return out" if stacked else "return out, powers")
+
+    def function(self, name: str, body) -> str:
+        start = len(self.lines)
+        self.lines.append(f"def {name}(t, x):")
+        body()
+        return "\n".join(self.lines[start:])
+
+
+def _rhs_body(w: _Writer, stacked: bool):
+    def body():
+        w.views()
+        w.contexts()
+        w.inputs()
+        w.results(stacked)
+
+    return body
+
+
+def _xdot_body(w: _Writer):
+    def body():
+        w.views()
+        w.contexts()
+        w.inputs()
+        w.emit(f"out = _empty({w.spec.n_states})")
+        for s in w.spec.slots:
+            if s.xs.stop > s.xs.start:
+                fn = w.const(f"_sd{s.index}", s.comp.state_derivative)
+                w.emit(f"out[{_sl(s.xs)}] = {fn}(x{s.index}, U[{_sl(s.us)}], c{s.index})")
+        w.emit("return out")
+
+    return body
+
+
+def _inputs_body(w: _Writer):
+    def body():
+        w.views()
+        w.contexts()
+        w.inputs()
+        w.emit(f"return [{', '.join(f'c{s.index}' for s in w.spec.slots)}], U, Y")
+
+    return body
+
+
+def _storages_body(w: _Writer):
+    def body():
+        w.views()
+        w.contexts()
+        hs = []
+        for s in w.spec.slots:
+            fn = w.const(f"_h{s.index}", s.comp.hamiltonian)
+            hs.append(f"{fn}(x{s.index}, c{s.index})")
+        w.emit(f"return _array([{', '.join(hs)}], dtype=float)")
+
+    return body
+
+
+def _switching_body(w: _Writer):
+    """The switched components' switching functions; only the publishers they read are asked."""
+    spec = w.spec
+    switched = sorted((s for s in spec.slots if s.mode_pos >= 0), key=lambda s: s.mode_pos)
+    needed = sorted({s.index for s in switched} | set(spec.switch_signals))
+    slots = [spec.slots[i] for i in needed]
+
+    def body():
+        w.emit("caches = _caches_at(t, x, _MODE)", "sw = _ws.switching", "if sw is not None:")
+        w.emit("return sw.copy()", indent=2)
+        w.emit("got = _ws.contexts", "if got is None:")
+        w.build_contexts([s if s.mode_pos >= 0 else _no_signals(s) for s in slots],
+                         dict(spec.switch_signals), 2, view=False, prefix="_swpub")  # fmt: skip
+        w.emit("else:")
+        for s in switched:
+            w.emit(f"c{s.index} = got[0][{s.index}]", indent=2)
+        values = []
+        for s in switched:
+            fn = w.const(f"_sf{s.index}", s.comp.switching_function)
+            values.append(f"{fn}(x[{_sl(s.xs)}], c{s.index})")
+        w.emit(f"out = _array([{', '.join(values)}], dtype=float)")
+        w.emit("_ws.switching = out.copy()", "return out")
+
+    return body
+
+
+@dataclass(frozen=True)
+class _Unsubscribed:
+    """A slot seen without its signal inputs (a publisher the switching functions only ask)."""
+
+    index: int
+    mode_pos: int
+    sig_in: tuple = ()
+
+
+def _no_signals(s):
+    return _Unsubscribed(s.index, s.mode_pos)
+
+
+def build_mode_plan(spec: PlanSpec, mode: tuple) -> ModePlan:
+    """The :class:`ModePlan` of network mode `mode` (a tuple of ints, checked by the caller)."""
+    w = _Writer(spec, mode)
+    bodies = {
+        "rhs_and_powers_stacked": _rhs_body(w, True),
+        "rhs_and_powers": _rhs_body(w, False),
+        "rhs": _xdot_body(w),
+        "storages": _storages_body(w),
+        "inputs": _inputs_body(w),
+    }
+    if any(s.mode_pos >= 0 for s in spec.slots):
+        bodies["switching_functions"] = _switching_body(w)
+    texts = [w.function(name, body) for name, body in bodies.items()]
+    source = "\n\n".join(texts) + "\n"
+    code = compile(source, f"<phmassage plan {mode}>", "exec")
+    ns = dict(w.ns)
+    exec(code, ns)  # noqa: S102 - our own generated text, from the network's resolved tables
+    functions = {name: ns[name] for name in bodies}
+    functions.setdefault("switching_functions", _no_switching)
+    return ModePlan(mode, functions, source)
+
+
+def _no_switching(t, x):
+    return np.zeros(0)

@@ -22,8 +22,9 @@ The package, by idea:
 * :mod:`.general` — the inputs of a network by its causal plans (elements, resistive loops);
 * :mod:`.declaration` — what a network is declared of (a network used as a component is flattened);
 * :mod:`.checks` — the component contract and the structure and loop checks at sample states;
-* :mod:`.network` — :class:`Network` (right-hand side, ledger powers, named evaluation, switching)
-  and :class:`NetworkEvaluation`;
+* :mod:`.network` — :class:`Network` (right-hand side, ledger powers, named evaluation, switching);
+* :mod:`.evaluation` — :class:`NetworkEvaluation`, the checked evaluation of a state by name;
+* :mod:`.plan` — the per-mode evaluation plans: the hot paths as generated functions;
 * :mod:`.wiring` — the index arrays ``U = sign · Y[src]`` and the per-component slots;
 * :mod:`.workspace` — the evaluation cache of the last point (the library's one cache);
 * :mod:`.jacobian` — the network Jacobian by the chain rule over the local Jacobians;

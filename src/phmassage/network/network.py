@@ -11,6 +11,10 @@ outputs of components without feedthrough → outputs of feedthrough components 
 from the first group and from sources only; with a causal plan: in its order, a loop solved
 last) → every ``state_derivative``.  Each component is evaluated through a
 :class:`~phmassage.system.Context` holding the network's cache of the point (:mod:`.workspace`).
+
+The hot paths run the per-mode plans of :mod:`.plan` (generated functions making these calls,
+unrolled); the methods below are also the generic *reference path* they are tested against, run
+when :attr:`Network.plan` or :attr:`Network.caching` is off.
 """
 
 from __future__ import annotations

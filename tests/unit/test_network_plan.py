@@ -3,7 +3,8 @@
 Oracle: the generic evaluation of the same network (``network.plan = False``, with the cache on
 and with it off), which calls the same component methods with the same arguments in the same
 order; every hot path (``rhs_and_powers_stacked``, ``rhs_and_powers``, ``rhs``, ``storages``,
-``switching_functions``, ``port_values``, ``jacobian_and_powers``) must return the same floats,
+``switching_functions``, ``port_values`` of all ports and of each port alone,
+``jacobian_and_powers``) must return the same floats,
 each called alone at a point and all in a row at the point (where later calls reuse the point's
 contexts and caches).  Networks: every scenario (lying and sitting; pressing, kneading, plucking,
 tapping, rolling; controllers A, B, C and cartesian; the energy tank; the ideal rolling head, a
@@ -50,9 +51,16 @@ def _calls(net, t, x, mode):
         "switching_functions": lambda: net.switching_functions(t, x, mode),
         "port_values": lambda: net.port_values(t, x, mode),
     }
+    for port in _ports(net):  # one port at a time: only what it depends on
+        calls[f"port_values {port}"] = lambda port=port: net.port_values(t, x, mode, (port,))
     if net.jacobian_and_powers is not None:
         calls["jacobian_and_powers"] = lambda: net.jacobian_and_powers(t, x, mode)
     return calls
+
+
+def _ports(net) -> list:
+    """Every power port of the network's components, by full name."""
+    return [f"{name}.{p.name}" for name, comp in net.components.items() for p in comp.ports]
 
 
 def _evaluations(net, t, x, mode) -> dict:

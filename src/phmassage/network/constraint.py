@@ -148,8 +148,13 @@ class ConstrainedNetwork:
         return bool(self._owner.constraint_active(own))
 
     def slip(self, t: float, x: np.ndarray, mode) -> np.ndarray:
-        """The constraint flow c at ``(t, x, mode)``."""
-        return self._network.port_values(t, x, mode, (self.port,))[self.port][1]
+        """The constraint flow c at ``(t, x, mode)``.
+
+        From the values of every port: the whole network is evaluated at the (perturbed) states of
+        the multiplier, as at any other point, so that the warm-started solves of its components
+        see the same sequence of points with or without the evaluation plans.
+        """
+        return self._network.port_values(t, x, mode)[self.port][1]
 
     def _response(self, t, x, mode):
         """``(F0, B)``: the stacked ẋ and powers at λ = 0, and their change per unit λ (columns)."""

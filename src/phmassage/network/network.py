@@ -24,43 +24,20 @@ import types
 import numpy as np
 
 from ..errors import ParameterError, PortError
-from ..system import AbstractPHSystem, StateLayout, check_structure, make_context
+from ..system import StateLayout, check_structure, make_context
 from .declaration import Declaration, owner
 from .describe import describe, interconnection_dirac
 from .elements import ModeCarrier
 from .evaluation import NetworkEvaluation
 from .general import GeneralInputs, needs_general
 from .jacobian import JacobianPlan, compose_jacobian
-from .plan import PlanSpec, build_mode_plan
+from .plan import PlanSpec, build_mode_plan, signal_getter
 from .wiring import make_slots, wire
 from .workspace import Workspace
 
 __all__ = ["Network", "NetworkEvaluation"]
 
 _EMPTY_SIGNALS = types.MappingProxyType({})
-
-
-def _signal_getter(comp, names: tuple):
-    """``f(x, ctx)``: a dict holding (at least) the signals `names` of `comp`.
-
-    ``comp.signals`` itself unless the component overrides :meth:`AbstractPHSystem.signal`;
-    then one ``signal`` call per name.
-    """
-    if getattr(type(comp), "signal", None) in (None, AbstractPHSystem.signal):
-        return comp.signals
-    signal = comp.signal
-    if len(names) == 1:
-        (name,) = names
-
-        def one(x, ctx):
-            return {name: signal(name, x, ctx)}
-
-        return one
-
-    def some(x, ctx):
-        return {name: signal(name, x, ctx) for name in names}
-
-    return some
 
 
 class Network:
@@ -174,6 +151,7 @@ class Network:
             self._workspace,
             self._general,
             types.MappingProxyType({i: getter for i, getter, _, _ in self._switch_publishers}),
+            self._port_index,
         )
         self._mode_plans: dict = {}  # network mode -> ModePlan, generated at the mode's first use
         self._plan_on = True
@@ -226,7 +204,7 @@ class Network:
                     if on not in feeds.setdefault(j, []):
                         feeds[j].append(on)
         self._switch_publishers = tuple(
-            (i, _signal_getter(slots[i].comp, tuple(feeds[i])), xs, mpos)
+            (i, signal_getter(slots[i].comp, tuple(feeds[i])), xs, mpos)
             for i, _, xs, mpos in self._publishers
             if i in feeds
         )
@@ -603,10 +581,9 @@ class Network:
             if p not in self._port_index:
                 raise PortError(f"unknown port `{p}`; known: {', '.join(self._port_index)}.")
         if self._plans is not None:
-            _, U, Y = self.mode_plan(mode).inputs(t, x)
-        else:
-            ctxs, _ = self._contexts(t, x, mode)
-            U, Y = self._inputs(t, x, ctxs, None, mode)
+            return self.mode_plan(mode).port_values(t, x, tuple(names))
+        ctxs, _ = self._contexts(t, x, mode)
+        U, Y = self._inputs(t, x, ctxs, None, mode)
         return {p: (U[self._port_index[p][0]].copy(), Y[self._port_index[p][0]].copy()) for p in names}
 
     def evaluate(self, t: float, x: np.ndarray, mode=()) -> NetworkEvaluation:

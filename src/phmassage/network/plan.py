@@ -28,11 +28,34 @@ from typing import final
 
 import numpy as np
 
-from ..system import make_context
+from ..system import AbstractPHSystem, make_context
 
-__all__ = ["ModePlan", "PlanSpec", "build_mode_plan"]
+__all__ = ["ModePlan", "PlanSpec", "build_mode_plan", "signal_getter"]
 
 _EMPTY = types.MappingProxyType({})
+
+
+def signal_getter(comp, names: tuple):
+    """``f(x, ctx)``: a dict holding (at least) the signals `names` of `comp`.
+
+    ``comp.signals`` itself unless the component overrides :meth:`AbstractPHSystem.signal`;
+    then one ``signal`` call per name.
+    """
+    if getattr(type(comp), "signal", None) in (None, AbstractPHSystem.signal):
+        return comp.signals
+    signal = comp.signal
+    if len(names) == 1:
+        (name,) = names
+
+        def one(x, ctx):
+            return {name: signal(name, x, ctx)}
+
+        return one
+
+    def some(x, ctx):
+        return {name: signal(name, x, ctx) for name in names}
+
+    return some
 
 
 @dataclass(frozen=True, eq=False)
@@ -60,6 +83,8 @@ class PlanSpec:
         The causal plans of a network with elements or loops.
     switch_signals : mapping
         Publisher slot index → ``f(x, ctx)`` giving the signals the switched components read.
+    port_index : mapping
+        Full port name → ``(slice in U and Y, PowerPort)``.
     """
 
     slots: tuple
@@ -73,6 +98,7 @@ class PlanSpec:
     workspace: object
     general: object
     switch_signals: types.MappingProxyType
+    port_index: types.MappingProxyType
 
 
 @final
@@ -95,7 +121,7 @@ class ModePlan:
     inputs : callable
         ``(t, x) -> (contexts, U, Y)``: the port inputs and outputs and the contexts of the point.
     source : str
-        The generated text.
+        The generated text (of the functions above; :meth:`port_values` adds its own).
     """
 
     __slots__ = (
@@ -107,13 +133,30 @@ class ModePlan:
         "switching_functions",
         "inputs",
         "source",
+        "_spec",
+        "_ports",
     )
 
-    def __init__(self, mode, functions: dict, source: str):
+    def __init__(self, mode, functions: dict, source: str, spec: PlanSpec):
         self.mode = mode
-        for name in self.__slots__[1:-1]:
+        for name in self.__slots__[1:-3]:
             setattr(self, name, functions[name])
         self.source = source
+        self._spec = spec
+        self._ports: dict = {}
+
+    def port_values(self, t, x, ports: tuple) -> dict:
+        """``{"comp.port": (input, output)}`` of `ports` (checked names) at ``(t, x)``, new arrays.
+
+        Only the outputs the ports depend on are evaluated (their owners, the sources of their
+        inputs and, for a feed-through owner, the sources of its own inputs; a network with causal
+        plans evaluates every output), and only the contexts and signals those need: a function
+        generated at the first call for this tuple of ports.
+        """
+        fn = self._ports.get(ports)
+        if fn is None:
+            fn = self._ports[ports] = _port_function(self._spec, self.mode, ports, self.inputs)
+        return fn(t, x)
 
     def __repr__(self) -> str:
         return f"ModePlan(mode={self.mode})"
@@ -206,11 +249,7 @@ class _Writer:
         for s in slots:
             if s.n_u and s.feedthrough:
                 out = self.const(f"_out{s.index}", s.comp.outputs)
-                src = self.const(f"_src{s.index}", spec.src[s.us].copy())
-                sg = spec.sign[s.us]
-                u = f"Y[{src}]"
-                if not np.all(sg == 1.0):  # an all-(+1) sign is left out: Y[src] * 1.0 is Y[src]
-                    u += f" * {self.const(f'_sign{s.index}', sg.copy())}"
+                u = _signed(self, f"_src{s.index}", f"_sign{s.index}", s.us)
                 self.emit(f"Y[{_sl(s.us)}] = {out}(x{s.index}, {u}, c{s.index})")
         self.emit(f"U = Y[{self.const('_SRC', spec.src)}]")
         self.emit(f"U *= {self.const('_SIGN', spec.sign)}")
@@ -352,7 +391,92 @@ def build_mode_plan(spec: PlanSpec, mode: tuple) -> ModePlan:
     exec(code, ns)  # noqa: S102 - our own generated text, from the network's resolved tables
     functions = {name: ns[name] for name in bodies}
     functions.setdefault("switching_functions", _no_switching)
-    return ModePlan(mode, functions, source)
+    return ModePlan(mode, functions, source, spec)
+
+
+def _needed_slots(spec: PlanSpec, ports: tuple) -> set:
+    """The slots whose outputs `ports`' inputs and outputs depend on (pairwise wiring)."""
+    owner = np.full(spec.ny, -1, dtype=np.intp)
+    for s in spec.slots:
+        owner[s.us] = s.index
+    needed: set = set()
+
+    def add(i):
+        if i >= 0 and i not in needed:
+            needed.add(i)
+            s = spec.slots[i]
+            if s.feedthrough:
+                for j in spec.src[s.us]:
+                    add(int(owner[j]))
+
+    for p in ports:
+        sl = spec.port_index[p][0]
+        add(int(owner[sl.start]))
+        for j in spec.src[sl]:
+            add(int(owner[j]))
+    return needed
+
+
+def _port_function(spec: PlanSpec, mode: tuple, ports: tuple, inputs):
+    """The generated ``(t, x) -> {port: (input, output)}`` of `ports` (see ModePlan.port_values)."""
+    if spec.general is not None:  # causal plans: every output (the steps are not split)
+        index = spec.port_index
+
+        def every(t, x):
+            _, U, Y = inputs(t, x)
+            return {p: (U[index[p][0]].copy(), Y[index[p][0]].copy()) for p in ports}
+
+        return every
+    w = _Writer(spec, mode)
+    slots = spec.slots
+    needed = _needed_slots(spec, ports)
+    feeds: dict[int, list] = {}
+    for i in sorted(needed):
+        for _, j, on in slots[i].sig_in:
+            if on not in feeds.setdefault(j, []):
+                feeds[j].append(on)
+    pubs = {j: signal_getter(slots[j].comp, tuple(feeds[j])) for j in sorted(feeds)}
+    with_ctx = [slots[i] if i in needed else _no_signals(slots[i]) for i in sorted(needed | set(pubs))]
+    run = [s for s in slots if s.index in needed]
+
+    def body():
+        w.emit("caches = _caches_at(t, x, _MODE)", "got = _ws.contexts", "if got is None:")
+        w.build_contexts(with_ctx, pubs, 2, view=False)
+        w.emit("else:")
+        w.emit(*(f"c{s.index} = got[0][{s.index}]" for s in run), indent=2)
+        w.emit(f"Y = _empty({spec.ny})")
+        if spec.zero_pad:
+            w.emit("Y[-1] = 0.0")
+        for k, (sl, fn) in enumerate(spec.sources):
+            w.emit(f"Y[{_sl(sl)}] = {w.const(f'_source{k}', fn)}(t)")
+        for ft in (False, True):
+            for s in run:
+                if s.n_u and s.feedthrough == ft:
+                    out = w.const(f"_out{s.index}", s.comp.outputs)
+                    u = "None"
+                    if ft:
+                        u = _signed(w, f"_src{s.index}", f"_sign{s.index}", s.us)
+                    w.emit(f"Y[{_sl(s.us)}] = {out}(x[{_sl(s.xs)}], {u}, c{s.index})")
+        items = []
+        for k, p in enumerate(ports):
+            sl = spec.port_index[p][0]
+            items.append(f"{p!r}: ({_signed(w, f'_psrc{k}', f'_psign{k}', sl)}, Y[{_sl(sl)}].copy())")
+        w.emit("return {" + ", ".join(items) + "}")
+
+    source = w.function("port_values", body)
+    ns = dict(w.ns)
+    exec(compile(source, f"<phmassage plan {mode} ports>", "exec"), ns)  # noqa: S102 - generated here
+    return ns["port_values"]
+
+
+def _signed(w: _Writer, src_name: str, sign_name: str, sl: slice) -> str:
+    """``Y[src] * sign`` of the inputs in `sl` (the sign left out where it is all +1)."""
+    spec = w.spec
+    text = f"Y[{w.const(src_name, spec.src[sl].copy())}]"
+    sg = spec.sign[sl]
+    if not np.all(sg == 1.0):  # Y[src] * 1.0 is Y[src], bit for bit
+        text += f" * {w.const(sign_name, sg.copy())}"
+    return text
 
 
 def _no_switching(t, x):

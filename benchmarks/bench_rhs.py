@@ -8,7 +8,8 @@ order, as the solver's calls come), ``Network.rhs_and_powers_stacked`` (``rhs_us
 and ``Network.jacobian_and_powers`` (``jacobian_us``, every 10th point).
 
 Rows, measured in one process with their passes interleaved (so that a load on the machine
-weighs on every row alike); each figure is the fastest of `--repeat` passes:
+weighs on every row alike: for each figure, the rows' passes alternate); each figure is the
+fastest of `--repeat` passes:
 
 * ``plan``: the per-mode evaluation plans (``network.plan = True``, the default);
 * ``reference``: the generic evaluation (``network.plan = False``);
@@ -57,7 +58,7 @@ def _calls(net, saved, between):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=4.0, help="simulated time, s")
-    ap.add_argument("--repeat", type=int, default=5, help="passes; the fastest is reported")
+    ap.add_argument("--repeat", type=int, default=7, help="passes; the fastest is reported")
     args = ap.parse_args(argv)
     from phmassage.kernels import numba_available
     from phmassage.tasks.run import simulate_scenario
@@ -78,12 +79,13 @@ def main(argv=None) -> int:
     if net.kernels == "numba" and numba_available():
         rows["python"] = (build("python").network, True)
     best = {r: {} for r in rows}
-    for _ in range(args.repeat):
-        for row, (network, plan) in rows.items():
-            network.plan = plan
-            for fig, (fn, points) in _calls(network, saved, between).items():
-                us = _pass(fn, points)
-                best[row][fig] = min(best[row].get(fig, float("inf")), us)
+    calls = {row: _calls(network, saved, between) for row, (network, _) in rows.items()}
+    for fig in calls["plan"]:  # the passes compared run next to each other
+        for _ in range(args.repeat):
+            for row, (network, plan) in rows.items():
+                network.plan = plan
+                fn, points = calls[row][fig]
+                best[row][fig] = min(best[row].get(fig, float("inf")), _pass(fn, points))
     net.plan = True
     for row in rows:
         line = {"row": row, "kernels": rows[row][0].kernels, "plan": rows[row][1]}

@@ -88,6 +88,7 @@ class ConstrainedNetwork:
     """
 
     jacobian_and_powers = None  # implicit solvers difference by themselves
+    mode_plan = None  # the wrapped network's plans evaluate it without the constraint effort
 
     def __init__(self, network, port: str, source: ConstraintInput, *, rate: float):
         if port not in network.exported:

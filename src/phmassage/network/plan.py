@@ -22,7 +22,10 @@ text.
 
 from __future__ import annotations
 
+import functools
+import linecache
 import types
+import zlib
 from dataclasses import dataclass
 from typing import final
 
@@ -372,6 +375,19 @@ def _no_signals(s):
     return _Unsubscribed(s.index, s.mode_pos)
 
 
+@functools.lru_cache(maxsize=64)
+def _compiled(source: str):
+    """The code object of a plan's `source`, compiled once per process and text.
+
+    The text names every value it uses (bound methods, index arrays) and fixes only the network's
+    structure, so networks of the same structure (a sweep worker's points, rebuilt scenarios)
+    share it; compiling is most of the cost of generating a plan (~5 ms a mode).
+    """
+    name = f"<phmassage plan {zlib.crc32(source.encode()):08x}>"
+    linecache.cache[name] = (len(source), None, source.splitlines(True), name)  # tracebacks show it
+    return compile(source, name, "exec")
+
+
 def build_mode_plan(spec: PlanSpec, mode: tuple) -> ModePlan:
     """The :class:`ModePlan` of network mode `mode` (a tuple of ints, checked by the caller)."""
     w = _Writer(spec, mode)
@@ -386,9 +402,8 @@ def build_mode_plan(spec: PlanSpec, mode: tuple) -> ModePlan:
         bodies["switching_functions"] = _switching_body(w)
     texts = [w.function(name, body) for name, body in bodies.items()]
     source = "\n\n".join(texts) + "\n"
-    code = compile(source, f"<phmassage plan {mode}>", "exec")
     ns = dict(w.ns)
-    exec(code, ns)  # noqa: S102 - our own generated text, from the network's resolved tables
+    exec(_compiled(source), ns)  # noqa: S102 - our own generated text, from the network's resolved tables
     functions = {name: ns[name] for name in bodies}
     functions.setdefault("switching_functions", _no_switching)
     return ModePlan(mode, functions, source, spec)
@@ -465,7 +480,7 @@ def _port_function(spec: PlanSpec, mode: tuple, ports: tuple, inputs):
 
     source = w.function("port_values", body)
     ns = dict(w.ns)
-    exec(compile(source, f"<phmassage plan {mode} ports>", "exec"), ns)  # noqa: S102 - generated here
+    exec(_compiled(source), ns)  # noqa: S102 - generated here
     return ns["port_values"]
 
 

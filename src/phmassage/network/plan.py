@@ -61,6 +61,7 @@ def signal_getter(comp, names: tuple):
     return some
 
 
+@final
 @dataclass(frozen=True, eq=False)
 class PlanSpec:
     """What a network's plans are generated from (mode-independent; built with the network).
@@ -170,6 +171,7 @@ def _sl(s: slice) -> str:
     return f"{s.start}:{s.stop}"
 
 
+@final
 class _Writer:
     """The source of one plan and the namespace its names refer to."""
 
@@ -187,6 +189,13 @@ class _Writer:
         self.lines: list[str] = []
 
     def const(self, name: str, value) -> str:
+        """Bind `name` to `value` in the namespace (once: a second binding must be the same value)."""
+        if name in self.ns:
+            old = self.ns[name]
+            same = np.array_equal(old, value) if isinstance(value, np.ndarray) else old == value
+            if not same:
+                raise RuntimeError(f"plan name `{name}` bound twice to different values")
+            return name
         self.ns[name] = value
         return name
 
@@ -362,6 +371,7 @@ def _switching_body(w: _Writer):
     return body
 
 
+@final
 @dataclass(frozen=True)
 class _Unsubscribed:
     """A slot seen without its signal inputs (a publisher the switching functions only ask)."""

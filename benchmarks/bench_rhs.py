@@ -17,7 +17,11 @@ fastest of `--repeat` passes:
   kernels as plain Python), beside ``plan`` on one built with ``kernels="numba"`` (when numba is
   installed; the first compile happens before the passes).
 
-The last line gives the ratios ``reference / plan`` and ``python / plan`` per call.
+The ``glue`` row is the network's own cost: the same network with every component replaced by
+a stub returning its recorded results at one state (``Network(declaration)`` of the stubs), the
+plans against the reference path, per call of ``rhs_and_powers_stacked``, ``storages`` and
+``switching_functions`` over `--glue-points` states.  The last line gives the ratios
+``reference / plan`` and ``python / plan`` per call.
 
 Usage::
 
@@ -55,10 +59,75 @@ def _calls(net, saved, between):
     }
 
 
+class _Stub:
+    """A component that returns its recorded results (everything else is the component's)."""
+
+    def __init__(self, comp, x, u, ctx, published):
+        self._comp = comp
+        self._signals = published
+        self._y = comp.outputs(x, u if comp.has_feedthrough else None, ctx) if comp.n_inputs else None
+        self._sdp = comp.state_derivative_and_powers(x, u, ctx)
+        self._h = comp.hamiltonian(x, ctx)
+
+    def __getattr__(self, name):
+        return getattr(self._comp, name)
+
+    def signals(self, x, ctx):
+        return self._signals
+
+    def outputs(self, x, u=None, ctx=None):
+        return self._y
+
+    def state_derivative_and_powers(self, x, u, ctx=None):
+        return self._sdp
+
+    def state_derivative(self, x, u, ctx=None):
+        return self._sdp[0]
+
+    def hamiltonian(self, x, ctx=None):
+        return self._h
+
+    def switching_function(self, x, ctx):
+        return 0.1
+
+
+def _glue(net, t, x, mode, n_points, repeat) -> dict:
+    """µs per call of the network alone (stub components), plans and reference path."""
+    import dataclasses
+
+    import numpy as np
+
+    from phmassage.network import Network
+
+    ctxs, U, _ = net.mode_plan(mode).inputs(t, x)
+    stubs = {}
+    for k, (name, comp) in enumerate(net.components.items()):
+        xi = x[net.component_slice(name)]
+        us = [net.port_slice(f"{name}.{p.name}") for p in comp.ports]
+        u = np.concatenate([U[sl] for sl in us]) if us else np.zeros(0)
+        published = comp.signals(xi, ctxs[k]) if comp.signal_outputs else {}
+        stubs[name] = _Stub(comp, xi, u, ctxs[k], published)
+    stub = Network(dataclasses.replace(net.declaration, components=stubs))
+    xs = [(t, x + 1e-9 * i, mode) for i in range(n_points)]
+    best = {}
+    for fig, name in (
+        ("rhs_us", "rhs_and_powers_stacked"),
+        ("storages_us", "storages"),
+        ("switching_us", "switching_functions"),
+    ):
+        for _ in range(repeat):
+            for plan in (True, False):
+                stub.plan = plan
+                key = (plan, fig)
+                best[key] = min(best.get(key, float("inf")), _pass(getattr(stub, name), xs))
+    return best
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=4.0, help="simulated time, s")
     ap.add_argument("--repeat", type=int, default=7, help="passes; the fastest is reported")
+    ap.add_argument("--glue-points", type=int, default=5000, help="states of the glue row")
     args = ap.parse_args(argv)
     from phmassage.kernels import numba_available
     from phmassage.tasks.run import simulate_scenario
@@ -92,7 +161,14 @@ def main(argv=None) -> int:
         line.update({k: round(v, 2) for k, v in best[row].items()})
         line["points"] = len(between)
         print(json.dumps(line))
+    glue = _glue(net, *saved[len(saved) // 2], args.glue_points, args.repeat)
+    for plan in (True, False):
+        line = {"row": "glue", "plan": plan}
+        line.update({fig: round(v, 2) for (p, fig), v in glue.items() if p == plan})
+        print(json.dumps(line))
     ratios = {"row": "ratios"}
+    for fig in ("rhs_us", "storages_us", "switching_us"):
+        ratios[f"glue.reference/plan.{fig}"] = round(glue[(False, fig)] / glue[(True, fig)], 3)
     for row in rows:
         if row != "plan":
             for fig, v in best[row].items():

@@ -47,7 +47,7 @@ from ..components.tissue import HuntCrossleyParams
 from ..errors import ParameterError
 from ..network import NetworkBuilder
 from .config import apply_overrides
-from .ik import solve_head_position
+from .ik import solve_head_path, solve_head_position
 from .names import CONTROLLERS, SCENARIOS, TASKS
 from .plausibility import check_plausibility, enforce
 from .references import CompensatedMotion, MassageMotion, default_motion_params
@@ -478,16 +478,12 @@ def _joint_reference(arm, motion, q0, duration: float, rate: float, config) -> S
     """
     n_samples = max(int(np.ceil(duration * rate)) + 1, 4)
     ts = np.linspace(0.0, duration, n_samples)
-    qs = np.empty((n_samples, arm.n_joints))
-    q = np.asarray(q0, float)
-    for i, t in enumerate(ts):
-        target = motion.position(t)
-        ik = solve_head_position(arm, target, q_init=q, posture=q0, tol=1e-11, raise_on_failure=False)
-        if not ik.converged:
-            raise ParameterError(_reference_reach_text(motion, t, target, ik.error, config))
-        q = ik.q
-        qs[i] = q
-    return SampledReference(ts, qs)
+    targets = np.array([motion.position(t) for t in ts])
+    path = solve_head_path(arm, targets, q0, tol=1e-11)
+    if not path.converged:
+        i = path.failed_at
+        raise ParameterError(_reference_reach_text(motion, ts[i], targets[i], path.errors[i], config))
+    return SampledReference(ts, path.q)
 
 
 def _point(p) -> str:

@@ -53,6 +53,8 @@ def test_short_run_writes_every_file(tmp_path):
     assert report["task"] == "pressing" and report["scenario"] == "lying" and report["controller"] == "A"
     assert report["ledger_residual_rel"] <= 1e-6
     assert all({"check", "value", "passed"} <= set(e) for e in report["evidence"])
+    timing = ["import_s", "build_s", "simulate_s", "analyze_s", "plots_s", "total_s"]  # issue 16
+    assert list(report["timing"]) == timing and report["timing"]["plots_s"] > 0.0
 
 
 def test_names_module_and_cli_import_nothing_heavy():

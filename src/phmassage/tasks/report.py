@@ -61,6 +61,7 @@ class TaskAnalysis:
     metrics: dict = field(default_factory=dict)
     evidence: list = field(default_factory=list)
     sections: dict = field(default_factory=dict)  # task sections by report.json key (tasks/sections.py)
+    timing: object = None  # RunTiming of the run (report.json key "timing"; tasks/timing.py), or None
 
     @property
     def coupled_stable(self) -> bool:
@@ -76,6 +77,8 @@ class TaskAnalysis:
             "coupled_stable": bool(self.coupled_stable),
             "evidence": self.evidence,
         }
+        if self.timing is not None:
+            out["timing"] = self.timing.to_json()
         return _jsonable(out)
 
     def summary_text(self) -> str:

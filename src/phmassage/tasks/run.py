@@ -24,6 +24,10 @@ from .record import RunRecord
 from .references import TASKS
 from .report import TaskAnalysis, analyze
 from .scenarios import SCENARIOS, build_scenario, configure, scenario_config
+from .timing import RunClock
+
+#: perf_counter reading at the end of the run machinery's imports (``timing.import_s``)
+_IMPORTS_DONE = time.perf_counter()
 
 __all__ = [
     "run_task",
@@ -136,16 +140,20 @@ def run_task(
         If the integration fails, or takes longer than `timeout_s` wall-clock seconds (None: no
         limit); nothing is written.
     """
+    clock = RunClock.start(_IMPORTS_DONE)
     items = _parse_overrides(overrides)
     if save_dt is not None:
         items.append(("sim.save_dt", save_dt))
     LimitPolicy(timeout_s=timeout_s)  # a bad timeout is refused before anything is built
     folder = Path(out) if out is not None else Path("results") / f"{task}-{scenario}"
-    built = build_scenario(scenario, task, controller=controller, overrides=items, duration=duration)
-    check_output_folder(folder, RESULT_FILES + ANIMATION_FILES)
+    with clock.phase("build_s"):
+        built = build_scenario(scenario, task, controller=controller, overrides=items, duration=duration)
+        check_output_folder(folder, RESULT_FILES + ANIMATION_FILES)
     wall0 = time.perf_counter()
-    result = simulate_scenario(built, progress=progress, timeout_s=timeout_s)
-    analysis = analyze(built, result)
+    with clock.phase("simulate_s"):
+        result = simulate_scenario(built, progress=progress, timeout_s=timeout_s)
+    with clock.phase("analyze_s"):
+        analysis = analyze(built, result)
     analysis.metrics["wall_time_s"] = time.perf_counter() - wall0
     analysis.metrics["wall_over_sim"] = analysis.metrics["wall_time_s"] / max(
         analysis.metrics["duration_s"], 1e-12
@@ -155,9 +163,11 @@ def run_task(
         result.save(tmp / "result.npz")
         result.to_csv(tmp / "result.csv")
         if plots:
-            from ..plotting import save_all
+            with clock.phase("plots_s"):
+                from ..plotting import save_all
 
-            save_all(analysis, tmp)
+                save_all(analysis, tmp)
+        analysis.timing = clock.timing()
         analysis.write(tmp)
         RunRecord(task, scenario, controller, built.sim.duration, built.sim.save_dt, tuple(items)).write_into(
             tmp / "report.json"

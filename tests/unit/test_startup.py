@@ -1,0 +1,96 @@
+"""Start-up of ``phmassage run``: what is imported, and the ``timing`` object of report.json.
+
+Oracles: ``sys.modules`` of a fresh interpreter (a subprocess, so that this session's imports do
+not count); for the process start, a subprocess that sleeps a known time before importing
+phmassage; for the timing object, its definition (phases within the total, 0 for what did not
+run, the start-up carried by the first run of a process only).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from phmassage import _clock
+from phmassage.tasks.run import run_task
+from phmassage.tasks.timing import RunClock, RunTiming
+
+SRC = str(Path(__file__).resolve().parents[2] / "src")
+#: heavy packages the default run never needs before its figures (numba: not before a compile)
+HEAVY = ("sympy", "matplotlib", "dask", "distributed", "pandas", "pyarrow", "numba", "PIL", "IPython")
+KEYS = ["import_s", "build_s", "simulate_s", "analyze_s", "plots_s", "total_s"]
+
+
+def _run(code: str) -> str:
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([SRC, os.environ.get("PYTHONPATH", "")])}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=False)
+    assert out.returncode == 0, out.stderr
+    return out.stdout.strip()
+
+
+@pytest.mark.parametrize(
+    "statement",
+    [
+        "import phmassage, phmassage.cli",
+        "import phmassage.tasks.run",
+        "from phmassage.tasks.scenarios import build_scenario; build_scenario()",
+        "from phmassage.tasks.scenarios import build_scenario as b; b('sitting', 'kneading', controller='B')",
+    ],
+)
+def test_run_path_loads_no_heavy_package(statement):
+    loaded = "{m.split('.')[0] for m in sys.modules}"
+    code = f"import sys\n{statement}\nprint(sorted({loaded} & set({HEAVY!r})))"
+    assert _run(code) == "[]"
+
+
+def test_process_start_precedes_the_package_import():
+    """A process that sleeps 0.3 s before ``import phmassage`` started ≥ 0.25 s before it (Linux:
+    /proc/self/stat, 10 ms ticks); elsewhere the fallback is the package import itself."""
+    code = (
+        "import time, sys; time.sleep(0.3)\n"
+        "from phmassage import _clock\n"
+        "print(_clock.PACKAGE_IMPORT_STARTED - _clock.process_start(), sys.platform)"
+    )
+    lead, platform = _run(code).split()
+    if platform.startswith("linux"):
+        assert 0.25 <= float(lead) < 30.0
+    else:
+        assert float(lead) >= 0.0
+
+
+def test_clock_phases_and_the_first_run_of_a_process(monkeypatch):
+    """The first clock of a process starts at the process start and carries the imports; a later
+    one starts now with ``import_s = 0`` (definition, tasks/timing.py)."""
+    monkeypatch.setattr(_clock, "_claimed", [False])
+    start = _clock.process_start()
+    first = RunClock.start(start + 0.125)
+    assert first.origin == pytest.approx(start, abs=0.05) and first.import_s == pytest.approx(0.125, abs=0.05)
+    later = RunClock.start(start + 0.125)
+    assert later.import_s == 0.0 and later.origin > first.origin
+    with later.phase("build_s"):
+        pass
+    with later.phase("build_s"):
+        pass
+    timing = later.timing()
+    assert isinstance(timing, RunTiming) and list(timing.to_json()) == KEYS
+    assert 0.0 < timing.build_s <= timing.total_s and timing.simulate_s == timing.plots_s == 0.0
+
+
+def test_report_json_has_the_timing_of_the_run(tmp_path, monkeypatch):
+    """report.json["timing"]: the six keys, seconds ≥ 0, the phases within the total; no figures,
+    no plots time; a second run of the process carries no imports."""
+    monkeypatch.setattr(_clock, "_claimed", [False])
+    a = run_task(duration=0.3, out=tmp_path / "a", plots=False)
+    b = run_task(duration=0.3, out=tmp_path / "b", plots=False)
+    for analysis, folder in ((a, "a"), (b, "b")):
+        timing = json.loads((tmp_path / folder / "report.json").read_text())["timing"]
+        assert list(timing) == KEYS and timing == analysis.report_dict()["timing"]
+        assert all(v >= 0.0 for v in timing.values()) and timing["plots_s"] == 0.0
+        phases = sum(timing[k] for k in KEYS[:-1])
+        assert phases <= timing["total_s"] and timing["simulate_s"] > 0.0 and timing["build_s"] > 0.0
+    assert a.timing.import_s > 0.0 and b.timing.import_s == 0.0

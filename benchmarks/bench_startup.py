@@ -9,6 +9,10 @@ the top entries of ``python -X importtime`` for the run machinery's imports (``i
 phmassage.cli, phmassage.tasks.run``): by cumulative time the packages phmassage imports, by
 self time the modules.
 
+"Warm cache" includes the bytecode: the subprocesses run without ``PYTHONDONTWRITEBYTECODE``
+(an environment that sets it recompiles every phmassage module at every start, about 0.2 s),
+so the warm-up run writes the ``__pycache__`` files an installed package has.
+
 Usage::
 
     .venv/bin/python benchmarks/bench_startup.py [--runs 3] [--top 12] [-- extra run arguments]
@@ -18,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
 import statistics
 import subprocess
@@ -27,12 +32,14 @@ import time
 from pathlib import Path
 
 KEYS = ("import_s", "build_s", "simulate_s", "analyze_s", "plots_s", "total_s")
+#: the subprocesses' environment: bytecode written and read, as for an installed package
+ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
 
 
 def _one_run(folder: Path, extra: list[str]) -> dict:
     cmd = [sys.executable, "-m", "phmassage.cli", "run", "--out", str(folder), *extra]
     t0 = time.perf_counter()
-    subprocess.run(cmd, check=True, capture_output=True, text=True)
+    subprocess.run(cmd, check=True, capture_output=True, text=True, env=ENV)
     wall = time.perf_counter() - t0
     timing = json.loads((folder / "report.json").read_text())["timing"]
     return {**timing, "process_wall_s": wall}
@@ -42,7 +49,8 @@ def _import_profile(top: int) -> tuple[list, list]:
     """(cumulative µs, module) of the first-level imports of phmassage modules that are not
     phmassage, and (self µs, module) of every module; the largest `top` of each."""
     code = "import phmassage.cli, phmassage.tasks.run"
-    p = subprocess.run([sys.executable, "-X", "importtime", "-c", code], capture_output=True, text=True)
+    cmd = [sys.executable, "-X", "importtime", "-c", code]
+    p = subprocess.run(cmd, capture_output=True, text=True, env=ENV)
     rows = []
     for line in p.stderr.splitlines():
         m = re.match(r"import time:\s+(\d+) \|\s+(\d+) \|( *)(\S+)", line)

@@ -63,6 +63,12 @@ def test_process_start_precedes_the_package_import():
         assert float(lead) >= 0.0
 
 
+def test_process_start_falls_back_to_the_package_import(monkeypatch):
+    """Without /proc (another system), the start is the start of ``import phmassage`` (definition)."""
+    monkeypatch.setattr(_clock, "_linux_process_age", lambda: None)
+    assert _clock.process_start() == _clock.PACKAGE_IMPORT_STARTED
+
+
 def test_clock_phases_and_the_first_run_of_a_process(monkeypatch):
     """The first clock of a process starts at the process start and carries the imports; a later
     one starts now with ``import_s = 0`` (definition, tasks/timing.py)."""

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import os
 import signal
 import sys
 import warnings
@@ -38,7 +39,7 @@ from .errors import (
 )
 from .tasks.names import BACKENDS, CONTROLLERS, SAMPLINGS, SCENARIOS, TASKS
 
-__all__ = ["main", "build_parser", "EXIT_CODES"]
+__all__ = ["main", "console_main", "build_parser", "EXIT_CODES"]
 
 #: exit code by kind of outcome (module docstring)
 EXIT_CODES = {
@@ -445,5 +446,30 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def _command(argv: list[str]) -> str | None:
+    """The subcommand of `argv`: its first word that is not an option (the global options take
+    no value)."""
+    return next((a for a in argv if not a.startswith("-")), None)
+
+
+def console_main() -> None:
+    """The ``phmassage`` console script: :func:`main` on ``sys.argv[1:]``, then the exit.
+
+    After ``phmassage run`` every file is written, closed and moved into place; the teardown of
+    the interpreter (finalizing numpy, scipy, Pinocchio, matplotlib) would add 0.1–0.5 s that
+    the run does not need, so the process ends with ``os._exit`` once stdout and stderr are
+    flushed. The other commands (``sweep``: worker pools, a Dask cluster; ``animate``) exit
+    normally.
+    """
+    argv = sys.argv[1:]
+    code = main(argv)
+    if _command(argv) == "run":
+        with contextlib.suppress(OSError, ValueError):  # a closed pipe: nothing left to say
+            sys.stdout.flush()
+            sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    console_main()

@@ -100,3 +100,27 @@ def test_report_json_has_the_timing_of_the_run(tmp_path, monkeypatch):
         phases = sum(timing[k] for k in KEYS[:-1])
         assert phases <= timing["total_s"] and timing["simulate_s"] > 0.0 and timing["build_s"] > 0.0
     assert a.timing.import_s > 0.0 and b.timing.import_s == 0.0
+
+
+def _console(tmp_path, *args) -> subprocess.CompletedProcess:
+    """``console_main`` with ``sys.argv = ["phmassage", *args]`` in a fresh interpreter that
+    registers an ``atexit`` handler printing "teardown"."""
+    code = (
+        "import atexit, sys\natexit.register(lambda: print('teardown'))\n"
+        f"from phmassage.cli import console_main\nsys.argv = ['phmassage', *{list(args)!r}]\nconsole_main()"
+    )
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([SRC, os.environ.get("PYTHONPATH", "")])}
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+
+
+def test_console_script_skips_the_teardown_after_run_only(tmp_path):
+    """``console_main``: after ``run`` the process ends with ``os._exit`` (an ``atexit`` handler
+    does not run), its output flushed and its files complete; other commands exit normally
+    (the handler runs). Oracle: the handler's mark on stdout, the exit code, report.json."""
+    out = tmp_path / "run"
+    p = _console(tmp_path, "run", "--duration", "0.3", "--no-plots", "--out", str(out))
+    assert p.returncode == 0, p.stderr
+    assert "coupled stable" in p.stdout and "teardown" not in p.stdout
+    assert list(json.loads((out / "report.json").read_text())["timing"]) == KEYS
+    p = _console(tmp_path, "animate", str(tmp_path / "none"))
+    assert p.returncode == 2 and "teardown" in p.stdout, (p.returncode, p.stdout, p.stderr)

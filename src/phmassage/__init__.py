@@ -6,6 +6,9 @@ first as in Pinocchio, power Wᵀ V into the body, storage ports f_x = −ẋ, e
 
 from __future__ import annotations
 
+from . import _clock  # noqa: F401  (first: it notes when the package import began, for run timing)
+
+# isort: split
 from importlib.metadata import PackageNotFoundError, version
 
 from ._lazy import lazy_getattr

@@ -52,11 +52,12 @@ from .static import (
     arm_kernels,
     combined_load,
     gravity_load,
-    newton_schulz_inverse,
     newton_sensitivities,
     not_converged,
+    singular_newton,
     solve_static,
 )
+from .laws import controller_kernels
 
 __all__ = ["AbstractStaticSolver", "ChordSolver", "ChordState", "IterativeSolver"]
 
@@ -138,6 +139,10 @@ class AbstractStaticSolver(ABC):
         """``((K + ∂l/∂q)⁻¹K, (K + ∂l/∂q)⁻¹K_q or None)`` at q̄ (K_q: `kq`, None for q̄_g)."""
         return newton_sensitivities(self.arm, self._k, q_bar, kq)
 
+    def gravity_at(self, q_bar):
+        """g(q̄) (n,), N·m, of a q̄ this solver returned (array of its own)."""
+        return self.arm.gravity(q_bar)
+
     def reset(self) -> None:
         """Forget the workspace (warm start, last problem): the next solve starts from θ."""
         self.warm_start = None
@@ -161,6 +166,8 @@ class ChordState(NamedTuple):
         K_q of a time-varying stiffness at that solve.
     exact : bool
         The matrices were factorized at this very q̄ (they are the exact sensitivities).
+    gravity : ndarray (n,) or None
+        g(q̄) (computed by the solve for its last residual).
     """
 
     q_bar: np.ndarray
@@ -170,6 +177,7 @@ class ChordState(NamedTuple):
     MKq: np.ndarray | None
     kq: np.ndarray | None
     exact: bool
+    gravity: np.ndarray | None = None
 
 
 class ChordSolver(AbstractStaticSolver):
@@ -220,15 +228,18 @@ class ChordSolver(AbstractStaticSolver):
         self._gravity = arm_kernels(arm).gravity
         self._kinv = 1.0 / k
         self._eye = np.eye(n)
-        self._diag_k = np.diag(k)
         self._combined = kq is not None
         if kq is not None:
             self._kq = kq
-            self._kqk = kq * self._kinv
-            self._one_minus_kqk = 1.0 - self._kqk
-            self._diag_k_minus_kq = np.diag(k - kq)
+            self._k_minus_kq = k - kq
+        self._placeholder = np.zeros(n)
         self._polish = bool(polish)
         self._state: ChordState | None = None
+        self._kern = controller_kernels("python")
+
+    def bind_kernels(self, kind: str) -> None:
+        """Run the chord steps with the law kernels of `kind` (:mod:`.laws`; ``"python"`` before)."""
+        self._kern = controller_kernels(kind)
 
     def load(self, setpoint, kq=None):
         if not self._combined:
@@ -247,62 +258,42 @@ class ChordSolver(AbstractStaticSolver):
     def _solve(self, theta, setpoint, kq) -> StaticEquivalent:
         combined = self._combined
         variable = kq is not None and combined
-        if not combined:
-            a, c = None, -theta
-        elif variable:
-            kqk = kq * self._kinv
-            a, c = 1.0 - kqk, kqk * setpoint - theta
-        else:
+        if combined and not variable:
             kq = self._kq
-            a = self._one_minus_kqk
-            c = self._kqk * setpoint
-            c -= theta
-        q, MK, MKq = self._start(theta, a, c, variable)
-        q, nr, it, MK, MKq, fresh = self._iterate(theta, q, a, c, kq, variable, MK, MKq)
+        kern = self._kern
+        ws = self._state
+        MK = MKq = None
+        if ws is None:
+            ph = self._placeholder
+            start = (False, False, ph, ph, ph, self._eye)
+        else:
+            MK, MKq = ws.MK, ws.MKq
+            # r(q̄_prev) = r_prev(q̄_prev) + (a − a_prev)∘q̄_prev + c − c_prev, the first term within
+            # the tolerance
+            has_a = variable and ws.a is not None
+            start = (True, has_a, ws.q_bar, ws.c, ws.a if has_a else ws.c, MK)
+        a, c, q, predicted = kern.chord_start(
+            theta, setpoint if combined else theta, kq if combined else self._kinv, self._kinv, combined, *start
+        )
+        if not predicted:
+            q = (theta if self.warm_start is None else self.warm_start).copy()
+        q, g, nr, it, MK, MKq, fresh = self._iterate(theta, q, a, c, kq, variable, MK, MKq)
         q.setflags(write=False)
         self._state = ChordState(
-            q, c, a if variable else None, MK, MKq, kq.copy() if variable else None, fresh
+            q, c, a if variable else None, MK, MKq, kq.copy() if variable else None, fresh, g
         )
         self.warm_start = q  # read-only; the solves copy their start
         return StaticEquivalent(q, nr, it, "newton")
 
-    def _start(self, theta, a, c, variable):
-        """``(q0, MK, MKq)``: the predictor from the last solve when trustworthy, else the warm start."""
-        ws = self._state
-        MK = MKq = None
-        q = None
-        if ws is not None:
-            q_prev, c_prev, a_prev, MK, MKq = ws.q_bar, ws.c, ws.a, ws.MK, ws.MKq
-            # r(q̄_prev) = r_prev(q̄_prev) + (a − a_prev)∘q̄_prev + c − c_prev, the first term within
-            # the tolerance
-            dr = c - c_prev
-            if variable and a_prev is not None:
-                dr += (a - a_prev) * q_prev
-            dq = MK.dot(dr)
-            if dq.dot(dq) <= 0.0025:  # ‖Δq̄‖ ≤ 0.05 rad: the linear predictor is trustworthy
-                q = q_prev - dq
-        if q is None:
-            q = (theta if self.warm_start is None else self.warm_start).copy()
-        return q, MK, MKq
-
     def _iterate(self, theta, q, a, c, kq, variable, MK, MKq):
-        """The chord iteration from `q`: ``(q̄, residual, iterations, MK, MKq, exact)``."""
+        """The chord iteration from `q`: ``(q̄, g(q̄), residual, iterations, MK, MKq, exact)``."""
         tol = self.tol
         kinv = self._kinv
         gravity = self._gravity
-
-        def residual(q):  # q + K⁻¹l(q) − θ
-            r = gravity(q)
-            r *= kinv
-            r += c
-            r += q if a is None else a * q
-            return r
-
-        r = gravity(q)  # residual(q), written out on the hot path (g is an array of its own)
-        r *= kinv
-        r += c
-        r += q if a is None else a * q
-        nr = math.sqrt(r.dot(r))
+        residual = self._kern.chord_residual  # (K⁻¹g(q) + c + a∘q, its norm)
+        chord_step = self._kern.chord_step
+        g = gravity(q)
+        r, nr = residual(g, q, a, c, kinv)
         it = 0
         newton_here = False  # the frozen matrix was refactorized during this solve
         polish = self._polish
@@ -312,29 +303,26 @@ class ChordSolver(AbstractStaticSolver):
                 # converged: frozen-matrix steps while they still halve the residual, at most 3
                 if MK is None or n_polish >= 3:
                     break
-                q_new = q - MK.dot(r)
-                r_new = residual(q_new)
-                nr_new = math.sqrt(r_new.dot(r_new))
+                q_new = chord_step(q, MK, r)
+                g_new = gravity(q_new)
+                r_new, nr_new = residual(g_new, q_new, a, c, kinv)
                 if not nr_new < 0.5 * nr:
                     break
-                q, r, nr = q_new, r_new, nr_new
+                q, g, r, nr = q_new, g_new, r_new, nr_new
                 n_polish += 1
                 continue
             if it >= _MAX_ITER["newton"]:
                 raise not_converged(theta, nr, it, "newton", tol)
             it += 1
             if MK is not None:
-                q_new = q - MK.dot(r)
-                r_new = gravity(q_new)  # residual(q_new), written out on the hot path
-                r_new *= kinv
-                r_new += c
-                r_new += q_new if a is None else a * q_new
-                nr_new = math.sqrt(r_new.dot(r_new))
+                q_new = chord_step(q, MK, r)
+                g_new = gravity(q_new)
+                r_new, nr_new = residual(g_new, q_new, a, c, kinv)
                 if nr_new <= 0.1 * nr or nr_new <= tol:
-                    q, r, nr = q_new, r_new, nr_new
+                    q, g, r, nr = q_new, g_new, r_new, nr_new
                     continue
                 if nr_new < nr:
-                    q, r, nr = q_new, r_new, nr_new
+                    q, g, r, nr = q_new, g_new, r_new, nr_new
             # Newton step with the Jacobian at q; its inverse is the next frozen matrix
             MK, MKq, _ = self._matrices(q, kq, variable, MK, theta)
             newton_here = True
@@ -342,31 +330,55 @@ class ChordSolver(AbstractStaticSolver):
             lam = 1.0
             for _ in range(30):  # backtracking on the residual norm
                 q_new = q - lam * step
-                r_new = residual(q_new)
-                nr_new = math.sqrt(r_new.dot(r_new))
+                g_new = gravity(q_new)
+                r_new, nr_new = residual(g_new, q_new, a, c, kinv)
                 if nr_new < nr or nr_new <= tol:
                     break
                 lam *= 0.5
-            q, r, nr = q_new, r_new, nr_new
+            q, g, r, nr = q_new, g_new, r_new, nr_new
         fresh = False
         if MK is None or (it >= 2 and not newton_here):
             # no factorization yet, or an old frozen one needed two or more steps: refresh it at
             # q̄, so that the next predictor is first-order accurate (a factorization made during
             # this solve is at a point within the tolerance's reach of q̄ and is kept)
             MK, MKq, fresh = self._matrices(q, kq, variable, MK, theta)
-        return q, nr, it, MK, MKq, fresh
+        return q, g, nr, it, MK, MKq, fresh
 
     def _matrices(self, q, kq, variable, MK, theta):
         """``((K + ∂l/∂q)⁻¹K, (K + ∂l/∂q)⁻¹K_q or None, exact)`` at `q`, refreshed from `MK`."""
-        A = self.arm.gravity_derivative(q)
-        if not self._combined:
-            A += self._diag_k
+        combined = self._combined
+        if not combined:
+            dk = self._k
         elif variable:
-            A.flat[:: self._n + 1] += self._k - kq
+            dk = self._k - kq
         else:
-            A += self._diag_k_minus_kq
-        Minv, exact = newton_schulz_inverse(A, None if MK is None else MK * self._kinv, self._eye, theta)
-        return Minv * self._k, (Minv * kq if self._combined else None), exact
+            dk = self._k_minus_kq
+        refresh = MK is not None
+        A, MK_new, MKq_new, ok = self._kern.newton_matrices(
+            self.arm.gravity_derivative(q),
+            dk,
+            MK if refresh else self._eye,
+            refresh,
+            self._kinv,
+            self._k,
+            kq if combined else self._k,
+            combined,
+            self._eye,
+        )
+        if ok:
+            return MK_new, (MKq_new if combined else None), False
+        try:
+            Minv = np.linalg.inv(A)
+        except np.linalg.LinAlgError as exc:
+            raise singular_newton(theta) from exc
+        return Minv * self._k, (Minv * kq if combined else None), True
+
+    def gravity_at(self, q_bar):
+        """g(q̄) of the last solve when `q_bar` is its q̄ (the same array), else from the arm."""
+        ws = self._state
+        if ws is not None and ws.q_bar is q_bar:
+            return ws.gravity
+        return self._gravity(q_bar)
 
     def sensitivity(self, q_bar, kq):
         """As :meth:`AbstractStaticSolver.sensitivity`, from the workspace when exact at this q̄.

@@ -26,6 +26,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ...errors import SimulationError
+from .laws import newton_schulz_refresh
 
 __all__ = [
     "STATIC_TOLERANCE",
@@ -224,15 +225,8 @@ def newton_schulz_inverse(A: np.ndarray, X: np.ndarray | None, eye: np.ndarray, 
     (False, True)
     """
     if X is not None:
-        R = eye - A.dot(X)
-        rf = R.ravel()
-        bound = float(rf.dot(rf))  # ‖I − AX‖_F² of the current X
-        if bound < 0.0625:
-            while bound > 1e-24:
-                X = X + X.dot(R)
-                bound *= bound
-                if bound > 1e-24:
-                    R = R.dot(R)
+        X, ok = newton_schulz_refresh(A, X, eye)
+        if ok:
             return X, False
     try:
         return np.linalg.inv(A), True

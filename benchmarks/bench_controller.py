@@ -1,0 +1,112 @@
+"""Per-call cost of the impedance controller on the states of a run (replayed), per variant.
+
+    python benchmarks/bench_controller.py                 # A, B, C, cartesian and A with a tank
+    python benchmarks/bench_controller.py --kernels python
+
+A 10-s pressing run of each variant records the controller's evaluation points (state, time,
+joint state; a right-hand-side point or a save point's storage) in the order the run made them;
+they are then replayed (the solver reset, so it sees the same sequence of problems) through the
+controller's public hot-path methods, each point with a fresh cache as the network gives it:
+``outputs`` + ``state_derivative_and_powers`` at a right-hand-side point, ``hamiltonian`` at a save
+point.  Printed: µs per point of each kind (median of `--repeat` replays).  Run it with
+``PYTHONPATH`` on another tree for an A/B comparison.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import numpy as np
+
+from phmassage.components.controller import ImpedanceController
+from phmassage.system import Context
+from phmassage.tasks.run import simulate_scenario
+from phmassage.tasks.scenarios import build_scenario
+
+CASES = {
+    "A": ("A", ()),
+    "B": ("B", ()),
+    "C": ("C", ()),
+    "cartesian": ("cartesian", ()),
+    "A+tank": ("A", (("tank.enabled", True),)),
+}
+
+
+def record(variant: str, overrides, duration: float):
+    """The scenario and its controller's evaluation points: (kind, x, t, joint_state)."""
+    points = []
+    orig_terms = ImpedanceController.terms
+    orig_h = ImpedanceController.hamiltonian
+    in_storage = [False]
+
+    def terms(self, x, ctx):
+        if ctx.cache is None or "terms" not in ctx.cache:
+            js = np.array(ctx.signals["joint_state"], dtype=float)
+            points.append(("storage" if in_storage[0] else "rhs", np.array(x, dtype=float), ctx.t, js))
+        return orig_terms(self, x, ctx)
+
+    def hamiltonian(self, x, ctx=None):
+        in_storage[0] = True
+        try:
+            return orig_h(self, x, ctx)
+        finally:
+            in_storage[0] = False
+
+    ImpedanceController.terms, ImpedanceController.hamiltonian = terms, hamiltonian
+    try:
+        sc = build_scenario("lying", "pressing", controller=variant, overrides=overrides, duration=duration)
+        simulate_scenario(sc)
+    finally:
+        ImpedanceController.terms, ImpedanceController.hamiltonian = orig_terms, orig_h
+    return sc, points
+
+
+def replay(ctrl, points) -> dict:
+    """Seconds spent per kind of point, one pass over `points` from a reset solver."""
+    ctrl.solver.reset()
+    spent = {"rhs": 0.0, "storage": 0.0}
+    for kind, x, t, js in points:
+        ctx = Context(t, (), {"joint_state": js}, {})
+        t0 = time.perf_counter()
+        if kind == "rhs":
+            ctrl.outputs(x, None, ctx)
+            ctrl.state_derivative_and_powers(x, None, ctx)
+        else:
+            ctrl.hamiltonian(x, ctx)
+        spent[kind] += time.perf_counter() - t0
+    return spent
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cases", default=",".join(CASES))
+    ap.add_argument("--duration", type=float, default=10.0)
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--kernels", default="auto", help="auto, numba or python (ignored by a tree without kernels)")
+    a = ap.parse_args()
+    for case in a.cases.split(","):
+        variant, overrides = CASES[case]
+        sc, points = record(variant, overrides, a.duration)
+        ctrl = sc.network.components["controller"]
+        kind = "-"
+        if hasattr(ctrl, "bind_kernels"):
+            from phmassage.kernels import resolve_kind
+
+            kind = resolve_kind(a.kernels)
+            ctrl.bind_kernels(kind)
+        replay(ctrl, points)  # warm-up (compiles)
+        runs = [replay(ctrl, points) for _ in range(a.repeat)]
+        n = {k: sum(1 for p in points if p[0] == k) for k in ("rhs", "storage")}
+        us = {k: 1e6 * float(np.median([r[k] for r in runs])) / max(n[k], 1) for k in n}
+        tree = os.environ.get("PYTHONPATH", "")
+        print(
+            f"{case:10s} kernels={kind:6s} rhs_points={n['rhs']:5d} rhs_us={us['rhs']:7.2f} "
+            f"storage_points={n['storage']:5d} storage_us={us['storage']:7.2f}  [{tree}]",
+            flush=True,
+        )
+
+
+if __name__ == "__main__":
+    main()

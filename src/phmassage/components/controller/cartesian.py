@@ -92,32 +92,42 @@ class CartesianImpedance(AbstractOuterLoop):
         return self._dx
 
     def load(self, setpoint, kq=None):
-        return cartesian_load(self.arm, self._kx, self._kn, self._qn, setpoint)
+        return cartesian_load(self.arm, self._kx, self._kn, self._qn, setpoint, self._kern)
 
     def evaluate(self, js, s, r, r_s) -> CartesianTerms:
         n = self.n
-        th, dth = js[n : 2 * n], js[3 * n :]
         arm = self.arm
-        qb = self.solver.solve(th, r).q_bar
-        Jv = arm.head_jacobian(qb)[:3]
-        xt = arm.head_pose(qb)[:3, 3] - r
-        vJ = Jv @ dth
-        u = self._k * (th - qb) - Jv.T @ (self._dx @ vJ)
-        dH_ds = -float(xt @ (self._kx @ r_s))
-        P_c = float(vJ @ self._dx @ vJ)
-        return CartesianTerms(qb, u, self.inner.torque(u, js), dH_ds, P_c, 0.0, xt)
+        qb = self.solver.solve(js[n : 2 * n], r).q_bar
+        xt, u, tau_m, dH_ds, P_c = self._kern.cartesian_terms(
+            js,
+            n,
+            qb,
+            arm.head_jacobian(qb)[:3],
+            arm.head_pose(qb)[:3, 3],
+            r,
+            r_s,
+            self._k,
+            self._dx,
+            self._kx,
+            self.inner.ratio,
+            self.inner.inner_map,
+        )
+        return CartesianTerms(qb, u, tau_m, float(dH_ds), float(P_c), 0.0, xt)
 
     def potential(self, th, q_bar, setpoint, kq=None) -> float:
         """W(θ) at its q̄ (docs/physics.md §3.3), J."""
-        val = super().potential(th, q_bar, setpoint)
-        xt = self.arm.head_pose(q_bar)[:3, 3] - setpoint
-        e = q_bar - self._qn
-        val -= 0.5 * float(xt.dot(self._kx.dot(xt))) + 0.5 * float(e.dot(self._kn * e))
-        return val
+        U = self._potential_energy(q_bar)
+        p = self.arm.head_pose(q_bar)[:3, 3]
+        return float(self._kern.cartesian_potential(U, th, q_bar, p, setpoint, self._k, self._kx, self._kn, self._qn))
 
     def storage_potential(self, terms, js, setpoint) -> float:
         """``−W(θ)``, J."""
         return -self.potential(js[self.n : 2 * self.n], terms.q_bar, setpoint)
+
+    def storage_at(self, js, s, r) -> float:
+        """``−W(θ)``, J, from the solve of q̄ alone."""
+        th = js[self.n : 2 * self.n]
+        return -self.potential(th, self.solver.solve(th, r).q_bar, r)
 
     def contraction(self, samples) -> ContractionBound:
         """The sampled ``ρ = max ‖K⁻¹∂l/∂q‖₂`` and convexity margin (∂J_v/∂q dropped).

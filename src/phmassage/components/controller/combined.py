@@ -79,34 +79,41 @@ class CombinedImpedance(AbstractJointOuterLoop):
     def load(self, setpoint, kq=None):
         return combined_load(self.arm, self._kq if kq is None else kq, setpoint)
 
-    def evaluate(self, js, s, r, r_s) -> CombinedTerms:
-        th = js[self.n : 2 * self.n]
+    def _static(self, th, s, r):
+        """``(q̄, K_q(s), dK_q/ds or None)``: the run-time solve of the point."""
         sg = self.stiffness_gain
         if not sg.is_varying:
-            kq, kq_s = self._kq, None
-            qb = self.solver.solve(th, r).q_bar
-            e = qb - r
-            dH_ds = -float(e.dot(kq * r_s))
-        else:  # time-varying K_q(s): ∂H_c/∂s = −eᵀK_q q_d' + ½eᵀK_q'e (docs/physics.md §3.3)
-            kq, kq_s = sg.at(s)
-            qb = self.solver.solve(th, r, kq).q_bar
-            e = qb - r
-            dH_ds = float(e.dot(0.5 * kq_s * e - kq * r_s))
-        # τ_m = BB_θ⁻¹(K(θ − q̄) − D_θθ̇) + inner loop = BB_θ⁻¹K(θ − q̄) + L_A js
-        tau_m = self._ratio_k * (th - qb)
-        tau_m += self._tau_map.dot(js)
-        return CombinedTerms(qb, None, tau_m, dH_ds, None, 0.0, kq, kq_s)
+            return self.solver.solve(th, r).q_bar, self._kq, None
+        kq, kq_s = sg.at(s)  # time-varying K_q(s): the solve reads K_q(s)
+        return self.solver.solve(th, r, kq).q_bar, kq, kq_s
+
+    def evaluate(self, js, s, r, r_s) -> CombinedTerms:
+        n = self.n
+        qb, kq, kq_s = self._static(js[n : 2 * n], s, r)
+        # τ_m = BB_θ⁻¹(K(θ − q̄) − D_θθ̇) + inner loop = BB_θ⁻¹K(θ − q̄) + L_A js;
+        # ∂H_c/∂s = −eᵀK_q q_d' (+ ½eᵀK_q'e) (docs/physics.md §3.3)
+        varying = kq_s is not None
+        tau_m, dH_ds = self._kern.combined_terms(
+            js, n, qb, r, r_s, kq, kq_s if varying else kq, varying, self._ratio_k, self._tau_map
+        )
+        return CombinedTerms(qb, None, tau_m, float(dH_ds), None, 0.0, kq, kq_s)
 
     def potential(self, th, q_bar, setpoint, kq=None) -> float:
         """W(θ) at its q̄ (docs/physics.md §3.3), J; `kq` K_q(s), None: the constant K_q."""
-        val = super().potential(th, q_bar, setpoint)
-        e = q_bar - setpoint
-        val -= 0.5 * float(e.dot((self._kq if kq is None else kq) * e))
-        return val
+        U = self._potential_energy(q_bar)
+        return float(
+            self._kern.combined_potential(U, th, q_bar, setpoint, self._k, self._kq if kq is None else kq)
+        )
 
     def storage_potential(self, terms, js, setpoint) -> float:
         """``−W(θ)``, J."""
         return -self.potential(js[self.n : 2 * self.n], terms.q_bar, setpoint, terms.kq)
+
+    def storage_at(self, js, s, r) -> float:
+        """``−W(θ)``, J, from the solve of q̄ alone."""
+        th = js[self.n : 2 * self.n]
+        qb, kq, _ = self._static(th, s, r)
+        return -self.potential(th, qb, r, kq)
 
     def control_input(self, terms, js) -> np.ndarray:
         """``u = K(θ − q̄) − D_θθ̇``, N·m."""

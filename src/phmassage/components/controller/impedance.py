@@ -26,6 +26,7 @@ from .combined import CombinedImpedance
 from .contraction import sample_gravity
 from .inner import InnerLoop
 from .jacobian import PerturbedPointCaches
+from .laws import controller_kernels
 from .joint import JointImpedance
 from .outer import GainArguments
 from .paper import PaperImpedance
@@ -222,6 +223,7 @@ class ImpedanceController(AbstractPHSystem):
         # (P_c, friction compensation, kinetic part of H_ctrl) = this (3, n) · θ̇² (elementwise)
         self._quadratic_powers = self._inner.quadratic_powers(self._outer.motor_damping)
         self._has_time_power = tank is None and self._outer.is_time_varying
+        self._kern = controller_kernels("python")
         self.contraction = self._outer.contraction(sample_gravity(arm, n, joint_range, int(n_samples)))
         self.signal_inputs = (
             SignalPort("joint_state", 4 * n, "arm joint state (q, θ, q̇, θ̇): rad, rad, rad/s, rad/s"),
@@ -260,6 +262,12 @@ class ImpedanceController(AbstractPHSystem):
     def outer_loop(self):
         """The variant's outer loop (:data:`OUTER_LOOPS`)."""
         return self._outer
+
+    def bind_kernels(self, kind: str) -> None:
+        """Compute with the law kernels of `kind` (``"numba"`` or ``"python"``, :mod:`.laws`): the
+        network's choice at build (``"python"`` before any bind; the same results to round-off)."""
+        self._kern = controller_kernels(kind)
+        self._outer.bind_kernels(kind)
 
     def default_state(self, t0: float = 0.0) -> np.ndarray:
         """``(x_t, s) = (√(2 T(0)), t0)`` with a tank, else an empty vector."""
@@ -378,20 +386,27 @@ class ImpedanceController(AbstractPHSystem):
         """
         return cached(ctx, "terms", lambda: self._compute_terms(x, ctx))
 
+    def _reference_time(self, x, ctx):
+        """``(s, gates)``: the reference time and the tank's gates (t and ``(0, 1, 1)`` without)."""
+        if self.tank is None:
+            return ctx.t, _NO_TANK
+        return float(x[1]), tank_gates(self.tank, x)
+
+    def _inner_powers(self, js):
+        """(P_c of A and B, friction compensation, kinetic part of H_ctrl, torque-derivative power)."""
+        inner = self._inner
+        return self._kern.inner_powers(
+            self._quadratic_powers, js, self.n, inner.ds_k, inner.has_torque_derivative
+        )
+
     def _compute_terms(self, x, ctx) -> ControllerTerms:
         js = self._joint_state_vector(ctx)
-        dth = js[3 * self.n :]
-        if self.tank is None:
-            s, gates = ctx.t, _NO_TANK
-        else:
-            s, gates = float(x[1]), tank_gates(self.tank, x)
+        s, gates = self._reference_time(x, ctx)
         r, r_s = self.reference.value_and_derivative(s)
-        # (P_c of A and B, friction compensation, kinetic part of H_ctrl), one product
-        P_c, fc, kinetic = self._quadratic_powers.dot(dth * dth).tolist()
+        P_c, fc, kinetic, td = self._inner_powers(js)
         outer = self._outer.evaluate(js, s, r, r_s)
         if outer.damping is not None:
             P_c = outer.damping
-        td = self._inner.torque_derivative_power(js)
         rate = r_s if gates.h == 1.0 else gates.h * r_s
         return ControllerTerms(
             outer, js, s, gates, r, rate, r_s, kinetic, P_c, fc, td, fc + td + outer.variant_c
@@ -409,13 +424,21 @@ class ImpedanceController(AbstractPHSystem):
     def hamiltonian(self, x, ctx: Context | None = None) -> float:
         """H_ctrl = H_c − H_arm (+ T with a tank), J; e.g. ``½θ̇ᵀ(B_θ − B)θ̇ − W(θ)`` for A.
 
-        The potential part is computed on demand and cached with the point's terms.
+        Cached per point.  From the point's terms when they are known; otherwise (the save points
+        of a run) from what H needs only: the solve of q̄ and the potential, through the same
+        kernels (the outer loop's :meth:`~.outer.AbstractOuterLoop.storage_at`).
         """
-        t = self.terms(x, ctx)
-        potential = cached(
-            ctx, "potential", lambda: self._outer.storage_potential(t.outer, t.joint_state, t.setpoint)
-        )
-        return t.kinetic + potential + t.gates.T
+        return cached(ctx, "storage", lambda: self._storage(x, ctx))
+
+    def _storage(self, x, ctx) -> float:
+        cache = None if ctx is None else ctx.cache
+        t = None if cache is None else cache.get("terms")
+        if t is not None:
+            return t.kinetic + self._outer.storage_potential(t.outer, t.joint_state, t.setpoint) + t.gates.T
+        js = self._joint_state_vector(ctx)
+        s, gates = self._reference_time(x, ctx)
+        r, _ = self.reference.value_and_derivative(s)
+        return self._inner_powers(js)[2] + self._outer.storage_at(js, s, r) + gates.T
 
     def grad_hamiltonian(self, x, ctx: Context | None = None) -> np.ndarray:
         """∂H_ctrl/∂(x_t, s) = (x_t, ∂H_c/∂s) with a tank; empty without."""

@@ -65,6 +65,7 @@ class InnerLoop:
         self.one_minus_ratio = 1.0 - self.ratio
         self.ratio_k = self.ratio * k
         self.ratio_ds = self.ratio * d_s
+        self.ds_k = d_s * k  # D_sK of the torque-derivative power
         self.has_torque_derivative = bool(np.any(d_s != 0.0))
         self.friction_compensation = (1.0 - shaped_inertia / b) * d_m  # (I − B_θB⁻¹)D_m
         self._half_shaped_minus_b = 0.5 * (shaped_inertia - b)
@@ -147,7 +148,7 @@ class InnerLoop:
             return 0.0
         n = self.n
         dth = js[3 * n :]
-        return -float(dth.dot(self.d_s * self.k * (dth - js[2 * n : 3 * n])))
+        return -float(dth.dot(self.ds_k * (dth - js[2 * n : 3 * n])))
 
     def output_jacobian_template(self, d: np.ndarray) -> np.ndarray:
         """Constant blocks of ``∂y/∂(q, θ, q̇, θ̇) = −∂τ_m/∂(…)`` for ``u = … − D_θθ̇`` (n, 4n).

@@ -20,6 +20,7 @@ from ..._validation import as_diagonal, require_positive
 from ...errors import ParameterError
 from .contraction import ContractionBound, gravity_only_contraction
 from .jacobian import ClosedFormJacobian, central_rate
+from .laws import setpoint_motor_angle
 from .outer import AbstractJointOuterLoop, GainArguments
 from .solvers import ChordSolver, IterativeSolver
 from .static import gravity_load
@@ -109,34 +110,55 @@ class JointImpedance(AbstractJointOuterLoop):
     def load(self, setpoint, kq=None):
         return gravity_load(self.arm)
 
-    def evaluate(self, js, s, r, r_s) -> JointTerms:
-        n = self.n
-        th = js[n : 2 * n]
-        arm = self.arm
-        qb = self.solver.solve(th, r).q_bar
-        th_d = r + arm.gravity(r) * self._kinv
-        dth_d_ds = r_s + arm.gravity_derivative(r).dot(r_s) * self._kinv
-        et = th - th_d
+    def _motor_stiffness_at(self, s):
+        """``(K_θ(s), dK_θ/ds or None, K_q(s) or None, dK_q/ds or None)``."""
         sg = self.stiffness_gain
         if not sg.is_varying:
-            ktheta, ktheta_s, kq, kq_s = self._ktheta, None, None, None
-            dH_ds = -float(et.dot(ktheta * dth_d_ds))
-        else:  # K_θ(s) = (K_q⁻¹ − K⁻¹)⁻¹, K_θ' = K_θ²K_q⁻²K_q': + ½(θ − θ_d)ᵀK_θ'(θ − θ_d)
-            kq, kq_s = sg.at(s)
-            ktheta = 1.0 / (1.0 / kq - self._kinv)
-            ktheta_s = ktheta * ktheta * kq_s / (kq * kq)
-            dH_ds = -float(et.dot(ktheta * dth_d_ds)) + 0.5 * float(et.dot(ktheta_s * et))
-        u = arm.gravity(qb) - ktheta * et - self._d * js[3 * n :]
-        tau_m = self.inner.torque(u, js)
-        return JointTerms(qb, u, tau_m, dH_ds, None, 0.0, th_d, ktheta, dth_d_ds, ktheta_s, kq, kq_s)
+            return self._ktheta, None, None, None
+        # K_θ(s) = (K_q⁻¹ − K⁻¹)⁻¹, K_θ' = K_θ²K_q⁻²K_q'
+        kq, kq_s = sg.at(s)
+        ktheta = 1.0 / (1.0 / kq - self._kinv)
+        return ktheta, ktheta * ktheta * kq_s / (kq * kq), kq, kq_s
+
+    def evaluate(self, js, s, r, r_s) -> JointTerms:
+        n = self.n
+        arm = self.arm
+        solver = self.solver
+        qb = solver.solve(js[n : 2 * n], r).q_bar
+        ktheta, ktheta_s, kq, kq_s = self._motor_stiffness_at(s)
+        varying = ktheta_s is not None
+        th_d, dth_d_ds, u, tau_m, dH_ds = self._kern.joint_terms(
+            js,
+            n,
+            solver.gravity_at(qb),
+            r,
+            r_s,
+            arm.gravity(r),
+            arm.gravity_derivative(r),
+            self._kinv,
+            ktheta,
+            ktheta_s if varying else ktheta,
+            varying,
+            self._d,
+            self.inner.ratio,
+            self.inner.inner_map,
+        )
+        return JointTerms(qb, u, tau_m, float(dH_ds), None, 0.0, th_d, ktheta, dth_d_ds, ktheta_s, kq, kq_s)
+
+    def _potential(self, th, qb, theta_d, ktheta) -> float:
+        U = self._potential_energy(qb)
+        return float(self._kern.joint_potential(U, th, qb, theta_d, ktheta, self._k))
 
     def storage_potential(self, terms, js, setpoint) -> float:
         """``−V_ḡ(θ) + ½(θ − θ_d)ᵀK_θ(θ − θ_d)``, J."""
+        return self._potential(js[self.n : 2 * self.n], terms.q_bar, terms.theta_d, terms.ktheta)
+
+    def storage_at(self, js, s, r) -> float:
+        """As :meth:`storage_potential`, from the solve of q̄_g and θ_d alone."""
         th = js[self.n : 2 * self.n]
-        val = -self.potential(th, terms.q_bar, setpoint)
-        et = th - terms.theta_d
-        val += 0.5 * float(et.dot(terms.ktheta * et))
-        return val
+        qb = self.solver.solve(th, r).q_bar
+        theta_d = setpoint_motor_angle(r, self.arm.gravity(r), self._kinv)
+        return self._potential(th, qb, theta_d, self._motor_stiffness_at(s)[0])
 
     def contraction(self, samples) -> ContractionBound:
         return gravity_only_contraction(self._k, samples)

@@ -48,11 +48,13 @@ __all__ = [
     "inner_powers",
     "joint_potential",
     "joint_terms",
+    "link_potential",
     "newton_matrices",
     "newton_schulz_refresh",
     "paper_potential",
     "paper_terms",
     "perturbed_configurations",
+    "setpoint_motor_angle",
     "tank_gate",
 ]
 
@@ -162,7 +164,7 @@ def _inner_torque(ratio_u, inner_map, js):
 
 
 @jitable
-def _base_potential(U, th, qb, k):
+def link_potential(U, th, qb, k):
     """``U_g(q̄) + ½(θ − q̄)ᵀK(θ − q̄)`` (U = U_g(q̄))."""
     d = th - qb
     return U + 0.5 * d.dot(k * d)
@@ -187,13 +189,19 @@ def combined_terms(js, n, qb, r, r_s, kq, kq_s, varying, ratio_k, tau_map):
 @entry
 def combined_potential(U, th, qb, setpoint, k, kq):
     """``W(θ) = U_g(q̄) + ½(θ − q̄)ᵀK(θ − q̄) − ½(q̄ − q_d)ᵀK_q(q̄ − q_d)``, J (U = U_g(q̄))."""
-    val = _base_potential(U, th, qb, k)
+    val = link_potential(U, th, qb, k)
     e = qb - setpoint
     val -= 0.5 * e.dot(kq * e)
     return val
 
 
 # ---------------------------------------------------------------------------------- variant B
+@jitable
+def setpoint_motor_angle(r, g_r, kinv):
+    """``θ_d = q_d + K⁻¹g(q_d)`` (`g_r` = g(q_d)): the motor angle holding q_d against gravity."""
+    return r + g_r * kinv
+
+
 @entry
 def joint_terms(js, n, g_qb, r, r_s, g_r, G_r, kinv, ktheta, ktheta_s, varying, d, ratio, inner_map):
     """``(θ_d, θ_d', u, τ_m, ∂H_c/∂s)`` of variant B (`g_qb` = g(q̄_g), `g_r`, `G_r` = g, ∂g/∂q at q_d).
@@ -202,7 +210,7 @@ def joint_terms(js, n, g_qb, r, r_s, g_r, G_r, kinv, ktheta, ktheta_s, varying, 
     ``∂H_c/∂s = −(θ − θ_d)ᵀK_θθ_d' (+ ½(θ − θ_d)ᵀK_θ'(θ − θ_d))`` (`ktheta_s` read if `varying`).
     """
     th = js[n : 2 * n]
-    th_d = r + g_r * kinv
+    th_d = setpoint_motor_angle(r, g_r, kinv)
     dth_d_ds = r_s + G_r.dot(r_s) * kinv
     et = th - th_d
     dH_ds = -et.dot(ktheta * dth_d_ds)
@@ -216,7 +224,7 @@ def joint_terms(js, n, g_qb, r, r_s, g_r, G_r, kinv, ktheta, ktheta_s, varying, 
 @entry
 def joint_potential(U, th, qb, theta_d, ktheta, k):
     """``−V_ḡ(θ) + ½(θ − θ_d)ᵀK_θ(θ − θ_d)``, J (U = U_g(q̄_g))."""
-    val = -_base_potential(U, th, qb, k)
+    val = -link_potential(U, th, qb, k)
     et = th - theta_d
     val += 0.5 * et.dot(ktheta * et)
     return val
@@ -233,11 +241,11 @@ def paper_terms(js, n, qb, g_qb, r, r_s, G, diag_k, kq, d, ratio, inner_map):
     dth = js[3 * n :]
     S = np.linalg.solve(diag_k + G, diag_k)
     e = qb - r
-    dqb = S.dot(dth)
+    dqb = S @ dth
     kqe = kq * e
     u = g_qb - kqe - d * dqb
     dH_ds = -e.dot(kq * r_s)
-    P_C = dth.dot(S.T.dot(kqe)) - dth.dot(kqe) - dth.dot(d * dqb)
+    P_C = dth.dot(S.T @ kqe) - dth.dot(kqe) - dth.dot(d * dqb)
     tau_m = _inner_torque(ratio * u, inner_map, js)
     return u, tau_m, dH_ds, P_C
 
@@ -247,15 +255,15 @@ def paper_potential(U, th, qb, setpoint, k, kq):
     """``−V_ḡ(θ) + ½(q̄_g − q_d)ᵀK_q(q̄_g − q_d)``, J (U = U_g(q̄_g))."""
     e = qb - setpoint
     kqe = kq * e
-    return -_base_potential(U, th, qb, k) + 0.5 * e.dot(kqe)
+    return -link_potential(U, th, qb, k) + 0.5 * e.dot(kqe)
 
 
 # ---------------------------------------------------------------------------------- cartesian variant
 @entry
 def cartesian_load_value(g, Jv, p, setpoint, kx, kn, q, qn):
     """``(l, f)``: ``l = g − J_vᵀf − K_n(q − q_n)``, ``f = K_x(x − x_d)`` (`p` = x(q), `Jv` (3, n))."""
-    f = kx.dot(p - setpoint)
-    val = g - Jv.T.dot(f) - kn * (q - qn)
+    f = kx @ (p - setpoint)
+    val = g - Jv.T @ f - kn * (q - qn)
     return val, f
 
 
@@ -279,10 +287,10 @@ def cartesian_load_jacobian(G, Jv, kx, kn, f, J_pm, h):
     `J_pm` (2n, 3, n): the head Jacobians J_v at :func:`perturbed_configurations`.
     """
     n = kn.size
-    dl = G - Jv.T.dot(kx).dot(Jv) - np.diag(kn)
+    dl = G - Jv.T @ kx @ Jv - np.diag(kn)
     for i in range(n):
         dJ = (J_pm[2 * i] - J_pm[2 * i + 1]) / (2.0 * h)
-        dl[:, i] -= dJ.T.dot(f)
+        dl[:, i] -= dJ.T @ f
     return dl
 
 
@@ -295,10 +303,10 @@ def cartesian_terms(js, n, qb, Jv, p, r, r_s, k, dx, kx, ratio, inner_map):
     th = js[n : 2 * n]
     dth = js[3 * n :]
     xt = p - r
-    vJ = Jv.dot(dth)
-    u = k * (th - qb) - Jv.T.dot(dx.dot(vJ))
-    dH_ds = -xt.dot(kx.dot(r_s))
-    P_c = vJ.dot(dx).dot(vJ)
+    vJ = Jv @ dth
+    u = k * (th - qb) - Jv.T @ (dx @ vJ)
+    dH_ds = -(xt @ (kx @ r_s))
+    P_c = vJ @ dx @ vJ
     tau_m = _inner_torque(ratio * u, inner_map, js)
     return xt, u, tau_m, dH_ds, P_c
 
@@ -306,7 +314,7 @@ def cartesian_terms(js, n, qb, Jv, p, r, r_s, k, dx, kx, ratio, inner_map):
 @entry
 def cartesian_potential(U, th, qb, p, setpoint, k, kx, kn, qn):
     """``W(θ) = U_g(q̄) + ½(θ − q̄)ᵀK(θ − q̄) − ½x̃ᵀK_x x̃ − ½(q̄ − q_n)ᵀK_n(q̄ − q_n)``, J."""
-    val = _base_potential(U, th, qb, k)
+    val = link_potential(U, th, qb, k)
     xt = p - setpoint
     e = qb - qn
     val -= 0.5 * xt.dot(kx.dot(xt)) + 0.5 * e.dot(kn * e)
@@ -340,6 +348,7 @@ _ENTRIES = (
     "combined_terms",
     "combined_potential",
     "joint_terms",
+    "link_potential",
     "joint_potential",
     "paper_terms",
     "paper_potential",

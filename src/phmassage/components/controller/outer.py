@@ -30,6 +30,7 @@ import numpy as np
 from ..._validation import as_diagonal, require_nonnegative
 from ..references import as_reference
 from .gains import JointStiffness
+from .laws import controller_kernels, link_potential
 from .static import arm_kernels
 
 __all__ = ["AbstractJointOuterLoop", "AbstractOuterLoop", "GainArguments"]
@@ -83,6 +84,12 @@ class AbstractOuterLoop(ABC):
         self.reference = None
         self.solver = None
         self.setpoint_size = inner.n
+        self._kern = controller_kernels("python")
+
+    def bind_kernels(self, kind: str) -> None:
+        """Evaluate with the law kernels of `kind` (:mod:`.laws`), the solver's too."""
+        self._kern = controller_kernels(kind)
+        self.solver.bind_kernels(kind)
 
     # ------------------------------------------------------------------ gains
     @property
@@ -121,12 +128,17 @@ class AbstractOuterLoop(ABC):
         This base part is ``U_g(q̄) + ½(θ − q̄)ᵀK(θ − q̄)``; A and the cartesian variant subtract
         their setpoint potential.  In all cases ``∂/∂θ = K(θ − q̄(θ))`` (envelope identity).
         """
-        d = th - q_bar
-        return self._potential_energy(q_bar) + 0.5 * float(d.dot(self._k * d))
+        return float(link_potential(self._potential_energy(q_bar), th, q_bar, self._k))
 
     @abstractmethod
     def storage_potential(self, terms, js: np.ndarray, setpoint: np.ndarray) -> float:
         """The potential part of ``H_ctrl = H_c − H_arm`` for the variant's `terms`, J."""
+
+    @abstractmethod
+    def storage_at(self, js: np.ndarray, s: float, r: np.ndarray) -> float:
+        """The potential part of ``H_ctrl`` at a point whose terms are not known, J: only what it
+        needs (the same solve of q̄ as :meth:`evaluate`, the same potential kernel as
+        :meth:`storage_potential`)."""
 
     def control_input(self, terms, js: np.ndarray) -> np.ndarray:
         """The outer-loop input u of `terms`, N·m."""

@@ -69,25 +69,36 @@ class PaperImpedance(AbstractJointOuterLoop):
 
     def evaluate(self, js, s, r, r_s) -> PaperTerms:
         n = self.n
-        th, dth = js[n : 2 * n], js[3 * n :]
-        arm = self.arm
-        qb = self.solver.solve(th, r).q_bar
-        G = arm.gravity_derivative(qb)
-        S = np.linalg.solve(self._diag_k + G, self._diag_k)  # ∂q̄_g/∂θ
-        e = qb - r
-        dqb = S @ dth
-        kqe = self._kq * e
-        u = arm.gravity(qb) - kqe - self._d * dqb
-        dH_ds = -float(e.dot(self._kq * r_s))
-        P_C = float(dth.dot(S.T @ kqe) - dth.dot(kqe) - dth.dot(self._d * dqb))
-        return PaperTerms(qb, u, self.inner.torque(u, js), dH_ds, None, P_C)
+        solver = self.solver
+        qb = solver.solve(js[n : 2 * n], r).q_bar
+        u, tau_m, dH_ds, P_C = self._kern.paper_terms(
+            js,
+            n,
+            qb,
+            solver.gravity_at(qb),
+            r,
+            r_s,
+            self.arm.gravity_derivative(qb),
+            self._diag_k,
+            self._kq,
+            self._d,
+            self.inner.ratio,
+            self.inner.inner_map,
+        )
+        return PaperTerms(qb, u, tau_m, float(dH_ds), None, float(P_C))
+
+    def _potential(self, th, qb, setpoint) -> float:
+        U = self._potential_energy(qb)
+        return float(self._kern.paper_potential(U, th, qb, setpoint, self._k, self._kq))
 
     def storage_potential(self, terms, js, setpoint) -> float:
         """``−V_ḡ(θ) + ½(q̄_g − q_d)ᵀK_q(q̄_g − q_d)``, J."""
-        qb = terms.q_bar
-        e = qb - setpoint
-        kqe = self._kq * e
-        return -self.potential(js[self.n : 2 * self.n], qb, setpoint) + 0.5 * float(e.dot(kqe))
+        return self._potential(js[self.n : 2 * self.n], terms.q_bar, setpoint)
+
+    def storage_at(self, js, s, r) -> float:
+        """As :meth:`storage_potential`, from the solve of q̄_g alone."""
+        th = js[self.n : 2 * self.n]
+        return self._potential(th, self.solver.solve(th, r).q_bar, r)
 
     def contraction(self, samples) -> ContractionBound:
         return gravity_only_contraction(self._k, samples)

@@ -93,6 +93,11 @@ class AbstractStaticSolver(ABC):
         self.warm_start: np.ndarray | None = None
         self._last_key: bytes | None = None
         self._last: StaticEquivalent | None = None
+        self._kern = controller_kernels("python")
+
+    def bind_kernels(self, kind: str) -> None:
+        """Solve with the law kernels of `kind` (:mod:`.laws`; ``"python"`` before any bind)."""
+        self._kern = controller_kernels(kind)
 
     def solve(self, theta: np.ndarray, setpoint, kq: np.ndarray | None = None) -> StaticEquivalent:
         """q̄ of (θ, setpoint, K_q) by the run-time method; the last solve if this is its problem.
@@ -235,11 +240,6 @@ class ChordSolver(AbstractStaticSolver):
         self._placeholder = np.zeros(n)
         self._polish = bool(polish)
         self._state: ChordState | None = None
-        self._kern = controller_kernels("python")
-
-    def bind_kernels(self, kind: str) -> None:
-        """Run the chord steps with the law kernels of `kind` (:mod:`.laws`; ``"python"`` before)."""
-        self._kern = controller_kernels(kind)
 
     def load(self, setpoint, kq=None):
         if not self._combined:

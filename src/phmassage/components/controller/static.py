@@ -26,7 +26,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ...errors import SimulationError
-from .laws import newton_schulz_refresh
+from .laws import controller_kernels, newton_schulz_refresh
 
 __all__ = [
     "STATIC_TOLERANCE",
@@ -113,29 +113,37 @@ def combined_load(arm, kq: np.ndarray, setpoint: np.ndarray):
     return load
 
 
-def cartesian_load(arm, kx: np.ndarray, kn: np.ndarray, qn: np.ndarray, setpoint: np.ndarray):
+def cartesian_load(arm, kx: np.ndarray, kn: np.ndarray, qn: np.ndarray, setpoint: np.ndarray, kernels=None):
     """``l = g − J_vᵀK_x x̃ − K_n(q − q_n)`` with ``x̃ = x(q) − x_d`` (docs/physics.md §3.3).
 
     ``∂l/∂q = ∂g/∂q − J_vᵀK_xJ_v − K_n − (∂J_v/∂q)ᵀK_x x̃``, the last part by central differences of
     the head Jacobian (h = 1e-6 rad): the quasi-Newton step without it has the same fixed point
-    but contracts only linearly when x̃ is large.
+    but contracts only linearly when x̃ is large.  `kernels`: the
+    :class:`~.laws.ControllerKernels` to compute with (None: the plain functions).  The load of
+    one solve keeps the head Jacobian and K_x x̃ of its last point (workspace of that solve), so
+    that asking for ∂l/∂q at the point just evaluated does not repeat them.
     """
+    kern = controller_kernels("python") if kernels is None else kernels
     n = qn.size
+    h = _HEAD_JACOBIAN_STEP
+    last = [None, None, None, None]  # q, J_v, f, l of the last point
 
     def load(q, jac):
-        Jv = arm.head_jacobian(q)[:3]
-        f = kx @ (arm.head_pose(q)[:3, 3] - setpoint)
-        val = arm.gravity(q) - Jv.T @ f - kn * (q - qn)
+        if last[0] is q:
+            Jv, f, val = last[1], last[2], last[3]
+        else:
+            Jv = arm.head_jacobian(q)[:3]
+            val, f = kern.cartesian_load_value(
+                arm.gravity(q), Jv, arm.head_pose(q)[:3, 3], setpoint, kx, kn, q, qn
+            )
+            last[:] = q, Jv, f, val
         if not jac:
             return val, None
-        dl = arm.gravity_derivative(q) - Jv.T @ kx @ Jv - np.diag(kn)
-        h = _HEAD_JACOBIAN_STEP
-        for i in range(n):
-            dq = np.zeros(n)
-            dq[i] = h
-            dJ = (arm.head_jacobian(q + dq)[:3] - arm.head_jacobian(q - dq)[:3]) / (2.0 * h)
-            dl[:, i] -= dJ.T @ f
-        return val, dl
+        Q = kern.perturbed_configurations(q, h)
+        J_pm = np.empty((2 * n, 3, n))
+        for i in range(2 * n):
+            J_pm[i] = arm.head_jacobian(Q[i])[:3]
+        return val, kern.cartesian_load_jacobian(arm.gravity_derivative(q), Jv, kx, kn, f, J_pm, h)
 
     return load
 
@@ -147,7 +155,8 @@ def solve_static(load, k: np.ndarray, theta: np.ndarray, q0: np.ndarray, *, meth
     Parameters
     ----------
     load : callable
-        ``load(q, jac) -> (l(q), ∂l/∂q or None)``.
+        ``load(q, jac) -> (l(q), ∂l/∂q or None)``; asked for ∂l/∂q only at the points a Newton
+        step starts from (the value first, the Jacobian at the same point after).
     k : ndarray (n,)
         The joint stiffness K (diagonal), N·m/rad.
     theta : ndarray (n,)
@@ -173,7 +182,7 @@ def solve_static(load, k: np.ndarray, theta: np.ndarray, q0: np.ndarray, *, meth
     """
     q = q0
     use_jac = method == "newton"
-    lq, dl = load(q, use_jac)
+    lq, _ = load(q, False)
     r = q + lq / k - theta
     nr = float(np.linalg.norm(r))
     it = 0
@@ -182,6 +191,7 @@ def solve_static(load, k: np.ndarray, theta: np.ndarray, q0: np.ndarray, *, meth
             raise not_converged(theta, nr, it, method, tol)
         it += 1
         if use_jac:
+            _, dl = load(q, True)  # ∂l/∂q only where a step is taken
             try:
                 step = np.linalg.solve(np.diag(k) + dl, k * r)
             except np.linalg.LinAlgError as exc:
@@ -189,13 +199,13 @@ def solve_static(load, k: np.ndarray, theta: np.ndarray, q0: np.ndarray, *, meth
             lam = 1.0
             for _ in range(30):  # backtracking on the residual norm
                 q_new = q - lam * step
-                lq_new, dl_new = load(q_new, True)
+                lq_new, _ = load(q_new, False)
                 r_new = q_new + lq_new / k - theta
                 nr_new = float(np.linalg.norm(r_new))
                 if nr_new < nr or nr_new <= tol:
                     break
                 lam *= 0.5
-            q, lq, dl, r, nr = q_new, lq_new, dl_new, r_new, nr_new
+            q, lq, r, nr = q_new, lq_new, r_new, nr_new
         else:
             q = theta - lq / k
             lq, _ = load(q, False)

@@ -8,7 +8,8 @@ joint state; a right-hand-side point or a save point's storage) in the order the
 they are then replayed (the solver reset, so it sees the same sequence of problems) through the
 controller's public hot-path methods, each point with a fresh cache as the network gives it:
 ``outputs`` + ``state_derivative_and_powers`` at a right-hand-side point, ``hamiltonian`` at a save
-point.  Printed: µs per point of each kind (median of `--repeat` replays).  Run it with
+point.  Printed: µs per point of each kind (per point the fastest of `--repeat` replays, the noise of a shared
+machine filtered).  Run it with
 ``PYTHONPATH`` on another tree for an A/B comparison.
 """
 
@@ -41,13 +42,19 @@ def record(variant: str, overrides, duration: float):
     orig_h = ImpedanceController.hamiltonian
     in_storage = [False]
 
+    def point(kind, x, ctx):
+        points.append(
+            (kind, np.array(x, dtype=float), ctx.t, np.array(ctx.signals["joint_state"], dtype=float))
+        )
+
     def terms(self, x, ctx):
-        if ctx.cache is None or "terms" not in ctx.cache:
-            js = np.array(ctx.signals["joint_state"], dtype=float)
-            points.append(("storage" if in_storage[0] else "rhs", np.array(x, dtype=float), ctx.t, js))
+        if not in_storage[0] and (ctx.cache is None or "terms" not in ctx.cache):
+            point("rhs", x, ctx)
         return orig_terms(self, x, ctx)
 
     def hamiltonian(self, x, ctx=None):
+        if ctx.cache is None or "terms" not in ctx.cache:
+            point("storage", x, ctx)
         in_storage[0] = True
         try:
             return orig_h(self, x, ctx)
@@ -63,19 +70,21 @@ def record(variant: str, overrides, duration: float):
     return sc, points
 
 
-def replay(ctrl, points) -> dict:
-    """Seconds spent per kind of point, one pass over `points` from a reset solver."""
+def replay(ctrl, points) -> np.ndarray:
+    """Seconds spent at each point, one pass over `points` from a reset solver."""
     ctrl.solver.reset()
-    spent = {"rhs": 0.0, "storage": 0.0}
-    for kind, x, t, js in points:
+    spent = np.empty(len(points))
+    clock = time.perf_counter
+    for i, (kind, x, t, js) in enumerate(points):
         ctx = Context(t, (), {"joint_state": js}, {})
-        t0 = time.perf_counter()
         if kind == "rhs":
+            t0 = clock()
             ctrl.outputs(x, None, ctx)
             ctrl.state_derivative_and_powers(x, None, ctx)
         else:
+            t0 = clock()
             ctrl.hamiltonian(x, ctx)
-        spent[kind] += time.perf_counter() - t0
+        spent[i] = clock() - t0
     return spent
 
 
@@ -84,7 +93,9 @@ def main() -> None:
     ap.add_argument("--cases", default=",".join(CASES))
     ap.add_argument("--duration", type=float, default=10.0)
     ap.add_argument("--repeat", type=int, default=5)
-    ap.add_argument("--kernels", default="auto", help="auto, numba or python (ignored by a tree without kernels)")
+    ap.add_argument(
+        "--kernels", default="auto", help="auto, numba or python (ignored by a tree without kernels)"
+    )
     a = ap.parse_args()
     for case in a.cases.split(","):
         variant, overrides = CASES[case]
@@ -97,9 +108,12 @@ def main() -> None:
             kind = resolve_kind(a.kernels)
             ctrl.bind_kernels(kind)
         replay(ctrl, points)  # warm-up (compiles)
-        runs = [replay(ctrl, points) for _ in range(a.repeat)]
-        n = {k: sum(1 for p in points if p[0] == k) for k in ("rhs", "storage")}
-        us = {k: 1e6 * float(np.median([r[k] for r in runs])) / max(n[k], 1) for k in n}
+        # per point the fastest of the replays: what the call costs without the other processes
+        # of a shared machine
+        best = np.min([replay(ctrl, points) for _ in range(a.repeat)], axis=0)
+        kinds = np.array([p[0] for p in points])
+        n = {k: int(np.sum(kinds == k)) for k in ("rhs", "storage")}
+        us = {k: 1e6 * float(best[kinds == k].sum()) / max(n[k], 1) for k in n}
         tree = os.environ.get("PYTHONPATH", "")
         print(
             f"{case:10s} kernels={kind:6s} rhs_points={n['rhs']:5d} rhs_us={us['rhs']:7.2f} "

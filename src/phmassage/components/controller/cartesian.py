@@ -118,7 +118,9 @@ class CartesianImpedance(AbstractOuterLoop):
         """W(θ) at its q̄ (docs/physics.md §3.3), J."""
         U = self._potential_energy(q_bar)
         p = self.arm.head_pose(q_bar)[:3, 3]
-        return float(self._kern.cartesian_potential(U, th, q_bar, p, setpoint, self._k, self._kx, self._kn, self._qn))
+        return float(
+            self._kern.cartesian_potential(U, th, q_bar, p, setpoint, self._k, self._kx, self._kn, self._qn)
+        )
 
     def storage_potential(self, terms, js, setpoint) -> float:
         """``−W(θ)``, J."""

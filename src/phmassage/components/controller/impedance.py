@@ -26,8 +26,8 @@ from .combined import CombinedImpedance
 from .contraction import sample_gravity
 from .inner import InnerLoop
 from .jacobian import PerturbedPointCaches
-from .laws import controller_kernels
 from .joint import JointImpedance
+from .laws import controller_kernels
 from .outer import GainArguments
 from .paper import PaperImpedance
 from .static import STATIC_TOLERANCE, StaticEquivalent

@@ -39,12 +39,12 @@ True
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 from typing import NamedTuple
 
 import numpy as np
 
+from .laws import controller_kernels
 from .static import (
     _MAX_ITER,
     STATIC_TOLERANCE,
@@ -57,7 +57,6 @@ from .static import (
     singular_newton,
     solve_static,
 )
-from .laws import controller_kernels
 
 __all__ = ["AbstractStaticSolver", "ChordSolver", "ChordState", "IterativeSolver"]
 
@@ -273,7 +272,12 @@ class ChordSolver(AbstractStaticSolver):
             has_a = variable and ws.a is not None
             start = (True, has_a, ws.q_bar, ws.c, ws.a if has_a else ws.c, MK)
         a, c, q, predicted = kern.chord_start(
-            theta, setpoint if combined else theta, kq if combined else self._kinv, self._kinv, combined, *start
+            theta,
+            setpoint if combined else theta,
+            kq if combined else self._kinv,
+            self._kinv,
+            combined,
+            *start,
         )
         if not predicted:
             q = (theta if self.warm_start is None else self.warm_start).copy()

@@ -1,4 +1,4 @@
-"""The controller's law kernels: the compiled kind equals the plain one; the storage path equals the terms one.
+"""Controller law kernels: the compiled kind equals the plain one; the storage path equals the terms one.
 
 Oracles: the ``"python"`` kernels (the reference path, the same operations as before the kernels)
 for the ``"numba"`` ones, to 1e-12 relative, along sequences of nearby and far joint states of

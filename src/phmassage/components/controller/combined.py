@@ -93,8 +93,9 @@ class CombinedImpedance(AbstractJointOuterLoop):
         # τ_m = BB_θ⁻¹(K(θ − q̄) − D_θθ̇) + inner loop = BB_θ⁻¹K(θ − q̄) + L_A js;
         # ∂H_c/∂s = −eᵀK_q q_d' (+ ½eᵀK_q'e) (docs/physics.md §3.3)
         varying = kq_s is not None
-        tau_m, dH_ds = self._kern.combined_terms(
-            js, n, qb, r, r_s, kq, kq_s if varying else kq, varying, self._ratio_k, self._tau_map
+        tau_m = np.empty(n)
+        dH_ds = self._kern.combined_terms(
+            js, n, qb, r, r_s, kq, kq_s if varying else kq, varying, self._ratio_k, self._tau_map, tau_m
         )
         return CombinedTerms(qb, None, tau_m, float(dH_ds), None, 0.0, kq, kq_s)
 

@@ -127,7 +127,8 @@ class JointImpedance(AbstractJointOuterLoop):
         qb = solver.solve(js[n : 2 * n], r).q_bar
         ktheta, ktheta_s, kq, kq_s = self._motor_stiffness_at(s)
         varying = ktheta_s is not None
-        th_d, dth_d_ds, u, tau_m, dH_ds = self._kern.joint_terms(
+        th_d, dth_d_ds, u, tau_m = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+        dH_ds = self._kern.joint_terms(
             js,
             n,
             solver.gravity_at(qb),
@@ -142,6 +143,10 @@ class JointImpedance(AbstractJointOuterLoop):
             self._d,
             self.inner.ratio,
             self.inner.inner_map,
+            th_d,
+            dth_d_ds,
+            u,
+            tau_m,
         )
         return JointTerms(qb, u, tau_m, float(dH_ds), None, 0.0, th_d, ktheta, dth_d_ds, ktheta_s, kq, kq_s)
 

@@ -20,7 +20,9 @@ by the classes between the kernels and its results are passed in as arrays.
 * the tank (§3.4): :func:`tank_gate`, the law of both gates.
 
 Arrays are float64 and contiguous where a product takes them; optional arrays are passed as a
-placeholder with a flag saying whether they are read (numba needs one type per argument).
+placeholder with a flag saying whether they are read (numba needs one type per argument).  Array
+results are written into output arrays the caller allocates (a compiled kernel returning a new
+array pays more for handing it to Python than for the arithmetic); scalars are returned.
 """
 
 from __future__ import annotations
@@ -61,48 +63,46 @@ __all__ = [
 
 # ---------------------------------------------------------------------------------- chord solver (§3.2)
 @entry
-def chord_start(theta, setpoint, kq, kinv, combined, predict, variable, q_prev, c_prev, a_prev, MK):
-    """``(a, c, q0, predicted)``: the residual ``r(q) = a∘q + K⁻¹g(q) + c`` of θ and its predictor.
+def chord_start(theta, setpoint, kq, kinv, combined, predict, variable, q_prev, c_prev, a_prev, MK, a, c, q0):
+    """Fill `a`, `c` of the residual ``r(q) = a∘q + K⁻¹g(q) + c`` of θ and `q0`; True if predicted.
 
     Combined load (`combined`): ``a = 1 − K⁻¹K_q``, ``c = K⁻¹K_q q_d − θ``; gravity only: ``a = 1``,
     ``c = −θ`` (`setpoint`, `kq` not read).  With `predict`, the chord step from the last solve
     ``q0 = q̄_prev − MK(c − c_prev (+ (a − a_prev)∘q̄_prev if `variable`))``, trusted
-    (`predicted`) when ``‖q0 − q̄_prev‖₂ ≤ 0.05`` rad.
+    (the return value) when ``‖q0 − q̄_prev‖₂ ≤ 0.05`` rad; else `q0` is not written.
     """
     if combined:
-        kqk = kq * kinv
-        a = 1.0 - kqk
-        c = kqk * setpoint
+        np.multiply(kq, kinv, a)  # K⁻¹K_q, then 1 − K⁻¹K_q
+        np.multiply(a, setpoint, c)
         c -= theta
+        np.subtract(1.0, a, a)
     else:
-        a = np.ones(theta.size)
-        c = -theta
-    q0 = np.empty(theta.size)
-    predicted = False
+        a[:] = 1.0
+        np.negative(theta, c)
     if predict:
         dr = c - c_prev
         if variable:
             dr += (a - a_prev) * q_prev
         dq = MK.dot(dr)
         if dq.dot(dq) <= 0.0025:  # ‖Δq̄‖ ≤ 0.05 rad: the linear predictor is trustworthy
-            q0 = q_prev - dq
-            predicted = True
-    return a, c, q0, predicted
+            np.subtract(q_prev, dq, q0)
+            return True
+    return False
 
 
 @entry
-def chord_residual(g, q, a, c, kinv):
-    """``(r, ‖r‖₂)`` with ``r = K⁻¹g + c + a∘q`` (`g` = g(q), not modified)."""
-    r = g * kinv
+def chord_residual(g, q, a, c, kinv, r):
+    """``‖r‖₂`` of ``r = K⁻¹g + c + a∘q``, written into `r` (`g` = g(q), not modified)."""
+    np.multiply(g, kinv, r)
     r += c
     r += a * q
-    return r, math.sqrt(r.dot(r))
+    return math.sqrt(r.dot(r))
 
 
 @entry
-def chord_step(q, M, r):
-    """``q − M r``: a chord (or full Newton) step."""
-    return q - M.dot(r)
+def chord_step(q, M, r, out):
+    """``out = q − M r``: a chord (or full Newton) step."""
+    np.subtract(q, M.dot(r), out)
 
 
 @jitable
@@ -126,18 +126,21 @@ def newton_schulz_refresh(A, X, eye):
 
 
 @entry
-def newton_matrices(G, dk, MK, refresh, kinv, k, kq, combined, eye):
-    """``(A, MK', MKq', ok)``: ``A = ∂g/∂q + diag(dk)`` (`G` overwritten) and, refreshed from the
-    frozen `MK` (when `refresh`), ``A⁻¹K`` and ``A⁻¹K_q`` (`kq` read if `combined`); ``ok`` False:
-    A is to be factorized (the matrices returned are placeholders)."""
+def newton_matrices(G, dk, MK, refresh, kinv, k, kq, combined, eye, MK_out, MKq_out):
+    """``A = ∂g/∂q + diag(dk)`` in `G` and, refreshed from the frozen `MK` (when `refresh`),
+    ``A⁻¹K`` in `MK_out` and ``A⁻¹K_q`` in `MKq_out` (if `combined`); False: A is to be factorized
+    (the outputs are not written)."""
     n = dk.size
     for i in range(n):
         G[i, i] += dk[i]
     if refresh:
         X, ok = newton_schulz_refresh(G, MK * kinv, eye)
         if ok:
-            return G, X * k, (X * kq if combined else X), True
-    return G, MK, MK, False
+            np.multiply(X, k, MK_out)
+            if combined:
+                np.multiply(X, kq, MKq_out)
+            return True
+    return False
 
 
 # ---------------------------------------------------------------------------------- inner loop (§3.1)
@@ -157,10 +160,10 @@ def inner_powers(quadratic, js, n, ds_k, has_torque_derivative):
 
 
 @jitable
-def _inner_torque(ratio_u, inner_map, js):
-    """``τ_m = BB_θ⁻¹u + L js`` (`ratio_u` = BB_θ⁻¹u, overwritten)."""
-    ratio_u += inner_map.dot(js)
-    return ratio_u
+def _inner_torque(ratio, u, inner_map, js, tau_m):
+    """``τ_m = BB_θ⁻¹u + L js`` into `tau_m`."""
+    np.multiply(ratio, u, tau_m)
+    tau_m += inner_map.dot(js)
 
 
 @jitable
@@ -172,8 +175,8 @@ def link_potential(U, th, qb, k):
 
 # ---------------------------------------------------------------------------------- variant A
 @entry
-def combined_terms(js, n, qb, r, r_s, kq, kq_s, varying, ratio_k, tau_map):
-    """``(τ_m, ∂H_c/∂s)`` of variant A: ``τ_m = BB_θ⁻¹K(θ − q̄) + L_A js``,
+def combined_terms(js, n, qb, r, r_s, kq, kq_s, varying, ratio_k, tau_map, tau_m):
+    """``∂H_c/∂s`` of variant A and τ_m into `tau_m`: ``τ_m = BB_θ⁻¹K(θ − q̄) + L_A js``,
     ``∂H_c/∂s = −eᵀK_q q_d' (+ ½eᵀK_q'e)``, ``e = q̄ − q_d`` (`kq_s` read if `varying`)."""
     th = js[n : 2 * n]
     e = qb - r
@@ -181,9 +184,10 @@ def combined_terms(js, n, qb, r, r_s, kq, kq_s, varying, ratio_k, tau_map):
         dH_ds = e.dot(0.5 * kq_s * e - kq * r_s)
     else:
         dH_ds = -e.dot(kq * r_s)
-    tau_m = ratio_k * (th - qb)
+    np.subtract(th, qb, tau_m)
+    tau_m *= ratio_k
     tau_m += tau_map.dot(js)
-    return tau_m, dH_ds
+    return dH_ds
 
 
 @entry
@@ -203,22 +207,43 @@ def setpoint_motor_angle(r, g_r, kinv):
 
 
 @entry
-def joint_terms(js, n, g_qb, r, r_s, g_r, G_r, kinv, ktheta, ktheta_s, varying, d, ratio, inner_map):
-    """``(θ_d, θ_d', u, τ_m, ∂H_c/∂s)`` of variant B (`g_qb` = g(q̄_g), `g_r`, `G_r` = g, ∂g/∂q at q_d).
+def joint_terms(
+    js,
+    n,
+    g_qb,
+    r,
+    r_s,
+    g_r,
+    G_r,
+    kinv,
+    ktheta,
+    ktheta_s,
+    varying,
+    d,
+    ratio,
+    inner_map,
+    th_d,
+    dth_d_ds,
+    u,
+    tau_m,
+):
+    """``∂H_c/∂s`` of variant B; θ_d, θ_d', u, τ_m into the last four (`g_qb` = g(q̄_g), `g_r`, `G_r` = g,
+    ∂g/∂q at q_d).
 
     ``θ_d = q_d + K⁻¹g(q_d)``, ``θ_d' = q_d' + K⁻¹∂g/∂q(q_d) q_d'``, ``u = g(q̄_g) − K_θ(θ − θ_d) − D_θθ̇``,
     ``∂H_c/∂s = −(θ − θ_d)ᵀK_θθ_d' (+ ½(θ − θ_d)ᵀK_θ'(θ − θ_d))`` (`ktheta_s` read if `varying`).
     """
     th = js[n : 2 * n]
-    th_d = setpoint_motor_angle(r, g_r, kinv)
-    dth_d_ds = r_s + G_r.dot(r_s) * kinv
+    th_d[:] = setpoint_motor_angle(r, g_r, kinv)
+    np.add(r_s, G_r.dot(r_s) * kinv, dth_d_ds)
     et = th - th_d
     dH_ds = -et.dot(ktheta * dth_d_ds)
     if varying:
         dH_ds += 0.5 * et.dot(ktheta_s * et)
-    u = g_qb - ktheta * et - d * js[3 * n :]
-    tau_m = _inner_torque(ratio * u, inner_map, js)
-    return th_d, dth_d_ds, u, tau_m, dH_ds
+    np.subtract(g_qb, ktheta * et, u)
+    u -= d * js[3 * n :]
+    _inner_torque(ratio, u, inner_map, js, tau_m)
+    return dH_ds
 
 
 @entry
@@ -232,8 +257,8 @@ def joint_potential(U, th, qb, theta_d, ktheta, k):
 
 # ---------------------------------------------------------------------------------- variant C
 @entry
-def paper_terms(js, n, qb, g_qb, r, r_s, G, diag_k, kq, d, ratio, inner_map):
-    """``(u, τ_m, ∂H_c/∂s, P_C)`` of variant C (`G` = ∂g/∂q at q̄_g, `g_qb` = g(q̄_g)).
+def paper_terms(js, n, qb, g_qb, r, r_s, G, diag_k, kq, d, ratio, inner_map, u, tau_m):
+    """``(∂H_c/∂s, P_C)`` of variant C; u, τ_m into the last two (`G` = ∂g/∂q at q̄_g, `g_qb` = g(q̄_g)).
 
     ``S = (K + ∂g/∂q)⁻¹K = ∂q̄_g/∂θ``, ``u = g(q̄_g) − K_q e − D_q Sθ̇``, ``e = q̄_g − q_d``,
     ``P_C = θ̇ᵀSᵀK_q e − θ̇ᵀK_q e − θ̇ᵀD_q Sθ̇``.
@@ -243,11 +268,12 @@ def paper_terms(js, n, qb, g_qb, r, r_s, G, diag_k, kq, d, ratio, inner_map):
     e = qb - r
     dqb = S @ dth
     kqe = kq * e
-    u = g_qb - kqe - d * dqb
+    np.subtract(g_qb, kqe, u)
+    u -= d * dqb
     dH_ds = -e.dot(kq * r_s)
     P_C = dth.dot(S.T @ kqe) - dth.dot(kqe) - dth.dot(d * dqb)
-    tau_m = _inner_torque(ratio * u, inner_map, js)
-    return u, tau_m, dH_ds, P_C
+    _inner_torque(ratio, u, inner_map, js, tau_m)
+    return dH_ds, P_C
 
 
 @entry
@@ -260,55 +286,58 @@ def paper_potential(U, th, qb, setpoint, k, kq):
 
 # ---------------------------------------------------------------------------------- cartesian variant
 @entry
-def cartesian_load_value(g, Jv, p, setpoint, kx, kn, q, qn):
-    """``(l, f)``: ``l = g − J_vᵀf − K_n(q − q_n)``, ``f = K_x(x − x_d)`` (`p` = x(q), `Jv` (3, n))."""
-    f = kx @ (p - setpoint)
-    val = g - Jv.T @ f - kn * (q - qn)
-    return val, f
+def cartesian_load_value(g, Jv, p, setpoint, kx, kn, q, qn, val, f):
+    """``l = g − J_vᵀf − K_n(q − q_n)`` into `val`, ``f = K_x(x − x_d)`` into `f`.
+
+    `p` = x(q), `Jv` = J_v(q) (3, n).
+    """
+    f[:] = kx @ (p - setpoint)
+    np.subtract(g, Jv.T @ f, val)
+    val -= kn * (q - qn)
 
 
 @entry
-def perturbed_configurations(q, h):
-    """(2n, n): rows ``q + h e_i`` (even) and ``q − h e_i`` (odd), the central differences' points."""
+def perturbed_configurations(q, h, out):
+    """Rows ``q + h e_i`` (even) and ``q − h e_i`` (odd) of `out` (2n, n): the central differences' points."""
     n = q.size
-    out = np.empty((2 * n, n))
     for i in range(n):
         dq = np.zeros(n)
         dq[i] = h
         out[2 * i] = q + dq
         out[2 * i + 1] = q - dq
-    return out
 
 
 @entry
 def cartesian_load_jacobian(G, Jv, kx, kn, f, J_pm, h):
-    """``∂l/∂q = ∂g/∂q − J_vᵀK_xJ_v − K_n − (∂J_v/∂q)ᵀf``, the last part by central differences.
-
-    `J_pm` (2n, 3, n): the head Jacobians J_v at :func:`perturbed_configurations`.
+    """``∂l/∂q = ∂g/∂q − J_vᵀK_xJ_v − K_n − (∂J_v/∂q)ᵀf`` in `G` (given ∂g/∂q), the last part by
+    central differences; `J_pm` (2n, 3, n): the head Jacobians J_v at :func:`perturbed_configurations`.
     """
     n = kn.size
-    dl = G - Jv.T @ kx @ Jv - np.diag(kn)
+    G -= Jv.T @ kx @ Jv
+    G -= np.diag(kn)
     for i in range(n):
         dJ = (J_pm[2 * i] - J_pm[2 * i + 1]) / (2.0 * h)
-        dl[:, i] -= dJ.T @ f
-    return dl
+        G[:, i] -= dJ.T @ f
 
 
 @entry
-def cartesian_terms(js, n, qb, Jv, p, r, r_s, k, dx, kx, ratio, inner_map):
-    """``(x̃, u, τ_m, ∂H_c/∂s, P_c)`` of the cartesian variant (`p` = x(q̄), `Jv` = J_v(q̄) (3, n)).
+def cartesian_terms(js, n, qb, Jv, p, r, r_s, k, dx, kx, ratio, inner_map, xt, u, tau_m):
+    """``(∂H_c/∂s, P_c)`` of the cartesian variant; x̃, u, τ_m into the last three (`p` = x(q̄),
+    `Jv` = J_v(q̄) (3, n)).
 
     ``u = K(θ − q̄) − J_vᵀD_xJ_vθ̇``, ``∂H_c/∂s = −x̃ᵀK_x x_d'``, ``P_c = θ̇ᵀJ_vᵀD_xJ_vθ̇``.
     """
     th = js[n : 2 * n]
     dth = js[3 * n :]
-    xt = p - r
+    np.subtract(p, r, xt)
     vJ = Jv @ dth
-    u = k * (th - qb) - Jv.T @ (dx @ vJ)
+    np.subtract(th, qb, u)
+    u *= k
+    u -= Jv.T @ (dx @ vJ)
     dH_ds = -(xt @ (kx @ r_s))
     P_c = vJ @ dx @ vJ
-    tau_m = _inner_torque(ratio * u, inner_map, js)
-    return xt, u, tau_m, dH_ds, P_c
+    _inner_torque(ratio, u, inner_map, js, tau_m)
+    return dH_ds, P_c
 
 
 @entry

@@ -271,13 +271,18 @@ class ChordSolver(AbstractStaticSolver):
             # the tolerance
             has_a = variable and ws.a is not None
             start = (True, has_a, ws.q_bar, ws.c, ws.a if has_a else ws.c, MK)
-        a, c, q, predicted = kern.chord_start(
+        n = self._n
+        a, c, q = np.empty(n), np.empty(n), np.empty(n)
+        predicted = kern.chord_start(
             theta,
             setpoint if combined else theta,
             kq if combined else self._kinv,
             self._kinv,
             combined,
             *start,
+            a,
+            c,
+            q,
         )
         if not predicted:
             q = (theta if self.warm_start is None else self.warm_start).copy()
@@ -294,10 +299,22 @@ class ChordSolver(AbstractStaticSolver):
         tol = self.tol
         kinv = self._kinv
         gravity = self._gravity
-        residual = self._kern.chord_residual  # (K⁻¹g(q) + c + a∘q, its norm)
-        chord_step = self._kern.chord_step
+        kern_residual = self._kern.chord_residual  # r = K⁻¹g(q) + c + a∘q (written), its norm
+        kern_step = self._kern.chord_step
+        n = self._n
+        empty = np.empty
+
+        def residual(g, q):
+            r = empty(n)
+            return r, kern_residual(g, q, a, c, kinv, r)
+
+        def chord_step(q, M, r):
+            out = empty(n)
+            kern_step(q, M, r, out)
+            return out
+
         g = gravity(q)
-        r, nr = residual(g, q, a, c, kinv)
+        r, nr = residual(g, q)
         it = 0
         newton_here = False  # the frozen matrix was refactorized during this solve
         polish = self._polish
@@ -309,7 +326,7 @@ class ChordSolver(AbstractStaticSolver):
                     break
                 q_new = chord_step(q, MK, r)
                 g_new = gravity(q_new)
-                r_new, nr_new = residual(g_new, q_new, a, c, kinv)
+                r_new, nr_new = residual(g_new, q_new)
                 if not nr_new < 0.5 * nr:
                     break
                 q, g, r, nr = q_new, g_new, r_new, nr_new
@@ -321,7 +338,7 @@ class ChordSolver(AbstractStaticSolver):
             if MK is not None:
                 q_new = chord_step(q, MK, r)
                 g_new = gravity(q_new)
-                r_new, nr_new = residual(g_new, q_new, a, c, kinv)
+                r_new, nr_new = residual(g_new, q_new)
                 if nr_new <= 0.1 * nr or nr_new <= tol:
                     q, g, r, nr = q_new, g_new, r_new, nr_new
                     continue
@@ -335,7 +352,7 @@ class ChordSolver(AbstractStaticSolver):
             for _ in range(30):  # backtracking on the residual norm
                 q_new = q - lam * step
                 g_new = gravity(q_new)
-                r_new, nr_new = residual(g_new, q_new, a, c, kinv)
+                r_new, nr_new = residual(g_new, q_new)
                 if nr_new < nr or nr_new <= tol:
                     break
                 lam *= 0.5
@@ -358,8 +375,11 @@ class ChordSolver(AbstractStaticSolver):
         else:
             dk = self._k_minus_kq
         refresh = MK is not None
-        A, MK_new, MKq_new, ok = self._kern.newton_matrices(
-            self.arm.gravity_derivative(q),
+        n = self._n
+        A = self.arm.gravity_derivative(q)
+        MK_new, MKq_new = np.empty((n, n)), (np.empty((n, n)) if combined else self._eye)
+        ok = self._kern.newton_matrices(
+            A,
             dk,
             MK if refresh else self._eye,
             refresh,
@@ -368,6 +388,8 @@ class ChordSolver(AbstractStaticSolver):
             kq if combined else self._k,
             combined,
             self._eye,
+            MK_new,
+            MKq_new,
         )
         if ok:
             return MK_new, (MKq_new if combined else None), False

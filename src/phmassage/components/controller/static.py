@@ -133,17 +133,21 @@ def cartesian_load(arm, kx: np.ndarray, kn: np.ndarray, qn: np.ndarray, setpoint
             Jv, f, val = last[1], last[2], last[3]
         else:
             Jv = arm.head_jacobian(q)[:3]
-            val, f = kern.cartesian_load_value(
-                arm.gravity(q), Jv, arm.head_pose(q)[:3, 3], setpoint, kx, kn, q, qn
+            val, f = np.empty(n), np.empty(3)
+            kern.cartesian_load_value(
+                arm.gravity(q), Jv, arm.head_pose(q)[:3, 3], setpoint, kx, kn, q, qn, val, f
             )
             last[:] = q, Jv, f, val
         if not jac:
             return val, None
-        Q = kern.perturbed_configurations(q, h)
+        Q = np.empty((2 * n, n))
+        kern.perturbed_configurations(q, h, Q)
         J_pm = np.empty((2 * n, 3, n))
         for i in range(2 * n):
             J_pm[i] = arm.head_jacobian(Q[i])[:3]
-        return val, kern.cartesian_load_jacobian(arm.gravity_derivative(q), Jv, kx, kn, f, J_pm, h)
+        dl = arm.gravity_derivative(q)
+        kern.cartesian_load_jacobian(dl, Jv, kx, kn, f, J_pm, h)
+        return val, dl
 
     return load
 

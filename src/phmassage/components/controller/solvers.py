@@ -236,7 +236,9 @@ class ChordSolver(AbstractStaticSolver):
         if kq is not None:
             self._kq = kq
             self._k_minus_kq = k - kq
-        self._placeholder = np.zeros(n)
+        self._placeholder = np.zeros(n)  # arguments a kernel does not read: q̄_prev is read-only,
+        self._placeholder_q = np.zeros(n)  # so is its stand-in (one compiled signature)
+        self._placeholder_q.setflags(write=False)
         self._polish = bool(polish)
         self._state: ChordState | None = None
 
@@ -264,7 +266,7 @@ class ChordSolver(AbstractStaticSolver):
         MK = MKq = None
         if ws is None:
             ph = self._placeholder
-            start = (False, False, ph, ph, ph, self._eye)
+            start = (False, False, self._placeholder_q, ph, ph, self._eye)
         else:
             MK, MKq = ws.MK, ws.MKq
             # r(q̄_prev) = r_prev(q̄_prev) + (a − a_prev)∘q̄_prev + c − c_prev, the first term within

@@ -29,6 +29,7 @@ import numpy as np
 
 from ..._validation import as_vector, require_nonnegative, require_positive
 from ...errors import ParameterError
+from .laws import tank_gate
 
 __all__ = [
     "SetpointDerivatives",
@@ -92,15 +93,11 @@ class TankParams:
 
     def storage_gate(self, T: float) -> float:
         """σ(T) ∈ [0, 1]: share of the damping power stored in the tank (1 while T < T_max)."""
-        if self.transition == 0.0:
-            return 1.0 if T < self.max_energy else 0.0
-        return min(1.0, max(0.0, (self.max_energy - T) / self.transition))
+        return tank_gate(T, self.min_energy, self.max_energy, self.transition, False)
 
     def motion_gate(self, T: float) -> float:
         """h(T) ∈ [0, 1]: rate of the reference time (1 while T > T_min, 0 = setpoint held)."""
-        if self.transition == 0.0:
-            return 1.0 if T > self.min_energy else 0.0
-        return min(1.0, max(0.0, (T - self.min_energy) / self.transition))
+        return tank_gate(T, self.min_energy, self.max_energy, self.transition, True)
 
 
 @dataclass(frozen=True)

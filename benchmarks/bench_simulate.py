@@ -33,17 +33,12 @@ import json
 import sys
 import time
 
-DEFAULT_SOLVERS = (
-    "default",
-    "LSODA",
-    "BDF",
-    "Radau",
-    "RK45",
-    "DOP853",
-    "LSODA+fd",
-    "BDF+fd",
-    "LSODA+solver",
-)
+#: The rows printed by default: the scenario's own settings (compiled kernels, per-mode plans,
+#: the lean driver), the same on SUNDIALS CVODE, and today's path before issue 16 (plain-Python
+#: kernels, the generic network evaluation, scipy's solve_ivp driver, LSODA).
+DEFAULT_SOLVERS = ("default", "CVODE", "python-lsoda")
+#: Other rows by name: a scipy method, with '+fd' / '+solver' for the Jacobian source.
+OTHER_SOLVERS = ("LSODA", "BDF", "Radau", "RK45", "DOP853", "LSODA+fd", "BDF+fd", "LSODA+solver")
 _PIN_NAMES = (
     "crba",
     "computeCoriolisMatrix",
@@ -228,88 +223,144 @@ def _missing(what, exc):
     return 0
 
 
+def _row_settings(spec: str, sim) -> dict:
+    """How row `spec` runs: label, method, jacobian, kernels, plan, driver."""
+    if spec == "default":  # the scenario's own settings: what `phmassage run` uses
+        return dict(
+            label=f"default ({sim.method})",
+            method=sim.method,
+            jacobian=sim.jacobian,
+            kernels="auto",
+            plan=True,
+            driver=None,
+        )
+    if spec == "python-lsoda":  # today's path before issue 16
+        return dict(
+            label=spec, method="LSODA", jacobian="network", kernels="python", plan=False, driver="solve_ivp"
+        )
+    method, _, jac = spec.partition("+")
+    jac = jac or ("network" if method in ("LSODA", "BDF", "Radau", "CVODE") else "")
+    return dict(label=spec, method=method, jacobian=jac or None, kernels="auto", plan=True, driver=None)
+
+
+def _run_row(row: dict, args, simulate, build_scenario, analyze):
+    """One timed run of `row` on a fresh scenario; returns (line dict, normal force, wall)."""
+    import inspect
+
+    import numpy as np
+
+    kw = {"kernels": row["kernels"]} if "kernels" in inspect.signature(build_scenario).parameters else {}
+    # a fresh scenario per run: the components' warm starts (static-equivalent solver) would
+    # otherwise carry one run's end into the next, and LSODA's step sequence is sensitive to
+    # round-off (its Adams/BDF switching)
+    sc = build_scenario(args.scenario, args.task, controller=args.controller, duration=args.duration, **kw)
+    sim = sc.sim
+    if hasattr(sc.network, "plan"):
+        sc.network.plan = row["plan"]
+    extra = {}
+    if row["driver"] is not None and "driver" in inspect.signature(simulate).parameters:
+        extra["driver"] = row["driver"]
+    net = _TimedNetwork(sc.network)
+    t0 = time.perf_counter()
+    c0 = time.process_time()
+    res = simulate(
+        net,
+        sc.t_span,
+        sc.x0,
+        mode0=sc.network.initial_mode(sc.x0, sc.t_span[0]),
+        method=row["method"],
+        rtol=sim.rtol,
+        atol=sim.atol,
+        max_step=sim.max_step,
+        save_dt=sim.save_dt,
+        jacobian=row["jacobian"],
+        progress=False,
+        throw=False,
+        **extra,
+    )
+    wall = time.perf_counter() - t0
+    cpu = time.process_time() - c0
+    sim_s = float(res.t[-1] - res.t[0])
+    fn = np.asarray(analyze(sc, res).normal_force, dtype=float)
+    rhs_us, pin_us, pin_situ = net.rhs_us(), net.pinocchio_us(), net.pinocchio_us_in_situ()
+    jac_clock = net.jac_clock
+    line = {
+        "solver": row["label"],
+        "kernels": getattr(sc.network, "kernels", "python"),
+        "jacobian": row["jacobian"] or "-",
+        "wall_s": round(wall, 4),
+        "sim_s": round(sim_s, 4),
+        "wall_over_sim": round(wall / sim_s, 5) if sim_s > 0 else None,
+        "cpu_over_sim": round(cpu / sim_s, 5) if sim_s > 0 else None,
+        "rhs_calls": res.stats.rhs_calls,
+        "rhs_us": round(rhs_us, 2),
+        "pinocchio_us_per_rhs": round(pin_us, 2),
+        "rhs_over_pinocchio": round(rhs_us / pin_us, 2) if pin_us > 0 else None,
+        "pinocchio_us_per_rhs_in_situ": round(pin_situ, 2),
+        "rhs_over_pinocchio_in_situ": round(rhs_us / pin_situ, 2) if pin_situ > 0 else None,
+        "ledger_residual_rel": float(f"{res.ledger.residual_rel:.3e}"),
+        "jac_calls": res.stats.jac_calls,
+        "jac_us": round(1e6 * jac_clock.total / jac_clock.calls, 1) if jac_clock.calls else None,
+        "nfev": res.stats.nfev,
+        "njev": res.stats.njev,
+        "nlu": res.stats.nlu,
+        "events": len(res.events),
+        "status": res.status,
+    }
+    return line, fn, wall
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=10.0, help="simulated time, s")
     ap.add_argument(
         "--solvers",
         default=",".join(DEFAULT_SOLVERS),
-        help="comma-separated; '+fd' / '+solver' pick `jacobian`; 'default' = the scenario's own settings",
+        help="comma-separated rows: 'default' (the scenario's own settings), 'CVODE', 'python-lsoda' "
+        f"(today's path before issue 16), or one of {', '.join(OTHER_SOLVERS)} ('+fd' / '+solver' "
+        "pick `jacobian`)",
+    )
+    ap.add_argument("--task", default="pressing")
+    ap.add_argument("--scenario", default="lying")
+    ap.add_argument("--controller", default="A")
+    ap.add_argument(
+        "--repeat", type=int, default=1, help="runs per row, rows interleaved; the fastest run is printed"
     )
     args = ap.parse_args(argv)
     try:
         from phmassage.simulate import simulate
-    except ImportError as exc:
-        return _missing("phmassage.simulate", exc)
-    try:
+        from phmassage.tasks.report import analyze
         from phmassage.tasks.scenarios import build_scenario
     except ImportError as exc:
-        return _missing("phmassage.tasks.scenarios (default pressing scenario)", exc)
+        return _missing("phmassage.simulate / phmassage.tasks", exc)
     try:
-        sc = build_scenario("lying", "pressing", controller="A", duration=args.duration)
+        sim = build_scenario(args.scenario, args.task, controller=args.controller, duration=args.duration).sim
     except Exception as exc:  # a component not written yet, or a broken one
-        return _missing("a component of the pressing scenario", exc)
-    sim = sc.sim
-    for spec in args.solvers.split(","):
-        method, _, jac = spec.partition("+")
-        label = method
-        if method == "default":  # the scenario's own settings: what `phmassage run` uses
-            method = sim.method
-            jac = sim.jacobian
-            label = f"default ({method})"
-        jac = jac or ("network" if method in ("LSODA", "BDF", "Radau") else "")
-        # a fresh scenario per row: the components' warm starts (static-equivalent solver) would
-        # otherwise carry one run's end into the next, and LSODA's step sequence is sensitive to
-        # round-off (its Adams/BDF switching)
-        sc = build_scenario("lying", "pressing", controller="A", duration=args.duration)
-        net = _TimedNetwork(sc.network)
-        t0 = time.perf_counter()
-        c0 = time.process_time()
-        res = simulate(
-            net,
-            sc.t_span,
-            sc.x0,
-            mode0=sc.network.initial_mode(sc.x0, sc.t_span[0]),
-            method=method,
-            rtol=sim.rtol,
-            atol=sim.atol,
-            max_step=sim.max_step,
-            save_dt=sim.save_dt,
-            jacobian=jac or None,
-            progress=False,
-            throw=False,
-        )
-        wall = time.perf_counter() - t0
-        cpu = time.process_time() - c0
-        sim_s = float(res.t[-1] - res.t[0])
-        rhs_us, pin_us, pin_situ = net.rhs_us(), net.pinocchio_us(), net.pinocchio_us_in_situ()
-        jac_clock = net.jac_clock
-        print(
-            json.dumps(
-                {
-                    "solver": label,
-                    "jacobian": jac or "-",
-                    "wall_s": round(wall, 4),
-                    "sim_s": round(sim_s, 4),
-                    "wall_over_sim": round(wall / sim_s, 5) if sim_s > 0 else None,
-                    "cpu_over_sim": round(cpu / sim_s, 5) if sim_s > 0 else None,
-                    "rhs_calls": res.stats.rhs_calls,
-                    "rhs_us": round(rhs_us, 2),
-                    "pinocchio_us_per_rhs": round(pin_us, 2),
-                    "rhs_over_pinocchio": round(rhs_us / pin_us, 2) if pin_us > 0 else None,
-                    "pinocchio_us_per_rhs_in_situ": round(pin_situ, 2),
-                    "rhs_over_pinocchio_in_situ": round(rhs_us / pin_situ, 2) if pin_situ > 0 else None,
-                    "ledger_residual_rel": float(f"{res.ledger.residual_rel:.3e}"),
-                    "jac_calls": res.stats.jac_calls,
-                    "jac_us": round(1e6 * jac_clock.total / jac_clock.calls, 1) if jac_clock.calls else None,
-                    "nfev": res.stats.nfev,
-                    "njev": res.stats.njev,
-                    "nlu": res.stats.nlu,
-                    "events": len(res.events),
-                    "status": res.status,
-                }
+        return _missing("a component of the scenario", exc)
+    rows = [_row_settings(spec, sim) for spec in args.solvers.split(",")]
+    best: dict[int, tuple] = {}
+    for _ in range(max(1, args.repeat)):
+        for k, row in enumerate(rows):
+            try:
+                out = _run_row(row, args, simulate, build_scenario, analyze)
+            except Exception as exc:  # e.g. CVODE without scikit-sundae
+                out = ({"solver": row["label"], "missing": f"{type(exc).__name__}: {exc}"}, None, None)
+            if k not in best or (out[2] is not None and best[k][2] is not None and out[2] < best[k][2]):
+                best[k] = out
+    ref = next((best[k] for k, r in enumerate(rows) if r["label"] == "python-lsoda"), None)
+    for k in range(len(rows)):
+        line, fn, _ = best[k]
+        if ref is not None and ref[1] is not None and fn is not None and "wall_over_sim" in line:
+            rl = ref[0]
+            line["wall_over_sim_over_python_lsoda"] = round(line["wall_over_sim"] / rl["wall_over_sim"], 4)
+            line["rhs_us_over_python_lsoda"] = (
+                round(line["rhs_us"] / rl["rhs_us"], 4) if rl["rhs_us"] else None
             )
-        )
+            if fn.shape == ref[1].shape:
+                peak = float(abs(ref[1]).max()) or 1.0
+                line["normal_force_diff_rel"] = float(f"{float(abs(fn - ref[1]).max()) / peak:.3e}")
+        line.update(task=args.task, scenario=args.scenario, controller=args.controller, repeat=args.repeat)
+        print(json.dumps(line))
         sys.stdout.flush()
     return 0
 

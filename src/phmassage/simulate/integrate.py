@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from scipy.integrate import solve_ivp
 
+from .cvode import integrate_cvode
+
 __all__ = ["integrate_segment"]
 
 
@@ -31,4 +33,6 @@ def integrate_segment(fun, t_span, y0, *, method: str, events, options: dict):
     options : dict
         Solver options (tolerances, ``max_step``, ``jac``, ...).
     """
+    if method == "CVODE":
+        return integrate_cvode(fun, t_span, y0, events=events, options=options)
     return solve_ivp(fun, t_span, y0, method=method, events=events, dense_output=True, **options)

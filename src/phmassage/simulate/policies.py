@@ -25,14 +25,16 @@ from typing import final
 import numpy as np
 
 from ..errors import ParameterError
+from .cvode import require_sksundae
 from .guards import Guard
 
 __all__ = ["SolverPolicy", "SavePolicy", "EventPolicy", "LimitPolicy", "METHODS", "IMPLICIT", "JACOBIANS"]
 
-#: Solvers by name (scipy.integrate.solve_ivp); implicit ones use a Jacobian.
-METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+#: Solvers by name (scipy.integrate.solve_ivp; "CVODE": SUNDIALS, :mod:`.cvode`); implicit ones
+#: use a Jacobian.
+METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA", "CVODE")
 #: The implicit solvers of :data:`METHODS`.
-IMPLICIT = ("Radau", "BDF", "LSODA")
+IMPLICIT = ("Radau", "BDF", "LSODA", "CVODE")
 #: The Jacobian sources an implicit solver can be given by name (or a callable).
 JACOBIANS = ("network", "fd", "solver")
 
@@ -97,6 +99,8 @@ class SolverPolicy:
         method = self.method
         if not isinstance(method, str) or method not in METHODS:
             raise ParameterError(f"`method` must be one of {', '.join(METHODS)}; got {method!r}.")
+        if method == "CVODE":
+            require_sksundae()
         rtol = positive("rtol", self.rtol)
         object.__setattr__(self, "rtol", rtol)
         object.__setattr__(self, "atol", _atol(self.atol))

@@ -9,21 +9,26 @@ a switch.
 
 * **Method**: variable-order BDF (orders 1–5) with Newton iterations on a dense direct linear
   solver; the run's ``rtol``, the per-entry ``atol`` of ``y`` (the state's, then
-  ``energy_atol`` for each quadrature) and ``max_step``.
+  ``energy_atol`` for each quadrature) and ``max_step``; as scipy's solvers, a step below ten
+  float spacings of the time fails.  CVODE's error test is a weighted RMS norm over the ``m``
+  entries of ``y``, LSODA's a weighted max norm: at equal ``rtol`` CVODE's error is up to
+  ``√m`` times larger (docs/howto.md, "Long runs with CVODE").
 * **Jacobian**: the ``jac`` of the options (``make_jacobian`` of :mod:`.plant`: the network's
   Jacobian of the whole ``y`` with the ledger's power rows); without one (``jacobian="solver"``)
   CVODE's own difference quotients.
 * **Events**: the terminal guards are CVODE's root functions (``CVodeRootInit``) with their
-  ``direction`` (``CVodeSetRootDirection``); the segment stops at the first root, located by
-  CVODE's Illinois iteration to ``100 u (|t| + |h|)``, on the side where the sign has changed.
+  ``direction`` (``CVodeSetRootDirection``), evaluated together (``events.values(t, y)`` when
+  the events offer it: the network's guards from one ``switching_functions`` call); the
+  segment stops at the first root, located by CVODE's Illinois iteration to
+  ``100 u (|t| + |h|)``, on the side where the sign has changed.
   A guard exactly zero at the segment start is not a root there (CVODE deactivates it until it
   leaves zero); the run's restart rule arms it first anyway.
-* **Output**: ``options["t_save"]``, the run's save points (None: every step).  With save points,
+* **Output**: `save`, the run's save points (None: every step).  With save points,
   CVODE is asked for the state at each save point inside the segment (``CV_NORMAL``: its own
   interpolating polynomial of the current order, no extra right-hand side) and ``t``, ``y`` are
   the start, those save points and the end; without, every internal step is returned
   (``CV_ONE_STEP``) and ``t``, ``y`` are the accepted steps.  ``sol`` returns the recorded
-  states at those times.
+  states at those times (so ``check_structure=True`` checks at these output times).
 * **Failures**: a negative CVODE flag gives ``status = -1`` and a ``message`` naming the flag
   with SUNDIALS' own detail (step size, time) when it gave one; exceptions of ``fun`` (the
   plant's non-finite and limit checks) propagate unchanged.
@@ -53,7 +58,7 @@ __all__ = ["integrate_cvode", "require_sksundae", "CVODESegment", "SavedStates",
 #: CVODE's return flags (``cvode.h``) as the reason a message gives.
 CVODE_FLAGS = {
     -1: "CV_TOO_MUCH_WORK: too many internal steps before the output time",
-    -2: "CV_TOO_MUCH_ACC: the requested accuracy cannot be met (rtol, atol too small)",
+    -2: "CV_TOO_MUCH_ACC: the accuracy asked for is below float precision (raise `rtol`, `atol`)",
     -3: "CV_ERR_FAILURE: the local error test failed repeatedly or with |h| = hmin",
     -4: "CV_CONV_FAILURE: Newton iterations failed to converge repeatedly or with |h| = hmin",
     -5: "CV_LINIT_FAIL: the linear solver's initialisation failed",
@@ -167,7 +172,7 @@ class CVODESegment:
     nlu: int = 0
 
 
-def integrate_cvode(fun: Callable, t_span, y0, *, events, options: dict) -> CVODESegment:
+def integrate_cvode(fun: Callable, t_span, y0, *, events, options: dict, save=None) -> CVODESegment:
     """Integrate one segment with CVODE's BDF (module docstring).
 
     Parameters
@@ -177,11 +182,14 @@ def integrate_cvode(fun: Callable, t_span, y0, *, events, options: dict) -> CVOD
         Start and end of the segment, s.
     y0 : ndarray
         State at the start.
-    events : list of callable or None
-        Terminal event functions ``g(t, y)`` with a ``direction`` attribute.
+    events : sequence of callable or None
+        Terminal event functions ``g(t, y)`` with a ``direction`` attribute; if the sequence has
+        ``values(t, y)`` (all of them at once), that is called instead.
     options : dict
-        ``rtol``, ``atol`` (scalar or per entry), ``max_step``, optional ``jac`` (``jac(t, y)
-        -> (m, m)``) and ``t_save`` (the run's save points, or None for every step).
+        ``rtol``, ``atol`` (scalar or per entry), ``max_step`` and optionally ``jac``
+        (``jac(t, y) -> (m, m)``).
+    save : ndarray or None
+        The run's save points, s: output at those inside the segment; None: at every step.
 
     Returns
     -------
@@ -191,19 +199,17 @@ def integrate_cvode(fun: Callable, t_span, y0, *, events, options: dict) -> CVOD
 
     t0, t1 = float(t_span[0]), float(t_span[1])
     y0 = np.array(y0, dtype=float)
-    events = list(events or ())
-    solver = CVODE(_rhs(fun), **_cvode_options(y0.size, events, options))
-    t_save = options.get("t_save")
-    saves = () if t_save is None else np.asarray(t_save, dtype=float)
-    saves = saves[(saves > t0) & (saves < t1)] if len(saves) else ()
+    events = events if events else ()
+    solver = CVODE(_rhs(fun), **_cvode_options(y0.size, t0, t1, events, options))
     ts, ys = [t0], [y0]
     with _SundialsMessages() as printed:
         solver.init_step(t0, y0)
-        if t_save is None:
+        if save is None:
             out = _every_step(solver, t1, ts, ys)
         else:
-            out = _at_save_points(solver, saves, t1, ts, ys)
-    return _segment(out, ts, ys, events, t1, printed)
+            save = np.asarray(save, dtype=float)
+            out = _at_save_points(solver, save[(save > t0) & (save < t1)], t1, ts, ys)
+    return _segment(out, ts, ys, len(events), t1, printed.last)
 
 
 def _rhs(fun):
@@ -214,16 +220,18 @@ def _rhs(fun):
     return rhsfn
 
 
-def _cvode_options(m: int, events: list, options: dict) -> dict:
+def _cvode_options(m: int, t0: float, t1: float, events: list, options: dict) -> dict:
     atol = np.broadcast_to(np.asarray(options["atol"], dtype=float), (m,)).copy()
     max_step = float(options.get("max_step", np.inf))
     out = dict(
         method="BDF",
         rtol=float(options["rtol"]),
         atol=atol,
-        max_step=0.0 if not np.isfinite(max_step) else max_step,
+        max_step=max_step,  # inf: no limit (CVODE stores 1/hmax)
         linsolver="dense",
         max_num_steps=_MAX_NUM_STEPS,
+        # as scipy's solvers: a step below ten float spacings of the time fails (CV_ERR_FAILURE)
+        min_step=10 * float(np.spacing(max(abs(t0), abs(t1), 1.0))),
     )
     jac = options.get("jac")
     if jac is not None:
@@ -233,11 +241,18 @@ def _cvode_options(m: int, events: list, options: dict) -> dict:
 
         out["jacfn"] = jacfn
     if events:
+        values = getattr(events, "values", None)
+        if values is not None:
 
-        def eventsfn(t, y, g):
-            y = np.array(y)
-            for i, e in enumerate(events):
-                g[i] = e(t, y)
+            def eventsfn(t, y, g):
+                g[:] = values(t, np.array(y))
+
+        else:
+
+            def eventsfn(t, y, g):
+                y = np.array(y)
+                for i, e in enumerate(events):
+                    g[i] = e(t, y)
 
         eventsfn.terminal = [True] * len(events)
         eventsfn.direction = [int(np.sign(getattr(e, "direction", 0))) for e in events]
@@ -275,17 +290,16 @@ def _at_save_points(solver, saves, t1, ts, ys):
     return r
 
 
-def _segment(out, ts, ys, events, t1, printed) -> CVODESegment:
+def _segment(out, ts, ys, n_events: int, t1: float, detail: str) -> CVODESegment:
     """The CVODESegment of a finished solve (`out`: the last result of ``solver.step``)."""
     status, message = 0, "The solver successfully reached the end of the integration interval."
-    t_events = [np.zeros(0) for _ in events]
-    y_events = [np.zeros((0, ys[0].size)) for _ in events]
+    t_events = [np.zeros(0) for _ in range(n_events)]
+    y_events = [np.zeros((0, ys[0].size)) for _ in range(n_events)]
     if out.status < 0:
         status = -1
         message = CVODE_FLAGS.get(out.status, f"CVODE flag {out.status}: {out.message}")
-        detail = printed.last
         if detail:
-            message = f"{message} ({detail.rstrip('.')})"
+            message = f"{message}; SUNDIALS: {detail.rstrip('.')}"
         t = float(np.atleast_1d(out.t)[0])
         if t > ts[-1]:
             ts.append(t)

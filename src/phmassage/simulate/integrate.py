@@ -16,7 +16,7 @@ from .cvode import integrate_cvode
 __all__ = ["integrate_segment"]
 
 
-def integrate_segment(fun, t_span, y0, *, method: str, events, options: dict):
+def integrate_segment(fun, t_span, y0, *, method: str, events, options: dict, save=None):
     """Integrate one segment from ``t_span[0]`` to ``t_span[1]`` (module docstring).
 
     Parameters
@@ -32,7 +32,10 @@ def integrate_segment(fun, t_span, y0, *, method: str, events, options: dict):
         Terminal event functions ``g(t, y)`` with ``terminal`` and ``direction`` attributes.
     options : dict
         Solver options (tolerances, ``max_step``, ``jac``, ...).
+    save : ndarray or None
+        The run's save points, s (those inside the segment are read from ``sol``); None: every
+        accepted step is.
     """
     if method == "CVODE":
-        return integrate_cvode(fun, t_span, y0, events=events, options=options)
+        return integrate_cvode(fun, t_span, y0, events=events, options=options, save=save)
     return solve_ivp(fun, t_span, y0, method=method, events=events, dense_output=True, **options)

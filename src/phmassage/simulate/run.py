@@ -138,8 +138,6 @@ class SimulationRun:
         self.n, self.nq = plant.n, plant.nq
         jac = make_jacobian(solver, network, plant, self.stats)
         self._options = solver.options(solver.solver_atol(self.n, self.nq), jac)
-        if solver.method == "CVODE":  # CVODE gives output where asked only (simulate/cvode.py)
-            self._options["t_save"] = self.grid
         self.bar = Progress(progress, self.t0, self.t1)
         plant.progress = self.bar if self.bar.bar is not None else None
         self.samples = Samples(self.switched)
@@ -187,6 +185,7 @@ class SimulationRun:
             method=self.solver.method,
             events=[self._event_function(g) for g in guards] or None,
             options=self._options,
+            save=self.grid,
         )
         self._count(sol)
         if self.check_structure:

@@ -19,6 +19,7 @@ from pathlib import Path
 
 from ..errors import PHMassageError, PHMassageWarning, ResourceError
 from ..simulate import LimitPolicy, simulate
+from ..simulate.policies import IMPLICIT
 from .config import parameter_names, parse_assignment
 from .record import RunRecord
 from .references import TASKS
@@ -78,7 +79,7 @@ def simulate_scenario(scenario, *, save_dt: float | None = None, progress=None, 
     jacobian, save_dt); keyword arguments override them (``simulate``'s names).
     """
     sim = scenario.sim
-    implicit = sim.method in ("Radau", "BDF", "LSODA")
+    implicit = sim.method in IMPLICIT
     options = {
         "method": sim.method,
         "rtol": sim.rtol,

@@ -142,7 +142,7 @@ class SimulationParams:
     """Integration settings of a scenario run."""
 
     duration: float = 10.0  # simulated time, s
-    method: str = "LSODA"
+    method: str = "LSODA"  # a scipy solver, or "CVODE" (SUNDIALS; `pip install phmassage[cvode]`)
     rtol: float = 1e-7
     atol: float = 1e-9
     max_step: float = 0.01  # s
@@ -156,7 +156,11 @@ class SimulationParams:
 
     def __post_init__(self):
         require_positive("duration", self.duration)
-        require_choice("method", self.method, ("RK45", "DOP853", "Radau", "BDF", "LSODA"))
+        require_choice("method", self.method, ("RK45", "DOP853", "Radau", "BDF", "LSODA", "CVODE"))
+        if self.method == "CVODE":  # SUNDIALS (scikit-sundae): refused here if not installed
+            from ..simulate.cvode import require_sksundae
+
+            require_sksundae()
         require_positive("rtol", self.rtol)
         require_positive("atol", self.atol)
         require_positive("max_step", self.max_step)

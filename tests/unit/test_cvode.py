@@ -134,11 +134,11 @@ def test_ledger_closes_to_the_tolerance_and_shrinks_with_it():
 @needs_sksundae
 def test_flag_failures_name_the_flag_with_time_state_and_hint():
     """Oracle: CVODE's documented flags: an rtol below float precision is CV_TOO_MUCH_ACC at t0;
-    a step budget per output (here 5 internal steps) is CV_TOO_MUCH_WORK."""
+    a budget of internal steps per save point (here 5) is CV_TOO_MUCH_WORK."""
     with pytest.raises(SimulationError, match="CV_TOO_MUCH_ACC") as info:
         simulate(Oscillator(), (0.0, 1.0), method="CVODE", rtol=1e-18, atol=1e-30)
     assert info.value.t == 0.0 and "Hint:" in str(info.value) and "SUNDIALS: At t = 0" in str(info.value)
-    budget = lambda: simulate(Oscillator(), (0.0, 1.0), method="CVODE", n_points=2, throw=False)
+    budget = lambda: simulate(Oscillator(), (0.0, 1.0), method="CVODE", n_points=3, throw=False)
     res = _with_step_budget(5, budget)
     assert res.status == -1 and "CV_TOO_MUCH_WORK" in res.message and "t = " in res.message
     assert 0.0 < res.t[-1] < 1.0

@@ -23,12 +23,12 @@ a switch.
   ``100 u (|t| + |h|)``, on the side where the sign has changed.
   A guard exactly zero at the segment start is not a root there (CVODE deactivates it until it
   leaves zero); the run's restart rule arms it first anyway.
-* **Output**: `save`, the run's save points (None: every step).  With save points,
-  CVODE is asked for the state at each save point inside the segment (``CV_NORMAL``: its own
-  interpolating polynomial of the current order, no extra right-hand side) and ``t``, ``y`` are
-  the start, those save points and the end; without, every internal step is returned
-  (``CV_ONE_STEP``) and ``t``, ``y`` are the accepted steps.  ``sol`` returns the recorded
-  states at those times (so ``check_structure=True`` checks at these output times).
+* **Output**: `save`, the run's save points (None: every step), in one ``solve`` call.  With
+  save points inside the segment, CVODE is asked for the state at each (``CV_NORMAL``: its own
+  interpolating polynomial of the current order, no extra step or right-hand side) and ``t``,
+  ``y`` are the start, those save points and the end; without any, every internal step is
+  returned (``CV_ONE_STEP``) and ``t``, ``y`` are the accepted steps.  ``sol`` returns the
+  recorded states at those times (so ``check_structure=True`` checks at these output times).
 * **Failures**: a negative CVODE flag gives ``status = -1`` and a ``message`` naming the flag
   with SUNDIALS' own detail (step size, time) when it gave one; exceptions of ``fun`` (the
   plant's non-finite and limit checks) propagate unchanged.
@@ -71,8 +71,8 @@ CVODE_FLAGS = {
     -12: "CV_RTFUNC_FAIL: the root (event) function failed",
 }
 
-#: CVODE_ROOT_RETURN, CV_TSTOP_RETURN (``cvode.h``)
-_ROOT, _TSTOP = 2, 1
+#: CV_ROOT_RETURN (``cvode.h``)
+_ROOT = 2
 #: internal steps allowed per output call (CVODE's default is 500); the run's own limits
 #: (``max_rhs_calls``, ``timeout_s``) bound the work
 _MAX_NUM_STEPS = 10**9
@@ -201,15 +201,13 @@ def integrate_cvode(fun: Callable, t_span, y0, *, events, options: dict, save=No
     y0 = np.array(y0, dtype=float)
     events = events if events else ()
     solver = CVODE(_rhs(fun), **_cvode_options(y0.size, t0, t1, events, options))
-    ts, ys = [t0], [y0]
+    tspan = [t0, t1]  # two times: output at every internal step (CV_ONE_STEP)
+    if save is not None:
+        save = np.asarray(save, dtype=float)
+        tspan = [t0, *save[(save > t0) & (save < t1)], t1]  # more: CV_NORMAL at each
     with _SundialsMessages() as printed:
-        solver.init_step(t0, y0)
-        if save is None:
-            out = _every_step(solver, t1, ts, ys)
-        else:
-            save = np.asarray(save, dtype=float)
-            out = _at_save_points(solver, save[(save > t0) & (save < t1)], t1, ts, ys)
-    return _segment(out, ts, ys, len(events), t1, printed.last)
+        out = solver.solve(tspan, y0)
+    return _segment(out, len(events), t1, printed.last)
 
 
 def _rhs(fun):
@@ -261,60 +259,24 @@ def _cvode_options(m: int, t0: float, t1: float, events: list, options: dict) ->
     return out
 
 
-def _every_step(solver, t1, ts, ys):
-    """Step to `t1` one internal step at a time, recording each; the last call's result."""
-    while True:
-        r = solver.step(t1, method="onestep", tstop=t1)
-        if r.status < 0:
-            return r
-        t = float(np.atleast_1d(r.t)[0])
-        if t > ts[-1]:
-            ts.append(t)
-            ys.append(np.array(r.y, dtype=float))
-        if r.status in (_ROOT, _TSTOP) or t >= t1:
-            return r
-
-
-def _at_save_points(solver, saves, t1, ts, ys):
-    """Ask CVODE for each save point, then `t1` (stopping there); the last call's result."""
-    for ts_k in [*saves, t1]:
-        r = solver.step(float(ts_k), method="normal", tstop=t1)
-        if r.status < 0:
-            return r
-        t = float(np.atleast_1d(r.t)[0])
-        if t > ts[-1]:
-            ts.append(t)
-            ys.append(np.array(r.y, dtype=float))
-        if r.status in (_ROOT, _TSTOP) or t >= t1:
-            return r
-    return r
-
-
-def _segment(out, ts, ys, n_events: int, t1: float, detail: str) -> CVODESegment:
-    """The CVODESegment of a finished solve (`out`: the last result of ``solver.step``)."""
+def _segment(out, n_events: int, t1: float, detail: str) -> CVODESegment:
+    """The CVODESegment of a finished ``solver.solve`` (`out`: its result)."""
+    t, y = np.array(out.t, dtype=float), np.array(out.y, dtype=float).T
     status, message = 0, "The solver successfully reached the end of the integration interval."
     t_events = [np.zeros(0) for _ in range(n_events)]
-    y_events = [np.zeros((0, ys[0].size)) for _ in range(n_events)]
+    y_events = [np.zeros((0, y.shape[0])) for _ in range(n_events)]
     if out.status < 0:
         status = -1
         message = CVODE_FLAGS.get(out.status, f"CVODE flag {out.status}: {out.message}")
         if detail:
             message = f"{message}; SUNDIALS: {detail.rstrip('.')}"
-        t = float(np.atleast_1d(out.t)[0])
-        if t > ts[-1]:
-            ts.append(t)
-            ys.append(np.array(out.y, dtype=float))
-    elif out.status == _ROOT:
+    elif out.status == _ROOT:  # the root is the last output
         status, message = 1, "A termination event occurred."
-        fired = np.atleast_2d(out.i_events)[-1]
-        for i in np.flatnonzero(fired):
-            t_events[i] = np.array([ts[-1]])
-            y_events[i] = ys[-1][None, :].copy()
-    else:
-        # CVODE returns tstop itself; make the end exactly the segment's end
-        ts[-1] = t1
-    t = np.array(ts)
-    y = np.stack(ys, axis=1)
+        for i in np.flatnonzero(np.atleast_2d(out.i_events)[-1]):
+            t_events[i] = t[-1:].copy()
+            y_events[i] = y[:, -1][None, :].copy()
+    else:  # CVODE stops at tstop itself; make the end exactly the segment's end
+        t[-1] = t1
     return CVODESegment(
         t, y, SavedStates(t, y), t_events, y_events, status, message, int(out.nfev), int(out.njev)
     )

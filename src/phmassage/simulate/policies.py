@@ -61,8 +61,8 @@ class SolverPolicy:
 
     Parameters
     ----------
-    method : {"LSODA", "RK45", "RK23", "DOP853", "Radau", "BDF"}
-        scipy solver.
+    method : {"LSODA", "RK45", "RK23", "DOP853", "Radau", "BDF", "CVODE"}
+        scipy solver, or SUNDIALS CVODE (:mod:`.cvode`; scikit-sundae must be installed).
     rtol : float
         Relative tolerance (state and energy quadratures).
     atol : float or tuple of float
@@ -79,8 +79,8 @@ class SolverPolicy:
     Raises
     ------
     ParameterError
-        An unknown method, a non-positive tolerance or step, or a Jacobian option that an
-        explicit method would ignore.
+        An unknown method (or "CVODE" without scikit-sundae), a non-positive tolerance or
+        step, or a Jacobian option that an explicit method would ignore.
 
     Examples
     --------

@@ -152,9 +152,10 @@ def simulate(
         Initial state; default ``network.initial_state()``.
     mode0 : tuple of int, optional
         Initial mode; default ``network.initial_mode()``.
-    method : {"LSODA", "RK45", "RK23", "DOP853", "Radau", "BDF"}
+    method : {"LSODA", "RK45", "RK23", "DOP853", "Radau", "BDF", "CVODE"}
         scipy solver (LSODA by default: fastest on the pressing benchmark, see
-        ``benchmarks/bench_simulate.py``).
+        ``benchmarks/bench_simulate.py``), or SUNDIALS CVODE (BDF, :mod:`.cvode`; needs
+        ``pip install phmassage[cvode]``).
     rtol, atol : float
         Solver tolerances of the state; ``atol`` may be an array of shape (n,).  The ledger
         quadratures use ``rtol`` and `energy_atol`.

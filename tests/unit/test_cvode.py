@@ -249,3 +249,15 @@ def test_missing_sksundae_names_method_with_the_install_hint(monkeypatch):
         with pytest.raises(ParameterError, match=r"`method`.*pip install phmassage\[cvode\]"):
             make()
     assert SolverPolicy(method="LSODA").method == "LSODA"  # the others do not need it
+
+
+def test_cli_without_sksundae_names_the_extra_and_writes_nothing(monkeypatch, tmp_path, capsys):
+    """Oracle: the scenario's settings refuse the method before the build: exit code ≠ 0, the
+    hint on stderr, no output folder."""
+    from phmassage.cli import main
+
+    monkeypatch.setitem(sys.modules, "sksundae", None)
+    rc = main(["run", "--set", "sim.method=CVODE", "--duration", "0.3", "--out", str(tmp_path / "x")])
+    assert rc != 0
+    assert "pip install phmassage[cvode]" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()

@@ -10,7 +10,7 @@ from __future__ import annotations
 import subprocess
 import sys
 
-EXTRAS = ("pyarrow", "dask", "distributed", "example_robot_data", "tqdm")
+EXTRAS = ("pyarrow", "dask", "distributed", "example_robot_data", "tqdm", "sksundae")
 
 _HOOK = f"""
 import importlib.abc, sys

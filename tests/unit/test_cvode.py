@@ -261,3 +261,16 @@ def test_cli_without_sksundae_names_the_extra_and_writes_nothing(monkeypatch, tm
     assert rc != 0
     assert "pip install phmassage[cvode]" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
+
+
+@needs_sksundae
+def test_a_segment_of_one_float_spacing_is_not_a_failure():
+    """Oracle: CVODE refuses an output time within ~2 float spacings of t0 (CV_TOO_CLOSE); such a
+    segment (an event one spacing before a dwell expiry, say) ends where it starts."""
+    from phmassage.simulate.cvode import integrate_cvode
+
+    t0 = 1.0
+    t1 = float(np.nextafter(t0, 2.0))
+    y0 = np.array([1.0, 2.0])
+    seg = integrate_cvode(lambda t, y: -y, (t0, t1), y0, events=None, options=dict(rtol=1e-8, atol=1e-10))
+    assert seg.status == 0 and np.array_equal(seg.t, [t0, t1]) and np.array_equal(seg.y[:, -1], y0)

@@ -200,6 +200,11 @@ def integrate_cvode(fun: Callable, t_span, y0, *, events, options: dict, save=No
     t0, t1 = float(t_span[0]), float(t_span[1])
     y0 = np.array(y0, dtype=float)
     events = events if events else ()
+    if t1 - t0 <= 4 * np.spacing(max(abs(t0), abs(t1))):
+        # closer than CVODE accepts (CV_TOO_CLOSE): nothing moves in a few float spacings
+        t, y = np.array([t0, t1]), np.stack([y0, y0], axis=1)
+        empty = [np.zeros(0) for _ in events], [np.zeros((0, y0.size)) for _ in events]
+        return CVODESegment(t, y, SavedStates(t, y), *empty, 0, "The segment is a few float spacings.", 0, 0)
     solver = CVODE(_rhs(fun), **_cvode_options(y0.size, t0, t1, events, options))
     tspan = [t0, t1]  # two times: output at every internal step (CV_ONE_STEP)
     if save is not None:

@@ -274,3 +274,42 @@ def test_a_segment_of_one_float_spacing_is_not_a_failure():
     y0 = np.array([1.0, 2.0])
     seg = integrate_cvode(lambda t, y: -y, (t0, t1), y0, events=None, options=dict(rtol=1e-8, atol=1e-10))
     assert seg.status == 0 and np.array_equal(seg.t, [t0, t1]) and np.array_equal(seg.y[:, -1], y0)
+
+
+class _AllAtOnce:
+    """Events that also give all their values in one call (as the run's segment events may)."""
+
+    def __init__(self, fns):
+        self.fns = fns
+        self.calls = 0
+
+    def __len__(self):
+        return len(self.fns)
+
+    def __iter__(self):
+        return iter(self.fns)
+
+    def values(self, t, y):
+        self.calls += 1
+        return [f(t, y) for f in self.fns]
+
+
+def _event(fn, direction):
+    fn.terminal, fn.direction = True, direction
+    return fn
+
+
+@needs_sksundae
+def test_events_with_values_are_evaluated_together_and_fire_at_the_root():
+    """Oracle: y' = −1 from y(0) = 1 falls through 0.5 at t = 0.5 exactly; a guard watching
+    y − 0.25 rise never fires; with ``values`` offered, that is what is called."""
+    from phmassage.simulate.cvode import integrate_cvode
+
+    down = _event(lambda t, y: y[0] - 0.5, -1)
+    up = _event(lambda t, y: y[0] - 0.25, 1)
+    options = dict(rtol=1e-10, atol=1e-12)
+    for events in ([down, up], _AllAtOnce([down, up])):
+        seg = integrate_cvode(lambda t, y: -(y**0), (0.0, 2.0), np.ones(1), events=events, options=options)
+        assert seg.status == 1 and abs(seg.t_events[0][0] - 0.5) < 1e-12 and seg.t_events[1].size == 0
+        assert seg.t[-1] == seg.t_events[0][0] and abs(seg.y_events[0][0, 0] - 0.5) < 1e-12
+    assert events.calls > 0

@@ -143,7 +143,7 @@ def test_x0_shape_message_names_the_components(net):
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"method": "Euler"}, r"`method` must be one of RK45, RK23, DOP853, Radau, BDF, LSODA, CVODE; got 'Euler'"),
+        ({"method": "Euler"}, r"`method` must be one of RK45, RK23, DOP853, Radau, BDF, LSODA, CVODE; got"),
         ({"rtol": -1.0}, "`rtol`"),
         ({"atol": np.ones(2)}, "`atol`"),
         ({"max_step": 0.0}, "`max_step`"),

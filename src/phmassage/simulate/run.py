@@ -185,6 +185,7 @@ class SimulationRun:
             method=self.solver.method,
             events=[self._event_function(g) for g in guards] or None,
             options=self._options,
+            save=self.grid,
         )
         self._count(sol)
         if self.check_structure:

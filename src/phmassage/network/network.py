@@ -19,6 +19,8 @@ when :attr:`Network.plan` or :attr:`Network.caching` is off.
 
 from __future__ import annotations
 
+import contextlib
+import itertools
 import types
 
 import numpy as np
@@ -521,6 +523,25 @@ class Network:
         return np.array([h(xv[k], ctxs[k]) for k, h in enumerate(self._hamiltonians)], dtype=float)
 
     # ------------------------------------------------------------------ named evaluation
+    def warm_up(self, t: float, x: np.ndarray) -> None:
+        """Evaluate the hot paths once in every mode at `(t, x)`, so that compiled kernels are
+        compiled or loaded from numba's cache now rather than inside a timed run.
+
+        The values are discarded and errors of a mode that is meaningless at `x` (a contact mode
+        out of contact) are ignored; the components' warm starts (the controller's static solver)
+        move as in any evaluation, so warm up a network built for the purpose when a later run
+        must equal one without warm-up bit for bit (the sweep workers do this before their first
+        point's clock starts).
+        """
+        x = self._check_state(x)
+        choices = [range(len(self._components[n].modes)) for n in self.switched_components]
+        for mode in itertools.islice(itertools.product(*choices), 16):
+            with np.errstate(all="ignore"), contextlib.suppress(Exception):
+                self.rhs_and_powers_stacked(t, x, mode)
+                self.storages(t, x, mode)
+                self.jacobian_and_powers(t, x, mode)
+        self._workspace.clear()
+
     def check_structures(self, t: float, x: np.ndarray, mode=()) -> None:
         """Refuse a component whose structure is not port-Hamiltonian at the network state `x`.
 

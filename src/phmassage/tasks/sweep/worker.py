@@ -71,6 +71,26 @@ def failed_row(point: int, overrides, task: str, scenario: str, controller: str,
     return row
 
 
+_WARM: list[bool] = []  # [True] once this process has loaded its compiled kernels
+
+
+def _warm_up_once(scenario, task, controller, overrides, duration) -> None:
+    """Before the first point of a process: build the point once more and evaluate it in every mode
+    (:meth:`~phmassage.network.Network.warm_up`), so that loading (or compiling) the numba kernels
+    is not charged to the point's clock and `point_timeout`; that network is thrown away, so the
+    point's own run is the same as without warm-up."""
+    if _WARM:
+        return
+    _WARM.append(True)
+    from ..scenarios import build_scenario
+
+    with contextlib.suppress(Exception), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        built = build_scenario(scenario, task, controller=controller, overrides=overrides, duration=duration)
+        if built.network.kernels == "numba" and hasattr(built.network, "warm_up"):
+            built.network.warm_up(built.t_span[0], built.x0)
+
+
 def run_point(
     point: int, overrides, task: str, scenario: str, controller: str, duration, timeout_s=None
 ) -> dict:
@@ -104,6 +124,7 @@ def run_point(
     from ..run import simulate_scenario
     from ..scenarios import build_scenario
 
+    _warm_up_once(scenario, task, controller, overrides, duration)
     start = time.perf_counter()
     row = failed_row(point, overrides, task, scenario, controller, "")
     with warnings.catch_warnings(record=True) as caught:

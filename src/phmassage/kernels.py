@@ -140,6 +140,25 @@ class Kernel:
             self._jit = numba.njit(cache=True)(self.py)
         return self._jit
 
+    def bind(self, owner, name: str, kind: str) -> None:
+        """Set the attribute `name` of `owner` to the function of `kind` (a component's
+        ``bind_kernels``).
+
+        For ``"numba"`` it is first a stand-in that compiles the kernel (importing numba) on its
+        first call and then puts the compiled kernel in its own place: binding at build imports
+        nothing.
+        """
+        if kind != "numba":
+            setattr(owner, name, self.get(kind))  # the plain function; an unknown kind raises
+            return
+
+        def first_call(*args):
+            fn = self.jit
+            setattr(owner, name, fn)
+            return fn(*args)
+
+        setattr(owner, name, self._jit if self._jit is not None else first_call)
+
     def get(self, kind: str) -> Callable:
         """The function for the kernel kind `kind` (``"numba"`` or ``"python"``)."""
         if kind == "python":

@@ -30,7 +30,7 @@ from ...errors import ParameterError
 from ...linearization import LocalJacobian
 from ...ports import FLOW_OUT, PortKind, PowerPort, SignalPort
 from ...system import AbstractPHSystem, Context, cached
-from . import jacobians
+from . import jacobians, laws
 from .model import bundled_model, check_model, head_frame_id, load_example_robot, load_urdf
 from .params import ArmParams
 
@@ -119,6 +119,14 @@ class FlexibleJointArm(AbstractPHSystem):
         # ---- workspace (scratch, private)
         self._data = model.createData()
         self._copy_results = self._results_are_views()
+        self.bind_kernels("python")
+
+    def bind_kernels(self, kind: str) -> None:
+        """Run the arm's law kernels (:mod:`phmassage.components.arm.laws`) as `kind`
+        (``"python"`` or ``"numba"``; :mod:`phmassage.kernels`); ``"python"`` until bound."""
+        laws.arm_terms.bind(self, "_terms_kernel", kind)
+        laws.arm_rates.bind(self, "_rates_kernel", kind)
+        laws.arm_storage.bind(self, "_storage_kernel", kind)
 
     # ------------------------------------------------------------------ constructors
     @classmethod
@@ -346,32 +354,28 @@ class FlexibleJointArm(AbstractPHSystem):
         js[2 * n : 3 * n] = dq
         k = _Kinematics()
         k.js, k.dq, k.dth = js, dq, js[3 * n :]
+        k.n = n
         k.full = False
         k.diss = k.U = k.H = None
         return k
 
     def _fill(self, k: _Kinematics) -> None:
-        """Complete the record `k`: C(q,q̇)ᵀq̇, g, τ, τ_J, J_R, ṗ without W, P_d (docs/physics.md §2)."""
+        """Complete the record `k`: C(q,q̇)ᵀq̇, g, τ, τ_J, J_R, ṗ without W, y, P_d (docs/physics.md §2).
+
+        Pinocchio's C, J_R and g, then the kernel :func:`~phmassage.components.arm.laws.arm_terms`
+        into the record's buffer ``terms``.
+        """
         m, d, n, fid = self._model, self._data, self._n, self._fid
-        js, dq, dth = k.js, k.dq, k.dth
-        q = js[:n]
-        C = _coriolis(m, d, q, dq)  # also fills the joint placements and Jacobians for q
+        q = k.js[:n]
+        C = _coriolis(m, d, q, k.dq)  # also fills the joint placements and Jacobians for q
         Jr = _frame_jacobian(m, d, fid, self._LWA)
         g = _gravity(m, d, q)
         if self._copy_results:
             Jr, g = Jr.copy(), g.copy()
-        cq = dq.dot(C)  # C(q, q̇)ᵀq̇
-        diff = js.dot(self._diff_map)  # (θ − q, θ̇ − q̇), exactly (one ±1 pair per column)
-        td = diff * self._KDj  # (τ, D_j r) = (K(θ − q), D_j(θ̇ − q̇))
-        tau, djr = td[:n], td[n:]
-        tau_j = tau + djr
-        if self._has_motor_friction:
-            k.fric = self._Dm * dth
-            k.diss = float(diff[n:].dot(djr) + dth.dot(k.fric))
-        else:
-            k.diss = float(diff[n:].dot(djr))
-        k.cq, k.g, k.tau, k.tau_j, k.Jr = cq, g, tau, tau_j, Jr
-        k.sd_base = cq + tau_j - g  # ṗ without the tool wrench
+        terms, k.diss = self._terms_kernel(
+            k.js, C, Jr, g, self._diff_map, self._KDj, self._Dm, self._has_motor_friction
+        )
+        k.terms, k.g, k.Jr = terms, g, Jr
         k.full = True
 
     def _fk_pose(self, q) -> np.ndarray:
@@ -408,20 +412,10 @@ class FlexibleJointArm(AbstractPHSystem):
         x, k = self._point(x, ctx)
         H = k.H
         if H is None:
-            n = self._n
-            js = k.js
-            q = js[:n]
             if k.U is None:
-                k.U = float(_potential(self._model, self._data, q))
-            delta = js[n : 2 * n] - q
-            tau = k.tau if k.full else self._K * delta  # K(θ − q)
-            # ½aᵀb = ½(aᵀb) exactly; B⁻¹p_θ = θ̇ (the record's)
-            H = k.H = (
-                0.5 * float(x[2 * n : 3 * n].dot(k.dq))
-                + 0.5 * float(x[3 * n :].dot(k.dth))
-                + 0.5 * float(delta.dot(tau))
-                + k.U
-            )
+                k.U = float(_potential(self._model, self._data, k.js[: self._n]))
+            # the kernel arm_storage; B⁻¹p_θ = θ̇ and M⁻¹p = q̇ are the record's
+            H = k.H = float(self._storage_kernel(x, k.js, self._K, k.U))
         return H
 
     def grad_hamiltonian(self, x, ctx: Context | None = None) -> np.ndarray:
@@ -452,7 +446,8 @@ class FlexibleJointArm(AbstractPHSystem):
     def outputs(self, x, u=None, ctx: Context | None = None) -> np.ndarray:
         """y = (θ̇, V_head), V_head = J_R(q)q̇ (LOCAL_WORLD_ALIGNED, linear first)."""
         _, k = self._point_full(x, ctx)
-        return np.concatenate((k.dth, k.Jr.dot(k.dq)))
+        n = self._n
+        return k.terms[5 * n : 6 * n + 6].copy()
 
     def state_derivative(self, x, u, ctx: Context | None = None) -> np.ndarray:
         """ẋ = (J − R)∂H/∂x + G_m τ_m + G_e(q)W, evaluated in component form (docs/physics.md §2).
@@ -468,14 +463,10 @@ class FlexibleJointArm(AbstractPHSystem):
     def state_derivative_and_powers(self, x, u, ctx: Context | None = None):
         """``(ẋ, P_d, 0, 0)`` from one evaluation of the point (the network's hot path)."""
         _, k = self._point_full(x, ctx)
-        if type(u) is not _ndarray:
+        if type(u) is not _ndarray or u.dtype is not _F64:
             u = np.asarray(u, dtype=float)
-        n = self._n
-        dpth = u[:n] - k.tau_j
-        if self._has_motor_friction:
-            dpth -= k.fric
-        # (q̇, θ̇) = js[2n:]; ṗ = Cᵀq̇ + τ_J − g + J_RᵀW; ṗ_θ = τ_m − τ_J − D_mθ̇
-        return np.concatenate((k.js[2 * n :], k.sd_base + u[n:].dot(k.Jr), dpth)), k.diss, 0.0, 0.0
+        # (q̇, θ̇) = js[2n:]; ṗ = Cᵀq̇ + τ_J − g + J_RᵀW; ṗ_θ = τ_m − τ_J − D_mθ̇ (kernel arm_rates)
+        return self._rates_kernel(k.js, k.terms, k.Jr, u, self._has_motor_friction), k.diss, 0.0, 0.0
 
     def dissipated_power(self, x, u=None, ctx: Context | None = None) -> float:
         """(θ̇ − q̇)ᵀD_j(θ̇ − q̇) + θ̇ᵀD_mθ̇, W (≥ 0)."""
@@ -582,26 +573,23 @@ class _Kinematics:
     """Input-free quantities of one arm state, built lazily (the arm's record of a point).
 
     ``js`` the joint state (q, θ, q̇, θ̇) (q and θ copied from x), ``dq`` q̇, ``dth`` θ̇ (a view of
-    ``js``), lazily ``U`` U_g, ``H`` and ``diss``; with ``full`` (:meth:`FlexibleJointArm._fill`):
-    ``cq`` C(q,q̇)ᵀq̇, ``g``, ``tau`` K(θ − q), ``tau_j`` τ_J, ``Jr`` J_R(q), ``sd_base``
-    ``Cᵀq̇ + τ_J − g`` (ṗ without the tool wrench), ``diss``, ``fric`` D_mθ̇ (with motor
-    friction).  Arrays of its own only (never views of the Pinocchio Data); nothing here is handed
+    ``js``), ``n`` the joints, lazily ``U`` U_g, ``H`` and ``diss``; with ``full``
+    (:meth:`FlexibleJointArm._fill`): ``g``, ``Jr`` J_R(q), ``diss`` and the buffer ``terms`` of
+    :func:`~phmassage.components.arm.laws.arm_terms`, read as ``cq`` C(q,q̇)ᵀq̇, ``tau`` K(θ − q),
+    ``tau_j`` τ_J, ``sd_base`` ``Cᵀq̇ + τ_J − g`` (ṗ without the tool wrench) and ``fric`` D_mθ̇
+    (views).  Arrays of its own only (never views of the Pinocchio Data); nothing here is handed
     out without a copy.
     """
 
-    __slots__ = (
-        "js",
-        "dq",
-        "dth",
-        "full",
-        "U",
-        "H",
-        "diss",
-        "cq",
-        "g",
-        "tau",
-        "tau_j",
-        "Jr",
-        "sd_base",
-        "fric",
-    )
+    __slots__ = ("js", "dq", "dth", "n", "full", "U", "H", "diss", "g", "Jr", "terms")
+
+    def _block(self, which: int) -> np.ndarray:
+        n = self.n
+        start = which * n if which < laws.TERMS.fric else 6 * n + 6
+        return self.terms[start : start + n]
+
+    cq = property(lambda self: self._block(laws.TERMS.cq))
+    tau = property(lambda self: self._block(laws.TERMS.tau))
+    tau_j = property(lambda self: self._block(laws.TERMS.tau_j))
+    sd_base = property(lambda self: self._block(laws.TERMS.sd_base))
+    fric = property(lambda self: self._block(laws.TERMS.fric))

@@ -1,0 +1,117 @@
+"""The flexible-joint arm's numeric core between Pinocchio calls: its law kernels (docs/physics.md §2).
+
+Pinocchio gives, at a state ``x = (q, θ, p, p_θ)``, ``q̇ = M(q)⁻¹p`` (crba and the sparse
+Cholesky), ``C(q, q̇)``, ``J_R(q)`` and ``g(q)`` (and ``U_g(q)``); everything else the hot path
+needs is array arithmetic on those results, written once here as entry kernels
+(:func:`phmassage.kernels.entry`: plain NumPy as ``"python"``, compiled by numba as ``"numba"``):
+
+* :func:`arm_terms`: the input-free terms of a point into one buffer (layout :data:`TERMS`):
+  ``C(q,q̇)ᵀq̇``, ``τ = K(θ − q)``, ``τ_J = τ + D_j(θ̇ − q̇)``, ``ṗ`` without the tool wrench
+  ``Cᵀq̇ + τ_J − g``, the motor friction ``D_mθ̇``, the port output ``y = (θ̇, J_R q̇)`` and the
+  dissipated power ``P_d = (θ̇ − q̇)ᵀD_j(θ̇ − q̇) + θ̇ᵀD_mθ̇``;
+* :func:`arm_rates`: ``ẋ = (q̇, θ̇, ṗ₀ + J_RᵀW, τ_m − τ_J − D_mθ̇)`` from the terms and the input
+  ``u = (τ_m, W)``;
+* :func:`arm_storage`: ``H = ½pᵀq̇ + ½p_θᵀθ̇ + ½(θ − q)ᵀK(θ − q) + U_g``.
+
+The operations and their order are those of the arm's reference path (the differences
+``θ − q`` are exact; the products and the sums of the dot products are NumPy's), so the
+``"python"`` kind gives the same floats as the arm always did.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ...kernels import entry
+
+__all__ = ["TERMS", "TermsLayout", "arm_rates", "arm_storage", "arm_terms"]
+
+
+class TermsLayout(NamedTuple):
+    """Where each term of :func:`arm_terms` starts in its buffer, in blocks of n (the joints)."""
+
+    cq: int  # C(q, q̇)ᵀq̇
+    tau: int  # K(θ − q)
+    djr: int  # D_j(θ̇ − q̇)
+    tau_j: int  # τ_J
+    sd_base: int  # ṗ without the tool wrench
+    y: int  # (θ̇, J_R q̇): n + 6 entries
+    fric: int  # D_mθ̇, n entries after y (with motor friction only)
+
+
+#: The block offsets (times n; ``fric`` at ``6n + 6``) of :func:`arm_terms`' buffer.
+TERMS = TermsLayout(0, 1, 2, 3, 4, 5, 6)
+
+
+@entry
+def arm_terms(js, C, Jr, g, diff_map, KDj, Dm, has_friction):
+    """The input-free terms of a point: ``(terms, P_d)``.
+
+    Parameters
+    ----------
+    js : ndarray (4n,)
+        The joint state ``(q, θ, q̇, θ̇)``.
+    C, Jr, g : ndarray (n, n), (6, n), (n,)
+        Pinocchio's ``C(q, q̇)``, ``J_R(q)`` (LOCAL_WORLD_ALIGNED) and ``g(q)``.
+    diff_map : ndarray (4n, 2n)
+        The map ``js ↦ (θ − q, θ̇ − q̇)`` (one +1 and one −1 per column: exact differences).
+    KDj : ndarray (2n,)
+        Joint stiffness and joint damping (diagonals), stacked.
+    Dm : ndarray (n,)
+        Motor friction (diagonal); read only with `has_friction`.
+    has_friction : bool
+        Whether ``D_m ≠ 0``.
+
+    Returns
+    -------
+    terms : ndarray (6n + 6,), or (7n + 6,) with friction
+        ``(Cᵀq̇, τ, D_j(θ̇ − q̇), τ_J, Cᵀq̇ + τ_J − g, θ̇, J_R q̇[, D_mθ̇])`` (:data:`TERMS`).
+    P_d : float
+        ``(θ̇ − q̇)ᵀD_j(θ̇ − q̇) + θ̇ᵀD_mθ̇``, W.
+    """
+    n = g.shape[0]
+    dq = js[2 * n : 3 * n]
+    dth = js[3 * n :]
+    cq = np.dot(dq, C)  # C(q, q̇)ᵀq̇
+    diff = np.dot(js, diff_map)  # (θ − q, θ̇ − q̇)
+    td = diff * KDj  # (τ, D_j r) = (K(θ − q), D_j(θ̇ − q̇))
+    djr = td[n:]
+    tau_j = td[:n] + djr
+    y = np.dot(Jr, dq)
+    if has_friction:
+        fric = Dm * dth
+        diss = float(np.dot(diff[n:], djr) + np.dot(dth, fric))
+        return np.concatenate((cq, td, tau_j, cq + tau_j - g, dth, y, fric)), diss
+    diss = float(np.dot(diff[n:], djr))
+    return np.concatenate((cq, td, tau_j, cq + tau_j - g, dth, y)), diss
+
+
+@entry
+def arm_rates(js, terms, Jr, u, has_friction):
+    """``ẋ = (q̇, θ̇, ṗ₀ + J_RᵀW, τ_m − τ_J − D_mθ̇)`` (4n; docs/physics.md §2).
+
+    `js` the joint state, `terms` the buffer of :func:`arm_terms` at the same point, `Jr` J_R(q),
+    `u` the input ``(τ_m, W)`` (n + 6).
+    """
+    n = Jr.shape[1]
+    dpth = u[:n] - terms[3 * n : 4 * n]  # τ_m − τ_J
+    if has_friction:
+        dpth = dpth - terms[6 * n + 6 :]
+    return np.concatenate((js[2 * n :], terms[4 * n : 5 * n] + np.dot(u[n:], Jr), dpth))
+
+
+@entry
+def arm_storage(x, js, K, U):
+    """``H = ½pᵀq̇ + ½p_θᵀθ̇ + ½(θ − q)ᵀK(θ − q) + U`` (J) of the state `x` with joint state `js`
+    and gravitational potential `U` (docs/physics.md §2)."""
+    n = K.shape[0]
+    q = js[:n]
+    delta = js[n : 2 * n] - q
+    return (
+        0.5 * float(np.dot(x[2 * n : 3 * n], js[2 * n : 3 * n]))
+        + 0.5 * float(np.dot(x[3 * n :], js[3 * n :]))
+        + 0.5 * float(np.dot(delta, K * delta))
+        + U
+    )

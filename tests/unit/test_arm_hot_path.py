@@ -18,6 +18,7 @@ from tests.helpers import assert_close
 
 from phmassage.components.arm import ArmParams, FlexibleJointArm
 from phmassage.components.arm import element as arm_element
+from phmassage import kernels
 from phmassage.system import AbstractPHSystem, Context
 
 FRICTION = dict(
@@ -264,3 +265,62 @@ def test_gravity_unchecked_is_gravity_in_an_array_of_its_own(rng, monkeypatch, v
     assert arm.potential_energy_unchecked(q) == arm.potential_energy(q)
     assert arm._gravity_unchecked == arm.gravity_unchecked
     assert arm._potential_unchecked == arm.potential_energy_unchecked
+
+
+def _compiled_vs_plain(arm, states, inputs):
+    """The hot-path results of `arm` at each (x, u), bound first "python", then "numba"."""
+    runs = []
+    for kind in ("python", "numba"):
+        arm.bind_kernels(kind)
+        runs.append([_hot(arm, x, u, ORDER, _cache_ctx()) for x, u in zip(states, inputs)])
+    arm.bind_kernels("python")
+    return runs
+
+
+@pytest.mark.skipif(not kernels.numba_available(), reason="numba not installed")
+@pytest.mark.parametrize("friction", [False, True])
+def test_compiled_kernels_equal_the_plain_ones(rng, friction):
+    """Oracle: the "python" kind (the plain kernels of arm/laws.py).  The "numba" kind gives the
+    same outputs, ẋ, powers, H, gradient and Jacobian blocks to 1e-12 relative at random states."""
+    arm = _arm(friction)
+    states = [_state(arm, rng) for _ in range(8)]
+    inputs = [rng.normal(size=10) for _ in range(8)]
+    plain, compiled = _compiled_vs_plain(arm, states, inputs)
+    for a, b in zip(plain, compiled):
+        for key in a:
+            assert_close(b[key], a[key], rtol=1e-12, atol=1e-12 * (1.0 + np.abs(a[key]).max()), what=key)
+
+
+@pytest.mark.skipif(not kernels.numba_available(), reason="numba not installed")
+def test_compiled_kernels_equal_the_plain_ones_on_a_scenario():
+    """Oracle: the "python" kind.  At the initial state of the pressing scenario and states along
+    a short run of it (with the inputs the network hands the arm there), "numba" equals "python"
+    to 1e-12 relative."""
+    from phmassage.tasks.run import simulate_scenario
+    from phmassage.tasks.scenarios import build_scenario
+
+    scenario = build_scenario("lying", "pressing", duration=0.3)
+    net = scenario.network
+    result = simulate_scenario(scenario)
+    arm = net.components["arm"]
+    parts = [result.state(f"arm.{name}") for name, _ in arm.state_layout]
+    states, inputs = [], []
+    for i in np.linspace(0, len(result.t) - 1, 6).astype(int):
+        ev = net.evaluate(result.t[i], result.x[i], tuple(np.atleast_1d(result.mode[i])))
+        states.append(np.concatenate([part[i] for part in parts]))
+        inputs.append(np.concatenate([ev.inputs["arm.motor"], ev.inputs["arm.tool"]]))
+    plain, compiled = _compiled_vs_plain(arm, states, inputs)
+    for a, b in zip(plain, compiled):
+        for key in a:
+            assert_close(b[key], a[key], rtol=1e-12, atol=1e-12 * (1.0 + np.abs(a[key]).max()), what=key)
+
+
+def test_bind_kernels_defaults_to_python_and_checks_the_kind():
+    """Before any bind the arm runs the plain kernels; an unknown kind is refused naming `kind`."""
+    from phmassage.components.arm import laws
+    from phmassage.errors import ParameterError
+
+    arm = FlexibleJointArm.bundled()
+    assert arm._terms_kernel is laws.arm_terms.py and arm._storage_kernel is laws.arm_storage.py
+    with pytest.raises(ParameterError, match="`kind`"):
+        arm.bind_kernels("fast")

@@ -62,7 +62,14 @@ from .interface_geometry import (
     plane_geometry_map,
     port_geometry_rows,
 )
-from .springs import TangentialSpringSlider, TangentialTissueParams, spring_slider, spring_slider_partials
+from .interface_pass import (
+    NORMAL_LAWS,
+    PASS_SIZE,
+    contact_forces,
+    pass_parameters,
+    plane_contact_pass,
+)
+from .springs import TangentialSpringSlider, TangentialTissueParams, spring_slider_partials
 from .tissue import (
     AbstractNormalLaw,
     HuntCrossleyContact,
@@ -84,6 +91,9 @@ _NDARRAY = np.ndarray
 _F64 = np.dtype(np.float64)  # the canonical float64 dtype (a fast `is` test; others take np.asarray)
 _U0 = np.zeros(12)
 _U0.setflags(write=False)
+_Q0 = (0.0, 0.0, 0.0)  # the deformation argument of the contact pass without a slider (not read)
+_Q0_ARRAY = np.zeros(3)
+_Q0_ARRAY.setflags(write=False)
 
 _record = tuple.__new__  # a NamedTuple built without its Python-level __new__ (hot paths)
 
@@ -245,8 +255,17 @@ class ContactInterface(AbstractPHSystem):
         )
         self._is_plane = type(surface) is Plane
         # the kernels of the laws and their coefficients (constants, read once per evaluation)
-        self._normal_law = (normal.kernel, normal.coefficients)
+        if normal.kernel not in NORMAL_LAWS:
+            raise ParameterError(
+                "`normal` must be a Hunt–Crossley or Kelvin–Voigt law (the laws of the contact pass, "
+                f"phmassage.components.interface_pass.NORMAL_LAWS); got {type(normal).__name__}."
+            )
         self._slider = None if tangential is None else tangential.coefficients
+        law = NORMAL_LAWS.index(normal.kernel)
+        self._mode_parameters = tuple(
+            pass_parameters(jc, law, normal.coefficients, self._slider) for jc in self.junction_coefficients
+        )
+        self.bind_kernels("python")
 
     def __repr__(self) -> str:
         return (
@@ -328,76 +347,67 @@ class ContactInterface(AbstractPHSystem):
         return cached(ctx, "evaluation", lambda: self._evaluate(x, u, ctx))
 
     def _evaluate(self, x, u, ctx: Context) -> ContactEvaluation:
-        if type(u) is not _NDARRAY or u.dtype is not _F64:
-            u = np.asarray(u, dtype=float)
-        frame = self.contact_frame(ctx)
-        delta, xc, yc, nc, _, (hx, hy, hz), (sx, sy, sz) = frame
-        a_hum, a_head, c_xi = self.junction_coefficients[ctx.mode]
-        vhx, vhy, vhz, whx, why, whz, vux, vuy, vuz, wux, wuy, wuz = u.tolist()
-        xc0, xc1, xc2 = xc
-        yc0, yc1, yc2 = yc
-        n0, n1, n2 = nc
-        # relative velocity of the head w.r.t. the human at p_c, world axes (v + ω × r)
-        vx = (vhx + (why * hz - whz * hy)) - (vux + (wuy * sz - wuz * sy))
-        vy = (vhy + (whz * hx - whx * hz)) - (vuy + (wuz * sx - wux * sz))
-        vz = (vhz + (whx * hy - why * hx)) - (vuz + (wux * sy - wuy * sx))
-        xi0 = c_xi * (xc0 * vx + xc1 * vy + xc2 * vz)
-        xi1 = c_xi * (yc0 * vx + yc1 * vy + yc2 * vz)
-        xi2 = c_xi * (n0 * vx + n1 * vy + n2 * vz)
-        xi3 = c_xi * (n0 * (whx - wux) + n1 * (why - wuy) + n2 * (whz - wuz))
-        d = -delta if delta < 0.0 else 0.0
-        d_dot = -xi2
-        law, coefficients = self._normal_law
-        f, p_n = law(d, d_dot, *coefficients)
-        if self._slider is not None:
-            if type(x) is not _NDARRAY or x.dtype is not _F64:
-                x = np.asarray(x, dtype=float)
-            q0, q1, q2 = x.tolist()
-            wtx, wty, wtz, qd0, qd1, qd2, _, _, _, p_s, _, _ = spring_slider(
-                q0, q1, q2, xi0, xi1, xi3, f, self._slider
-            )
-            q_dot = (qd0, qd1, qd2)
-        else:
-            wtx = wty = wtz = p_s = 0.0
-            q_dot = ()
-        # Gᵀw_c: force and torque at p_c in world axes
-        fx = wtx * xc0 + wty * yc0 - f * n0
-        fy = wtx * xc1 + wty * yc1 - f * n1
-        fz = wtx * xc2 + wty * yc2 - f * n2
-        tx, ty, tz = wtz * n0, wtz * n1, wtz * n2
-        # y = −W at the port points (power into the interface): W_head = a_head Gᵀw_c, W_hum = a_hum Gᵀw_c
-        ah, au = -a_head, -a_hum
-        y = (
-            ah * fx,
-            ah * fy,
-            ah * fz,
-            ah * (tx + (hy * fz - hz * fy)),
-            ah * (ty + (hz * fx - hx * fz)),
-            ah * (tz + (hx * fy - hy * fx)),
-            au * fx,
-            au * fy,
-            au * fz,
-            au * (tx + (sy * fz - sz * fy)),
-            au * (ty + (sz * fx - sx * fz)),
-            au * (tz + (sx * fy - sy * fx)),
-        )
+        """The :class:`ContactEvaluation` of the pass of the point (:meth:`_pass`) and its frame."""
+        r = self._pass(x, u, ctx)
+        if type(r) is _NDARRAY:
+            r = r.tolist()
         return _record(
             ContactEvaluation,
             (
-                y,
-                q_dot,
-                p_n + p_s,
-                d,
-                d_dot,
-                f,
-                (xi0, xi1, xi2, xi3),
-                (wtx, wty, -f, wtz),
-                p_n,
-                p_s,
-                (vx, vy, vz),
-                frame,
+                tuple(r[0:12]),
+                tuple(r[12:15]) if self._slider is not None else (),
+                *r[15:19],
+                tuple(r[19:23]),
+                tuple(r[23:27]),
+                r[27],
+                r[28],
+                tuple(r[29:32]),
+                self.contact_frame(ctx),
             ),
         )
+
+    def _pass(self, x, u, ctx: Context):
+        """The result of :func:`~phmassage.components.interface_pass.contact_forces` at the point
+        (cached as ``"pass"``; a list, or a float64 array from the compiled kernel): the kernel of
+        a Plane (:func:`~phmassage.components.interface_pass.plane_contact_pass`, bound by
+        :meth:`bind_kernels`), else the plain pass on the frame of :meth:`contact_frame`."""
+        return cached(ctx, "pass", lambda: self._compute_pass(x, u, ctx))
+
+    def _compute_pass(self, x, u, ctx: Context):
+        if type(u) is not _NDARRAY or u.dtype is not _F64:
+            u = np.asarray(u, dtype=float)
+        if self._slider is None:
+            q = _Q0
+        elif type(x) is not _NDARRAY or x.dtype is not _F64:
+            q = np.asarray(x, dtype=float)
+        else:
+            q = x
+        parameters = self._pass_parameters[ctx.mode]
+        if self._plane_kernel is None:  # another surface, or the plain kind: lists of floats
+            out = [0.0] * PASS_SIZE
+            u = u.tolist()
+            q = q if q is _Q0 else q.tolist()
+            if self._is_plane:
+                hp, sp = self.flat_poses(ctx)
+                plane_contact_pass.py(hp.tolist(), sp.tolist(), self.head_radius, u, q, parameters, out)
+            else:
+                contact_forces(self.contact_frame(ctx), u, q, parameters, out)
+            return out
+        hp, sp = self.flat_poses(ctx)
+        out = np.empty(PASS_SIZE)
+        self._plane_kernel(hp, sp, self.head_radius, u, _Q0_ARRAY if q is _Q0 else q, parameters, out)
+        return out
+
+    def bind_kernels(self, kind: str) -> None:
+        """Run the contact pass of a Plane
+        (:func:`~phmassage.components.interface_pass.plane_contact_pass`) as `kind` (``"python"``
+        or ``"numba"``; :mod:`phmassage.kernels`); ``"python"`` until bound.  Other surfaces run
+        the plain pass (their closest-point query is Python)."""
+        plane_contact_pass.bind(self, "_plane_kernel", kind)  # an unknown kind raises
+        compiled = kind == "numba" and self._is_plane
+        if not compiled:
+            self._plane_kernel = None
+        self._pass_parameters = tuple(np.array(p) if compiled else p for p in self._mode_parameters)
 
     def evaluate(self, x, u, ctx: Context) -> ContactState:
         """The full :class:`ContactState` (new arrays) at ``(x, u)`` and the poses of `ctx`.
@@ -431,8 +441,8 @@ class ContactInterface(AbstractPHSystem):
         if ctx.mode == SEPARATED:  # no force: nothing to evaluate
             return np.zeros(12)
         if u is None:  # not the point's input: not cached
-            return np.array(self._evaluate(x, _U0, ctx.without_cache()).y)
-        return np.array(cached(ctx, "evaluation", lambda: self._evaluate(x, u, ctx)).y)  # = evaluation(...)
+            return np.array(self._pass(x, _U0, ctx.without_cache())[0:12])
+        return np.array(self._pass(x, u, ctx)[0:12])  # = evaluation(...).y
 
     def state_derivative(self, x, u, ctx: Context | None = None):
         if self.tangential is None:
@@ -454,8 +464,8 @@ class ContactInterface(AbstractPHSystem):
         """
         if ctx.mode == SEPARATED:
             return (None if self.tangential is None else np.zeros(3)), 0.0, 0.0, 0.0
-        ev = cached(ctx, "evaluation", lambda: self._evaluate(x, u, ctx))  # = evaluation(...), one call less
-        return (None if self.tangential is None else np.array(ev.q_dot)), ev.power, 0.0, 0.0
+        r = self._pass(x, u, ctx)  # = evaluation(...) without its record
+        return (None if self.tangential is None else np.array(r[12:15])), float(r[15]), 0.0, 0.0
 
     def feedthrough(self, x, ctx: Context | None = None):
         """``(S, P)``: the incremental ``∂y/∂u`` at u = 0, split into skew and symmetric parts.

@@ -32,12 +32,12 @@ from .._validation import (
     require_spd,
 )
 from ..errors import ParameterError
+from ..kernels import jitable
 from ..ports import EFFORT_OUT, PortKind, PowerPort, SignalPort
 from ..system import AbstractPHSystem, Context
 
 _sqrt, _cos, _sin = math.sqrt, math.cos, math.sin
 
-_record = tuple.__new__  # a NamedTuple built without its Python-level __new__ (hot paths)
 
 __all__ = [
     "FrictionEffort",
@@ -206,6 +206,7 @@ class FrictionEffort(NamedTuple):
     torsional: float  # b = μ r_c f_n/√(ω_z² + ε_ω²) ≥ 0, N·m·s/rad
 
 
+@jitable
 def kinetic_friction(
     vx: float,
     vy: float,
@@ -421,6 +422,7 @@ class SliderPartials(NamedTuple):
     p_f: float  # ∂P_slip/∂f_n
 
 
+@jitable
 def _smooth_gap(gap: float, eps4: float, half_eps4: float) -> tuple[float, float]:
     """``(D, r)``: ``D = ½(gap + r)`` > 0 with ``r = √(gap² + ε⁴)``, without cancellation.
 
@@ -430,6 +432,7 @@ def _smooth_gap(gap: float, eps4: float, half_eps4: float) -> tuple[float, float
     return (0.5 * (gap + r) if gap >= 0.0 else half_eps4 / (r - gap)), r
 
 
+@jitable
 def spring_slider(
     x: float, y: float, phi: float, vx: float, vy: float, wz: float, normal_force: float, coefficients
 ) -> SliderRates:
@@ -478,25 +481,23 @@ def spring_slider(
     ct = ev / _sqrt(_smooth_gap(Y * Y - a2, ef4, ef4h)[0])
     cp = ew / _sqrt(_smooth_gap(Yp * Yp - tau * tau, et4, et4h)[0])
     ex, ey, ep = ct * lx, ct * ly, cp * tau  # η (left basis)
-    return _record(
-        SliderRates,
-        (
-            wx,
-            wy,
-            tau,
-            vx - wz * y - (c * ex - s * ey),
-            vy + wz * x - (s * ex + c * ey),
-            wz - ep,
-            ex,
-            ey,
-            ep,
-            ct * a2 + cp * tau * tau,
-            ct,
-            cp,
-        ),
+    return SliderRates(
+        wx,
+        wy,
+        tau,
+        vx - wz * y - (c * ex - s * ey),
+        vy + wz * x - (s * ex + c * ey),
+        wz - ep,
+        ex,
+        ey,
+        ep,
+        ct * a2 + cp * tau * tau,
+        ct,
+        cp,
     )
 
 
+@jitable
 def spring_slider_partials(
     x: float, y: float, phi: float, wz: float, normal_force: float, coefficients
 ) -> SliderPartials:

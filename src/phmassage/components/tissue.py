@@ -36,6 +36,7 @@ from scipy.optimize import brentq
 
 from .._validation import as_params, require_nonnegative, require_positive
 from ..errors import ParameterError
+from ..kernels import jitable
 from ..ports import EFFORT_OUT, PortKind, PowerPort
 from ..system import AbstractPHSystem, Context
 
@@ -413,13 +414,9 @@ class NormalStorage(NamedTuple):
     elastic_force: float  # ∂U/∂d, N
 
 
-_NO_FORCE = NormalForce(0.0, 0.0)
-_NO_PARTIALS = NormalForcePartials(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-_NO_STORAGE = NormalStorage(0.0, 0.0)
-
-_record = tuple.__new__  # a NamedTuple built without its Python-level __new__ (hot paths)
 
 
+@jitable
 def hunt_crossley(d: float, d_dot: float, stiffness: float, exponent: float, damping: float) -> NormalForce:
     """The Hunt–Crossley law, clamped (no adhesion), on floats (docs/physics.md §4).
 
@@ -443,15 +440,16 @@ def hunt_crossley(d: float, d_dot: float, stiffness: float, exponent: float, dam
     6.5...
     """
     if d <= 0.0:
-        return _NO_FORCE
+        return NormalForce(0.0, 0.0)
     dn = d**exponent
     s = stiffness + damping * d_dot
     if s > 0.0:
         f = dn * s
-        return _record(NormalForce, (f if f > 0.0 else 0.0, damping * dn * d_dot * d_dot))
-    return _record(NormalForce, (0.0, -stiffness * dn * d_dot))  # clamped: dⁿ s ≤ 0 (or NaN), so f = 0
+        return NormalForce(f if f > 0.0 else 0.0, damping * dn * d_dot * d_dot)
+    return NormalForce(0.0, -stiffness * dn * d_dot)  # clamped: dⁿ s ≤ 0 (or NaN), so f = 0
 
 
+@jitable
 def hunt_crossley_partials(
     d: float, d_dot: float, stiffness: float, exponent: float, damping: float
 ) -> NormalForcePartials:
@@ -461,7 +459,7 @@ def hunt_crossley_partials(
     ``∂P = (λ n dⁿ⁻¹ ḋ², 2λdⁿḋ)``; clamped ``∂f = 0``, ``∂P = (−k n dⁿ⁻¹ ḋ, −k dⁿ)``.
     """
     if d <= 0.0:
-        return _NO_PARTIALS
+        return NormalForcePartials(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     f, p = hunt_crossley(d, d_dot, stiffness, exponent, damping)
     dn = d**exponent
     dn1 = exponent * dn / d  # n dⁿ⁻¹
@@ -473,13 +471,15 @@ def hunt_crossley_partials(
     return NormalForcePartials(f, p, 0.0, 0.0, -k * dn1 * d_dot, -k * dn)
 
 
+@jitable
 def hunt_crossley_storage(d: float, stiffness: float, exponent: float) -> NormalStorage:
     """``U = k dⁿ⁺¹/(n + 1)`` and ``∂U/∂d = k dⁿ`` for d > 0, zeros otherwise (docs/physics.md §4)."""
     if not d > 0.0:
-        return _NO_STORAGE
+        return NormalStorage(0.0, 0.0)
     return NormalStorage(stiffness * d ** (exponent + 1.0) / (exponent + 1.0), stiffness * d**exponent)
 
 
+@jitable
 def kelvin_voigt(d: float, d_dot: float, stiffness: float, damping: float) -> NormalForce:
     """The Kelvin–Voigt law, clamped (no adhesion), on floats (docs/physics.md §4).
 
@@ -496,13 +496,14 @@ def kelvin_voigt(d: float, d_dot: float, stiffness: float, damping: float) -> No
     NormalForce(force=11.0, power=0.1)
     """
     if d <= 0.0:
-        return _NO_FORCE
+        return NormalForce(0.0, 0.0)
     f = stiffness * d + damping * d_dot
     if f > 0.0:
-        return _record(NormalForce, (f, damping * d_dot * d_dot))
-    return _record(NormalForce, (0.0, -stiffness * d * d_dot))
+        return NormalForce(f, damping * d_dot * d_dot)
+    return NormalForce(0.0, -stiffness * d * d_dot)
 
 
+@jitable
 def kelvin_voigt_partials(d: float, d_dot: float, stiffness: float, damping: float) -> NormalForcePartials:
     """:func:`kelvin_voigt` and its partial derivatives (closed-form Jacobians).
 
@@ -510,7 +511,7 @@ def kelvin_voigt_partials(d: float, d_dot: float, stiffness: float, damping: flo
     ``∂P = (0, 2cḋ)``; clamped ``∂f = 0``, ``∂P = (−kḋ, −kd)``.
     """
     if d <= 0.0:
-        return _NO_PARTIALS
+        return NormalForcePartials(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     f, p = kelvin_voigt(d, d_dot, stiffness, damping)
     k, c = stiffness, damping
     if k * d + c * d_dot > 0.0:
@@ -518,10 +519,11 @@ def kelvin_voigt_partials(d: float, d_dot: float, stiffness: float, damping: flo
     return NormalForcePartials(f, p, 0.0, 0.0, -k * d_dot, -k * d)
 
 
+@jitable
 def kelvin_voigt_storage(d: float, stiffness: float) -> NormalStorage:
     """``U = ½ k d²`` and ``∂U/∂d = k d`` for d > 0, zeros otherwise (docs/physics.md §4)."""
     if not d > 0.0:
-        return _NO_STORAGE
+        return NormalStorage(0.0, 0.0)
     return NormalStorage(0.5 * stiffness * d * d, stiffness * d)
 
 

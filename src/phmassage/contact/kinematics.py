@@ -28,8 +28,6 @@ from ..lie.se3 import adjoint, inverse
 from ..lie.split import tangent_basis
 from .surfaces import AbstractSurface, Plane, Sphere
 
-_record = tuple.__new__  # a NamedTuple built without its Python-level __new__ (hot paths)
-
 __all__ = [
     "ContactFrame",
     "ContactGeometry",
@@ -118,7 +116,7 @@ def sphere_plane_frame(head_pose, plane_pose, radius: float) -> ContactFrame:
     px, py, pz = H[3] - dist * nx, H[7] - dist * ny, H[11] - dist * nz
     h = (px - H[3], py - H[7], pz - H[11])
     s = (px - S[3], py - S[7], pz - S[11])
-    return _record(ContactFrame, (dist - radius, x_c, y_c, (nx, ny, nz), (px, py, pz), h, s))
+    return ContactFrame(dist - radius, x_c, y_c, (nx, ny, nz), (px, py, pz), h, s)
 
 
 def sphere_contact_frame(surface_1, surface_2, head_pose, surface_pose) -> ContactFrame:

@@ -24,8 +24,6 @@ import numpy as np
 from .._validation import as_pose, as_vector
 from ..errors import ParameterError
 
-_record = tuple.__new__  # a NamedTuple built without its Python-level __new__ (hot paths)
-
 __all__ = [
     "TangentBasis",
     "tangent_basis",
@@ -216,9 +214,8 @@ def tangent_basis(nx: float, ny: float, nz: float) -> TangentBasis:
     sign = 1.0 if nz > -0.5 else -1.0
     a = -1.0 / (sign + nz)
     b = nx * ny * a
-    return _record(
-        TangentBasis, ((1.0 + sign * nx * nx * a, sign * b, -sign * nx), (b, sign + ny * ny * a, -ny))
-    )
+    # the constructor (not tuple.__new__): numba compiles it in the contact interface's kernel
+    return TangentBasis((1.0 + sign * nx * nx * a, sign * b, -sign * nx), (b, sign + ny * ny * a, -ny))
 
 
 def _contact_frame(point, n, out=None):

@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 from tests.helpers import assert_close
 
+from phmassage import kernels
 from phmassage.components.arm import ArmParams, FlexibleJointArm
 from phmassage.components.arm import element as arm_element
-from phmassage import kernels
 from phmassage.system import AbstractPHSystem, Context
 
 FRICTION = dict(

@@ -18,7 +18,8 @@ import pytest
 from tests.helpers import SURFACES, assert_close
 from tests.helpers import pose as _pose
 
-from phmassage.components.interface import ContactInterface
+from phmassage import kernels
+from phmassage.components.interface import ContactEvaluation, ContactInterface
 from phmassage.components.springs import TangentialTissueParams, spring_slider
 from phmassage.components.tissue import HuntCrossleyParams, KelvinVoigtParams
 from phmassage.contact.kinematics import signed_distance
@@ -527,3 +528,52 @@ def test_network_fast_path_equals_the_named_evaluation_and_the_uncached_network(
         assert (
             _same(xdot_u[cs], xdot[cs]) and powers_u[names.index("contact")] == powers[names.index("contact")]
         )
+
+
+def _hot_results(ci, points):
+    """outputs, state_derivative_and_powers, the evaluation's floats and the local Jacobian blocks
+    at each (x, u, T_wh, T_ws), each with a fresh cache."""
+    rows = []
+    for x, u, T_wh, T_ws in points:
+        ctx = dataclasses.replace(_ctx(T_wh, T_ws), cache={})
+        xd, pd, _, _ = ci.state_derivative_and_powers(x, u, ctx)
+        ev = ci.evaluation(x, u, ctx)
+        L = ci.local_jacobian(x, u, ctx)
+        parts = [ci.outputs(x, u, ctx), np.atleast_1d(np.zeros(0) if xd is None else xd), [pd]]
+        parts += [np.ravel(np.array(getattr(ev, f), dtype=float)) for f in ContactEvaluation._fields[:-1]]
+        parts += [np.ravel(getattr(L, f)) for f in ("fx", "fu", "yx", "yu", "px", "pu")]
+        rows.append(np.concatenate(parts))
+    return rows
+
+
+@pytest.mark.skipif(not kernels.numba_available(), reason="numba not installed")
+@pytest.mark.parametrize(
+    "normal, tangential",
+    [(None, "default"), (KelvinVoigtParams(), None), (HuntCrossleyParams(), None)],
+)
+def test_compiled_pass_equals_the_plain_one(rng, normal, tangential):
+    """Oracle: the "python" kind (the plain kernels of interface_pass.py).  Bound "numba", a Plane
+    interface gives the same outputs, ẋ, powers, evaluation and Jacobian blocks to 1e-12 relative
+    at random contact points (some with the normal law clamped)."""
+    ci = ContactInterface(Plane(), head_radius=0.02, normal=normal, tangential=tangential)
+    points = []
+    for _ in range(12):
+        T_wh, T_ws = _setup(rng, Plane(), rng.uniform(0.0, 0.01))
+        points.append((rng.normal(scale=1e-3, size=ci.n_states), rng.normal(scale=0.3, size=12), T_wh, T_ws))
+    plain = _hot_results(ci, points)
+    ci.bind_kernels("numba")
+    compiled = _hot_results(ci, points)
+    ci.bind_kernels("python")
+    for a, b in zip(plain, compiled):
+        assert_close(b, a, rtol=1e-12, atol=1e-12 * (1.0 + np.abs(a).max()), what="contact pass")
+
+
+def test_bind_kernels_checks_the_kind_and_other_surfaces_run_the_plain_pass():
+    """An unknown kind is refused naming `kind`; a curved surface keeps the plain pass when
+    bound "numba" (no compiled kernel is bound for it)."""
+    ci = ContactInterface(Sphere(0.3), head_radius=0.02)
+    with pytest.raises(ParameterError, match="`kind`"):
+        ci.bind_kernels("fast")
+    if kernels.numba_available():
+        ci.bind_kernels("numba")
+    assert ci._plane_kernel is None

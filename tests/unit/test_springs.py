@@ -15,17 +15,21 @@ import pytest
 from scipy.integrate import solve_ivp
 from tests.helpers import assert_close, finite_difference_gradient
 
+from phmassage import kernels
 from phmassage.components.springs import (
     KineticFriction,
     KineticFrictionParams,
+    SliderCoefficients,
     SpatialDamper,
     SpatialSpring,
     TangentialSpringSlider,
     TangentialTissueParams,
     kinetic_friction,
     spring_slider,
+    spring_slider_partials,
 )
 from phmassage.errors import ParameterError
+from phmassage.kernels import entry
 from phmassage.lie.split import se2r_adjoint, se2r_left_fields, se2r_right_fields, se2r_right_rate
 from phmassage.system import AbstractPHSystem, Context, check_structure
 
@@ -400,3 +404,35 @@ def test_slider_element_against_the_contract_defaults(rng):
         P = el.dissipated_power(q, xi, ctx)
         assert_close(P, base.dissipated_power(el, q, xi, ctx), rtol=1e-9, atol=1e-300)
         check_structure(el, q, ctx, name="slider")
+
+
+@entry
+def _slider_and_friction(q, xi, fn, c, out):
+    """spring_slider, spring_slider_partials and kinetic_friction at one point, flattened."""
+    r = spring_slider(q[0], q[1], q[2], xi[0], xi[1], xi[2], fn, c)
+    w_q, qd_q, qd_xi, qd_f, p_q, p_f = spring_slider_partials(q[0], q[1], q[2], xi[2], fn, c)
+    k = kinetic_friction(xi[0], xi[1], xi[2], fn, 0.5, 0.01, 1e-6, 0.01)
+    for i in range(12):
+        out[i] = r[i]
+    for i in range(3):
+        out[12 + i], out[15 + i], out[18 + i] = w_q[i], qd_f[i], p_q[i]
+        for j in range(3):
+            out[21 + 3 * i + j], out[30 + 3 * i + j] = qd_q[i][j], qd_xi[i][j]
+    out[39] = p_f
+    for i in range(6):
+        out[40 + i] = k[i]
+
+
+@pytest.mark.skipif(not kernels.numba_available(), reason="numba not installed")
+def test_slider_and_friction_kernels_compile_and_equal_the_plain_ones(rng):
+    """Oracle: the plain kernels.  Compiled into one numba kernel, spring_slider, its partials
+    and kinetic_friction give the same floats to 1e-12 (sticking, slipping, no normal force)."""
+    c = np.array(SliderCoefficients.of(TangentialTissueParams()))
+    for _ in range(20):
+        q = rng.normal(scale=2e-3, size=3)
+        xi = rng.normal(scale=0.05, size=3)
+        fn = float(rng.uniform(-5.0, 30.0))
+        a, b = np.empty(46), np.empty(46)
+        _slider_and_friction.py(q, xi, fn, tuple(c.tolist()), a)
+        _slider_and_friction.jit(q, xi, fn, c, b)
+        assert_close(b, a, rtol=1e-12, atol=1e-15, what="slider and friction kernels")

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from tests.helpers import assert_close, finite_difference_gradient
 
+from phmassage import kernels
 from phmassage.components.tissue import (
     RESTITUTION_RELATIONS,
     HuntCrossleyContact,
@@ -22,12 +23,15 @@ from phmassage.components.tissue import (
     chi_from_restitution,
     effective_restitution,
     hunt_crossley,
+    hunt_crossley_partials,
     hunt_crossley_storage,
     kelvin_voigt,
+    kelvin_voigt_partials,
     kelvin_voigt_storage,
     max_penetration,
 )
 from phmassage.errors import ParameterError
+from phmassage.kernels import entry
 from phmassage.system import AbstractPHSystem, check_structure
 
 # ----------------------------------------------------------------------------- parameters
@@ -279,3 +283,26 @@ def test_element_against_the_contract_defaults_and_its_feedthrough(law, rng):
         if law.force(d, float(u[0])) > 0.0:  # d > 0, unclamped
             assert_close(law.outputs(x, u), base.outputs(law, x, u), rtol=1e-12)
             assert_close(law.dissipated_power(x, u), base.dissipated_power(law, x, u), rtol=1e-12)
+
+
+@entry
+def _all_normal_laws(d, d_dot, out):
+    """Every normal-law kernel at (d, ḋ) with the §9.2 and a Kelvin–Voigt set of coefficients."""
+    a, b = hunt_crossley(d, d_dot, 5e3, 1.5, 1.5e4), kelvin_voigt(d, d_dot, 1e3, 10.0)
+    c, e = hunt_crossley_storage(d, 5e3, 1.5), kelvin_voigt_storage(d, 1e3)
+    pa, pb = hunt_crossley_partials(d, d_dot, 5e3, 1.5, 1.5e4), kelvin_voigt_partials(d, d_dot, 1e3, 10.0)
+    for i in range(2):
+        out[i], out[2 + i], out[4 + i], out[6 + i] = a[i], b[i], c[i], e[i]
+    for i in range(6):
+        out[8 + i], out[14 + i] = pa[i], pb[i]
+
+
+@pytest.mark.skipif(not kernels.numba_available(), reason="numba not installed")
+def test_law_kernels_compile_and_equal_the_plain_ones(rng):
+    """Oracle: the plain kernels.  Compiled into one numba kernel, every normal law (value,
+    partials, storage) gives the same floats to 1e-12, clamped, unclamped and separated."""
+    for d, d_dot in [(0.01, 0.1), (0.005, -5.0), (-0.001, 0.2), *rng.uniform(-0.01, 0.02, (20, 2))]:
+        a, b = np.empty(20), np.empty(20)
+        _all_normal_laws.py(float(d), float(d_dot), a)
+        _all_normal_laws.jit(float(d), float(d_dot), b)
+        assert_close(b, a, rtol=1e-12, atol=0.0, what=f"laws at d={d}, ḋ={d_dot}")

@@ -21,8 +21,6 @@ arrays.  The parameters of a mode are one sequence (:func:`pass_parameters`).
 
 from __future__ import annotations
 
-import numpy as np
-
 from ..contact.kinematics import plane_distance, sphere_plane_frame
 from ..kernels import entry, jitable
 from ..lie.split import tangent_basis

@@ -414,8 +414,6 @@ class NormalStorage(NamedTuple):
     elastic_force: float  # ∂U/∂d, N
 
 
-
-
 @jitable
 def hunt_crossley(d: float, d_dot: float, stiffness: float, exponent: float, damping: float) -> NormalForce:
     """The Hunt–Crossley law, clamped (no adhesion), on floats (docs/physics.md §4).

@@ -34,7 +34,16 @@ from typing import final
 
 from .errors import ParameterError
 
-__all__ = ["KINDS", "Kernel", "entry", "jitable", "numba_available", "resolve_kind"]
+__all__ = [
+    "KINDS",
+    "Kernel",
+    "entry",
+    "jitable",
+    "numba_available",
+    "picklable_state",
+    "resolve_kind",
+    "restore_state",
+]
 
 #: The kernel kinds a network can be built with.
 KINDS = ("auto", "numba", "python")
@@ -150,7 +159,9 @@ class Kernel:
         """
         if kind != "numba":
             setattr(owner, name, self.get(kind))  # the plain function; an unknown kind raises
+            owner.__dict__.setdefault("_kernel_kinds", {})[name] = kind
             return
+        owner.__dict__.setdefault("_kernel_kinds", {})[name] = kind
 
         def first_call(*args):
             fn = self.jit
@@ -166,6 +177,23 @@ class Kernel:
         if kind == "numba":
             return self.jit
         raise ParameterError(f"`kind` must be 'numba' or 'python'; got {kind!r}.")
+
+
+def picklable_state(owner) -> dict:
+    """``owner.__dict__`` without the callables :meth:`Kernel.bind` set: a component's
+    ``__getstate__`` (plain functions of a Kernel and compiled kernels do not pickle by name)."""
+    state = owner.__dict__.copy()
+    for name in state.get("_kernel_kinds", {}):
+        state.pop(name, None)
+    return state
+
+
+def restore_state(owner, state: dict) -> None:
+    """A component's ``__setstate__``: the state of :func:`picklable_state`, then
+    ``owner.bind_kernels(kind)`` for the kind it was bound to."""
+    owner.__dict__.update(state)
+    for kind in dict.fromkeys(state.get("_kernel_kinds", {}).values()):
+        owner.bind_kernels(kind)
 
 
 def entry(fn: Callable) -> Kernel:

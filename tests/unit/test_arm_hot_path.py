@@ -324,3 +324,21 @@ def test_bind_kernels_defaults_to_python_and_checks_the_kind():
     assert arm._terms_kernel is laws.arm_terms.py and arm._storage_kernel is laws.arm_storage.py
     with pytest.raises(ParameterError, match="`kind`"):
         arm.bind_kernels("fast")
+
+
+@pytest.mark.parametrize("kind", ["python", "numba"])
+def test_a_pickled_arm_is_bound_alike_and_gives_the_same_results(rng, kind):
+    """Oracle: the original arm.  Pickled (process pools, copies) after binding `kind`, the copy
+    is bound to the same kind and gives the same hot-path results bitwise."""
+    import pickle
+
+    if kind == "numba" and not kernels.numba_available():
+        pytest.skip("numba not installed")
+    arm = _arm(True)
+    arm.bind_kernels(kind)
+    copy = pickle.loads(pickle.dumps(arm))
+    assert copy._kernel_kinds == arm._kernel_kinds
+    x, u = _state(arm, rng), rng.normal(size=10)
+    a, b = _hot(arm, x, u, ORDER, _cache_ctx()), _hot(copy, x, u, ORDER, _cache_ctx())
+    for key in a:
+        assert np.array_equal(a[key], b[key]), key

@@ -577,3 +577,20 @@ def test_bind_kernels_checks_the_kind_and_other_surfaces_run_the_plain_pass():
     if kernels.numba_available():
         ci.bind_kernels("numba")
     assert ci._plane_kernel is None
+
+
+@pytest.mark.parametrize("kind", ["python", "numba"])
+def test_a_pickled_interface_is_bound_alike_and_gives_the_same_results(rng, kind):
+    """Oracle: the original interface.  Pickled after binding `kind`, the copy is bound to the
+    same kind and gives the same outputs, ẋ and powers bitwise."""
+    import pickle
+
+    if kind == "numba" and not kernels.numba_available():
+        pytest.skip("numba not installed")
+    ci = ContactInterface(Plane(), head_radius=0.02)
+    ci.bind_kernels(kind)
+    copy = pickle.loads(pickle.dumps(ci))
+    assert copy._kernel_kinds == ci._kernel_kinds
+    T_wh, T_ws = _setup(rng, Plane(), 0.004)
+    point = [(rng.normal(scale=1e-3, size=3), rng.normal(scale=0.3, size=12), T_wh, T_ws)]
+    assert np.array_equal(_hot_results(ci, point)[0], _hot_results(copy, point)[0])

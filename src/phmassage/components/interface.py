@@ -53,6 +53,7 @@ from ..contact.kinematics import ContactFrame, plane_distance, signed_distance, 
 from ..contact.surfaces import AbstractSurface, Plane, Sphere
 from ..dirac.switched import ContactJunction
 from ..errors import ParameterError
+from ..kernels import picklable_state, restore_state
 from ..linearization import LocalJacobian
 from ..ports import EFFORT_OUT, PortKind, PowerPort, SignalPort
 from ..system import AbstractPHSystem, Context, cached
@@ -408,6 +409,12 @@ class ContactInterface(AbstractPHSystem):
         if not compiled:
             self._plane_kernel = None
         self._pass_parameters = tuple(np.array(p) if compiled else p for p in self._mode_parameters)
+
+    def __getstate__(self):
+        return picklable_state(self)  # the bound kernels are bound again on unpickling
+
+    def __setstate__(self, state):
+        restore_state(self, state)
 
     def evaluate(self, x, u, ctx: Context) -> ContactState:
         """The full :class:`ContactState` (new arrays) at ``(x, u)`` and the poses of `ctx`.

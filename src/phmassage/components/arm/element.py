@@ -27,6 +27,7 @@ import pinocchio as pin
 
 from ..._validation import as_params
 from ...errors import ParameterError
+from ...kernels import picklable_state, restore_state
 from ...linearization import LocalJacobian
 from ...ports import FLOW_OUT, PortKind, PowerPort, SignalPort
 from ...system import AbstractPHSystem, Context, cached
@@ -127,6 +128,17 @@ class FlexibleJointArm(AbstractPHSystem):
         laws.arm_terms.bind(self, "_terms_kernel", kind)
         laws.arm_rates.bind(self, "_rates_kernel", kind)
         laws.arm_storage.bind(self, "_storage_kernel", kind)
+
+    def __getstate__(self):
+        """The parameters; the bound kernels are bound again and the workspace (the
+        ``pinocchio.Data``, which does not survive a pickle intact) made anew on unpickling."""
+        state = picklable_state(self)
+        state.pop("_data", None)
+        return state
+
+    def __setstate__(self, state):
+        restore_state(self, state)
+        self._data = self._model.createData()
 
     # ------------------------------------------------------------------ constructors
     @classmethod

@@ -30,16 +30,18 @@ continuously (option 2), so E_reset is usually tiny.
 (signals), the balance ``dH/dt = Σuᵀy − P_diss`` holds along network trajectories; the tests
 check it with finite differences of U along rigid motions.
 
-**Kernels.** The laws are the public scalar kernels of their modules, called on plain floats:
-the normal law's (:func:`~phmassage.components.tissue.hunt_crossley`,
-:func:`~phmassage.components.tissue.kelvin_voigt`), the slider's
-(:func:`~phmassage.components.springs.spring_slider`) and the sphere–plane frame
-(:func:`~phmassage.contact.kinematics.sphere_plane_frame`, through
-:func:`~phmassage.contact.kinematics.sphere_contact_frame`); the derivatives of the geometry for
-the closed-form Jacobian are in :mod:`phmassage.components.interface_geometry`.  The frame and
-the contact-mode pass are kept in the network's evaluation cache of the point
-(:func:`phmassage.system.cached`, keys ``"frame"``, ``"delta"`` and ``"evaluation"``); the
-interface keeps no memo of its own.
+**Kernels.** The contact-mode pass is the law kernel
+:func:`~phmassage.components.interface_pass.contact_forces` (the junction in closed form and the
+public scalar kernels of the laws: the normal law's,
+:func:`~phmassage.components.tissue.hunt_crossley` or :func:`~phmassage.components.tissue.kelvin_voigt`,
+and the slider's, :func:`~phmassage.components.springs.spring_slider`) on the contact frame
+(:func:`~phmassage.contact.kinematics.sphere_contact_frame`; a Plane's by
+:func:`~phmassage.contact.kinematics.sphere_plane_frame`, computed with the pass in one entry
+kernel, :func:`~phmassage.components.interface_pass.plane_contact_pass`, compiled by numba
+after ``bind_kernels("numba")``); the derivatives of the geometry for the closed-form Jacobian
+are in :mod:`phmassage.components.interface_geometry`.  The frame and the pass are kept in the
+network's evaluation cache of the point (:func:`phmassage.system.cached`, keys ``"frame"``,
+``"delta"``, ``"pass"`` and ``"evaluation"``); the interface keeps no memo of its own.
 """
 
 from __future__ import annotations

@@ -15,6 +15,10 @@ head pose (``"head_pose"``) and the linearization's derivatives (``"derivatives"
 without a cache (by hand), every method evaluates afresh.  The ``pinocchio.Data`` is private
 scratch workspace, one per arm object (not thread-safe: use one arm object per thread); nothing
 taken out of it is kept or handed out without a copy.
+
+The array arithmetic between the Pinocchio calls is the arm's law kernels
+(:mod:`phmassage.components.arm.laws`), run as plain NumPy or compiled by numba after
+``bind_kernels("numba")``.
 """
 
 from __future__ import annotations

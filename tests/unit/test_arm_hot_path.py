@@ -342,3 +342,20 @@ def test_a_pickled_arm_is_bound_alike_and_gives_the_same_results(rng, kind):
     a, b = _hot(arm, x, u, ORDER, _cache_ctx()), _hot(copy, x, u, ORDER, _cache_ctx())
     for key in a:
         assert np.array_equal(a[key], b[key]), key
+
+
+@pytest.mark.skipif(not kernels.numba_available(), reason="numba not installed")
+def test_compiled_kernels_take_strided_inputs(rng):
+    """Oracle: the contiguous evaluation.  A state and an input that are strided views (columns)
+    give, with the "numba" kind, the same signals, outputs, ẋ, powers and H bitwise and no
+    NumbaPerformanceWarning (the suite turns warnings into errors)."""
+    arm = _arm(False)
+    x, u = _state(arm, rng), rng.normal(size=10)
+    X, U = np.stack([x, x], axis=1), np.stack([u, u], axis=1)
+    arm.bind_kernels("numba")
+    try:
+        a, b = (_hot(arm, xi, ui, ORDER[:5], _cache_ctx()) for xi, ui in ((x, u), (X[:, 1], U[:, 1])))
+    finally:
+        arm.bind_kernels("python")
+    for key in a:
+        assert np.array_equal(a[key], b[key]), key

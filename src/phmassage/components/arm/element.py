@@ -347,8 +347,8 @@ class FlexibleJointArm(AbstractPHSystem):
         dissipation at the same point; through ``ctx.cache`` the Pinocchio passes run once
         (``crba`` + Cholesky in :meth:`_evaluate`, the rest in :meth:`_fill`, on first need).
         """
-        if type(x) is not _ndarray or x.dtype is not _F64:
-            x = np.asarray(x, dtype=float)
+        if type(x) is not _ndarray or x.dtype is not _F64 or not x.flags.c_contiguous:
+            x = np.ascontiguousarray(x, dtype=float)  # (the kernels: contiguous)
         return x, cached(ctx, "kinematics", lambda: self._evaluate(x))
 
     def _point_full(self, x, ctx):
@@ -479,8 +479,8 @@ class FlexibleJointArm(AbstractPHSystem):
     def state_derivative_and_powers(self, x, u, ctx: Context | None = None):
         """``(ẋ, P_d, 0, 0)`` from one evaluation of the point (the network's hot path)."""
         _, k = self._point_full(x, ctx)
-        if type(u) is not _ndarray or u.dtype is not _F64:
-            u = np.asarray(u, dtype=float)
+        if type(u) is not _ndarray or u.dtype is not _F64 or not u.flags.c_contiguous:
+            u = np.ascontiguousarray(u, dtype=float)  # (the kernels: contiguous)
         # (q̇, θ̇) = js[2n:]; ṗ = Cᵀq̇ + τ_J − g + J_RᵀW; ṗ_θ = τ_m − τ_J − D_mθ̇ (kernel arm_rates)
         return self._rates_kernel(k.js, k.terms, k.Jr, u, self._has_motor_friction), k.diss, 0.0, 0.0
 

@@ -20,12 +20,21 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import final
 
 import numpy as np
 
 from ..errors import ParameterError
 
-__all__ = ["Guard", "network_guards", "mode_region_sign", "mode_label", "mode_for_value"]
+__all__ = [
+    "Guard",
+    "SwitchingEntry",
+    "SegmentEvents",
+    "network_guards",
+    "mode_region_sign",
+    "mode_label",
+    "mode_for_value",
+]
 
 
 @dataclass(frozen=True)
@@ -154,6 +163,122 @@ def mode_for_value(network, name: str, value: float) -> int:
     return 0 if value > 0 else 1
 
 
+@final
+@dataclass(frozen=True, eq=False)
+class SwitchingEntry:
+    """A guard function read from the network's switching functions: entry `index`, plus `offset`.
+
+    ``entry(t, x, mode)`` is ``network.switching_functions(t, x, mode)[index] (+ offset)``;
+    :meth:`of` gives the same number from a vector of switching-function values already computed,
+    so that all the guards of a segment are checked from one call (:class:`SegmentEvents`).
+
+    Examples
+    --------
+    >>> from phmassage.simulate.toys import PressedMass
+    >>> net = PressedMass()
+    >>> entry = SwitchingEntry(net, 0, 0.1)
+    >>> x = net.initial_state()
+    >>> entry(0.0, x, (0,)) == entry.of(net.switching_functions(0.0, x, (0,)))
+    True
+    """
+
+    network: object
+    index: int
+    offset: float | None = None  # added to the entry (the penetration limit); None: the entry itself
+
+    def of(self, values):
+        """This guard's value from the vector of switching-function values at the same point."""
+        value = values[self.index]
+        return value if self.offset is None else value + self.offset
+
+    def __call__(self, t, x, mode):
+        return self.of(self.network.switching_functions(t, x, mode))
+
+
+@final
+class SegmentEvents:
+    """A segment's guards as terminal events on the ODE state ``y = (x, q)``, with the restart rule.
+
+    A sequence of scipy event functions ``event(t, y)`` (``terminal`` and ``direction``
+    attributes), for ``solve_ivp`` and other solvers, and the same values as one vector:
+    :meth:`values` evaluates all the guards whose function is a :class:`SwitchingEntry` of
+    `network` from one ``network.switching_functions`` call, the others (user guards) one by one.
+
+    Parameters
+    ----------
+    guards : sequence of Guard
+    network : SimulableNetwork
+    mode : tuple of int
+        The segment's mode.
+    n : int
+        Number of network states (``x = y[:n]``).
+    t0 : float
+        Start of the segment, s.
+    armed : sequence of float or None
+        Per guard, the sign it takes at ``t0`` (restart rule of :mod:`.run`: the value
+        ``sign × 1e-300`` at ``t == t0``), or None: its own value there.
+    """
+
+    def __init__(self, guards, network, mode, n: int, t0: float, armed):
+        self.guards = tuple(guards)
+        self.network, self.mode, self.n, self.t0 = network, tuple(mode), int(n), t0
+        self.armed = tuple(armed)
+        self.direction = np.array([g.direction for g in self.guards], dtype=float)
+        own = [isinstance(g.fn, SwitchingEntry) and g.fn.network is network for g in self.guards]
+        self._own = [(k, g.fn) for k, g in enumerate(self.guards) if own[k]]
+        self._others = [k for k in range(len(self.guards)) if not own[k]]
+        self._events = [_Event(self, k) for k in range(len(self.guards))]
+
+    def __len__(self) -> int:
+        return len(self.guards)
+
+    def __getitem__(self, k):
+        return self._events[k]
+
+    def __iter__(self):
+        return iter(self._events)
+
+    def value(self, k: int, t, y):
+        """Guard `k` at ``(t, y)`` (the restart rule applied)."""
+        sign = self.armed[k]
+        if sign is not None and t == self.t0:
+            return sign * 1e-300
+        return self.guards[k].fn(t, y[: self.n], self.mode)
+
+    def values(self, t, y) -> list:
+        """All the guards at ``(t, y)``, the network's own from one ``switching_functions`` call."""
+        out = [None] * len(self.guards)
+        at_start = t == self.t0
+        pending = []
+        for k, entry in self._own:
+            sign = self.armed[k]
+            if sign is not None and at_start:
+                out[k] = sign * 1e-300
+            else:
+                pending.append((k, entry))
+        if pending:
+            sf = self.network.switching_functions(t, y[: self.n], self.mode)
+            for k, entry in pending:
+                out[k] = entry.of(sf)
+        for k in self._others:
+            out[k] = self.value(k, t, y)
+        return out
+
+
+@final
+class _Event:
+    """Guard `k` of a :class:`SegmentEvents` as a terminal scipy event function."""
+
+    terminal = True
+
+    def __init__(self, events: SegmentEvents, k: int):
+        self._events, self._k = events, k
+        self.direction = events.guards[k].direction
+
+    def __call__(self, t, y):
+        return self._events.value(self._k, t, y)
+
+
 def network_guards(network, mode, *, max_penetration: float | None = None) -> list[Guard]:
     """Make/break guards for ``mode`` (one per switched component) and penetration limits.
 
@@ -179,9 +304,6 @@ def network_guards(network, mode, *, max_penetration: float | None = None) -> li
     for i, name in enumerate(names):
         sign = mode_region_sign(network, name, mode[i])
 
-        def fn(t, x, mode, _i=i):
-            return network.switching_functions(t, x, mode)[_i]
-
         def reset(t, x, mode, _i=i, _name=name, _sign=sign):
             value = network.switching_functions(t, x, mode)[_i]
             new = mode_for_value(network, _name, value)
@@ -195,11 +317,9 @@ def network_guards(network, mode, *, max_penetration: float | None = None) -> li
         modes = _modes_of(network, name)
         label = modes[mode[i]] if 0 <= mode[i] < len(modes) else str(mode[i])
         action = "make" if label == "separated" else ("break" if label == "contact" else f"leave_{label}")
-        guards.append(Guard(f"{name}.{action}", fn, -sign, reset, component=name, kind="switch"))
+        switch = SwitchingEntry(network, i)
+        guards.append(Guard(f"{name}.{action}", switch, -sign, reset, component=name, kind="switch"))
         if max_penetration is not None:
-
-            def limit(t, x, mode, _i=i):
-                return network.switching_functions(t, x, mode)[_i] + max_penetration
-
+            limit = SwitchingEntry(network, i, max_penetration)
             guards.append(Guard(f"{name}.penetration", limit, -1, None, component=name, kind="limit"))
     return guards

@@ -27,7 +27,16 @@ import numpy as np
 from ..errors import ParameterError
 from .guards import Guard
 
-__all__ = ["SolverPolicy", "SavePolicy", "EventPolicy", "LimitPolicy", "METHODS", "IMPLICIT", "JACOBIANS"]
+__all__ = [
+    "SolverPolicy",
+    "SavePolicy",
+    "EventPolicy",
+    "LimitPolicy",
+    "METHODS",
+    "IMPLICIT",
+    "JACOBIANS",
+    "DRIVERS",
+]
 
 #: Solvers by name (scipy.integrate.solve_ivp); implicit ones use a Jacobian.
 METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
@@ -35,6 +44,9 @@ METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 IMPLICIT = ("Radau", "BDF", "LSODA")
 #: The Jacobian sources an implicit solver can be given by name (or a callable).
 JACOBIANS = ("network", "fd", "solver")
+#: How scipy's solvers are driven over a segment (:mod:`.integrate`): the lean driver (default) or
+#: ``solve_ivp``; both give the same results bit for bit.
+DRIVERS = ("lean", "solve_ivp")
 
 
 def positive(name: str, value, *, allow_inf: bool = False) -> float:
@@ -73,12 +85,16 @@ class SolverPolicy:
     energy_atol : float or None
         Absolute tolerance of the energy quadratures, J; ``None`` is ``rtol × 1 J`` (kept as
         that number once built).
+    driver : {"lean", "solve_ivp"}
+        How the scipy solver is driven (:data:`DRIVERS`, :mod:`.driver`): ``"lean"`` steps the
+        solver class and builds dense output only where it is read; ``"solve_ivp"`` calls
+        scipy's ``solve_ivp``.  The results are bit-identical.
 
     Raises
     ------
     ParameterError
-        An unknown method, a non-positive tolerance or step, or a Jacobian option that an
-        explicit method would ignore.
+        An unknown method or driver, a non-positive tolerance or step, or a Jacobian option that
+        an explicit method would ignore.
 
     Examples
     --------
@@ -92,11 +108,14 @@ class SolverPolicy:
     max_step: float = math.inf
     jacobian: str | Callable | None = None
     energy_atol: float | None = None
+    driver: str = "lean"
 
     def __post_init__(self):
         method = self.method
         if not isinstance(method, str) or method not in METHODS:
             raise ParameterError(f"`method` must be one of {', '.join(METHODS)}; got {method!r}.")
+        if not isinstance(self.driver, str) or self.driver not in DRIVERS:
+            raise ParameterError(f"`driver` must be one of {', '.join(DRIVERS)}; got {self.driver!r}.")
         rtol = positive("rtol", self.rtol)
         object.__setattr__(self, "rtol", rtol)
         object.__setattr__(self, "atol", _atol(self.atol))

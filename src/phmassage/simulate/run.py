@@ -44,7 +44,7 @@ import numpy as np
 
 from ..errors import ParameterError, SimulationError
 from .assemble import Samples, assemble_result
-from .guards import Guard, mode_for_value, mode_label, network_guards
+from .guards import Guard, SegmentEvents, mode_for_value, mode_label, network_guards
 from .integrate import integrate_segment
 from .plant import ArithmeticRHS, LimitReached, NonFiniteRHS, Plant, make_jacobian
 from .policies import EventPolicy, LimitPolicy, SavePolicy, SolverPolicy
@@ -183,8 +183,10 @@ class SimulationRun:
             (t, t_stop),
             self.y,
             method=self.solver.method,
-            events=[self._event_function(g) for g in guards] or None,
+            events=self._segment_events(guards) or None,
             options=self._options,
+            save=self.grid,
+            driver=self.solver.driver,
         )
         self._count(sol)
         if self.check_structure:
@@ -240,37 +242,30 @@ class SimulationRun:
         active = [g for g in own if not (g.kind == "switch" and dwell_until.get(g.component, -math.inf) > t)]
         return active + list(self.event_policy.guards)
 
-    def _event_function(self, g: Guard):
-        """``g`` as a terminal scipy event on ``y``, armed by the restart rule when it applies."""
-        n, plant = self.n, self.plant
-        t, y, mode, last = self.t, self.y, self.mode, self._last_fired
-        armed_sign = None
+    def _segment_events(self, guards: list[Guard]) -> SegmentEvents:
+        """The guards as terminal events on ``y``, armed by the restart rule where it applies.
+
+        After an event, a guard that is zero at the restart instant, or belongs to the event
+        (same guard or same component), takes there the sign of the side it is moving to, so that
+        the restart is not a crossing (module docstring).
+        """
+        n, t, y, mode, last = self.n, self.t, self.y, self.mode, self._last_fired
+        armed = [None] * len(guards)
         if last is not None:
-            related = g.name == last[0] or (g.component is not None and g.component == last[1])
-            if g.fn(t, y[:n], mode) == 0.0 or related:
-                armed_sign = self._initial_sign(g)
-        if armed_sign is None:
+            values = SegmentEvents(guards, self.network, mode, n, t, armed).values(t, y)
+            xdot = None
+            for k, g in enumerate(guards):
+                related = g.name == last[0] or (g.component is not None and g.component == last[1])
+                if values[k] == 0.0 or related:
+                    if xdot is None:
+                        xdot, _ = self.plant.powers(t, y[:n], mode)
+                    armed[k] = self._initial_sign(g, xdot)
+        return SegmentEvents(guards, self.network, mode, n, t, armed)
 
-            def fn(tt, yy, _g=g):
-                return _g.fn(tt, yy[:n], plant.mode)
-
-        else:
-            # restart rule: at the restart instant the guard takes the sign of the side it is
-            # moving to, so a value of (nearly) zero there is not a crossing
-            def fn(tt, yy, _g=g, _t0=t, _s=armed_sign):
-                if tt == _t0:
-                    return _s * 1e-300
-                return _g.fn(tt, yy[:n], plant.mode)
-
-        fn.terminal = True
-        fn.direction = g.direction
-        return fn
-
-    def _initial_sign(self, guard: Guard) -> float:
-        """Sign of the guard just after :attr:`t`, from an explicit-Euler probe along ẋ."""
+    def _initial_sign(self, guard: Guard, xdot: np.ndarray) -> float:
+        """Sign of the guard just after :attr:`t`, from an explicit-Euler probe along ``xdot``."""
         t, mode = self.t, self.mode
         x = self.y[: self.n]
-        xdot, _ = self.plant.powers(t, x, mode)
         h = 1e-7 * max(1.0, abs(t))
         g = guard.fn(t + h, x + h * xdot, mode)
         if g > 0:

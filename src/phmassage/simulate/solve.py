@@ -1,4 +1,4 @@
-"""simulate(): the stop–reset–restart loop around scipy's ``solve_ivp`` (STYLE.md §4).
+"""simulate(): the stop–reset–restart loop around scipy's event-aware solvers (STYLE.md §4).
 
 The contact mode is discrete state carried beside ``x``.  Each *segment* integrates one mode
 with terminal events on the network's switching functions (:mod:`.guards`); at an event the
@@ -15,6 +15,8 @@ Layout of the package, one idea per module (after diffrax's ``diffeqsolve`` over
   :class:`~.policies.EventPolicy`, frozen and validated;
 * :mod:`.run`: :class:`~.run.SimulationRun`, the status machine (segments, events, restart and
   dwell rules, failures);
+* :mod:`.integrate`: one segment, by the lean driver of :mod:`.driver` (default) or
+  ``solve_ivp``;
 * :mod:`.plant`: the ODE ``y = (x, q)`` with the ledger's energy quadratures ``q``, and the
   Jacobians given to implicit solvers;
 * :mod:`.assemble`: the samples of a run and the result and ledger built from them.
@@ -133,6 +135,7 @@ def simulate(
     guards=(),
     jacobian=None,
     energy_atol: float | None = None,
+    driver: str = "lean",
     progress: bool | None = None,
     throw: bool = True,
     check_structure: bool = False,
@@ -189,6 +192,10 @@ def simulate(
         quadratures, zero at the start, set the first steps' size for nothing (a third of the
         right-hand sides of 4 s of lying pressing), while the residual stays ~1e-7 of the
         dissipated energy either way.
+    driver : {"lean", "solve_ivp"}
+        How scipy's solver is driven (bit-identical results): ``"lean"`` (:mod:`.driver`) builds
+        dense output only where read and checks the network's guards from one call per step;
+        ``"solve_ivp"`` is scipy's ``solve_ivp(..., dense_output=True)``.
     progress : bool or None
         Progress bar (tqdm); None shows it only when stderr is a terminal.
     throw : bool
@@ -213,7 +220,7 @@ def simulate(
     Raises
     ------
     ParameterError
-        Bad ``t_span``, ``x0``, ``method`` or option, or a network lacking a member of
+        Bad ``t_span``, ``x0``, ``method``, ``driver`` or option, or a network lacking a member of
         :class:`~phmassage.simulate.protocol.SimulableNetwork` (before anything is allocated);
         with `check_structure`, a component whose structure fails the check.
     SimulationError
@@ -234,7 +241,7 @@ def simulate(
     """
     # validation (nothing allocated yet): the policies check their own fields
     t_span = _check_t_span(t_span)
-    solver = SolverPolicy(method, rtol, atol, max_step, jacobian, energy_atol)
+    solver = SolverPolicy(method, rtol, atol, max_step, jacobian, energy_atol, driver)
     events = EventPolicy(min_dwell, max_penetration, guards)
     save = SavePolicy(t_eval, n_points, save_dt)
     limits = LimitPolicy(max_rhs_calls, timeout_s)

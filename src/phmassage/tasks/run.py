@@ -75,7 +75,7 @@ def simulate_scenario(scenario, *, save_dt: float | None = None, progress=None, 
     """Simulate a built :class:`~phmassage.tasks.scenarios.Scenario` with its own settings.
 
     The settings come from the scenario's ``sim`` section (method, rtol, atol, max_step,
-    jacobian, save_dt); keyword arguments override them (``simulate``'s names).
+    jacobian, save_dt, driver); keyword arguments override them (``simulate``'s names).
     """
     sim = scenario.sim
     implicit = sim.method in ("Radau", "BDF", "LSODA")
@@ -87,6 +87,7 @@ def simulate_scenario(scenario, *, save_dt: float | None = None, progress=None, 
         "save_dt": sim.save_dt if save_dt is None else save_dt,
         "progress": progress,
         "jacobian": sim.jacobian if implicit else None,
+        "driver": sim.driver,
     }
     options.update(solver_options)
     return simulate(

@@ -150,6 +150,8 @@ class SimulationParams:
     # "fd": whole-network finite differences over the physical states; "solver": the solver's own
     jacobian: str = "network"
     save_dt: float = 0.01  # spacing of the saved samples, s
+    # how scipy's solver is driven: "lean" (default) or "solve_ivp" (bit-identical results)
+    driver: str = "lean"
     # let implausible settings run: limits become warnings, range warnings are silenced
     # (phmassage.tasks.plausibility); the errors stay
     allow_implausible: bool = False
@@ -162,6 +164,7 @@ class SimulationParams:
         require_positive("max_step", self.max_step)
         require_choice("jacobian", self.jacobian, ("network", "fd", "solver"))
         require_positive("save_dt", self.save_dt)
+        require_choice("driver", self.driver, ("lean", "solve_ivp"))
         object.__setattr__(
             self, "allow_implausible", require_bool("allow_implausible", self.allow_implausible)
         )

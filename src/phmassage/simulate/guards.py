@@ -178,7 +178,7 @@ class SwitchingEntry:
     >>> net = PressedMass()
     >>> entry = SwitchingEntry(net, 0, 0.1)
     >>> x = net.initial_state()
-    >>> entry(0.0, x, (0,)) == entry.of(net.switching_functions(0.0, x, (0,)))
+    >>> bool(entry(0.0, x, (0,)) == entry.of(net.switching_functions(0.0, x, (0,))))
     True
     """
 

@@ -9,9 +9,11 @@ Keys: ``driver``, ``switching_calls`` (calls of ``network.switching_functions``)
 ``dense_outputs`` (interpolants built: ``OdeSolver.dense_output`` calls), ``rhs_calls``,
 ``nfev``, ``steps`` (accepted steps: ``n_dense`` of ``solve_ivp``), ``events``, ``identical``
 (the lean run's ``t``, ``x`` and ledger lines ``np.array_equal`` to ``solve_ivp``'s), and
-``wall_s`` (median of ``--repeat`` interleaved runs; printed, never asserted; the A/B ratio
-``lean_over_solve_ivp`` in the last line).  Counts are exact; wall times are noisy on a shared
-machine.
+``wall_s`` (median of ``--repeat`` interleaved runs) and ``outside_rhs_cpu_s`` (process CPU time
+of the run less that inside the network's right-hand sides and Jacobians: what the driver, the
+guards and the saving cost), and their A/B ratios in the last line (printed, never asserted).
+Counts are exact; times are noisy on a shared machine, the CPU time outside the right-hand side
+less so.
 
 Usage::
 
@@ -35,16 +37,21 @@ DRIVERS = ("solve_ivp", "lean")
 
 
 class Counter:
-    """Counts calls of a method of a class (patched on the class, restored by :meth:`close`)."""
+    """Counts calls of a method of a class and their CPU time (patched on the class, restored by
+    :meth:`close`)."""
 
     def __init__(self, cls, name):
-        self.cls, self.name, self.n = cls, name, 0
+        self.cls, self.name, self.n, self.cpu = cls, name, 0, 0.0
         self.original = getattr(cls, name)
         original = self.original
 
         def counted(obj, *args, **kwargs):
             self.n += 1
-            return original(obj, *args, **kwargs)
+            t0 = time.process_time()
+            try:
+                return original(obj, *args, **kwargs)
+            finally:
+                self.cpu += time.process_time() - t0
 
         setattr(cls, name, counted)
 
@@ -53,16 +60,22 @@ class Counter:
 
 
 def run(scenario, driver):
-    switching = Counter(type(scenario.network), "switching_functions")
-    dense = Counter(OdeSolver, "dense_output")
+    """One run: the result, wall and CPU time, and the counters."""
+    cls = type(scenario.network)
+    counters = {
+        "switching": Counter(cls, "switching_functions"),
+        "dense": Counter(OdeSolver, "dense_output"),
+        "rhs": Counter(cls, "rhs_and_powers_stacked"),
+        "jac": Counter(cls, "jacobian_and_powers"),
+    }
     try:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         res = simulate_scenario(scenario, driver=driver)
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     finally:
-        switching.close()
-        dense.close()
-    return res, wall, switching.n, dense.n
+        for c in counters.values():
+            c.close()
+    return res, wall, cpu, counters
 
 
 def main() -> None:
@@ -73,12 +86,14 @@ def main() -> None:
     scenario = build_scenario("lying", "pressing", duration=a.duration)
     simulate_scenario(scenario)  # warm-up
     walls = {d: [] for d in DRIVERS}
+    outside = {d: [] for d in DRIVERS}
     rows = {}
     for _ in range(a.repeat):
         for driver in DRIVERS:
-            res, wall, n_switch, n_dense = run(scenario, driver)
+            res, wall, cpu, counters = run(scenario, driver)
             walls[driver].append(wall)
-            rows[driver] = (res, n_switch, n_dense)
+            outside[driver].append(cpu - counters["rhs"].cpu - counters["jac"].cpu)
+            rows[driver] = (res, counters["switching"].n, counters["dense"].n)
     ref = rows["solve_ivp"][0]
     for driver in DRIVERS:
         res, n_switch, n_dense = rows[driver]
@@ -96,10 +111,12 @@ def main() -> None:
             "events": len(res.events),
             "identical": bool(same),
             "wall_s": statistics.median(walls[driver]),
+            "outside_rhs_cpu_s": statistics.median(outside[driver]),
         }
         print(json.dumps(row), flush=True)
     ratio = statistics.median(walls["lean"]) / statistics.median(walls["solve_ivp"])
-    print(json.dumps({"lean_over_solve_ivp": ratio, "repeat": a.repeat}))
+    outside_ratio = statistics.median(outside["lean"]) / statistics.median(outside["solve_ivp"])
+    print(json.dumps({"lean_over_solve_ivp": ratio, "outside_rhs_lean_over_solve_ivp": outside_ratio}))
 
 
 if __name__ == "__main__":

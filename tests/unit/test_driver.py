@@ -170,6 +170,18 @@ def test_find_active_events_follows_direction():
     assert list(find_active_events(g, g_new, np.zeros(4))) == [0, 1, 2]
 
 
+def test_find_active_events_is_scipys_rule(rng):
+    """Oracle: scipy's own find_active_events (solve_ivp's), on values with zeros, NaN and ±0."""
+    ivp = pytest.importorskip("scipy.integrate._ivp.ivp")
+    choices = np.array([-1.0, -0.0, 0.0, 1.0, np.nan, 1e-300, -1e-300])
+    for _ in range(300):
+        k = int(rng.integers(1, 5))
+        g, g_new = rng.choice(choices, k), rng.choice(choices, k)
+        direction = rng.choice([-1.0, 0.0, 1.0], k)
+        expected = ivp.find_active_events(g, g_new, direction)
+        assert np.array_equal(find_active_events(list(g), list(g_new), list(direction)), expected)
+
+
 def test_driver_is_validated():
     with pytest.raises(ParameterError, match="`driver`"):
         SolverPolicy(driver="fast")

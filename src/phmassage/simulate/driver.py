@@ -31,6 +31,7 @@ A test (``tests/unit/test_driver.py``) compares every field with ``solve_ivp``'s
 
 from __future__ import annotations
 
+from bisect import bisect_left, bisect_right
 from typing import NamedTuple
 
 import numpy as np
@@ -76,23 +77,28 @@ class _NotBuilt:
 def find_active_events(g, g_new, direction) -> np.ndarray:
     """Indices of the events whose sign changes over a step, in their direction (scipy's rule).
 
+    ``up = g <= 0 <= g_new``, ``down = g >= 0 >= g_new``; an event with direction > 0 counts
+    ``up``, < 0 ``down``, 0 either (scipy's ``find_active_events``, on scalars: the guards of a
+    segment are a handful, for which a loop is cheaper than numpy's array operations).
+
     Examples
     --------
-    >>> find_active_events([1.0, -1.0, 1.0], [-1.0, 1.0, 2.0], np.array([-1.0, -1.0, 0.0]))
+    >>> find_active_events([1.0, -1.0, 1.0], [-1.0, 1.0, 2.0], [-1.0, -1.0, 0.0])
     array([0])
     """
-    g, g_new = np.asarray(g), np.asarray(g_new)
-    up = (g <= 0) & (g_new >= 0)
-    down = (g >= 0) & (g_new <= 0)
-    either = up | down
-    mask = up & (direction > 0) | down & (direction < 0) | either & (direction == 0)
-    return np.nonzero(mask)[0]
+    active = []
+    for k, (a, b, d) in enumerate(zip(g, g_new, direction)):
+        up = a <= 0 and b >= 0
+        down = a >= 0 and b <= 0
+        if (up and d > 0) or (down and d < 0) or ((up or down) and d == 0):
+            active.append(k)
+    return np.array(active, dtype=np.intp)
 
 
 class _StepWindow(NamedTuple):
     """Which steps' interpolants the save points read, as ``OdeSolution`` chooses them."""
 
-    grid: np.ndarray | None  # save points strictly inside the segment; None: every step's end
+    grid: list | None  # save points after the segment's start, s (sorted); None: every step
     starts: bool  # True: a point on a step boundary is read from the step that starts there
 
     def needs(self, k: int, a: float, b: float, is_last: bool) -> bool:
@@ -101,10 +107,10 @@ class _StepWindow(NamedTuple):
             return k >= 1 if self.starts else not is_last
         grid = self.grid
         if self.starts:  # a <= s < b
-            i = np.searchsorted(grid, a, side="left")
-            return i < grid.size and grid[i] < b
-        i = np.searchsorted(grid, a, side="right")  # a < s <= b, and s < b on the last step
-        return i < grid.size and (grid[i] < b or (grid[i] == b and not is_last))
+            i = bisect_left(grid, a)
+            return i < len(grid) and grid[i] < b
+        i = bisect_right(grid, a)  # a < s <= b, and s < b on the last step
+        return i < len(grid) and (grid[i] < b or (grid[i] == b and not is_last))
 
 
 def integrate_lean(fun, t_span, y0, *, method: str, events, options: dict, save) -> SegmentResult:
@@ -134,12 +140,12 @@ def integrate_lean(fun, t_span, y0, *, method: str, events, options: dict, save)
     solver = getattr(scipy.integrate, method)(fun, t0, y0, tf, vectorized=False, **options)
     if save is not None:
         save = np.asarray(save, dtype=float)
-        save = save[save > t0]
+        save = save[save > t0].tolist()
     window = _StepWindow(save, method in _ALT_SEGMENT)
     ts, ys, interpolants = [t0], [y0], []
     n_dense = 0
     if events is not None:
-        direction = events.direction
+        direction = events.direction.tolist()
         g = events.values(t0, y0)
         t_events = [[] for _ in range(len(direction))]
         y_events = [[] for _ in range(len(direction))]

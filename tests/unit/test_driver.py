@@ -7,6 +7,8 @@ on the result's times, states, modes and ledger lines, and equality of events, s
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -198,3 +200,22 @@ def test_scenario_driver_setting():
     assert SimulationParams(driver="solve_ivp").driver == "solve_ivp"
     with pytest.raises(ParameterError, match="`driver`"):
         SimulationParams(driver="fast")
+
+
+def test_sim_driver_reaches_simulate(monkeypatch):
+    """``--set sim.driver=solve_ivp`` runs solve_ivp: with the lean driver disabled, it still runs."""
+    import phmassage.simulate.integrate as integrate
+    from phmassage.tasks.config import parse_assignment
+    from phmassage.tasks.run import simulate_scenario
+    from phmassage.tasks.scenarios import SimulationParams, build_scenario
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the lean driver was called")
+
+    monkeypatch.setattr(integrate, "integrate_lean", refuse)
+    overrides = [parse_assignment("sim.driver=solve_ivp")]
+    scenario = build_scenario("lying", "pressing", duration=0.2, overrides=overrides)
+    assert simulate_scenario(scenario).status == 0
+    lean = dataclasses.replace(scenario, config={**scenario.config, "sim": SimulationParams(duration=0.2)})
+    with pytest.raises(AssertionError, match="lean driver"):
+        simulate_scenario(lean)

@@ -32,7 +32,7 @@ A test (``tests/unit/test_driver.py``) compares every field with ``solve_ivp``'s
 from __future__ import annotations
 
 from bisect import bisect_left, bisect_right
-from typing import NamedTuple
+from typing import NamedTuple, final
 
 import numpy as np
 
@@ -64,6 +64,7 @@ class SegmentResult(NamedTuple):
     n_dense: int  # interpolants built
 
 
+@final
 class _NotBuilt:
     """Stands for the interpolant of a step that no save point reads (calling it is a bug)."""
 

@@ -43,9 +43,27 @@ def _run(code: str) -> str:
     ],
 )
 def test_run_path_loads_no_heavy_package(statement):
+    """Nothing heavy after the imports and builds; numba only once a kernel is first called, which a
+    build's structure check may do (the compiled kernels are then loaded at build, not later)."""
+    heavy = HEAVY if "build_scenario" not in statement else tuple(h for h in HEAVY if h != "numba")
     loaded = "{m.split('.')[0] for m in sys.modules}"
-    code = f"import sys\n{statement}\nprint(sorted({loaded} & set({HEAVY!r})))"
+    code = f"import sys\n{statement}\nprint(sorted({loaded} & set({heavy!r})))"
     assert _run(code) == "[]"
+
+
+def test_python_kernels_never_load_numba():
+    """With PHMASSAGE_KERNELS=python a build and a short run of a non-default variant never import
+    numba (the fallback kind calls the plain functions only)."""
+    code = (
+        "import os, sys\n"
+        "os.environ['PHMASSAGE_KERNELS'] = 'python'\n"
+        "from phmassage.tasks.scenarios import build_scenario\n"
+        "from phmassage.tasks.run import simulate_scenario\n"
+        "sc = build_scenario('sitting', 'kneading', controller='B', duration=0.5)\n"
+        "simulate_scenario(sc)\n"
+        "print(sc.network.kernels, 'numba' in sys.modules)"
+    )
+    assert _run(code) == "python False"
 
 
 def test_process_start_precedes_the_package_import():

@@ -1,12 +1,13 @@
 """Figures of a parameter sweep: a heat map over two parameters or a line over one.
 
-matplotlib is imported inside the functions, with the non-interactive ``Agg`` back end, so
-importing this module costs nothing. The functions take the rows of a sweep table (a list of
-dicts, e.g. :attr:`phmassage.tasks.sweep.SweepResult.rows` or
-:func:`phmassage.tasks.sweep.read_table`); failed points (non-empty ``error``) and missing values
-are left blank. When more parameters were swept than are plotted, the rows falling on one cell
-(or one abscissa) are averaged; for the boolean ``coupled_stable`` that is the fraction of
-coupled-stable runs.
+matplotlib is imported inside the functions, and only its object-oriented part (a
+:class:`~matplotlib.figure.Figure` on an Agg canvas, :func:`phmassage.plotting.agg_figure`; no
+pyplot, the process's back end left as it is), so importing this module costs nothing. The
+functions take the rows of a sweep table (a list of dicts, e.g.
+:attr:`phmassage.tasks.sweep.SweepResult.rows` or :func:`phmassage.tasks.sweep.read_table`);
+failed points (non-empty ``error``) and missing values are left blank. When more parameters were
+swept than are plotted, the rows falling on one cell (or one abscissa) are averaged; for the
+boolean ``coupled_stable`` that is the fraction of coupled-stable runs.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ParameterError
+from .plotting import agg_figure
 
 __all__ = ["plot_sweep", "heat_map", "line_plot", "DEFAULT_METRICS"]
 
@@ -49,17 +51,8 @@ def _check(rows: Sequence[dict], metric: str, names: Sequence[str]) -> None:
             raise ParameterError(f"`{arg}` = {name!r} is not a column of the sweep table; columns: {known}.")
 
 
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def _save(fig, path) -> Path:
-    """Lay `fig` out and write it to `path` (PNG by its suffix, 120 dpi); the caller closes it."""
+    """Lay `fig` out and write it to `path` (PNG by its suffix, 120 dpi)."""
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=120)
@@ -88,11 +81,10 @@ def heat_map(rows: Sequence[dict], metric: str, x: str, y: str, path) -> Path:
         For an empty table or a name that is not a column.
     """
     _check(rows, metric, (x, y))
-    plt = _pyplot()
     xs, x_numeric = _axis(rows, x)
     ys, y_numeric = _axis(rows, y)
     if len(xs) * len(ys) > len(rows) and x_numeric and y_numeric:
-        return _scatter(plt, rows, metric, x, y, path)  # sampled points: no grid to fill
+        return _scatter(rows, metric, x, y, path)  # sampled points: no grid to fill
     total = np.zeros((len(ys), len(xs)))
     count = np.zeros((len(ys), len(xs)))
     for r in rows:
@@ -103,47 +95,43 @@ def heat_map(rows: Sequence[dict], metric: str, x: str, y: str, path) -> Path:
             count[i, j] += 1
     with np.errstate(invalid="ignore", divide="ignore"):
         grid = np.where(count > 0, total / np.maximum(count, 1), np.nan)
-    fig, ax = plt.subplots(figsize=(1.2 + 0.9 * max(len(xs), 4), 1.0 + 0.6 * max(len(ys), 4)))
-    try:
-        cmap = plt.get_cmap("RdYlGn" if metric == "coupled_stable" else "viridis").with_extremes(
-            bad="lightgrey"
-        )
-        kw = {"vmin": 0.0, "vmax": 1.0} if metric == "coupled_stable" else {}
-        im = ax.imshow(np.ma.masked_invalid(grid), origin="lower", aspect="auto", cmap=cmap, **kw)
-        ax.set_xticks(range(len(xs)), [f"{v:.4g}" if isinstance(v, float) else str(v) for v in xs])
-        ax.set_yticks(range(len(ys)), [f"{v:.4g}" if isinstance(v, float) else str(v) for v in ys])
-        if len(xs) * len(ys) <= 100:
-            for i in range(len(ys)):
-                for j in range(len(xs)):
-                    text = "×" if not math.isfinite(grid[i, j]) else f"{grid[i, j]:.3g}"
-                    ax.text(j, i, text, ha="center", va="center", fontsize=7)
-        ax.set_xlabel(x)
-        ax.set_ylabel(y)
-        label = "fraction coupled stable" if metric == "coupled_stable" else metric
-        fig.colorbar(im, ax=ax, label=label)
-        ax.set_title(f"{metric} (grey ×: failed run)")
-        return _save(fig, path)
-    finally:
-        plt.close(fig)
+    from matplotlib import colormaps
+
+    fig = agg_figure((1.2 + 0.9 * max(len(xs), 4), 1.0 + 0.6 * max(len(ys), 4)))
+    ax = fig.subplots()
+    cmap = colormaps["RdYlGn" if metric == "coupled_stable" else "viridis"].with_extremes(bad="lightgrey")
+    kw = {"vmin": 0.0, "vmax": 1.0} if metric == "coupled_stable" else {}
+    im = ax.imshow(np.ma.masked_invalid(grid), origin="lower", aspect="auto", cmap=cmap, **kw)
+    ax.set_xticks(range(len(xs)), [f"{v:.4g}" if isinstance(v, float) else str(v) for v in xs])
+    ax.set_yticks(range(len(ys)), [f"{v:.4g}" if isinstance(v, float) else str(v) for v in ys])
+    if len(xs) * len(ys) <= 100:
+        for i in range(len(ys)):
+            for j in range(len(xs)):
+                text = "×" if not math.isfinite(grid[i, j]) else f"{grid[i, j]:.3g}"
+                ax.text(j, i, text, ha="center", va="center", fontsize=7)
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+    label = "fraction coupled stable" if metric == "coupled_stable" else metric
+    fig.colorbar(im, ax=ax, label=label)
+    ax.set_title(f"{metric} (grey ×: failed run)")
+    return _save(fig, path)
 
 
-def _scatter(plt, rows, metric, x, y, path) -> Path:
+def _scatter(rows, metric, x, y, path) -> Path:
     ok = [r for r in rows if math.isfinite(_value(r, metric))]
     bad = [r for r in rows if not math.isfinite(_value(r, metric))]
-    fig, ax = plt.subplots(figsize=(6.5, 5.0))
-    try:
-        kw = {"vmin": 0.0, "vmax": 1.0, "cmap": "RdYlGn"} if metric == "coupled_stable" else {}
-        sc = ax.scatter([r[x] for r in ok], [r[y] for r in ok], c=[_value(r, metric) for r in ok], **kw)
-        if bad:
-            ax.scatter([r[x] for r in bad], [r[y] for r in bad], marker="x", c="grey", label="failed run")
-            ax.legend()
-        fig.colorbar(sc, ax=ax, label=metric)
-        ax.set_xlabel(x)
-        ax.set_ylabel(y)
-        ax.set_title(metric)
-        return _save(fig, path)
-    finally:
-        plt.close(fig)
+    fig = agg_figure((6.5, 5.0))
+    ax = fig.subplots()
+    kw = {"vmin": 0.0, "vmax": 1.0, "cmap": "RdYlGn"} if metric == "coupled_stable" else {}
+    sc = ax.scatter([r[x] for r in ok], [r[y] for r in ok], c=[_value(r, metric) for r in ok], **kw)
+    if bad:
+        ax.scatter([r[x] for r in bad], [r[y] for r in bad], marker="x", c="grey", label="failed run")
+        ax.legend()
+    fig.colorbar(sc, ax=ax, label=metric)
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+    ax.set_title(metric)
+    return _save(fig, path)
 
 
 def line_plot(rows: Sequence[dict], metric: str, x: str, path) -> Path:
@@ -155,7 +143,6 @@ def line_plot(rows: Sequence[dict], metric: str, x: str, path) -> Path:
         For an empty table or a name that is not a column.
     """
     _check(rows, metric, (x,))
-    plt = _pyplot()
     xs, numeric = _axis(rows, x)
     means = []
     for xv in xs:
@@ -163,21 +150,19 @@ def line_plot(rows: Sequence[dict], metric: str, x: str, path) -> Path:
         vals = [v for v in vals if math.isfinite(v)]
         means.append(float(np.mean(vals)) if vals else math.nan)
     pos = [float(v) for v in xs] if numeric else list(range(len(xs)))
-    fig, ax = plt.subplots(figsize=(6.0, 4.0))
-    try:
-        ax.plot(pos, means, "o-")
-        failed = [p for p, m in zip(pos, means) if not math.isfinite(m)]
-        if failed:
-            ax.plot(failed, [0.0] * len(failed), "rx", label="failed run")
-            ax.legend()
-        if not numeric:
-            ax.set_xticks(pos, [str(v) for v in xs])
-        ax.set_xlabel(x)
-        ax.set_ylabel("fraction coupled stable" if metric == "coupled_stable" else metric)
-        ax.grid(True, alpha=0.3)
-        return _save(fig, path)
-    finally:
-        plt.close(fig)
+    fig = agg_figure((6.0, 4.0))
+    ax = fig.subplots()
+    ax.plot(pos, means, "o-")
+    failed = [p for p, m in zip(pos, means) if not math.isfinite(m)]
+    if failed:
+        ax.plot(failed, [0.0] * len(failed), "rx", label="failed run")
+        ax.legend()
+    if not numeric:
+        ax.set_xticks(pos, [str(v) for v in xs])
+    ax.set_xlabel(x)
+    ax.set_ylabel("fraction coupled stable" if metric == "coupled_stable" else metric)
+    ax.grid(True, alpha=0.3)
+    return _save(fig, path)
 
 
 def plot_sweep(rows: Sequence[dict], folder, *, parameters: Sequence[str], metric=None, x=None, y=None):

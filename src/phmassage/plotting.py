@@ -9,9 +9,9 @@ normal and tangential contact force and the six components a wrist force/torque 
 The figures are :class:`matplotlib.figure.Figure` objects drawn by the Agg canvas
 (:class:`~matplotlib.backends.backend_agg.FigureCanvasAgg`): ``matplotlib.pyplot`` is never
 imported, so the process's matplotlib back end (a notebook's inline one, say) is left as it was
-and no figure stays registered with pyplot. The layout is fixed (margins chosen so that no label
-is cut at 100 dpi, the size written) rather than computed by constrained layout, which for these
-figures costs about as much as drawing them.
+and no figure stays registered with pyplot. The layout is fixed (``subplots_adjust``; the left
+margin widened to the measured y tick labels, so that none is cut) rather than computed by
+constrained layout, which for these figures cost about as much as drawing them.
 """
 
 from __future__ import annotations
@@ -49,7 +49,9 @@ def agg_figure(figsize):
 
     ``savefig`` writes it; nothing keeps it alive but its references (pyplot's figure manager is
     not involved, and the process's back end is left as it is). The sweep figures
-    (:mod:`phmassage.sweep_plots`) are made with it too.
+    (:mod:`phmassage.sweep_plots`) are made with it too. In a notebook it shows as a PNG like
+    any figure once the inline back end is on (``%matplotlib inline``, or ``import
+    matplotlib.pyplot`` in Jupyter).
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure

@@ -28,6 +28,15 @@ SRC = str(Path(__file__).resolve().parents[2] / "src")
 FIGURES = {"forces.png": (8, 8), "energy.png": (8, 8), "contact.png": (8, 5)}
 
 
+def _python(code: str) -> subprocess.CompletedProcess:
+    """`code` in a fresh interpreter on this tree's sources (no MPLBACKEND); it must succeed."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([SRC, os.environ.get("PYTHONPATH", "")])}
+    env.pop("MPLBACKEND", None)
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=False)
+    assert p.returncode == 0, p.stderr
+    return p
+
+
 def _frame_ink(path: Path) -> tuple[tuple[int, int], int]:
     """(width, height) of the PNG and the number of its edge pixels that are not white."""
     from PIL import Image
@@ -55,9 +64,7 @@ def test_run_draws_its_figures_without_pyplot(tmp_path):
         f"code = main(['run', '--duration', '0.4', '--out', {str(out)!r}])\n"
         "print(json.dumps([code, 'matplotlib.pyplot' in sys.modules, matplotlib.get_backend()]))"
     )
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([SRC, os.environ.get("PYTHONPATH", "")])}
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=False)
-    assert p.returncode == 0, p.stderr
+    p = _python(code)
     code, has_pyplot, backend = json.loads(p.stdout.strip().splitlines()[-1])
     assert code == 0 and has_pyplot is False and backend == "pdf"
     assert json.loads((out / "report.json").read_text())["timing"]["plots_s"] > 0.0
@@ -133,9 +140,7 @@ def test_sweep_figures_use_no_pyplot(tmp_path):
         print(json.dumps(["matplotlib.pyplot" in sys.modules, [str(p) for p in paths]]))
         """
     )
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([SRC, os.environ.get("PYTHONPATH", "")])}
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=False)
-    assert p.returncode == 0, p.stderr
+    p = _python(code)
     has_pyplot, paths = json.loads(p.stdout.strip().splitlines()[-1])
     assert has_pyplot is False and len(paths) == 6
     for path in paths:
@@ -152,3 +157,26 @@ def test_each_figure_function_writes_one_file(tmp_path, name):
     )
     path = fn(_wide_analysis(), tmp_path / name)
     assert path == tmp_path / name and sorted(os.listdir(tmp_path)) == [name]
+
+
+def test_agg_figure_displays_as_png_in_a_notebook():
+    """A figure from ``agg_figure`` (no pyplot) is shown as a PNG by IPython's display once the
+    inline back end is on (``%matplotlib inline``, what Jupyter runs); oracle: the MIME types of
+    IPython's display formatter, in a fresh interpreter (the shell is a process-wide singleton)."""
+    pytest.importorskip("IPython")
+    pytest.importorskip("matplotlib_inline")
+    code = textwrap.dedent(
+        """
+        import json
+        from IPython.core.interactiveshell import InteractiveShell
+        from phmassage.plotting import agg_figure
+        shell = InteractiveShell.instance()
+        shell.enable_gui = lambda gui=None: None  # a terminal-less shell, as ipykernel's kernel
+        fig = agg_figure((3, 2))
+        fig.subplots().plot([0, 1], [1, 0])
+        shell.run_line_magic("matplotlib", "inline")
+        print(json.dumps(sorted(shell.display_formatter.format(fig)[0])))
+        """
+    )
+    p = _python(code)
+    assert "image/png" in json.loads(p.stdout.strip().splitlines()[-1])

@@ -43,6 +43,7 @@ __all__ = ["FlexibleJointArm"]
 
 # Module-level aliases: one attribute lookup less per call in the hot loop (state_derivative).
 _ndarray = np.ndarray
+_empty = np.empty
 _F64 = np.dtype(np.float64)
 _crba = pin.crba
 _chol_decompose = pin.cholesky.decompose
@@ -104,6 +105,8 @@ class FlexibleJointArm(AbstractPHSystem):
         self._Dj = params.joint_damping
         self._Dm = params.motor_friction
         self._has_motor_friction = bool(np.any(self._Dm != 0))
+        self._n4 = 4 * n
+        self._terms_size = 7 * n + 6 if self._has_motor_friction else 6 * n + 6  # laws.TERMS
         self.state_layout = (("q", n), ("theta", n), ("p", n), ("p_theta", n))
         self.ports = (
             PowerPort("motor", n, FLOW_OUT, PortKind.JOINT, "joint"),
@@ -388,8 +391,9 @@ class FlexibleJointArm(AbstractPHSystem):
         g = _gravity(m, d, q)
         if self._copy_results:
             Jr, g = Jr.copy(), g.copy()
-        terms, k.diss = self._terms_kernel(
-            k.js, C, Jr, g, self._diff_map, self._KDj, self._Dm, self._has_motor_friction
+        terms = _empty(self._terms_size)
+        k.diss = self._terms_kernel(
+            k.js, C, Jr, g, self._diff_map, self._KDj, self._Dm, self._has_motor_friction, terms
         )
         k.terms, k.g, k.Jr = terms, g, Jr
         k.full = True
@@ -482,7 +486,9 @@ class FlexibleJointArm(AbstractPHSystem):
         if type(u) is not _ndarray or u.dtype is not _F64 or not u.flags.c_contiguous:
             u = np.ascontiguousarray(u, dtype=float)  # (the kernels: contiguous)
         # (q̇, θ̇) = js[2n:]; ṗ = Cᵀq̇ + τ_J − g + J_RᵀW; ṗ_θ = τ_m − τ_J − D_mθ̇ (kernel arm_rates)
-        return self._rates_kernel(k.js, k.terms, k.Jr, u, self._has_motor_friction), k.diss, 0.0, 0.0
+        xdot = _empty(self._n4)
+        self._rates_kernel(k.js, k.terms, k.Jr, u, self._has_motor_friction, xdot)
+        return xdot, k.diss, 0.0, 0.0
 
     def dissipated_power(self, x, u=None, ctx: Context | None = None) -> float:
         """(θ̇ − q̇)ᵀD_j(θ̇ − q̇) + θ̇ᵀD_mθ̇, W (≥ 0)."""

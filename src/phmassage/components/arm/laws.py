@@ -5,17 +5,19 @@ Cholesky), ``C(q, q̇)``, ``J_R(q)`` and ``g(q)`` (and ``U_g(q)``); everything e
 needs is array arithmetic on those results, written once here as entry kernels
 (:func:`phmassage.kernels.entry`: plain NumPy as ``"python"``, compiled by numba as ``"numba"``):
 
-* :func:`arm_terms`: the input-free terms of a point into one buffer (layout :data:`TERMS`):
+* :func:`arm_terms`: the input-free terms of a point into the caller's buffer (layout :data:`TERMS`):
   ``C(q,q̇)ᵀq̇``, ``τ = K(θ − q)``, ``τ_J = τ + D_j(θ̇ − q̇)``, ``ṗ`` without the tool wrench
   ``Cᵀq̇ + τ_J − g``, the motor friction ``D_mθ̇``, the port output ``y = (θ̇, J_R q̇)`` and the
   dissipated power ``P_d = (θ̇ − q̇)ᵀD_j(θ̇ − q̇) + θ̇ᵀD_mθ̇``;
 * :func:`arm_rates`: ``ẋ = (q̇, θ̇, ṗ₀ + J_RᵀW, τ_m − τ_J − D_mθ̇)`` from the terms and the input
-  ``u = (τ_m, W)``;
+  ``u = (τ_m, W)``, into the caller's buffer;
 * :func:`arm_storage`: ``H = ½pᵀq̇ + ½p_θᵀθ̇ + ½(θ − q)ᵀK(θ − q) + U_g``.
 
 The operations and their order are those of the arm's reference path (the differences
 ``θ − q`` are exact; the products and the sums of the dot products are NumPy's), so the
-``"python"`` kind gives the same floats as the arm always did.
+``"python"`` kind gives the same floats as the arm always did.  The two array-valued kernels write
+into buffers the caller makes (``np.empty``): a compiled kernel that made and returned a new array
+would pay numba's boxing of it, about 1 µs, more than the arithmetic.
 """
 
 from __future__ import annotations
@@ -46,8 +48,8 @@ TERMS = TermsLayout(0, 1, 2, 3, 4, 5, 6)
 
 
 @entry
-def arm_terms(js, C, Jr, g, diff_map, KDj, Dm, has_friction):
-    """The input-free terms of a point: ``(terms, P_d)``.
+def arm_terms(js, C, Jr, g, diff_map, KDj, Dm, has_friction, out):
+    """The input-free terms of a point into `out`; returns ``P_d``.
 
     Parameters
     ----------
@@ -63,11 +65,12 @@ def arm_terms(js, C, Jr, g, diff_map, KDj, Dm, has_friction):
         Motor friction (diagonal); read only with `has_friction`.
     has_friction : bool
         Whether ``D_m ≠ 0``.
+    out : ndarray (6n + 6,), or (7n + 6,) with friction
+        Filled with the terms ``(Cᵀq̇, τ, D_j(θ̇ − q̇), τ_J, Cᵀq̇ + τ_J − g, θ̇, J_R q̇[, D_mθ̇])``
+        (:data:`TERMS`); written in place (no array made and handed back: the caller's buffer).
 
     Returns
     -------
-    terms : ndarray (6n + 6,), or (7n + 6,) with friction
-        ``(Cᵀq̇, τ, D_j(θ̇ − q̇), τ_J, Cᵀq̇ + τ_J − g, θ̇, J_R q̇[, D_mθ̇])`` (:data:`TERMS`).
     P_d : float
         ``(θ̇ − q̇)ᵀD_j(θ̇ − q̇) + θ̇ᵀD_mθ̇``, W.
     """
@@ -79,27 +82,33 @@ def arm_terms(js, C, Jr, g, diff_map, KDj, Dm, has_friction):
     td = diff * KDj  # (τ, D_j r) = (K(θ − q), D_j(θ̇ − q̇))
     djr = td[n:]
     tau_j = td[:n] + djr
-    y = np.dot(Jr, dq)
+    out[:n] = cq
+    out[n : 3 * n] = td
+    out[3 * n : 4 * n] = tau_j
+    out[4 * n : 5 * n] = cq + tau_j - g
+    out[5 * n : 6 * n] = dth
+    out[6 * n : 6 * n + 6] = np.dot(Jr, dq)
     if has_friction:
         fric = Dm * dth
-        diss = float(np.dot(diff[n:], djr) + np.dot(dth, fric))
-        return np.concatenate((cq, td, tau_j, cq + tau_j - g, dth, y, fric)), diss
-    diss = float(np.dot(diff[n:], djr))
-    return np.concatenate((cq, td, tau_j, cq + tau_j - g, dth, y)), diss
+        out[6 * n + 6 :] = fric
+        return float(np.dot(diff[n:], djr) + np.dot(dth, fric))
+    return float(np.dot(diff[n:], djr))
 
 
 @entry
-def arm_rates(js, terms, Jr, u, has_friction):
-    """``ẋ = (q̇, θ̇, ṗ₀ + J_RᵀW, τ_m − τ_J − D_mθ̇)`` (4n; docs/physics.md §2).
+def arm_rates(js, terms, Jr, u, has_friction, out):
+    """``ẋ = (q̇, θ̇, ṗ₀ + J_RᵀW, τ_m − τ_J − D_mθ̇)`` (4n; docs/physics.md §2) into `out`.
 
     `js` the joint state, `terms` the buffer of :func:`arm_terms` at the same point, `Jr` J_R(q),
-    `u` the input ``(τ_m, W)`` (n + 6).
+    `u` the input ``(τ_m, W)`` (n + 6), `out` (4n,) written in place.
     """
     n = Jr.shape[1]
-    dpth = u[:n] - terms[3 * n : 4 * n]  # τ_m − τ_J
+    out[: 2 * n] = js[2 * n :]
+    out[2 * n : 3 * n] = terms[4 * n : 5 * n] + np.dot(u[n:], Jr)
     if has_friction:
-        dpth = dpth - terms[6 * n + 6 :]
-    return np.concatenate((js[2 * n :], terms[4 * n : 5 * n] + np.dot(u[n:], Jr), dpth))
+        out[3 * n :] = (u[:n] - terms[3 * n : 4 * n]) - terms[6 * n + 6 :]  # τ_m − τ_J − D_mθ̇
+    else:
+        out[3 * n :] = u[:n] - terms[3 * n : 4 * n]  # τ_m − τ_J
 
 
 @entry

@@ -8,9 +8,9 @@ through :func:`controller_kernels`.  Pinocchio (gravity, its derivative, the hea
 by the classes between the kernels and its results are passed in as arrays.
 
 * the chord solver of q̄ (§3.2, :class:`~.solvers.ChordSolver`): :func:`chord_start` (the problem
-  ``r(q) = a∘q + K⁻¹g(q) + c`` and the first-order predictor), :func:`chord_residual`,
-  :func:`chord_step`, :func:`newton_matrices` (the frozen matrix refreshed by
-  :func:`newton_schulz_refresh`);
+  ``r(q) = a∘q + K⁻¹g(q) + c`` and the first-order predictor), :func:`chord_residual_step`
+  (:func:`chord_residual` and the next :func:`chord_step` in one call), :func:`newton_matrices`
+  (the frozen matrix refreshed by :func:`newton_schulz_refresh`);
 * the inner loop's quadratic powers (§3.1): :func:`inner_powers`;
 * each outer loop's terms and potential (§3.3): :func:`combined_terms`, :func:`combined_potential`
   (A), :func:`joint_terms`, :func:`joint_potential` (B), :func:`paper_terms`,
@@ -42,6 +42,7 @@ __all__ = [
     "cartesian_potential",
     "cartesian_terms",
     "chord_residual",
+    "chord_residual_step",
     "chord_start",
     "chord_step",
     "combined_potential",
@@ -90,7 +91,7 @@ def chord_start(theta, setpoint, kq, kinv, combined, predict, variable, q_prev, 
     return False
 
 
-@entry
+@jitable
 def chord_residual(g, q, a, c, kinv, r):
     """``‖r‖₂`` of ``r = K⁻¹g + c + a∘q``, written into `r` (`g` = g(q), not modified)."""
     np.multiply(g, kinv, r)
@@ -99,10 +100,21 @@ def chord_residual(g, q, a, c, kinv, r):
     return math.sqrt(r.dot(r))
 
 
-@entry
+@jitable
 def chord_step(q, M, r, out):
     """``out = q − M r``: a chord (or full Newton) step."""
     np.subtract(q, M.dot(r), out)
+
+
+@entry
+def chord_residual_step(g, q, a, c, kinv, M, step, stop, r, out):
+    """:func:`chord_residual` into `r` (returned, ``‖r‖₂``) and, when `step` and ``‖r‖₂ > stop``,
+    the chord step from `q` with `M` (:func:`chord_step`) into `out`: the next step of a solve
+    that has not stopped, in the same call (else `out` is not written)."""
+    nr = chord_residual(g, q, a, c, kinv, r)
+    if step and nr > stop:
+        chord_step(q, M, r, out)
+    return nr
 
 
 @jitable
@@ -370,8 +382,7 @@ def tank_gate(x, lower, upper, transition, rising):
 # ---------------------------------------------------------------------------------- binding
 _ENTRIES = (
     "chord_start",
-    "chord_residual",
-    "chord_step",
+    "chord_residual_step",
     "newton_matrices",
     "inner_powers",
     "combined_terms",

@@ -297,55 +297,58 @@ class ChordSolver(AbstractStaticSolver):
         return StaticEquivalent(q, nr, it, "newton")
 
     def _iterate(self, theta, q, a, c, kq, variable, MK, MKq):
-        """The chord iteration from `q`: ``(q̄, g(q̄), residual, iterations, MK, MKq, exact)``."""
+        """The chord iteration from `q`: ``(q̄, g(q̄), residual, iterations, MK, MKq, exact)``.
+
+        Each residual comes with the chord step from its point with the frozen matrix of the
+        moment (:func:`~.laws.chord_residual_step`, written while the solve has not stopped),
+        the step the loop takes next if it takes one.
+        """
         tol = self.tol
         kinv = self._kinv
         gravity = self._gravity
-        kern_residual = self._kern.chord_residual  # r = K⁻¹g(q) + c + a∘q (written), its norm
-        kern_step = self._kern.chord_step
+        kern_residual = self._kern.chord_residual_step
         n = self._n
         empty = np.empty
+        polish = self._polish
+        stop = 0.01 * tol if polish else tol
+        eye = self._eye
 
         def residual(g, q):
-            r = empty(n)
-            return r, kern_residual(g, q, a, c, kinv, r)
-
-        def chord_step(q, M, r):
-            out = empty(n)
-            kern_step(q, M, r, out)
-            return out
+            # r = K⁻¹g(q) + c + a∘q, ‖r‖ and, with a frozen matrix, the step q − MK r
+            r, s = empty(n), empty(n)
+            has_mk = MK is not None
+            return r, kern_residual(g, q, a, c, kinv, MK if has_mk else eye, has_mk, stop, r, s), s
 
         g = gravity(q)
-        r, nr = residual(g, q)
+        r, nr, s = residual(g, q)
         it = 0
         newton_here = False  # the frozen matrix was refactorized during this solve
-        polish = self._polish
         n_polish = 0
-        while nr > (0.01 * tol if polish else tol):
+        while nr > stop:
             if nr <= tol:
                 # converged: frozen-matrix steps while they still halve the residual, at most 3
                 if MK is None or n_polish >= 3:
                     break
-                q_new = chord_step(q, MK, r)
+                q_new = s
                 g_new = gravity(q_new)
-                r_new, nr_new = residual(g_new, q_new)
+                r_new, nr_new, s_new = residual(g_new, q_new)
                 if not nr_new < 0.5 * nr:
                     break
-                q, g, r, nr = q_new, g_new, r_new, nr_new
+                q, g, r, nr, s = q_new, g_new, r_new, nr_new, s_new
                 n_polish += 1
                 continue
             if it >= _MAX_ITER["newton"]:
                 raise not_converged(theta, nr, it, "newton", tol)
             it += 1
             if MK is not None:
-                q_new = chord_step(q, MK, r)
+                q_new = s
                 g_new = gravity(q_new)
-                r_new, nr_new = residual(g_new, q_new)
+                r_new, nr_new, s_new = residual(g_new, q_new)
                 if nr_new <= 0.1 * nr or nr_new <= tol:
-                    q, g, r, nr = q_new, g_new, r_new, nr_new
+                    q, g, r, nr, s = q_new, g_new, r_new, nr_new, s_new
                     continue
                 if nr_new < nr:
-                    q, g, r, nr = q_new, g_new, r_new, nr_new
+                    q, g, r, nr, s = q_new, g_new, r_new, nr_new, s_new
             # Newton step with the Jacobian at q; its inverse is the next frozen matrix
             MK, MKq, _ = self._matrices(q, kq, variable, MK, theta)
             newton_here = True
@@ -354,11 +357,11 @@ class ChordSolver(AbstractStaticSolver):
             for _ in range(30):  # backtracking on the residual norm
                 q_new = q - lam * step
                 g_new = gravity(q_new)
-                r_new, nr_new = residual(g_new, q_new)
+                r_new, nr_new, s_new = residual(g_new, q_new)
                 if nr_new < nr or nr_new <= tol:
                     break
                 lam *= 0.5
-            q, g, r, nr = q_new, g_new, r_new, nr_new
+            q, g, r, nr, s = q_new, g_new, r_new, nr_new, s_new
         fresh = False
         if MK is None or (it >= 2 and not newton_here):
             # no factorization yet, or an old frozen one needed two or more steps: refresh it at

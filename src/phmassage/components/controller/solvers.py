@@ -261,31 +261,28 @@ class ChordSolver(AbstractStaticSolver):
         variable = kq is not None and combined
         if combined and not variable:
             kq = self._kq
-        kern = self._kern
         ws = self._state
-        MK = MKq = None
+        n = self._n
+        empty = np.empty
+        a, c, q = empty(n), empty(n), empty(n)
+        kinv = self._kinv
+        sp, kk = (setpoint, kq) if combined else (theta, kinv)  # read only when combined
         if ws is None:
+            MK = MKq = None
             ph = self._placeholder
-            start = (False, False, self._placeholder_q, ph, ph, self._eye)
+            predicted = self._kern.chord_start(
+                theta, sp, kk, kinv, combined, False, False, self._placeholder_q, ph, ph, self._eye, a, c, q
+            )  # fmt: skip
         else:
             MK, MKq = ws.MK, ws.MKq
             # r(q̄_prev) = r_prev(q̄_prev) + (a − a_prev)∘q̄_prev + c − c_prev, the first term within
             # the tolerance
-            has_a = variable and ws.a is not None
-            start = (True, has_a, ws.q_bar, ws.c, ws.a if has_a else ws.c, MK)
-        n = self._n
-        a, c, q = np.empty(n), np.empty(n), np.empty(n)
-        predicted = kern.chord_start(
-            theta,
-            setpoint if combined else theta,
-            kq if combined else self._kinv,
-            self._kinv,
-            combined,
-            *start,
-            a,
-            c,
-            q,
-        )
+            c_prev = ws.c
+            a_prev = ws.a if variable and ws.a is not None else None
+            predicted = self._kern.chord_start(
+                theta, sp, kk, kinv, combined, True, a_prev is not None, ws.q_bar, c_prev,
+                c_prev if a_prev is None else a_prev, MK, a, c, q,
+            )  # fmt: skip
         if not predicted:
             q = (theta if self.warm_start is None else self.warm_start).copy()
         q, g, nr, it, MK, MKq, fresh = self._iterate(theta, q, a, c, kq, variable, MK, MKq)

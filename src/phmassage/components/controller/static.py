@@ -270,11 +270,12 @@ class ArmKernels(NamedTuple):
 def arm_kernels(arm) -> ArmKernels:
     """The arm's gravity and potential without input conversion, when it has them.
 
-    A :class:`~phmassage.components.arm.FlexibleJointArm` offers ``_gravity_unchecked`` and
-    ``_potential_unchecked`` (the same Pinocchio kernels as ``gravity`` and ``potential_energy``,
-    the same values, without ``np.asarray``); another arm object gives its public methods.
+    A :class:`~phmassage.components.arm.FlexibleJointArm` offers ``gravity_unchecked`` and
+    ``potential_energy_unchecked`` (the same Pinocchio kernels as ``gravity`` and
+    ``potential_energy``, the same values, without ``np.asarray``); another arm object gives its
+    public methods.
     """
     return ArmKernels(
-        getattr(arm, "_gravity_unchecked", None) or arm.gravity,
-        getattr(arm, "_potential_unchecked", None) or arm.potential_energy,
+        getattr(arm, "gravity_unchecked", None) or arm.gravity,
+        getattr(arm, "potential_energy_unchecked", None) or arm.potential_energy,
     )

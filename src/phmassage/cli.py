@@ -342,6 +342,7 @@ def _run(args) -> int:
             )
             return EXIT_CODES["run_failed"]
         return 0
+    _note_first_compile(args.overrides)
     report = run_task(
         args.task,
         args.scenario,
@@ -357,6 +358,27 @@ def _run(args) -> int:
     if args.animate:
         print(f"  animation: {report.output / 'animation.html'}, {report.output / 'animation.gif'}")
     return 0
+
+
+def _note_first_compile(overrides) -> None:
+    """Say on stderr that this run compiles the law kernels (a fresh install's first run)."""
+    from .kernels import cache_present, resolve_kind
+
+    kind = "auto"
+    for item in overrides or ():
+        name, _, value = str(item).partition("=")
+        if name.strip() == "sim.kernels":
+            kind = value.strip()
+    try:
+        compiled = resolve_kind(kind) == "numba"
+    except Exception:  # a bad kind is reported by the run itself
+        return
+    if compiled and not cache_present():
+        print(
+            "phmassage: compiling the law kernels with numba (first run only, about 10-30 s; cached "
+            "for later runs; --kernels python skips it)",
+            file=sys.stderr,
+        )
 
 
 def _exit_code(exc: BaseException) -> int:

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import importlib.util
 import os
+import pathlib
 from collections.abc import Callable
 from typing import final
 
@@ -70,6 +71,21 @@ def numba_available() -> bool:
     if _NUMBA:
         return _NUMBA[0] is not None
     return importlib.util.find_spec("numba") is not None
+
+
+def cache_present() -> bool:
+    """True if numba's on-disk cache holds compiled kernels of this package (index files ``*.nbi``
+    under ``NUMBA_CACHE_DIR`` when set, else in the package's ``__pycache__`` folders).
+
+    A cheap look, no import of numba: False means the next compiled run compiles (seconds to
+    tens of seconds, once); the command line says so before it starts.
+    """
+    base = os.environ.get("NUMBA_CACHE_DIR")
+    root = pathlib.Path(base) if base else pathlib.Path(__file__).resolve().parent
+    try:
+        return next(root.rglob("*.nbi"), None) is not None
+    except OSError:
+        return False
 
 
 def resolve_kind(kernels: str) -> str:

@@ -85,3 +85,32 @@ def test_build_binds_components_and_refuses_unknown_kind():
     with pytest.raises(ParameterError, match="`kernels`"):
         builder().build(kernels="jax")
     assert bound == ["python"]
+
+
+def test_cache_present_looks_for_index_files(tmp_path, monkeypatch):
+    """`cache_present` is False on an empty NUMBA_CACHE_DIR and True once an index file is there."""
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    assert not kernels.cache_present()
+    (tmp_path / "pkg").mkdir()
+    (tmp_path / "pkg" / "laws.f-1.py311.nbi").write_bytes(b"")
+    assert kernels.cache_present()
+
+
+def test_cli_says_when_it_compiles(tmp_path, monkeypatch, capsys):
+    """With an empty cache and numba, `phmassage run` says on stderr that it compiles; with
+    `--kernels python` it says nothing (the note is decided before the run: run_task is stubbed)."""
+    import phmassage.cli as cli
+    import phmassage.tasks.run as run
+
+    class _Report:
+        def summary_text(self):
+            return "ok"
+
+    monkeypatch.setattr(run, "run_task", lambda *a, **k: _Report())
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    monkeypatch.delenv("PHMASSAGE_KERNELS", raising=False)
+    assert cli.main(["run", "--no-plots", "--out", str(tmp_path / "o")]) == 0
+    err = capsys.readouterr().err
+    assert ("compiling the law kernels" in err) == kernels.numba_available()
+    assert cli.main(["run", "--no-plots", "--kernels", "python", "--out", str(tmp_path / "o")]) == 0
+    assert "compiling" not in capsys.readouterr().err

@@ -134,7 +134,8 @@ def _add_common_arguments(parser, *, duration_help: str, set_help: str, out_defa
         choices=KINDS,
         default=None,
         help="how the components' law kernels run: compiled by numba, plain Python (the same results "
-        "to round-off), or auto (numba where installed; the default); the same as --set sim.kernels=KIND",
+        "to round-off), or auto (the default: the kind $PHMASSAGE_KERNELS names, else python); "
+        "the same as --set sim.kernels=KIND",
     )
     parser.add_argument("--out", default=None, metavar="DIR", help=f"output folder (default {out_default})")
     parser.add_argument("--no-plots", action="store_true", help="skip the figures")

@@ -15,8 +15,12 @@ The kernel kind is chosen per network at build (``NetworkBuilder.build(kernels=.
 
 * ``"numba"``: compiled kernels (an error naming `kernels` if numba cannot be imported);
 * ``"python"``: the plain functions, identical results to round-off (the fallback);
-* ``"auto"`` (default): ``"numba"`` where numba imports, else ``"python"``; the environment
-  variable ``PHMASSAGE_KERNELS=python`` makes ``"auto"`` pick ``"python"``.
+* ``"auto"`` (default): the kind the environment variable ``PHMASSAGE_KERNELS`` names
+  (``numba`` or ``python``), else ``"python"``.  Measured (docs/developer.md, "What the
+  compiled kernels gain"): compiled kernels make a simulation's steady state ~1.3x faster but a
+  process pays ~0.5 s to load them (10-30 s to compile them the first time), so for the default
+  10-s run and for a 48-point sweep the plain kernels finish first; ask for ``"numba"`` for long
+  runs and long-lived processes (notebooks, many runs in one process).
 
 numba is imported only when a kernel is first compiled, never at ``import phmassage`` nor at
 build.
@@ -97,9 +101,12 @@ def resolve_kind(kernels: str) -> str:
     if kernels not in KINDS:
         raise ParameterError(f"`kernels` must be one of {', '.join(map(repr, KINDS))}; got {kernels!r}.")
     if kernels == "auto":
-        if os.environ.get("PHMASSAGE_KERNELS", "").strip().lower() == "python":
-            return "python"
-        return "numba" if numba_available() else "python"
+        env = os.environ.get("PHMASSAGE_KERNELS", "").strip().lower()
+        if env not in ("", "auto", "numba", "python"):
+            raise ParameterError(
+                f"environment variable `PHMASSAGE_KERNELS` must be 'numba' or 'python'; got {env!r}."
+            )
+        kernels = "numba" if env == "numba" else "python"
     if kernels == "numba" and not numba_available():
         raise ParameterError(
             "`kernels='numba'`: numba cannot be imported here. Hint: `pip install numba`, or build "

@@ -55,7 +55,13 @@ def test_resolve_kind_validates_and_honours_environment(monkeypatch):
     monkeypatch.setenv("PHMASSAGE_KERNELS", "python")
     assert kernels.resolve_kind("auto") == "python"
     monkeypatch.delenv("PHMASSAGE_KERNELS")
-    assert kernels.resolve_kind("auto") == ("numba" if kernels.numba_available() else "python")
+    assert kernels.resolve_kind("auto") == "python"  # the measured faster kind for short runs
+    if kernels.numba_available():
+        monkeypatch.setenv("PHMASSAGE_KERNELS", "numba")
+        assert kernels.resolve_kind("auto") == "numba"
+    monkeypatch.setenv("PHMASSAGE_KERNELS", "fast")
+    with pytest.raises(ParameterError, match="`PHMASSAGE_KERNELS`"):
+        kernels.resolve_kind("auto")
     with pytest.raises(ParameterError, match="`kind`"):
         _fused.get("auto")
 
@@ -108,7 +114,7 @@ def test_cli_says_when_it_compiles(tmp_path, monkeypatch, capsys):
 
     monkeypatch.setattr(run, "run_task", lambda *a, **k: _Report())
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
-    monkeypatch.delenv("PHMASSAGE_KERNELS", raising=False)
+    monkeypatch.setenv("PHMASSAGE_KERNELS", "numba")
     assert cli.main(["run", "--no-plots", "--out", str(tmp_path / "o")]) == 0
     err = capsys.readouterr().err
     assert ("compiling the law kernels" in err) == kernels.numba_available()

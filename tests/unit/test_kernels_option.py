@@ -62,3 +62,27 @@ def test_a_sweep_accepts_the_kind():
     assert ("sim.kernels", "python") in spec.overrides(0)
     with pytest.raises(ParameterError, match="`kernels`"):
         make_spec("pressing", grid=[("tissue.stiffness", [3e3])], fixed=["sim.kernels=fast"])
+
+
+@pytest.mark.parametrize("controller", ["A", "C"])
+def test_compiled_run_equals_plain_run(controller):
+    """A 1-s default run (the contact make included) with compiled kernels equals the plain run:
+    the same events and normal force to 1e-9 of its peak (oracle: the plain kernels, the reference
+    path; variant A is bit for bit, C's compiled Newton–Schulz refresh differs in round-off)."""
+    from phmassage import kernels
+    from phmassage.tasks.report import analyze
+    from phmassage.tasks.run import simulate_scenario
+
+    if not kernels.numba_available():
+        pytest.skip("numba not installed")
+    out = {}
+    for kind in ("python", "numba"):
+        sc = build_scenario("lying", "pressing", controller=controller, duration=1.0, kernels=kind)
+        assert sc.network.kernels == kind
+        res = simulate_scenario(sc)
+        out[kind] = (res, analyze(sc, res).normal_force)
+    (rp, fp), (rn, fn) = out["python"], out["numba"]
+    assert [e.guard for e in rp.events] == [e.guard for e in rn.events]
+    assert [e.time for e in rn.events] == pytest.approx([e.time for e in rp.events], abs=1e-9)
+    assert fp.shape == fn.shape and abs(fn - fp).max() <= 1e-9 * abs(fp).max()
+    assert rn.ledger.residual_rel < 1e-6

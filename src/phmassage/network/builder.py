@@ -443,9 +443,10 @@ class NetworkBuilder:
         kernels : {"auto", "numba", "python"}
             How the components' law kernels run (:mod:`phmassage.kernels`): compiled by numba,
             as plain Python (the same functions; results equal to round-off), or ``"auto"``
-            (numba where it imports).  Every component with the optional member
-            ``bind_kernels(kind)`` is bound to the resolved kind (a component bound to two
-            networks runs the kind of the last build); the network keeps it as ``kernels``.
+            (the kind the environment variable ``PHMASSAGE_KERNELS`` names, else ``"python"``).
+            Every component with the optional member ``bind_kernels(kind)`` is bound to the
+            resolved kind (a component bound to two networks runs the kind of the last build);
+            the network keeps it as ``kernels``.
 
         Raises
         ------

@@ -156,8 +156,8 @@ class SimulationParams:
     # let implausible settings run: limits become warnings, range warnings are silenced
     # (phmassage.tasks.plausibility); the errors stay
     allow_implausible: bool = False
-    # how the components' law kernels run (phmassage.kernels): "auto" (compiled by numba where it is
-    # installed), "numba", or "python" (the plain functions; the same results to round-off)
+    # how the components' law kernels run (phmassage.kernels): "auto" (the kind $PHMASSAGE_KERNELS
+    # names, else "python"), "numba", or "python" (the plain functions; the same results to round-off)
     kernels: str = "auto"
 
     def __post_init__(self):
@@ -342,8 +342,9 @@ def build_scenario(
         results.
     kernels : {"auto", "numba", "python"} or None
         How the components' law kernels run (:mod:`phmassage.kernels`; instead of
-        ``sim.kernels``, default ``"auto"``: compiled by numba where it is installed; giving both
-        is an error).  Passed to :meth:`NetworkBuilder.build <phmassage.network.NetworkBuilder.build>`.
+        ``sim.kernels``, default ``"auto"``: the kind ``PHMASSAGE_KERNELS`` names, else plain
+        Python; giving both is an error).  Passed to
+        :meth:`NetworkBuilder.build <phmassage.network.NetworkBuilder.build>`.
 
     Raises
     ------

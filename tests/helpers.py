@@ -193,6 +193,8 @@ def balance(arm, ctrl, x_arm, xc, t, wrench):
     terms["residual"] = dH - tool - motor + diss - time - nonpassive
     terms["scale"] = abs(dH) + abs(tool) + diss + abs(time) + abs(nonpassive)
     return terms
+
+
 # ---------------------------------------------------------------------------------------------- contract
 #: The contract's defaults that a component may override for speed (phmassage.system).
 CONTRACT_DEFAULTS = ("outputs", "state_derivative", "dissipated_power", "state_derivative_and_powers")
@@ -344,3 +346,38 @@ def signal_integrator():
             return ctx.signals["v"].copy()
 
     return SignalIntegrator()
+
+
+def run_python(code: str) -> str:
+    """Run `code` in a fresh interpreter with this tree's ``src`` first on the path; its stdout,
+    stripped (a nonzero exit fails the calling test with the child's stderr)."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    src = str(Path(__file__).resolve().parents[1] / "src")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([src, os.environ.get("PYTHONPATH", "")])}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=False)
+    assert out.returncode == 0, out.stderr
+    return out.stdout.strip()
+
+
+def blowup_mass():
+    """The toy pressed mass with ż = z² from z = 1: finite-time blow-up at t = 1 s, where a
+    solver fails (step size below float spacing) before any switching crossing."""
+    from phmassage.simulate.toys import PressedMass
+
+    class BlowupMass(PressedMass):
+        def rhs(self, t, x, mode):
+            return np.array([x[0] ** 2, 0.0, 0.0])
+
+        def rhs_and_powers(self, t, x, mode):
+            return self.rhs(t, x, mode), np.zeros(3)
+
+        def jacobian(self, t, x, mode):
+            J = np.zeros((3, 3))
+            J[0, 0] = 2 * x[0]
+            return J
+
+    return BlowupMass(z0=1.0)

@@ -364,15 +364,12 @@ def _run(args) -> int:
 def _note_first_compile(overrides) -> None:
     """Say on stderr that this run compiles the law kernels (a fresh install's first run)."""
     from .kernels import cache_present, resolve_kind
+    from .tasks.config import parse_assignment
 
-    kind = "auto"
-    for item in overrides or ():
-        name, _, value = str(item).partition("=")
-        if name.strip() == "sim.kernels":
-            kind = value.strip()
     try:
+        kind = dict(parse_assignment(item) for item in overrides or ()).get("sim.kernels", "auto")
         compiled = resolve_kind(kind) == "numba"
-    except Exception:  # a bad kind is reported by the run itself
+    except Exception:  # a bad override or kind is reported by the run itself
         return
     if compiled and not cache_present():
         print(

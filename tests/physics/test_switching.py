@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
+from tests.helpers import blowup_mass
 
 from phmassage.errors import SimulationError
 from phmassage.simulate import simulate
@@ -172,24 +173,9 @@ def test_nan_in_rhs_is_caught_at_once():
     assert res.status == -1 and not res.success and "nan" in res.message
 
 
-class _Blowup(PressedMass):
-    """ż = z² from z = 1: finite-time blow-up at t = 1 s (no switching crossing)."""
-
-    def rhs(self, t, x, mode):
-        return np.array([x[0] ** 2, 0.0, 0.0])
-
-    def rhs_and_powers(self, t, x, mode):
-        return self.rhs(t, x, mode), np.zeros(3)
-
-    def jacobian(self, t, x, mode):
-        J = np.zeros((3, 3))
-        J[0, 0] = 2 * x[0]
-        return J
-
-
 def test_solver_failure_message():
     """Oracle: STYLE.md §5 message shape for a step-size failure."""
-    net = _Blowup(z0=1.0)
+    net = blowup_mass()
     with pytest.raises(SimulationError) as info:
         simulate(net, (0.0, 2.0), net.initial_state(), method="Radau", max_penetration=None)
     msg = str(info.value)

@@ -6,21 +6,8 @@ do not count) after the import; then the lazy names resolve to the arm package's
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
-from pathlib import Path
-
 import pytest
-
-SRC = str(Path(__file__).resolve().parents[2] / "src")
-
-
-def _run(code: str) -> str:
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([SRC, os.environ.get("PYTHONPATH", "")])}
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=False)
-    assert out.returncode == 0, out.stderr
-    return out.stdout.strip()
+from tests.helpers import run_python
 
 
 @pytest.mark.parametrize(
@@ -33,7 +20,7 @@ def _run(code: str) -> str:
 )
 def test_light_imports_do_not_load_pinocchio(statement):
     code = f"import sys\n{statement}\nprint('pinocchio' in sys.modules)"
-    assert _run(code) == "False"
+    assert run_python(code) == "False"
 
 
 def test_lazy_names_are_the_arm_and_controller_objects():
@@ -45,7 +32,7 @@ def test_lazy_names_are_the_arm_and_controller_objects():
         "      c.ImpedanceController is ImpedanceController, c.TankParams is TankParams,\n"
         "      set(c.__all__) <= set(dir(c)), 'pinocchio' in sys.modules)"
     )
-    assert _run(code) == "True True True True True True"
+    assert run_python(code) == "True True True True True True"
 
 
 def test_unknown_name_raises_attribute_error():

@@ -11,6 +11,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from tests.helpers import blowup_mass
 
 from phmassage.errors import ParameterError
 from phmassage.simulate import Guard, simulate
@@ -91,24 +92,9 @@ def test_no_guards_and_penetration_limit_match_solve_ivp():
     assert_identical(ref, lean)
 
 
-class _Blowup(PressedMass):
-    """ż = z² from z = 1: finite-time blow-up at t = 1 s (the solver fails before)."""
-
-    def rhs(self, t, x, mode):
-        return np.array([x[0] ** 2, 0.0, 0.0])
-
-    def rhs_and_powers(self, t, x, mode):
-        return self.rhs(t, x, mode), np.zeros(3)
-
-    def jacobian(self, t, x, mode):
-        J = np.zeros((3, 3))
-        J[0, 0] = 2 * x[0]
-        return J
-
-
 def test_solver_failure_matches_solve_ivp():
     """A solver that cannot step on (blow-up: step size below float spacing) fails alike."""
-    net = _Blowup(z0=1.0)
+    net = blowup_mass()
     ref, lean = both(net, (0.0, 2.0), method="Radau", max_penetration=None, save_dt=0.05, throw=False)
     assert ref.status == -1 and "float spacing" in ref.message
     assert_identical(ref, lean)

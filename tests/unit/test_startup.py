@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from tests.helpers import run_python
 
 from phmassage import _clock
 from phmassage.tasks.run import run_task
@@ -24,13 +25,6 @@ SRC = str(Path(__file__).resolve().parents[2] / "src")
 #: heavy packages the default run never needs before its figures (numba: not before a compile)
 HEAVY = ("sympy", "matplotlib", "dask", "distributed", "pandas", "pyarrow", "numba", "PIL", "IPython")
 KEYS = ["import_s", "build_s", "simulate_s", "analyze_s", "plots_s", "total_s"]
-
-
-def _run(code: str) -> str:
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([SRC, os.environ.get("PYTHONPATH", "")])}
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=False)
-    assert out.returncode == 0, out.stderr
-    return out.stdout.strip()
 
 
 @pytest.mark.parametrize(
@@ -48,7 +42,7 @@ def test_run_path_loads_no_heavy_package(statement):
     heavy = HEAVY if "build_scenario" not in statement else tuple(h for h in HEAVY if h != "numba")
     loaded = "{m.split('.')[0] for m in sys.modules}"
     code = f"import sys\n{statement}\nprint(sorted({loaded} & set({heavy!r})))"
-    assert _run(code) == "[]"
+    assert run_python(code) == "[]"
 
 
 def test_python_kernels_never_load_numba():
@@ -63,7 +57,7 @@ def test_python_kernels_never_load_numba():
         "simulate_scenario(sc)\n"
         "print(sc.network.kernels, 'numba' in sys.modules)"
     )
-    assert _run(code) == "python False"
+    assert run_python(code) == "python False"
 
 
 def test_process_start_precedes_the_package_import():
@@ -74,7 +68,7 @@ def test_process_start_precedes_the_package_import():
         "from phmassage import _clock\n"
         "print(_clock.PACKAGE_IMPORT_STARTED - _clock.process_start(), sys.platform)"
     )
-    lead, platform = _run(code).split()
+    lead, platform = run_python(code).split()
     if platform.startswith("linux"):
         assert 0.25 <= float(lead) < 30.0
     else:
@@ -105,7 +99,7 @@ def test_clock_phases_and_the_first_run_of_a_process(monkeypatch):
     assert 0.0 < timing.build_s <= timing.total_s and timing.simulate_s == timing.plots_s == 0.0
 
 
-def test_report_json_has_the_timing_of_the_run(tmp_path, monkeypatch):
+def test_report_json_has_the_timing_of_therun_python(tmp_path, monkeypatch):
     """report.json["timing"]: the six keys, seconds ≥ 0, the phases within the total; no figures,
     no plots time; a second run of the process carries no imports."""
     monkeypatch.setattr(_clock, "_claimed", [False])

@@ -75,6 +75,18 @@ def plane_contact_pass(head_pose, surface_pose, radius, u, q, parameters, out):
 
 
 @jitable
+def _port_wrench(a, fx, fy, fz, tx, ty, tz, px, py, pz, out, k):
+    """``a`` times the wrench (f, t + p × f) into ``out[k : k + 6]`` (the contact wrench moved
+    to a port whose point is p, relative to the contact point; world axes)."""
+    out[k] = a * fx
+    out[k + 1] = a * fy
+    out[k + 2] = a * fz
+    out[k + 3] = a * (tx + (py * fz - pz * fy))
+    out[k + 4] = a * (ty + (pz * fx - px * fz))
+    out[k + 5] = a * (tz + (px * fy - py * fx))
+
+
+@jitable
 def contact_forces(frame, u, q, parameters, out):
     """The contact-mode pass at one point, written into `out` (32, :data:`PASS_FIELDS`).
 
@@ -132,19 +144,8 @@ def contact_forces(frame, u, q, parameters, out):
     fz = wtx * xc2 + wty * yc2 - f * n2
     tx, ty, tz = wtz * n0, wtz * n1, wtz * n2
     # y = −W at the port points (power into the interface): W_head = a_head Gᵀw_c, W_hum = a_hum Gᵀw_c
-    ah, au = -a_head, -a_hum
-    out[0] = ah * fx
-    out[1] = ah * fy
-    out[2] = ah * fz
-    out[3] = ah * (tx + (hy * fz - hz * fy))
-    out[4] = ah * (ty + (hz * fx - hx * fz))
-    out[5] = ah * (tz + (hx * fy - hy * fx))
-    out[6] = au * fx
-    out[7] = au * fy
-    out[8] = au * fz
-    out[9] = au * (tx + (sy * fz - sz * fy))
-    out[10] = au * (ty + (sz * fx - sx * fz))
-    out[11] = au * (tz + (sx * fy - sy * fx))
+    _port_wrench(-a_head, fx, fy, fz, tx, ty, tz, hx, hy, hz, out, 0)
+    _port_wrench(-a_hum, fx, fy, fz, tx, ty, tz, sx, sy, sz, out, 6)
     out[12] = qd0
     out[13] = qd1
     out[14] = qd2

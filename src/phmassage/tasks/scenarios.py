@@ -406,30 +406,7 @@ def build_scenario(
         return k * d**e, e * k * d ** (e - 1.0)
 
     command = CompensatedMotion(motion, elastic, compliance, 1.0 / k_n)
-    tank = config["tank"].params() if config["tank"].enabled else None
-    if controller == "cartesian":
-        ctrl_component = ImpedanceController(
-            arm,
-            "cartesian",
-            stiffness=ctrl.cartesian_stiffness,
-            damping=ctrl.cartesian_damping * np.eye(3),
-            reference=(command.position, command.velocity),
-            shaped_inertia=b_theta,
-            posture=q0,
-            posture_stiffness=ctrl.posture_stiffness,
-            tank=tank,
-        )
-    else:
-        q_ref = _joint_reference(arm, command, q0, sim.duration, site.reference_rate, config)
-        ctrl_component = ImpedanceController(
-            arm,
-            controller,
-            stiffness=as_vector("controller.stiffness", ctrl.stiffness, n),
-            damping=as_vector("controller.damping", ctrl.damping, n),
-            reference=q_ref,
-            shaped_inertia=b_theta,
-            tank=tank,
-        )
+    ctrl_component = _controller(arm, controller, config, command, q0, b_theta)
     contact = _contact(human, r, config)
 
     robot, body = robot_network(arm, ctrl_component), body_network(human)
@@ -461,6 +438,38 @@ def build_scenario(
         command=command,
         t_span=(0.0, float(sim.duration)),
         site_pose=T_ws,
+    )
+
+
+def _controller(arm, variant: str, config, command, q0, b_theta) -> ImpedanceController:
+    """The scenario's impedance controller: variant `variant` tracking `command` (Cartesian), or
+    the joint reference that inverse kinematics makes of it (A, B, C)."""
+    ctrl: ControllerParams = config["controller"]
+    sim: SimulationParams = config["sim"]
+    site: SiteParams = config["site"]
+    tank = config["tank"].params() if config["tank"].enabled else None
+    if variant == "cartesian":
+        return ImpedanceController(
+            arm,
+            "cartesian",
+            stiffness=ctrl.cartesian_stiffness,
+            damping=ctrl.cartesian_damping * np.eye(3),
+            reference=(command.position, command.velocity),
+            shaped_inertia=b_theta,
+            posture=q0,
+            posture_stiffness=ctrl.posture_stiffness,
+            tank=tank,
+        )
+    n = arm.n_joints
+    q_ref = _joint_reference(arm, command, q0, sim.duration, site.reference_rate, config)
+    return ImpedanceController(
+        arm,
+        variant,
+        stiffness=as_vector("controller.stiffness", ctrl.stiffness, n),
+        damping=as_vector("controller.damping", ctrl.damping, n),
+        reference=q_ref,
+        shaped_inertia=b_theta,
+        tank=tank,
     )
 
 

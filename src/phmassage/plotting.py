@@ -12,14 +12,39 @@ imported, so the process's matplotlib back end (a notebook's inline one, say) is
 and no figure stays registered with pyplot. The layout is fixed (``subplots_adjust``; the left
 margin widened to the measured y tick labels, so that none is cut) rather than computed by
 constrained layout, which for these figures cost about as much as drawing them.
+
+A run draws its figures in helper processes (:class:`FigureProcesses`): started with the run,
+they import matplotlib and load its fonts while the run builds and simulates (on the other core of
+a two-core machine), then get the figures' data (:class:`FigureData`, arrays and labels) and draw
+them side by side while the run writes its data files. A process that has imported matplotlib
+itself (a notebook, a script with its own ``rcParams``) draws in-process, with its settings. The
+files are the same either way: the same drawing code, on the same data.
 """
 
 from __future__ import annotations
 
+import os
+import pickle
+import subprocess
+import sys
+from dataclasses import dataclass
 from pathlib import Path
-from typing import NamedTuple
+from typing import NamedTuple, final
 
-__all__ = ["plot_forces", "plot_energy", "plot_contact", "save_all", "agg_figure", "DPI"]
+import numpy as np
+
+from .errors import ResourceError
+
+__all__ = [
+    "plot_forces",
+    "plot_energy",
+    "plot_contact",
+    "save_all",
+    "agg_figure",
+    "DPI",
+    "FigureData",
+    "FigureProcesses",
+]
 
 #: resolution of the written PNG files: 800 × 800 pixels for the 8 × 8 in figures
 DPI = 100
@@ -193,12 +218,206 @@ def plot_contact(analysis, path) -> Path:
     return _save(fig, axes, path)
 
 
-def save_all(analysis, folder) -> list[Path]:
-    """forces.png, energy.png and contact.png in `folder` (created with its parents if missing)."""
+#: the run's figures, in the order :func:`save_all` writes them
+FIGURE_FILES = ("forces.png", "energy.png", "contact.png")
+
+
+def save_all(analysis, folder, names=FIGURE_FILES) -> list[Path]:
+    """forces.png, energy.png and contact.png in `folder` (created with its parents if missing);
+    `names` picks some of them (in this order)."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    return [
-        plot_forces(analysis, folder / "forces.png"),
-        plot_energy(analysis, folder / "energy.png"),
-        plot_contact(analysis, folder / "contact.png"),
-    ]
+    draw = {"forces.png": plot_forces, "energy.png": plot_energy, "contact.png": plot_contact}
+    return [draw[name](analysis, folder / name) for name in FIGURE_FILES if name in names]
+
+
+@final
+@dataclass(frozen=True)
+class LedgerLines:
+    """The lines of an :class:`~phmassage.simulate.ledger.EnergyLedger` that :func:`plot_energy`
+    draws, as plain arrays (picklable: they go to a helper process)."""
+
+    t: np.ndarray
+    storage: dict  # H(t) per component, as EnergyLedger.storage
+    lines: dict  # kind -> {short name: cumulative energy}, as EnergyLedger.lines_of(kind)
+    residual: np.ndarray
+
+    #: the kinds of line the energy figure draws
+    KINDS = ("dissipated", "reset", "time", "supplied", "nonpassive")
+
+    @classmethod
+    def of(cls, ledger) -> LedgerLines:
+        lines = {kind: dict(ledger.lines_of(kind)) for kind in cls.KINDS}
+        return cls(np.asarray(ledger.t), dict(ledger.storage), lines, np.asarray(ledger.residual))
+
+    def lines_of(self, kind: str) -> dict:
+        """The lines of `kind` by short name (as EnergyLedger.lines_of)."""
+        return self.lines.get(kind, {})
+
+
+@final
+@dataclass(frozen=True)
+class FigureData:
+    """What the figures of a run draw: the members of a
+    :class:`~phmassage.tasks.report.TaskAnalysis` that :func:`plot_forces`, :func:`plot_energy`
+    and :func:`plot_contact` read, the same arrays, with the ledger as :class:`LedgerLines`."""
+
+    task: str
+    scenario: str
+    controller: str
+    ramp_time: float
+    t: np.ndarray
+    normal_force: np.ndarray
+    tangential_force: np.ndarray
+    sensor_wrench: np.ndarray
+    delta: np.ndarray
+    in_contact: np.ndarray
+    ledger: LedgerLines
+
+    @classmethod
+    def of(cls, analysis) -> FigureData:
+        a = analysis
+        return cls(
+            a.task,
+            a.scenario,
+            a.controller,
+            a.ramp_time,
+            a.t,
+            a.normal_force,
+            a.tangential_force,
+            a.sensor_wrench,
+            a.delta,
+            a.in_contact,
+            LedgerLines.of(a.ledger),
+        )
+
+
+#: the figures each helper process draws (two processes: about the same drawing time each)
+_SHARES = (("forces.png",), ("energy.png", "contact.png"))
+
+
+@final
+class FigureProcesses:
+    """Helper processes that draw a run's figures (module docstring).
+
+    :meth:`start` launches them (each imports matplotlib and draws a throw-away figure, loading
+    the fonts, then waits); :meth:`send` gives them the data and the folder; :meth:`wait`
+    returns the paths once every file is written, or raises the error a process met (its own
+    exception: an ``OSError`` for a full disk, say); :meth:`close` ends whatever still runs.
+    """
+
+    def __init__(self, processes: list):
+        self._processes = processes
+
+    @classmethod
+    def start(cls, n_processes: int | None = None) -> FigureProcesses | None:
+        """Start the helpers; None where figures are better drawn in-process: matplotlib already
+        imported here (its ``rcParams`` and back end apply), or a process that cannot be started.
+        `n_processes`: default 2 (1 on a single-core machine)."""
+        if "matplotlib" in sys.modules:
+            return None
+        if n_processes is None:
+            n_processes = 2 if (os.cpu_count() or 1) >= 2 else 1
+        src = str(Path(__file__).resolve().parents[1])  # this phmassage, whatever sys.path says
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, (src, os.environ.get("PYTHONPATH"))))}
+        code = "from phmassage.plotting import FigureProcesses as F; F.serve()"
+        processes = []
+        try:
+            for _ in range(n_processes):
+                processes.append(
+                    subprocess.Popen(
+                        [sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env
+                    )
+                )
+        except OSError:
+            cls(processes).close()
+            return None
+        return cls(processes)
+
+    def send(self, analysis, folder) -> None:
+        """Give the processes the figures' data (:class:`FigureData`) and `folder`; they draw now."""
+        data = FigureData.of(analysis)
+        shares = _SHARES if len(self._processes) > 1 else (FIGURE_FILES,)
+        for p, names in zip(self._processes, shares, strict=False):
+            try:
+                pickle.dump((data, str(folder), names), p.stdin, protocol=pickle.HIGHEST_PROTOCOL)
+                p.stdin.close()
+            except OSError:  # a process that died: wait() says so
+                pass
+
+    def wait(self) -> list[Path]:
+        """The written figures in :data:`FIGURE_FILES` order; raises what a process raised.
+
+        Raises
+        ------
+        ResourceError
+            If a process ended without an answer (killed, out of memory).
+        """
+        paths, error = [], None
+        for p in self._processes:
+            try:
+                status, value = pickle.load(p.stdout)
+            except (EOFError, OSError, pickle.UnpicklingError):
+                code = p.wait()
+                status, value = (
+                    "error",
+                    ResourceError(
+                        f"the process drawing the figures ended (exit code {code}) without writing them."
+                    ),
+                )
+            if status == "ok":
+                paths += [Path(v) for v in value]
+            elif error is None:
+                error = value
+        self.close()
+        if error is not None:
+            raise error
+        return sorted(paths, key=lambda p: FIGURE_FILES.index(p.name))
+
+    def close(self) -> None:
+        """End the processes: those still running are killed (waiting for data, or drawing into
+        a folder the run is about to remove); idempotent."""
+        for p in self._processes:
+            if p.poll() is None:
+                p.kill()
+            for stream in (p.stdin, p.stdout):
+                if stream is not None:
+                    stream.close()
+            p.wait()
+        self._processes = []
+
+    @staticmethod
+    def serve() -> None:
+        """The helper process's main: warm up, read one job from stdin, draw it, answer on stdout."""
+        reply = os.fdopen(os.dup(1), "wb")
+        os.dup2(2, 1)  # stray prints go to stderr, the answer alone to the parent
+        _warm_up()
+        try:
+            data, folder, names = pickle.load(sys.stdin.buffer)
+        except (EOFError, OSError, pickle.UnpicklingError):  # the run ended without figures
+            os._exit(0)
+        try:
+            if not Path(folder).is_dir():  # never create the run's (removed) temporary folder
+                raise FileNotFoundError(2, "No such folder", folder)
+            answer = ("ok", [str(p) for p in save_all(data, folder, names)])
+            payload = pickle.dumps(answer)
+        except BaseException as exc:
+            try:
+                payload = pickle.dumps(("error", exc))
+            except Exception:
+                payload = pickle.dumps(("error", RuntimeError(f"{type(exc).__name__}: {exc}")))
+        reply.write(payload)
+        reply.flush()
+        os._exit(0)  # no interpreter teardown: the parent waits for this exit
+
+
+def _warm_up() -> None:
+    """Import what drawing needs and draw a small figure into memory (fonts, mathtext, PNG)."""
+    import io
+
+    fig = agg_figure((1, 1))
+    ax = fig.subplots()
+    ax.plot([0.0, 1.0], [0.0, 1.0], label="$f_n$ Δ")
+    ax.legend()
+    ax.set_title("—")
+    fig.savefig(io.BytesIO(), dpi=DPI, format="png")

@@ -148,27 +148,44 @@ def run_task(
         items.append(("sim.save_dt", save_dt))
     LimitPolicy(timeout_s=timeout_s)  # a bad timeout is refused before anything is built
     folder = Path(out) if out is not None else Path("results") / f"{task}-{scenario}"
-    with clock.phase("build_s"):
-        built = build_scenario(scenario, task, controller=controller, overrides=items, duration=duration)
-        check_output_folder(folder, RESULT_FILES + ANIMATION_FILES)
-    wall0 = time.perf_counter()
-    with clock.phase("simulate_s"):
-        result = simulate_scenario(built, progress=progress, timeout_s=timeout_s)
-    with clock.phase("analyze_s"):
-        analysis = analyze(built, result)
+    from .. import plotting
+
+    # the figures' helper processes import matplotlib while this one builds and simulates
+    figures = plotting.FigureProcesses.start() if plots else None
+    try:
+        with clock.phase("build_s"):
+            built = build_scenario(scenario, task, controller=controller, overrides=items, duration=duration)
+            check_output_folder(folder, RESULT_FILES + ANIMATION_FILES)
+        wall0 = time.perf_counter()
+        with clock.phase("simulate_s"):
+            result = simulate_scenario(built, progress=progress, timeout_s=timeout_s)
+        with clock.phase("analyze_s"):
+            analysis = analyze(built, result)
+    except BaseException:
+        if figures is not None:
+            figures.close()
+        raise
     analysis.metrics["wall_time_s"] = time.perf_counter() - wall0
     analysis.metrics["wall_over_sim"] = analysis.metrics["wall_time_s"] / max(
         analysis.metrics["duration_s"], 1e-12
     )
 
     def write(tmp: Path) -> None:
-        result.save(tmp / "result.npz")
-        result.to_csv(tmp / "result.csv")
-        if plots:
-            with clock.phase("plots_s"):
-                from ..plotting import save_all
-
-                save_all(analysis, tmp)
+        try:
+            if figures is not None:
+                with clock.phase("plots_s"):
+                    figures.send(analysis, tmp)  # drawn while the data files are written
+            result.save(tmp / "result.npz")
+            result.to_csv(tmp / "result.csv")
+            if plots:
+                with clock.phase("plots_s"):
+                    if figures is not None:
+                        figures.wait()
+                    else:
+                        plotting.save_all(analysis, tmp)
+        finally:
+            if figures is not None:  # before `publish` removes a failed run's folder
+                figures.close()
         analysis.timing = clock.timing()
         analysis.write(tmp)
         RunRecord(task, scenario, controller, built.sim.duration, built.sim.save_dt, tuple(items)).write_into(

@@ -320,6 +320,19 @@ def _sweep(args) -> int:
 
 
 def _run(args) -> int:
+    figures = None
+    if not (args.no_plots or args.all or args.list_parameters):
+        from .plotting import FigureProcess
+
+        figures = FigureProcess.start()  # imports matplotlib while this process imports the rest
+    try:
+        return _run_with(args, figures)
+    finally:
+        if figures is not None:
+            figures.close()
+
+
+def _run_with(args, figures) -> int:
     from .tasks.run import list_parameters, run_grid, run_task
 
     if args.list_parameters:
@@ -354,6 +367,7 @@ def _run(args) -> int:
         plots=not args.no_plots,
         timeout_s=args.timeout,
         animate=args.animate,
+        figures=figures,
     )
     print(report.summary_text())
     if args.animate:

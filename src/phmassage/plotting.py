@@ -13,8 +13,8 @@ and no figure stays registered with pyplot. The layout is fixed (``subplots_adju
 margin widened to the measured y tick labels, so that none is cut) rather than computed by
 constrained layout, which for these figures cost about as much as drawing them.
 
-A run draws its figures in helper processes (:class:`FigureProcesses`): started with the run,
-they import matplotlib and load its fonts while the run builds and simulates (on the other core of
+A run draws its figures in helper processes (:class:`FigureProcess`): started with the run,
+it imports matplotlib and load its fonts while the run builds and simulates (on the other core of
 a two-core machine), then get the figures' data (:class:`FigureData`, arrays and labels) and draw
 them side by side while the run writes its data files. A process that has imported matplotlib
 itself (a notebook, a script with its own ``rcParams``) draws in-process, with its settings. The
@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import os
 import pickle
+import signal
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -43,7 +44,7 @@ __all__ = [
     "agg_figure",
     "DPI",
     "FigureData",
-    "FigureProcesses",
+    "FigureProcess",
 ]
 
 #: resolution of the written PNG files: 800 × 800 pixels for the 8 × 8 in figures
@@ -152,8 +153,11 @@ def _save(fig, axes, path) -> Path:
 
 def plot_forces(analysis, path) -> Path:
     """Contact forces (top) and the wrist sensor's six components (bottom)."""
+    return _draw("forces.png", analysis, path)
+
+
+def _forces(analysis, axes) -> None:
     t = analysis.t
-    fig, axes = _figure(3, (8, 8), _TALL)
     ax = axes[0]
     _shade_ramp(ax, analysis)
     ax.plot(t, analysis.normal_force, label="normal $f_n$", color="C0")
@@ -165,14 +169,16 @@ def plot_forces(analysis, path) -> Path:
     _sensor_panel(axes[1], analysis, 0, ("$f_x$", "$f_y$", "$f_z$"), "sensor force (N)")
     _sensor_panel(axes[2], analysis, 3, ("$τ_x$", "$τ_y$", "$τ_z$"), "sensor torque (N·m)")
     axes[2].set_xlabel("time (s)")
-    return _save(fig, axes, path)
 
 
 def plot_energy(analysis, path) -> Path:
     """Storages per component, cumulative dissipation and setpoint work, ledger residual."""
+    return _draw("energy.png", analysis, path)
+
+
+def _energy(analysis, axes) -> None:
     led = analysis.ledger
     t = led.t
-    fig, axes = _figure(3, (8, 8), _TALL)
     ax = axes[0]
     for name, values in led.storage.items():
         ax.plot(t, values - values[0], label=f"H {name} − H(0)")
@@ -197,13 +203,15 @@ def plot_energy(analysis, path) -> Path:
     ax.set_ylabel("ledger residual (J)")
     ax.set_xlabel("time (s)")
     ax.grid(alpha=0.3)
-    return _save(fig, axes, path)
 
 
 def plot_contact(analysis, path) -> Path:
     """Signed distance Δ (mm) and the contact timeline."""
+    return _draw("contact.png", analysis, path)
+
+
+def _contact(analysis, axes) -> None:
     t = analysis.t
-    fig, axes = _figure(2, (8, 5), _WIDE, height_ratios=[3, 1])
     ax = axes[0]
     _shade_ramp(ax, analysis)
     ax.plot(t, 1e3 * analysis.delta, color="C2")
@@ -215,6 +223,27 @@ def plot_contact(analysis, path) -> Path:
     ax.fill_between(t, 0, analysis.in_contact.astype(float), step="post", color="C3", alpha=0.6)
     ax.set_yticks([0, 1], ["separated", "contact"])
     ax.set_xlabel("time (s)")
+
+
+#: each figure: its drawing, and its axes (rows, size in inches, margins, gridspec keywords)
+_KINDS = {
+    "forces.png": (_forces, 3, (8, 8), _TALL, {}),
+    "energy.png": (_energy, 3, (8, 8), _TALL, {}),
+    "contact.png": (_contact, 2, (8, 5), _WIDE, {"height_ratios": [3, 1]}),
+}
+
+
+def _blank(name: str):
+    """(figure, axes) of the figure `name`, laid out and empty."""
+    _, n_rows, figsize, margins, gridspec = _KINDS[name]
+    return _figure(n_rows, figsize, margins, **gridspec)
+
+
+def _draw(name: str, analysis, path, blank=None) -> Path:
+    """Draw the figure `name` of `analysis` on `blank` (made by :func:`_blank`; default a new
+    one) and save it to `path`."""
+    fig, axes = blank if blank is not None else _blank(name)
+    _KINDS[name][0](analysis, axes)
     return _save(fig, axes, path)
 
 
@@ -227,8 +256,7 @@ def save_all(analysis, folder, names=FIGURE_FILES) -> list[Path]:
     `names` picks some of them (in this order)."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    draw = {"forces.png": plot_forces, "energy.png": plot_energy, "contact.png": plot_contact}
-    return [draw[name](analysis, folder / name) for name in FIGURE_FILES if name in names]
+    return [_draw(name, analysis, folder / name) for name in FIGURE_FILES if name in names]
 
 
 @final
@@ -292,123 +320,152 @@ class FigureData:
         )
 
 
-#: the figures each helper process draws (two processes: about the same drawing time each)
+#: what each of the two drawing processes draws (about the same time each)
 _SHARES = (("forces.png",), ("energy.png", "contact.png"))
 
 
 @final
-class FigureProcesses:
-    """Helper processes that draw a run's figures (module docstring).
+class FigureProcess:
+    """A helper process that draws a run's figures (module docstring).
 
-    :meth:`start` launches them (each imports matplotlib and draws a throw-away figure, loading
-    the fonts, then waits); :meth:`send` gives them the data and the folder; :meth:`wait`
-    returns the paths once every file is written, or raises the error a process met (its own
-    exception: an ``OSError`` for a full disk, say); :meth:`close` ends whatever still runs.
+    :meth:`start` launches it: it imports matplotlib, draws a throw-away figure (loading the
+    fonts, mathtext, the PNG writer) and makes the three empty figures, then waits. :meth:`send`
+    gives it the data and the folder: it forks (where the system can), so that two processes draw
+    side by side, forces in one, energy and contact in the other. :meth:`wait` returns the paths
+    once every file is written, or raises the error met (the drawing's own exception: an
+    ``OSError`` for a full disk, say). :meth:`close` ends whatever still runs.
     """
 
-    def __init__(self, processes: list):
-        self._processes = processes
+    def __init__(self, process: subprocess.Popen):
+        self._process = process
+        self._closed = False
 
     @classmethod
-    def start(cls, n_processes: int | None = None) -> FigureProcesses | None:
-        """Start the helpers; None where figures are better drawn in-process: matplotlib already
-        imported here (its ``rcParams`` and back end apply), or a process that cannot be started.
-        `n_processes`: default 2 (1 on a single-core machine)."""
-        if "matplotlib" in sys.modules:
+    def start(cls, *, unless_imported: bool = True) -> FigureProcess | None:
+        """Start the helper; None where figures are better drawn in-process: matplotlib already
+        imported here (its ``rcParams`` and back end apply; `unless_imported` False starts the
+        helper anyway), or no process could be started."""
+        if unless_imported and "matplotlib" in sys.modules:
             return None
-        if n_processes is None:
-            n_processes = 2 if (os.cpu_count() or 1) >= 2 else 1
         src = str(Path(__file__).resolve().parents[1])  # this phmassage, whatever sys.path says
-        env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, (src, os.environ.get("PYTHONPATH"))))}
-        code = "from phmassage.plotting import FigureProcesses as F; F.serve()"
-        processes = []
+        path = os.pathsep.join(filter(None, (src, os.environ.get("PYTHONPATH"))))
+        code = "from phmassage.plotting import FigureProcess; FigureProcess.serve()"
         try:
-            for _ in range(n_processes):
-                processes.append(
-                    subprocess.Popen(
-                        [sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env
-                    )
-                )
+            process = subprocess.Popen(
+                [sys.executable, "-c", code],
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                env={**os.environ, "PYTHONPATH": path},
+                start_new_session=hasattr(os, "killpg"),  # its own group: close() ends the fork too
+            )
         except OSError:
-            cls(processes).close()
             return None
-        return cls(processes)
+        return cls(process)
 
     def send(self, analysis, folder) -> None:
-        """Give the processes the figures' data (:class:`FigureData`) and `folder`; they draw now."""
+        """Give the helper the figures' data (:class:`FigureData`) and `folder`; it draws now."""
         data = FigureData.of(analysis)
-        shares = _SHARES if len(self._processes) > 1 else (FIGURE_FILES,)
-        for p, names in zip(self._processes, shares, strict=False):
-            try:
-                pickle.dump((data, str(folder), names), p.stdin, protocol=pickle.HIGHEST_PROTOCOL)
-                p.stdin.close()
-            except OSError:  # a process that died: wait() says so
-                pass
+        if self._closed:
+            return
+        try:
+            pickle.dump((data, str(folder)), self._process.stdin, protocol=pickle.HIGHEST_PROTOCOL)
+            self._process.stdin.close()
+        except OSError:  # the helper died: wait() says so
+            pass
 
     def wait(self) -> list[Path]:
-        """The written figures in :data:`FIGURE_FILES` order; raises what a process raised.
+        """The written figures in :data:`FIGURE_FILES` order; raises what the drawing raised.
 
         Raises
         ------
         ResourceError
-            If a process ended without an answer (killed, out of memory).
+            If the helper ended without an answer (killed, out of memory).
         """
-        paths, error = [], None
-        for p in self._processes:
+        status, value = "error", None
+        if not self._closed:
             try:
-                status, value = pickle.load(p.stdout)
+                status, value = pickle.load(self._process.stdout)
             except (EOFError, OSError, pickle.UnpicklingError):
-                code = p.wait()
-                status, value = (
-                    "error",
-                    ResourceError(
-                        f"the process drawing the figures ended (exit code {code}) without writing them."
-                    ),
-                )
-            if status == "ok":
-                paths += [Path(v) for v in value]
-            elif error is None:
-                error = value
+                pass
         self.close()
-        if error is not None:
-            raise error
-        return sorted(paths, key=lambda p: FIGURE_FILES.index(p.name))
+        if status != "ok":
+            raise value if value is not None else _ended(self._process.returncode)
+        return [Path(v) for v in value]
 
     def close(self) -> None:
-        """End the processes: those still running are killed (waiting for data, or drawing into
-        a folder the run is about to remove); idempotent."""
-        for p in self._processes:
-            if p.poll() is None:
+        """End the helper and its fork if still running (waiting for data, or drawing into a
+        folder the run is about to remove); idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        p = self._process
+        try:  # before the helper is reaped, so that its process group is still its own
+            if hasattr(os, "killpg"):
+                os.killpg(p.pid, signal.SIGKILL)
+            else:
                 p.kill()
-            for stream in (p.stdin, p.stdout):
-                if stream is not None:
-                    stream.close()
-            p.wait()
-        self._processes = []
+        except OSError:  # already gone
+            pass
+        for stream in (p.stdin, p.stdout):
+            if stream is not None:
+                stream.close()
+        p.wait()
 
     @staticmethod
     def serve() -> None:
-        """The helper process's main: warm up, read one job from stdin, draw it, answer on stdout."""
+        """The helper's main: warm up, read one job from stdin, draw it, answer on stdout."""
         reply = os.fdopen(os.dup(1), "wb")
         os.dup2(2, 1)  # stray prints go to stderr, the answer alone to the parent
         _warm_up()
+        blank = {name: _blank(name) for name in FIGURE_FILES}
         try:
-            data, folder, names = pickle.load(sys.stdin.buffer)
+            data, folder = pickle.load(sys.stdin.buffer)
         except (EOFError, OSError, pickle.UnpicklingError):  # the run ended without figures
             os._exit(0)
-        try:
-            if not Path(folder).is_dir():  # never create the run's (removed) temporary folder
-                raise FileNotFoundError(2, "No such folder", folder)
-            answer = ("ok", [str(p) for p in save_all(data, folder, names)])
-            payload = pickle.dumps(answer)
-        except BaseException as exc:
-            try:
-                payload = pickle.dumps(("error", exc))
-            except Exception:
-                payload = pickle.dumps(("error", RuntimeError(f"{type(exc).__name__}: {exc}")))
-        reply.write(payload)
+        if hasattr(os, "fork") and (os.cpu_count() or 1) >= 2:
+            answers = _draw_forked(data, folder, blank)
+        else:
+            answers = [_draw_share(data, folder, FIGURE_FILES, blank)]
+        errors = [value for status, value in answers if status != "ok"]
+        answer = ("error", errors[0]) if errors else ("ok", [p for _, paths in answers for p in paths])
+        reply.write(pickle.dumps(answer))
         reply.flush()
         os._exit(0)  # no interpreter teardown: the parent waits for this exit
+
+
+def _ended(code) -> ResourceError:
+    return ResourceError(f"the process drawing the figures ended (exit code {code}) without writing them.")
+
+
+def _draw_share(data, folder, names, blank) -> tuple:
+    """("ok", [paths]) or ("error", exception) of drawing `names`; the exception picklable."""
+    try:
+        if not Path(folder).is_dir():  # never re-create a run's removed temporary folder
+            raise FileNotFoundError(2, "No such folder", folder)
+        return "ok", [str(_draw(name, data, Path(folder) / name, blank[name])) for name in names]
+    except BaseException as exc:
+        try:
+            pickle.dumps(exc)
+        except Exception:
+            exc = RuntimeError(f"{type(exc).__name__}: {exc}")
+        return "error", exc
+
+
+def _draw_forked(data, folder, blank) -> list:
+    """The two shares of :data:`_SHARES`, the first drawn by a fork of this process."""
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the fork: draw, answer through the pipe, end without teardown
+        os.close(r)
+        with os.fdopen(w, "wb") as out:
+            out.write(pickle.dumps(_draw_share(data, folder, _SHARES[0], blank)))
+        os._exit(0)
+    os.close(w)
+    mine = _draw_share(data, folder, _SHARES[1], blank)
+    with os.fdopen(r, "rb") as inp:
+        theirs = inp.read()
+    _, status = os.waitpid(pid, 0)
+    return [pickle.loads(theirs) if theirs else ("error", _ended(status)), mine]
 
 
 def _warm_up() -> None:

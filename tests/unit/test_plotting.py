@@ -180,3 +180,76 @@ def test_agg_figure_displays_as_png_in_a_notebook():
     )
     p = _python(code)
     assert "image/png" in json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def _bytes(folder: Path) -> dict:
+    return {name: (folder / name).read_bytes() for name in FIGURES}
+
+
+def test_helper_process_draws_the_files_drawn_in_process(tmp_path):
+    """FigureProcess (matplotlib imported in a helper, forked to draw two shares side by side)
+    writes the same PNG files, byte for byte, as save_all in this process on the same data."""
+    from phmassage.plotting import FigureProcess
+
+    save_all(_wide_analysis(), tmp_path / "here")
+    helper = FigureProcess.start(unless_imported=False)
+    assert helper is not None
+    (tmp_path / "helper").mkdir()
+    helper.send(_wide_analysis(), tmp_path / "helper")
+    paths = helper.wait()
+    assert [p.name for p in paths] == list(FIGURES) and all(p.parent == tmp_path / "helper" for p in paths)
+    assert _bytes(tmp_path / "helper") == _bytes(tmp_path / "here")
+    helper.close()  # idempotent
+
+
+def test_helper_process_raises_the_drawing_error(tmp_path):
+    """A drawing that fails in the helper raises its own exception here (a sensor wrench of the
+    wrong length: matplotlib's ValueError, as in-process); a folder that does not exist is never
+    created (FileNotFoundError)."""
+    from phmassage.plotting import FigureProcess
+
+    bad = _wide_analysis()
+    bad = _WideAnalysis(**{**bad.__dict__, "sensor_wrench": bad.sensor_wrench[:-1]})
+    with pytest.raises(ValueError):
+        save_all(bad, tmp_path / "here")
+    helper = FigureProcess.start(unless_imported=False)
+    (tmp_path / "helper").mkdir()
+    helper.send(bad, tmp_path / "helper")
+    with pytest.raises(ValueError):
+        helper.wait()
+    helper = FigureProcess.start(unless_imported=False)
+    helper.send(_wide_analysis(), tmp_path / "gone")
+    with pytest.raises(FileNotFoundError):
+        helper.wait()
+    assert not (tmp_path / "gone").exists()
+
+
+def test_closed_helper_process_draws_nothing(tmp_path):
+    """A helper ended before it got its data (a run that failed) answers with ResourceError."""
+    from phmassage.errors import ResourceError
+    from phmassage.plotting import FigureProcess
+
+    helper = FigureProcess.start(unless_imported=False)
+    helper.close()
+    helper.send(_wide_analysis(), tmp_path)
+    with pytest.raises(ResourceError, match="ended"):
+        helper.wait()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_run_in_a_fresh_process_draws_in_the_helper(tmp_path):
+    """``phmassage run`` in a fresh interpreter: matplotlib never imported in the run's process
+    (a helper drew the figures), the figures uncut and equal, byte for byte, to those the same
+    run draws in-process (a second interpreter that imports matplotlib first)."""
+    runs = {}
+    for where, first in (("helper", ""), ("here", "import matplotlib\n")):
+        out = tmp_path / where
+        code = (
+            f"import sys, json\n{first}from phmassage.cli import main\n"
+            f"code = main(['run', '--duration', '0.4', '--out', {str(out)!r}])\n"
+            "print(json.dumps([code, 'matplotlib' in sys.modules]))"
+        )
+        runs[where] = json.loads(_python(code).stdout.strip().splitlines()[-1])
+    assert runs == {"helper": [0, False], "here": [0, True]}
+    _check_figures(tmp_path / "helper")
+    assert _bytes(tmp_path / "helper") == _bytes(tmp_path / "here")

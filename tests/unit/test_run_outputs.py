@@ -6,6 +6,8 @@ a success leaves exactly the new set), and no temporary folder left beside `out`
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
 import phmassage.tasks.run as run_module
@@ -86,11 +88,36 @@ def test_failure_while_writing_leaves_the_previous_results(tmp_path, previous, m
         (folder / "forces.png").write_bytes(b"half")
         raise OSError(28, "No space left on device")
 
+    import matplotlib  # noqa: F401  (imported here: the run draws in this process, with save_all)
+
     import phmassage.plotting
 
     monkeypatch.setattr(phmassage.plotting, "save_all", broken_plots)
     with pytest.raises(ResourceError, match="No space left"):
         run_task(duration=DURATION, out=out)
+    assert _snapshot(out) == before and _siblings(out) == ["run"]
+
+
+def test_failure_of_the_figure_process_leaves_the_previous_results(tmp_path, previous, monkeypatch):
+    """A drawing that fails in the helper process (its data broken here: a sensor wrench one
+    sample short) fails the run with the helper's exception; `out` keeps what it held."""
+    import phmassage.plotting as plotting
+
+    out = tmp_path / "run"
+    out.mkdir()
+    for name, data in _snapshot(previous).items():
+        (out / name).write_bytes(data)
+    before = _snapshot(out)
+    real = plotting.FigureData.of
+
+    def broken(analysis):
+        data = real(analysis)
+        return dataclasses.replace(data, sensor_wrench=data.sensor_wrench[:-1])
+
+    monkeypatch.setattr(plotting.FigureData, "of", broken)
+    helper = plotting.FigureProcess.start(unless_imported=False)
+    with pytest.raises(ValueError):
+        run_task(duration=DURATION, out=out, figures=helper)
     assert _snapshot(out) == before and _siblings(out) == ["run"]
 
 

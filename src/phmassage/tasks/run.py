@@ -117,6 +117,7 @@ def run_task(
     progress=None,
     timeout_s: float | None = None,
     animate: bool = False,
+    figures=None,
 ) -> TaskAnalysis:
     """Build, simulate and report one task in one scenario; return its analysis.
 
@@ -125,6 +126,12 @@ def run_task(
     ``report.json`` keeps what the run was made from under ``"run"``
     (:class:`~phmassage.tasks.record.RunRecord`).  With `animate`, also ``animation.html`` and
     ``animation.gif`` (:func:`phmassage.animation.write_animation`).
+
+    The figures are drawn by a helper process (:class:`phmassage.plotting.FigureProcess`) that
+    imports matplotlib while the run builds and simulates: `figures` is one started earlier
+    (``phmassage run`` starts it before its own imports), which the run then owns and ends; by
+    default the run starts one (none where this process has imported matplotlib: the figures
+    are drawn here, with its settings).
 
     The files are written into a temporary folder beside `out` and moved into place together
     at the end (:func:`publish`): a failure leaves what `out` held before untouched, and the
@@ -150,8 +157,11 @@ def run_task(
     folder = Path(out) if out is not None else Path("results") / f"{task}-{scenario}"
     from .. import plotting
 
-    # the figures' helper processes import matplotlib while this one builds and simulates
-    figures = plotting.FigureProcesses.start() if plots else None
+    if not plots and figures is not None:
+        figures.close()
+        figures = None
+    elif plots and figures is None:
+        figures = plotting.FigureProcess.start()  # imports matplotlib while this one builds
     try:
         with clock.phase("build_s"):
             built = build_scenario(scenario, task, controller=controller, overrides=items, duration=duration)

@@ -10,7 +10,10 @@ Seconds on :func:`time.perf_counter`:
 * ``simulate_s``: :func:`~phmassage.tasks.run.simulate_scenario` (a compile of kernels on first
   use included);
 * ``analyze_s``: :func:`~phmassage.tasks.report.analyze`;
-* ``plots_s``: the figures (matplotlib's import included; 0 with ``--no-plots``);
+* ``plots_s``: the figures: handing their data to the helper process that draws them
+  (:class:`~phmassage.plotting.FigureProcess`, which imported matplotlib while the run built
+  and simulated) and, after the data files are written, waiting for it; or drawing them in this
+  process where it has imported matplotlib (0 with ``--no-plots``);
 * ``total_s``: from the process start (the first run of a process) or from the run's own start
   (a later run: ``run --all``) to the moment ``report.json`` is written; it also holds the data
   files and what lies between the phases.

@@ -9,16 +9,9 @@ from __future__ import annotations
 from . import _clock  # noqa: F401  (first: it notes when the package import began, for run timing)
 
 # isort: split
-from importlib.metadata import PackageNotFoundError, version
-
 from ._lazy import lazy_getattr
 from .errors import *  # noqa: F403  (the exception hierarchy, listed in errors.__all__)
 from .errors import __all__ as _error_names
-
-try:
-    __version__ = version("phmassage")
-except PackageNotFoundError:  # pragma: no cover - running from a source tree without install
-    __version__ = "0.0.0+unknown"
 
 # Heavy names (Pinocchio, scipy's integrators) are imported on first use, so that
 # ``import phmassage`` and ``phmassage --version`` stay quick.
@@ -48,7 +41,21 @@ _LAZY = {
 }
 
 
-__getattr__ = lazy_getattr(__name__, _LAZY, globals())
+_lazy_names = lazy_getattr(__name__, _LAZY, globals())
 
 
-__all__ = [*sorted(_LAZY), "__version__", *_error_names]
+def __getattr__(name: str):
+    # __version__ too is read on first use: importlib.metadata costs a run 40-100 ms
+    if name == "__version__":
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            value = version("phmassage")
+        except PackageNotFoundError:  # pragma: no cover - a source tree without install
+            value = "0.0.0+unknown"
+        globals()["__version__"] = value
+        return value
+    return _lazy_names(name)
+
+
+__all__ = [*sorted(_LAZY), "__version__", *_error_names]  # noqa: F405 (__version__: __getattr__)

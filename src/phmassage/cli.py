@@ -28,7 +28,6 @@ import signal
 import sys
 import warnings
 
-from . import __version__
 from .errors import (
     EnergyBalanceError,
     FileFormatError,
@@ -61,6 +60,19 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_CODES["bad_input"], f"{self.prog}: error: {message} (see `{self.prog} --help`)\n")
 
 
+class _Version(argparse.Action):
+    """``--version``: the package version, read (importlib.metadata) only when asked for."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from . import __version__
+
+        print(f"phmassage {__version__}")  # on stdout, as argparse's "version" action
+        parser.exit()
+
+
 class _Terminated(BaseException):
     """SIGTERM, raised in the main thread so that cleanup code runs as for Ctrl-C."""
 
@@ -80,7 +92,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="Exit codes: 0 ok, 1 internal error, 2 bad input, 3 a run failed, 4 input/output, "
         "130 interrupted.",
     )
-    parser.add_argument("--version", action="version", version=f"phmassage {__version__}")
+    parser.add_argument("--version", action=_Version, help="show the version and exit")
     parser.add_argument("--debug", action="store_true", help="print the traceback of a failure")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 

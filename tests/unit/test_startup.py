@@ -45,6 +45,23 @@ def test_run_path_loads_no_heavy_package(statement):
     assert run_python(code) == "[]"
 
 
+def test_version_is_read_on_first_use():
+    """``import phmassage, phmassage.cli`` reads no package metadata (importlib.metadata: 40-100 ms
+    of a run); ``phmassage.__version__`` and ``phmassage --version`` give the installed version
+    (oracle: importlib.metadata itself)."""
+    code = (
+        "import sys, contextlib, io\nimport phmassage, phmassage.cli\n"
+        "before = 'importlib.metadata' in sys.modules\n"
+        "out = io.StringIO()\n"
+        "with contextlib.redirect_stdout(out), contextlib.suppress(SystemExit):\n"
+        "    phmassage.cli.main(['--version'])\n"
+        "from importlib.metadata import version\n"
+        "print(before, phmassage.__version__ == version('phmassage'), out.getvalue().strip() == "
+        "f'phmassage {version(\"phmassage\")}')"
+    )
+    assert run_python(code) == "False True True"
+
+
 def test_python_kernels_never_load_numba():
     """With PHMASSAGE_KERNELS=python a build and a short run of a non-default variant never import
     numba (the fallback kind calls the plain functions only)."""

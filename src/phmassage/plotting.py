@@ -23,6 +23,7 @@ files are the same either way: the same drawing code, on the same data.
 
 from __future__ import annotations
 
+import io
 import os
 import pickle
 import signal
@@ -141,14 +142,14 @@ def _sensor_panel(ax, analysis, first: int, names, ylabel: str) -> None:
     ax.grid(alpha=0.3)
 
 
-def _save(fig, axes, path) -> Path:
-    """Fit the left margin to `axes`, draw `fig` once into `path` (PNG, :data:`DPI`, zlib level 3:
+def _png(fig, axes) -> bytes:
+    """Fit the left margin to `axes`, draw `fig` once into PNG bytes (:data:`DPI`, zlib level 3:
     half the encoding time of the default 6 for 4 % more bytes); no pyplot holds the figure, so
     it is freed with its last reference."""
     _fit_left(fig, axes)
-    path = Path(path)
-    fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": 3})
-    return path
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=DPI, pil_kwargs={"compress_level": 3})
+    return buffer.getvalue()
 
 
 def plot_forces(analysis, path) -> Path:
@@ -239,12 +240,19 @@ def _blank(name: str):
     return _figure(n_rows, figsize, margins, **gridspec)
 
 
-def _draw(name: str, analysis, path, blank=None) -> Path:
-    """Draw the figure `name` of `analysis` on `blank` (made by :func:`_blank`; default a new
-    one) and save it to `path`."""
+def _render(name: str, analysis, blank=None) -> bytes:
+    """The PNG bytes of the figure `name` of `analysis`, drawn on `blank` (made by
+    :func:`_blank`; default a new one)."""
     fig, axes = blank if blank is not None else _blank(name)
     _KINDS[name][0](analysis, axes)
-    return _save(fig, axes, path)
+    return _png(fig, axes)
+
+
+def _draw(name: str, analysis, path, blank=None) -> Path:
+    """Draw the figure `name` of `analysis` (:func:`_render`) into the file `path`."""
+    path = Path(path)
+    path.write_bytes(_render(name, analysis, blank))
+    return path
 
 
 #: the run's figures, in the order :func:`save_all` writes them
@@ -329,9 +337,11 @@ class FigureProcess:
     """A helper process that draws a run's figures (module docstring).
 
     :meth:`start` launches it: it imports matplotlib, draws a throw-away figure (loading the
-    fonts, mathtext, the PNG writer) and makes the three empty figures, then waits. :meth:`send`
-    gives it the data and the folder: it forks (where the system can), so that two processes draw
-    side by side, forces in one, energy and contact in the other. :meth:`wait` returns the paths
+    fonts, mathtext, the PNG writer) and makes the three empty figures, then waits.
+    :meth:`send_ledger` (optional, after the simulation) lets it draw the energy figure while
+    the run analyses. :meth:`send` gives it the data and the folder: it forks (where the system
+    can), so that two processes draw side by side, forces in one, energy and contact in the
+    other. :meth:`wait` returns the paths
     once every file is written, or raises the error met (the drawing's own exception: an
     ``OSError`` for a full disk, say). :meth:`close` ends whatever still runs.
     """
@@ -362,14 +372,23 @@ class FigureProcess:
             return None
         return cls(process)
 
+    def send_ledger(self, ledger) -> None:
+        """Give the helper the run's energy ledger: it draws the energy figure (into memory)
+        before the rest of the data comes (:meth:`send`: the same ledger)."""
+        self._post(("ledger", LedgerLines.of(ledger)), last=False)
+
     def send(self, analysis, folder) -> None:
         """Give the helper the figures' data (:class:`FigureData`) and `folder`; it draws now."""
-        data = FigureData.of(analysis)
+        self._post(("figures", FigureData.of(analysis), str(folder)), last=True)
+
+    def _post(self, message: tuple, *, last: bool) -> None:
         if self._closed:
             return
         try:
-            pickle.dump((data, str(folder)), self._process.stdin, protocol=pickle.HIGHEST_PROTOCOL)
-            self._process.stdin.close()
+            pickle.dump(message, self._process.stdin, protocol=pickle.HIGHEST_PROTOCOL)
+            self._process.stdin.flush()
+            if last:
+                self._process.stdin.close()
         except OSError:  # the helper died: wait() says so
             pass
 
@@ -418,14 +437,21 @@ class FigureProcess:
         os.dup2(2, 1)  # stray prints go to stderr, the answer alone to the parent
         _warm_up()
         blank = {name: _blank(name) for name in FIGURE_FILES}
+        drawn = {}  # figures drawn before their folder was known: name -> PNG bytes or exception
         try:
-            data, folder = pickle.load(sys.stdin.buffer)
+            message = pickle.load(sys.stdin.buffer)
+            if message[0] == "ledger":
+                drawn["energy.png"] = _attempt(
+                    _render, "energy.png", _LedgerOnly(message[1]), blank["energy.png"]
+                )
+                message = pickle.load(sys.stdin.buffer)
+            _, data, folder = message
         except (EOFError, OSError, pickle.UnpicklingError):  # the run ended without figures
             os._exit(0)
         if hasattr(os, "fork") and (os.cpu_count() or 1) >= 2:
-            answers = _draw_forked(data, folder, blank)
+            answers = _draw_forked(data, folder, blank, drawn)
         else:
-            answers = [_draw_share(data, folder, FIGURE_FILES, blank)]
+            answers = [_draw_share(data, folder, FIGURE_FILES, blank, drawn)]
         errors = [value for status, value in answers if status != "ok"]
         answer = ("error", errors[0]) if errors else ("ok", [p for _, paths in answers for p in paths])
         reply.write(pickle.dumps(answer))
@@ -437,12 +463,39 @@ def _ended(code) -> ResourceError:
     return ResourceError(f"the process drawing the figures ended (exit code {code}) without writing them.")
 
 
-def _draw_share(data, folder, names, blank) -> tuple:
-    """("ok", [paths]) or ("error", exception) of drawing `names`; the exception picklable."""
+@final
+@dataclass(frozen=True)
+class _LedgerOnly:
+    """What the energy figure reads of an analysis: its ledger."""
+
+    ledger: LedgerLines
+
+
+def _attempt(function, *args):
+    """``function(*args)``, or the exception it raised."""
+    try:
+        return function(*args)
+    except Exception as exc:
+        return exc
+
+
+def _draw_share(data, folder, names, blank, drawn) -> tuple:
+    """("ok", [paths]) or ("error", exception) of drawing `names` into `folder` (those in
+    `drawn` already drawn: written); the exception picklable."""
     try:
         if not Path(folder).is_dir():  # never re-create a run's removed temporary folder
             raise FileNotFoundError(2, "No such folder", folder)
-        return "ok", [str(_draw(name, data, Path(folder) / name, blank[name])) for name in names]
+        paths = []
+        for name in names:
+            path = Path(folder) / name
+            if name in drawn:
+                if isinstance(drawn[name], BaseException):
+                    raise drawn[name]
+                path.write_bytes(drawn[name])
+            else:
+                _draw(name, data, path, blank[name])
+            paths.append(str(path))
+        return "ok", paths
     except BaseException as exc:
         try:
             pickle.dumps(exc)
@@ -451,17 +504,17 @@ def _draw_share(data, folder, names, blank) -> tuple:
         return "error", exc
 
 
-def _draw_forked(data, folder, blank) -> list:
+def _draw_forked(data, folder, blank, drawn) -> list:
     """The two shares of :data:`_SHARES`, the first drawn by a fork of this process."""
     r, w = os.pipe()
     pid = os.fork()
     if pid == 0:  # the fork: draw, answer through the pipe, end without teardown
         os.close(r)
         with os.fdopen(w, "wb") as out:
-            out.write(pickle.dumps(_draw_share(data, folder, _SHARES[0], blank)))
+            out.write(pickle.dumps(_draw_share(data, folder, _SHARES[0], blank, drawn)))
         os._exit(0)
     os.close(w)
-    mine = _draw_share(data, folder, _SHARES[1], blank)
+    mine = _draw_share(data, folder, _SHARES[1], blank, drawn)
     with os.fdopen(r, "rb") as inp:
         theirs = inp.read()
     _, status = os.waitpid(pid, 0)
@@ -470,8 +523,6 @@ def _draw_forked(data, folder, blank) -> list:
 
 def _warm_up() -> None:
     """Import what drawing needs and draw a small figure into memory (fonts, mathtext, PNG)."""
-    import io
-
     fig = agg_figure((1, 1))
     ax = fig.subplots()
     ax.plot([0.0, 1.0], [0.0, 1.0], label="$f_n$ Δ")

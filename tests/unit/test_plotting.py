@@ -186,15 +186,19 @@ def _bytes(folder: Path) -> dict:
     return {name: (folder / name).read_bytes() for name in FIGURES}
 
 
-def test_helper_process_draws_the_files_drawn_in_process(tmp_path):
-    """FigureProcess (matplotlib imported in a helper, forked to draw two shares side by side)
-    writes the same PNG files, byte for byte, as save_all in this process on the same data."""
+@pytest.mark.parametrize("early_ledger", [False, True])
+def test_helper_process_draws_the_files_drawn_in_process(tmp_path, early_ledger):
+    """FigureProcess (matplotlib imported in a helper, forked to draw two shares side by side;
+    with `send_ledger`, the energy figure drawn before the rest of the data comes) writes the same
+    PNG files, byte for byte, as save_all in this process on the same data."""
     from phmassage.plotting import FigureProcess
 
     save_all(_wide_analysis(), tmp_path / "here")
     helper = FigureProcess.start(unless_imported=False)
     assert helper is not None
     (tmp_path / "helper").mkdir()
+    if early_ledger:
+        helper.send_ledger(_wide_analysis().ledger)
     helper.send(_wide_analysis(), tmp_path / "helper")
     paths = helper.wait()
     assert [p.name for p in paths] == list(FIGURES) and all(p.parent == tmp_path / "helper" for p in paths)
@@ -218,6 +222,7 @@ def test_helper_process_raises_the_drawing_error(tmp_path):
     with pytest.raises(ValueError):
         helper.wait()
     helper = FigureProcess.start(unless_imported=False)
+    helper.send_ledger(_wide_analysis().ledger)
     helper.send(_wide_analysis(), tmp_path / "gone")
     with pytest.raises(FileNotFoundError):
         helper.wait()

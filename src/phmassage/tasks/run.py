@@ -169,6 +169,9 @@ def run_task(
         wall0 = time.perf_counter()
         with clock.phase("simulate_s"):
             result = simulate_scenario(built, progress=progress, timeout_s=timeout_s)
+        if figures is not None:
+            with clock.phase("plots_s"):
+                figures.send_ledger(result.ledger)  # the energy figure is drawn during the analysis
         with clock.phase("analyze_s"):
             analysis = analyze(built, result)
     except BaseException:

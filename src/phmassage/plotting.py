@@ -31,11 +31,12 @@ import subprocess
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import NamedTuple, final
-
-import numpy as np
+from typing import TYPE_CHECKING, NamedTuple, final
 
 from .errors import ResourceError
+
+if TYPE_CHECKING:  # numpy is not imported before the figure helper starts (phmassage run)
+    import numpy as np
 
 __all__ = [
     "plot_forces",
@@ -284,7 +285,7 @@ class LedgerLines:
     @classmethod
     def of(cls, ledger) -> LedgerLines:
         lines = {kind: dict(ledger.lines_of(kind)) for kind in cls.KINDS}
-        return cls(np.asarray(ledger.t), dict(ledger.storage), lines, np.asarray(ledger.residual))
+        return cls(ledger.t, dict(ledger.storage), lines, ledger.residual)
 
     def lines_of(self, kind: str) -> dict:
         """The lines of `kind` by short name (as EnergyLedger.lines_of)."""

@@ -369,7 +369,7 @@ class FigureProcess:
                 env={**os.environ, "PYTHONPATH": path},
                 start_new_session=hasattr(os, "killpg"),  # its own group: close() ends the fork too
             )
-        except OSError:
+        except (OSError, ValueError):  # no interpreter to start (embedded), no process left
             return None
         return cls(process)
 
@@ -436,20 +436,21 @@ class FigureProcess:
         """The helper's main: warm up, read one job from stdin, draw it, answer on stdout."""
         reply = os.fdopen(os.dup(1), "wb")
         os.dup2(2, 1)  # stray prints go to stderr, the answer alone to the parent
-        _warm_up()
-        blank = {name: _blank(name) for name in FIGURE_FILES}
+        blank = _attempt(_ready)  # the empty figures, or what failed (matplotlib missing, say)
         drawn = {}  # figures drawn before their folder was known: name -> PNG bytes or exception
         try:
             message = pickle.load(sys.stdin.buffer)
             if message[0] == "ledger":
-                drawn["energy.png"] = _attempt(
-                    _render, "energy.png", _LedgerOnly(message[1]), blank["energy.png"]
-                )
+                if not isinstance(blank, BaseException):
+                    ledger = _LedgerOnly(message[1])
+                    drawn["energy.png"] = _attempt(_render, "energy.png", ledger, blank["energy.png"])
                 message = pickle.load(sys.stdin.buffer)
             _, data, folder = message
         except (EOFError, OSError, pickle.UnpicklingError):  # the run ended without figures
             os._exit(0)
-        if hasattr(os, "fork") and (os.cpu_count() or 1) >= 2:
+        if isinstance(blank, BaseException):
+            answers = [("error", _picklable(blank))]
+        elif hasattr(os, "fork") and (os.cpu_count() or 1) >= 2:
             answers = _draw_forked(data, folder, blank, drawn)
         else:
             answers = [_draw_share(data, folder, FIGURE_FILES, blank, drawn)]
@@ -498,11 +499,16 @@ def _draw_share(data, folder, names, blank, drawn) -> tuple:
             paths.append(str(path))
         return "ok", paths
     except BaseException as exc:
-        try:
-            pickle.dumps(exc)
-        except Exception:
-            exc = RuntimeError(f"{type(exc).__name__}: {exc}")
-        return "error", exc
+        return "error", _picklable(exc)
+
+
+def _picklable(exc: BaseException) -> BaseException:
+    """`exc`, or a RuntimeError with its type and message where it cannot be pickled."""
+    try:
+        pickle.dumps(exc)
+    except Exception:
+        return RuntimeError(f"{type(exc).__name__}: {exc}")
+    return exc
 
 
 def _draw_forked(data, folder, blank, drawn) -> list:
@@ -520,6 +526,12 @@ def _draw_forked(data, folder, blank, drawn) -> list:
         theirs = inp.read()
     _, status = os.waitpid(pid, 0)
     return [pickle.loads(theirs) if theirs else ("error", _ended(status)), mine]
+
+
+def _ready() -> dict:
+    """Warm up (:func:`_warm_up`), then the three empty figures by name."""
+    _warm_up()
+    return {name: _blank(name) for name in FIGURE_FILES}
 
 
 def _warm_up() -> None:

@@ -258,3 +258,22 @@ def test_run_in_a_fresh_process_draws_in_the_helper(tmp_path):
     assert runs == {"helper": [0, False], "here": [0, True]}
     _check_figures(tmp_path / "helper")
     assert _bytes(tmp_path / "helper") == _bytes(tmp_path / "here")
+
+
+def test_helper_without_matplotlib_raises_its_import_error(tmp_path, monkeypatch):
+    """A helper whose matplotlib cannot be imported (a stand-in package on its path that raises
+    ImportError) answers with that ImportError, raised here as an in-process drawing would; it
+    writes nothing."""
+    from phmassage.plotting import FigureProcess
+
+    fake = tmp_path / "fake" / "matplotlib"
+    fake.mkdir(parents=True)
+    (fake / "__init__.py").write_text("raise ImportError('no matplotlib in this environment')\n")
+    monkeypatch.setenv("PYTHONPATH", str(tmp_path / "fake"))
+    helper = FigureProcess.start(unless_imported=False)
+    (tmp_path / "out").mkdir()
+    helper.send_ledger(_wide_analysis().ledger)
+    helper.send(_wide_analysis(), tmp_path / "out")
+    with pytest.raises(ImportError, match="no matplotlib in this environment"):
+        helper.wait()
+    assert list((tmp_path / "out").iterdir()) == []

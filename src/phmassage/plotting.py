@@ -13,12 +13,15 @@ and no figure stays registered with pyplot. The layout is fixed (``subplots_adju
 margin widened to the measured y tick labels, so that none is cut) rather than computed by
 constrained layout, which for these figures cost about as much as drawing them.
 
-A run draws its figures in helper processes (:class:`FigureProcess`): started with the run,
-it imports matplotlib and load its fonts while the run builds and simulates (on the other core of
-a two-core machine), then get the figures' data (:class:`FigureData`, arrays and labels) and draw
-them side by side while the run writes its data files. A process that has imported matplotlib
-itself (a notebook, a script with its own ``rcParams``) draws in-process, with its settings. The
-files are the same either way: the same drawing code, on the same data.
+A run draws its figures in a helper process (:class:`FigureProcess`): started before the run's
+imports (``phmassage run``) or with the run, it imports matplotlib and loads its fonts while the
+run imports, builds and simulates (on the other core of a two-core machine); it draws the energy
+figure from the ledger while the run analyses, then gets the other figures' data
+(:class:`FigureData`, arrays and labels) and draws them in two processes (a fork) while the run
+writes its data files. A process that has imported matplotlib itself (a notebook, a script with
+its own ``rcParams``) draws in-process, with its settings. The files are the same, byte for byte,
+either way: the same drawing code on the same data. The lines are not decimated: 1001 points a
+line cost little next to the text and ticks of a figure.
 """
 
 from __future__ import annotations
@@ -342,9 +345,9 @@ class FigureProcess:
     :meth:`send_ledger` (optional, after the simulation) lets it draw the energy figure while
     the run analyses. :meth:`send` gives it the data and the folder: it forks (where the system
     can), so that two processes draw side by side, forces in one, energy and contact in the
-    other. :meth:`wait` returns the paths
-    once every file is written, or raises the error met (the drawing's own exception: an
-    ``OSError`` for a full disk, say). :meth:`close` ends whatever still runs.
+    other. :meth:`wait` returns the paths once every file is written, or raises the error met
+    (the drawing's own exception: an ``OSError`` for a full disk, say). :meth:`close` ends
+    whatever still runs.
     """
 
     def __init__(self, process: subprocess.Popen):

@@ -127,26 +127,30 @@ def make_context(t, mode, signals, cache=None) -> Context:
 _MISSING = object()
 
 
-def cached(ctx: Context | None, key, compute):
-    """``compute()``, evaluated once per evaluation point and `key` when the network caches.
+def cached(ctx: Context | None, key, compute, *args):
+    """``compute(*args)``, evaluated once per evaluation point and `key` when the network caches.
 
     The one caching mechanism of the library: the network owns the cache (``ctx.cache``, one
     per component and evaluation point) and its lifetime; a component only names what it
     stores.  With ``ctx`` None or without a cache, `compute` is simply called.
 
+    On a hot path, pass the function and its arguments (``cached(ctx, "pass", self._pass_of,
+    x, u, ctx)``, a bound method) rather than a ``lambda``: no closure is made per call, and
+    on a hit nothing is called.  ``cached(ctx, key, lambda: ...)`` is the same with no `args`.
+
     >>> calls = []
     >>> ctx = Context(cache={})
     >>> cached(ctx, "k", lambda: calls.append(1) or 2.0), cached(ctx, "k", lambda: calls.append(1) or 2.0)
     (2.0, 2.0)
-    >>> len(calls)
-    1
+    >>> len(calls), cached(ctx, "m", max, 1.0, 3.0), cached(ctx, "m", max, 0.0, 0.0)
+    (1, 3.0, 3.0)
     """
     cache = None if ctx is None else ctx.cache
     if cache is None:
-        return compute()
+        return compute(*args)
     value = cache.get(key, _MISSING)  # not try/except: a miss (once per point and key) raises nothing
     if value is _MISSING:
-        value = cache[key] = compute()
+        value = cache[key] = compute(*args)
     return value
 
 

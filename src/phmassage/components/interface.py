@@ -301,9 +301,10 @@ class ContactInterface(AbstractPHSystem):
     def contact_frame(self, ctx: Context) -> ContactFrame:
         """The :class:`~phmassage.contact.kinematics.ContactFrame` (lever arms included) of the
         poses in `ctx` (cached)."""
-        return cached(
-            ctx, "frame", lambda: sphere_contact_frame(self.head, self.surface, *self.flat_poses(ctx))
-        )
+        return cached(ctx, "frame", self._compute_frame, ctx)
+
+    def _compute_frame(self, ctx: Context) -> ContactFrame:
+        return sphere_contact_frame(self.head, self.surface, *self.flat_poses(ctx))
 
     def _delta(self, ctx: Context) -> float:
         """Δ of the poses in `ctx` (cached).
@@ -312,7 +313,7 @@ class ContactInterface(AbstractPHSystem):
         need the frame; the same floats as the frame's Δ); other surfaces read the cached frame:
         the distance query gives it anyway.
         """
-        return cached(ctx, "delta", lambda: self._compute_delta(ctx))
+        return cached(ctx, "delta", self._compute_delta, ctx)
 
     def _compute_delta(self, ctx: Context) -> float:
         if self._is_plane:  # the Δ of sphere_plane_frame, the same floats
@@ -347,7 +348,7 @@ class ContactInterface(AbstractPHSystem):
         torque ``τ_z z_c`` at p_c, moved to the port points (``τ_p = τ_c + (p_c − p) × F``).
         In a network, u is a function of the point, so the pass is cached with the point.
         """
-        return cached(ctx, "evaluation", lambda: self._evaluate(x, u, ctx))
+        return cached(ctx, "evaluation", self._evaluate, x, u, ctx)
 
     def _evaluate(self, x, u, ctx: Context) -> ContactEvaluation:
         """The :class:`ContactEvaluation` of the pass of the point (:meth:`_pass`) and its frame."""
@@ -374,7 +375,7 @@ class ContactInterface(AbstractPHSystem):
         (cached as ``"pass"``; a list, or a float64 array from the compiled kernel): the kernel of
         a Plane (:func:`~phmassage.components.interface_pass.plane_contact_pass`, bound by
         :meth:`bind_kernels`), else the plain pass on the frame of :meth:`contact_frame`."""
-        return cached(ctx, "pass", lambda: self._compute_pass(x, u, ctx))
+        return cached(ctx, "pass", self._compute_pass, x, u, ctx)
 
     def _compute_pass(self, x, u, ctx: Context):
         if type(u) is not _NDARRAY or u.dtype is not _F64:

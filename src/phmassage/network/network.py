@@ -40,6 +40,7 @@ from .workspace import Workspace
 __all__ = ["Network", "NetworkEvaluation"]
 
 _EMPTY_SIGNALS = types.MappingProxyType({})
+_F64 = np.dtype(np.float64)
 
 
 class Network:
@@ -654,10 +655,12 @@ class Network:
         if not self.switched_components:
             return np.zeros(0)
         # the make/break and penetration guards ask at the same (t, x, mode): kept with the point
-        if type(x) is not np.ndarray or x.dtype != np.float64:
+        if type(x) is not np.ndarray or x.dtype is not _F64:
             x = np.asarray(x, dtype=float)
-        if self._plans is not None:
-            return self.mode_plan(mode).switching_functions(t, x)
+        plans = self._plans
+        if plans is not None:
+            got = plans.get(mode) if type(mode) is tuple else None
+            return (got or self.mode_plan(mode)).switching_functions(t, x)
         mode = tuple(mode)
         ws = self._workspace
         ws.caches_at(t, x, mode)  # a new point drops the values kept for the previous one

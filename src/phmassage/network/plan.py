@@ -32,10 +32,12 @@ from typing import final
 import numpy as np
 
 from ..system import AbstractPHSystem, make_context
+from .workspace import key_bytes
 
 __all__ = ["ModePlan", "PlanSpec", "build_mode_plan", "signal_getter"]
 
 _EMPTY = types.MappingProxyType({})
+_F64 = np.dtype(np.float64)
 
 
 def signal_getter(comp, names: tuple):
@@ -179,7 +181,9 @@ class _Writer:
         self.spec, self.mode = spec, mode
         self.ns = {
             "_ws": spec.workspace,
-            "_caches_at": spec.workspace.caches_at,
+            "_nd": np.ndarray,
+            "_F64": _F64,
+            "_key_bytes": key_bytes,
             "_ctx": make_context,
             "_E": _EMPTY,
             "_empty": np.empty,
@@ -210,6 +214,24 @@ class _Writer:
         for s in self.spec.slots:
             self.emit(f"x{s.index} = x[{_sl(s.xs)}]")
 
+    def point(self) -> None:
+        """``caches`` and ``got`` (the contexts, or None) of the point: :meth:`Workspace.caches_at
+        <.workspace.Workspace.caches_at>` written out (the same key, the same fresh dicts)."""
+        fresh = ", ".join("{}" for _ in self.spec.slots)
+        self.emit(
+            "key = (t, _MODE, x.tobytes() if type(x) is _nd and x.dtype is _F64 else _key_bytes(x))",
+            "if _ws.key == key:",
+            "    caches = _ws.caches",
+            "    got = _ws.contexts",
+            "elif _ws.enabled:",
+            f"    caches = _ws.caches = [{fresh}]",
+            "    _ws.key = key",
+            "    _ws.switching = got = _ws.contexts = None",
+            "else:",
+            "    caches = _ws.none",
+            "    got = None",
+        )
+
     def build_contexts(self, slots, publishers, indent: int, view=True, prefix="_pub") -> None:
         """Contexts of `slots` (with their signals) after calling `publishers` ``{index: fn}``."""
         subscribers = {s.index for s in slots if s.sig_in}
@@ -233,7 +255,8 @@ class _Writer:
         pubs = {s.index: s.comp.signals for s in slots if s.publishes}
         names = ", ".join(f"c{s.index}" for s in slots)
         published = ", ".join(f"p{s.index}" if s.publishes else "None" for s in slots) if pubs else None
-        self.emit("caches = _caches_at(t, x, _MODE)", "got = _ws.contexts", "if got is None:")
+        self.point()
+        self.emit("if got is None:")
         self.build_contexts(slots, pubs, 2)
         self.emit(f"_ws.contexts = ([{names}], {'[' + published + ']' if published else None})", indent=2)
         self.emit("else:")
@@ -353,9 +376,10 @@ def _switching_body(w: _Writer):
     slots = [spec.slots[i] for i in needed]
 
     def body():
-        w.emit("caches = _caches_at(t, x, _MODE)", "sw = _ws.switching", "if sw is not None:")
+        w.point()
+        w.emit("sw = _ws.switching", "if sw is not None:")
         w.emit("return sw.copy()", indent=2)
-        w.emit("got = _ws.contexts", "if got is None:")
+        w.emit("if got is None:")
         w.build_contexts([s if s.mode_pos >= 0 else _no_signals(s) for s in slots],
                          dict(spec.switch_signals), 2, view=False, prefix="_swpub")  # fmt: skip
         w.emit("else:")
@@ -465,7 +489,8 @@ def _port_function(spec: PlanSpec, mode: tuple, ports: tuple, inputs):
     run = [s for s in slots if s.index in needed]
 
     def body():
-        w.emit("caches = _caches_at(t, x, _MODE)", "got = _ws.contexts", "if got is None:")
+        w.point()
+        w.emit("if got is None:")
         w.build_contexts(with_ctx, pubs, 2, view=False)
         w.emit("else:")
         w.emit(*(f"c{s.index} = got[0][{s.index}]" for s in run), indent=2)

@@ -12,7 +12,14 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["Workspace"]
+__all__ = ["Workspace", "key_bytes"]
+
+_F64 = np.dtype(np.float64)
+
+
+def key_bytes(x) -> bytes:
+    """The bytes of `x` as float64, the state part of a point's key."""
+    return np.asarray(x, dtype=float).tobytes()
 
 
 class Workspace:
@@ -50,13 +57,11 @@ class Workspace:
         """The per-component caches of point ``(t, x, mode)``: the last point's, or fresh ones.
 
         One entry: a call at a new point drops the caches of the previous one.  With caching off,
-        a list of None.
+        a list of None.  The per-mode plans (:mod:`.plan`) write the same steps out inline.
         """
         if not self.enabled:
             return self.none
-        if type(x) is not np.ndarray or x.dtype != np.float64:
-            x = np.asarray(x, dtype=float)
-        key = (t, mode, x.tobytes())
+        key = (t, mode, x.tobytes() if type(x) is np.ndarray and x.dtype is _F64 else key_bytes(x))
         if self.key == key:
             return self.caches
         caches = [{} for _ in self.none]

@@ -228,6 +228,10 @@ class SegmentEvents:
         self._own = [(k, g.fn) for k, g in enumerate(self.guards) if own[k]]
         self._others = [k for k in range(len(self.guards)) if not own[k]]
         self._events = [_Event(self, k) for k in range(len(self.guards))]
+        # every guard the network's own and none armed at t0: values() is one call and a list
+        self._only_own = all(own) and bool(own)
+        self._armed_own = any(self.armed[k] is not None for k, _ in self._own)
+        self._entries = tuple(entry for _, entry in self._own)
 
     def __len__(self) -> int:
         return len(self.guards)
@@ -246,7 +250,13 @@ class SegmentEvents:
         return self.guards[k].fn(t, y[: self.n], self.mode)
 
     def values(self, t, y) -> list:
-        """All the guards at ``(t, y)``, the network's own from one ``switching_functions`` call."""
+        """All the guards at ``(t, y)``, the network's own from one ``switching_functions`` call.
+
+        The network's float64 values are read as Python floats (``tolist``: the same numbers).
+        """
+        if self._only_own and not (self._armed_own and t == self.t0):
+            sf = _floats(self.network.switching_functions(t, y[: self.n], self.mode))
+            return [entry.of(sf) for entry in self._entries]
         out = [None] * len(self.guards)
         at_start = t == self.t0
         pending = []
@@ -257,12 +267,23 @@ class SegmentEvents:
             else:
                 pending.append((k, entry))
         if pending:
-            sf = self.network.switching_functions(t, y[: self.n], self.mode)
+            sf = _floats(self.network.switching_functions(t, y[: self.n], self.mode))
             for k, entry in pending:
                 out[k] = entry.of(sf)
         for k in self._others:
             out[k] = self.value(k, t, y)
         return out
+
+
+_F64 = np.dtype(np.float64)
+
+
+def _floats(values):
+    """A float64 array of switching-function values as a list of floats (the same numbers; cheaper
+    to index and compare), anything else as it is."""
+    if type(values) is np.ndarray and values.dtype is _F64:
+        return values.tolist()
+    return values
 
 
 @final

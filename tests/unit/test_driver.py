@@ -151,6 +151,22 @@ def test_segment_events_vector_matches_each_guard():
     assert calls == []  # every network guard armed at the start: no call
 
 
+def test_segment_events_of_network_guards_only():
+    """Every guard the network's own (the one-call path): the values equal each guard's own value
+    (floats equal to the switching functions' float64 entries); armed guards keep the restart
+    rule at t0 and are read from the network after it."""
+    net = PressedMass()
+    guards = network_guards(net, (0,), max_penetration=0.05)
+    y = np.array([0.01, 0.2, 0.0, 7.0])
+    events = SegmentEvents(guards, net, (0,), 3, 0.0, [None, None])
+    values = events.values(0.5, y)
+    assert values == [g.fn(0.5, y[:3], (0,)) for g in guards] == [events[k](0.5, y) for k in range(2)]
+    assert all(type(v) is float for v in values)
+    armed = SegmentEvents(guards, net, (0,), 3, 0.5, [-1.0, None])
+    assert armed.values(0.5, y) == [-1e-300, values[1]]
+    assert armed.values(0.7, y) == [g.fn(0.7, y[:3], (0,)) for g in guards]
+
+
 def test_find_active_events_follows_direction():
     """scipy's rule: a zero at either end counts; the direction restricts the crossing."""
     g, g_new = [1.0, -1.0, 0.0, 1.0], [-1.0, 1.0, 1.0, 2.0]

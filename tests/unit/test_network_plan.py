@@ -232,3 +232,23 @@ def test_returned_arrays_are_new(rng):
     net.storages(0.7, -x, ())
     assert all(_same(a, b) for a, b in zip(first, keep))
     assert not np.shares_memory(first[1], first[2])
+
+
+def test_plans_and_reference_path_share_the_point_caches(rng):
+    """Oracle: ``Workspace.caches_at``, the reference path's lookup: after a plan's call at a
+    point it returns the caches that call made (the same list; a list of the same floats is the
+    same point), and at another point or time fresh ones; with caching off the plans are off."""
+    net = driven_chain()
+    ws = net._workspace
+    x = rng.normal(size=net.n_states)
+    net.rhs_and_powers_stacked(0.2, x, ())
+    caches = ws.caches
+    assert ws.caches_at(0.2, x.copy(), ()) is caches
+    assert ws.caches_at(0.2, list(x), ()) is caches  # the key is the float64 bytes
+    net.storages(0.2, x, ())
+    assert ws.caches is caches and ws.contexts is not None
+    net.storages(0.3, x, ())
+    assert ws.caches is not caches and ws.key[0] == 0.3
+    assert ws.caches_at(0.3, x, ()) is ws.caches
+    net.caching = False
+    assert ws.caches_at(0.3, x, ()) == [None] * len(net.components)

@@ -1,7 +1,8 @@
 """The network's workspace: the evaluation caches of the last point (the library's one cache).
 
 Every :class:`~phmassage.network.Network` method that evaluates components at a point ``(t, x,
-mode)`` builds their contexts through :meth:`Workspace.caches_at`, so a component asked for
+mode)`` builds their contexts through :meth:`Workspace.caches_at` (the per-mode plans of
+:mod:`.plan` write its steps out inline: the same key, the same fresh dicts), so a component asked for
 signals, outputs, ẋ and powers, storage and Jacobian blocks at the same point sees the same
 ``ctx.cache`` dict (:func:`phmassage.system.cached`); a call at a new point starts fresh dicts.
 It is scratch, not state and not parameters: turning it off (``network.caching = False``) changes

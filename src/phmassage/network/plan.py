@@ -219,7 +219,8 @@ class _Writer:
         <.workspace.Workspace.caches_at>` written out (the same key, the same fresh dicts)."""
         fresh = ", ".join("{}" for _ in self.spec.slots)
         self.emit(
-            "key = (t, _MODE, x.tobytes() if type(x) is _nd and x.dtype is _F64 else _key_bytes(x))",
+            "is_f64 = type(x) is _nd and (x.dtype is _F64 or x.dtype == _F64)",
+            "key = (t, _MODE, x.tobytes() if is_f64 else _key_bytes(x))",
             "if _ws.key == key:",
             "    caches = _ws.caches",
             "    got = _ws.contexts",

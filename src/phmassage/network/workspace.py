@@ -62,7 +62,8 @@ class Workspace:
         """
         if not self.enabled:
             return self.none
-        key = (t, mode, x.tobytes() if type(x) is np.ndarray and x.dtype is _F64 else key_bytes(x))
+        is_f64 = type(x) is np.ndarray and (x.dtype is _F64 or x.dtype == _F64)
+        key = (t, mode, x.tobytes() if is_f64 else key_bytes(x))
         if self.key == key:
             return self.caches
         caches = [{} for _ in self.none]

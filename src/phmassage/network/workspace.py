@@ -1,7 +1,8 @@
 """The network's workspace: the evaluation caches of the last point (the library's one cache).
 
 Every :class:`~phmassage.network.Network` method that evaluates components at a point ``(t, x,
-mode)`` builds their contexts through :meth:`Workspace.caches_at`, so a component asked for
+mode)`` builds their contexts through :meth:`Workspace.caches_at` (the per-mode plans of
+:mod:`.plan` write its steps out inline: the same key, the same fresh dicts), so a component asked for
 signals, outputs, ẋ and powers, storage and Jacobian blocks at the same point sees the same
 ``ctx.cache`` dict (:func:`phmassage.system.cached`); a call at a new point starts fresh dicts.
 It is scratch, not state and not parameters: turning it off (``network.caching = False``) changes
@@ -12,7 +13,14 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["Workspace"]
+__all__ = ["Workspace", "key_bytes"]
+
+_F64 = np.dtype(np.float64)
+
+
+def key_bytes(x) -> bytes:
+    """The bytes of `x` as float64, the state part of a point's key."""
+    return np.asarray(x, dtype=float).tobytes()
 
 
 class Workspace:
@@ -50,13 +58,12 @@ class Workspace:
         """The per-component caches of point ``(t, x, mode)``: the last point's, or fresh ones.
 
         One entry: a call at a new point drops the caches of the previous one.  With caching off,
-        a list of None.
+        a list of None.  The per-mode plans (:mod:`.plan`) write the same steps out inline.
         """
         if not self.enabled:
             return self.none
-        if type(x) is not np.ndarray or x.dtype != np.float64:
-            x = np.asarray(x, dtype=float)
-        key = (t, mode, x.tobytes())
+        is_f64 = type(x) is np.ndarray and (x.dtype is _F64 or x.dtype == _F64)
+        key = (t, mode, x.tobytes() if is_f64 else key_bytes(x))
         if self.key == key:
             return self.caches
         caches = [{} for _ in self.none]

@@ -9,14 +9,21 @@ they are then replayed (the solver reset, so it sees the same sequence of proble
 controller's public hot-path methods, each point with a fresh cache as the network gives it:
 ``outputs`` + ``state_derivative_and_powers`` at a right-hand-side point, ``hamiltonian`` at a save
 point.  Printed: µs per point of each kind (per point the fastest of `--repeat` replays, the noise of a shared
-machine filtered).  Run it with
-``PYTHONPATH`` on another tree for an A/B comparison.
+machine filtered).  For an A/B comparison with another tree, record once and replay the same points
+there: ``--points DIR`` saves each case's points to ``DIR/<case>.pkl`` when missing and replays
+them when present (then nothing is simulated, so a tree from before the component contract,
+whose controller has no ``terms``, replays them too), e.g.::
+
+    PYTHONPATH=src python benchmarks/bench_controller.py --points /tmp/pts
+    PYTHONPATH=/other/src python benchmarks/bench_controller.py --points /tmp/pts
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import pathlib
+import pickle
 import time
 
 import numpy as np
@@ -70,13 +77,26 @@ def record(variant: str, overrides, duration: float):
     return sc, points
 
 
+def _reset(ctrl) -> None:
+    """Forget the solver's workspace (a tree before the component contract: the controller's memos)."""
+    if hasattr(ctrl, "solver"):
+        ctrl.solver.reset()
+        return
+    ctrl._memo = ctrl._ref_memo = ctrl._kq_memo = None
+    for name in ("_last", "_chord", "_warm"):
+        getattr(ctrl, name).clear()
+
+
+_HAS_CACHE = "cache" in getattr(Context, "__dataclass_fields__", {})
+
+
 def replay(ctrl, points) -> np.ndarray:
     """Seconds spent at each point, one pass over `points` from a reset solver."""
-    ctrl.solver.reset()
+    _reset(ctrl)
     spent = np.empty(len(points))
     clock = time.perf_counter
     for i, (kind, x, t, js) in enumerate(points):
-        ctx = Context(t, (), {"joint_state": js}, {})
+        ctx = Context(t, 0, {"joint_state": js}, {}) if _HAS_CACHE else Context(t, 0, {"joint_state": js})
         if kind == "rhs":
             t0 = clock()
             ctrl.outputs(x, None, ctx)
@@ -96,10 +116,21 @@ def main() -> None:
     ap.add_argument(
         "--kernels", default="auto", help="auto, numba or python (ignored by a tree without kernels)"
     )
+    ap.add_argument("--points", default=None, help="directory of recorded points (saved when missing)")
     a = ap.parse_args()
     for case in a.cases.split(","):
         variant, overrides = CASES[case]
-        sc, points = record(variant, overrides, a.duration)
+        saved = pathlib.Path(a.points, f"{case}.pkl") if a.points else None
+        if saved is not None and saved.exists():
+            sc = build_scenario(
+                "lying", "pressing", controller=variant, overrides=overrides, duration=a.duration
+            )
+            points = pickle.loads(saved.read_bytes())
+        else:
+            sc, points = record(variant, overrides, a.duration)
+            if saved is not None:
+                saved.parent.mkdir(parents=True, exist_ok=True)
+                saved.write_bytes(pickle.dumps(points))
         ctrl = sc.network.components["controller"]
         kind = "-"
         if hasattr(ctrl, "bind_kernels"):

@@ -143,21 +143,19 @@ def dict_ctx(ctx):
 
 @pytest.mark.parametrize("kind", ["python", pytest.param("numba", marks=needs_numba)])
 def test_chord_residual_step_is_the_residual_then_the_chord_step(rng, kind):
-    """The fused kernel writes the residual of :func:`chord_residual` and, while ``‖r‖ > stop``,
+    """The fused kernel returns the residual of :func:`chord_residual` and, while ``‖r‖ > stop``,
     the step of :func:`chord_step` from the same r, bit for bit (the plain functions are the
-    oracle); at or below `stop`, or without `step`, the step output is left as it was."""
+    oracle); at or below `stop`, or without `step`, the residual r in place of the step."""
     from phmassage.components.controller.laws import chord_residual, chord_step
 
     kern = controller_kernels(kind).chord_residual_step
     g, q, a, c, kinv = (rng.normal(size=4) for _ in range(5))
     M = rng.normal(size=(4, 4))
-    r_ref, step_ref = np.empty(4), np.empty(4)
-    nr_ref = chord_residual(g, q, a, c, kinv, r_ref)
-    chord_step(q, M, r_ref, step_ref)
-    r, out = np.empty(4), np.empty(4)
-    assert kern(g, q, a, c, kinv, M, True, 0.5 * nr_ref, r, out) == nr_ref
-    assert np.array_equal(r, r_ref) and np.array_equal(out, step_ref)
+    r_ref, nr_ref = chord_residual(g, q, a, c, kinv)
+    step_ref = chord_step(q, M, r_ref)
+    assert np.array_equal(r_ref, g * kinv + c + a * q) and nr_ref == np.linalg.norm(r_ref)
+    r, nr, out = kern(g, q, a, c, kinv, M, True, 0.5 * nr_ref)
+    assert nr == nr_ref and np.array_equal(r, r_ref) and np.array_equal(out, step_ref)
     for step, stop in ((True, nr_ref), (False, 0.0)):
-        out = np.full(4, 7.0)
-        assert kern(g, q, a, c, kinv, M, step, stop, r, out) == nr_ref
-        assert np.array_equal(out, np.full(4, 7.0))
+        r, nr, out = kern(g, q, a, c, kinv, M, step, stop)
+        assert nr == nr_ref and np.array_equal(r, r_ref) and np.array_equal(out, r_ref)

@@ -27,6 +27,8 @@ from .tank import SetpointDerivatives
 
 __all__ = ["CombinedImpedance", "CombinedTerms"]
 
+_new_record = tuple.__new__  # a NamedTuple of a tuple of all its fields, without its generated __new__
+
 
 class CombinedTerms(NamedTuple):
     """Variant A's terms at a point (the common fields: :mod:`.outer`).
@@ -93,11 +95,10 @@ class CombinedImpedance(AbstractJointOuterLoop):
         # τ_m = BB_θ⁻¹(K(θ − q̄) − D_θθ̇) + inner loop = BB_θ⁻¹K(θ − q̄) + L_A js;
         # ∂H_c/∂s = −eᵀK_q q_d' (+ ½eᵀK_q'e) (docs/physics.md §3.3)
         varying = kq_s is not None
-        tau_m = np.empty(n)
-        dH_ds = self._kern.combined_terms(
-            js, n, qb, r, r_s, kq, kq_s if varying else kq, varying, self._ratio_k, self._tau_map, tau_m
+        dH_ds, tau_m = self._kern.combined_terms(
+            js, n, qb, r, r_s, kq, kq_s if varying else kq, varying, self._ratio_k, self._tau_map
         )
-        return CombinedTerms(qb, None, tau_m, float(dH_ds), None, 0.0, kq, kq_s)
+        return _new_record(CombinedTerms, (qb, None, tau_m, float(dH_ds), None, 0.0, kq, kq_s))
 
     def potential(self, th, q_bar, setpoint, kq=None) -> float:
         """W(θ) at its q̄ (docs/physics.md §3.3), J; `kq` K_q(s), None: the constant K_q."""

@@ -54,6 +54,7 @@ OUTER_LOOPS = {
 VARIANTS = tuple(OUTER_LOOPS)
 
 _NO_TANK = TankGates(0.0, 1.0, 1.0)  # T = 0, h = σ = 1: the setpoint time is t, P_c is dissipated
+_new_terms = tuple.__new__  # a NamedTuple of a tuple of its fields, without the generated __new__ (hot path)
 
 
 class ControllerTerms(NamedTuple):
@@ -380,11 +381,17 @@ class ImpedanceController(AbstractPHSystem):
         """Every quantity of one evaluation at ``(x, ctx)``, cached per point (``ctx.cache``).
 
         A network evaluation asks for the outputs, the powers, the storage and the Jacobian at
-        the same point, and all of them come from this one computation (the network's cache;
-        a context without one recomputes).  Without a tank the controller has no state and x is
-        not read.
+        the same point, and all of them come from this one computation (the network's cache,
+        as :func:`~phmassage.system.cached` reads and fills it; a context without one
+        recomputes).  Without a tank the controller has no state and x is not read.
         """
-        return cached(ctx, "terms", lambda: self._compute_terms(x, ctx))
+        cache = None if ctx is None else ctx.cache
+        if cache is None:
+            return self._compute_terms(x, ctx)
+        t = cache.get("terms")
+        if t is None:
+            t = cache["terms"] = self._compute_terms(x, ctx)
+        return t
 
     def _reference_time(self, x, ctx):
         """``(s, gates)``: the reference time and the tank's gates (t and ``(0, 1, 1)`` without)."""
@@ -401,16 +408,21 @@ class ImpedanceController(AbstractPHSystem):
 
     def _compute_terms(self, x, ctx) -> ControllerTerms:
         js = self._joint_state_vector(ctx)
-        s, gates = self._reference_time(x, ctx)
+        if self.tank is None:  # as _reference_time, written out on the hot path
+            s, gates = ctx.t, _NO_TANK
+        else:
+            s, gates = float(x[1]), tank_gates(self.tank, x)
         r, r_s = self.reference.value_and_derivative(s)
-        P_c, fc, kinetic, td = self._inner_powers(js)
+        inner = self._inner
+        P_c, fc, kinetic, td = self._kern.inner_powers(
+            self._quadratic_powers, js, self.n, inner.ds_k, inner.has_torque_derivative
+        )
         outer = self._outer.evaluate(js, s, r, r_s)
         if outer.damping is not None:
             P_c = outer.damping
         rate = r_s if gates.h == 1.0 else gates.h * r_s
-        return ControllerTerms(
-            outer, js, s, gates, r, rate, r_s, kinetic, P_c, fc, td, fc + td + outer.variant_c
-        )
+        fields = (outer, js, s, gates, r, rate, r_s, kinetic, P_c, fc, td, fc + td + outer.variant_c)
+        return _new_terms(ControllerTerms, fields)
 
     def motor_torque(self, x, ctx: Context) -> np.ndarray:
         """τ_m = BB_θ⁻¹u + (I − BB_θ⁻¹)τ_J − BB_θ⁻¹D_sτ̇ (docs/physics.md §3.1), N·m (link side)."""

@@ -8,7 +8,8 @@ through :func:`controller_kernels`.  Pinocchio (gravity, its derivative, the hea
 by the classes between the kernels and its results are passed in as arrays.
 
 * the chord solver of q̄ (§3.2, :class:`~.solvers.ChordSolver`): :func:`chord_start` (the problem
-  ``r(q) = a∘q + K⁻¹g(q) + c`` and the first-order predictor), :func:`chord_residual_step`
+  ``r(q) = a∘q + K⁻¹g(q) + c``, :func:`chord_slope`, and the first-order predictor),
+  :func:`chord_residual_step`
   (:func:`chord_residual` and the next :func:`chord_step` in one call), :func:`newton_matrices`
   (the frozen matrix refreshed by :func:`newton_schulz_refresh`);
 * the inner loop's quadratic powers (§3.1): :func:`inner_powers`;
@@ -20,9 +21,12 @@ by the classes between the kernels and its results are passed in as arrays.
 * the tank (§3.4): :func:`tank_gate`, the law of both gates.
 
 Arrays are float64 and contiguous where a product takes them; optional arrays are passed as a
-placeholder with a flag saying whether they are read (numba needs one type per argument).  Array
-results are written into output arrays the caller allocates (a compiled kernel returning a new
-array pays more for handing it to Python than for the arithmetic); scalars are returned.
+placeholder with a flag saying whether they are read (numba needs one type per argument).  The
+hot path's kernels (the chord solver's, variant A's terms) return their array results (on the
+default plain path an operation allocating its result costs less than ``np.empty`` and an
+operation writing into it); the others write them into output arrays the caller allocates (a
+compiled kernel returning a new array pays more for handing it to Python than for the
+arithmetic).  Scalars are returned.
 """
 
 from __future__ import annotations
@@ -43,6 +47,7 @@ __all__ = [
     "cartesian_terms",
     "chord_residual",
     "chord_residual_step",
+    "chord_slope",
     "chord_start",
     "chord_step",
     "combined_potential",
@@ -63,58 +68,66 @@ __all__ = [
 
 
 # ---------------------------------------------------------------------------------- chord solver (§3.2)
-@entry
-def chord_start(theta, setpoint, kq, kinv, combined, predict, variable, q_prev, c_prev, a_prev, MK, a, c, q0):
-    """Fill `a`, `c` of the residual ``r(q) = a∘q + K⁻¹g(q) + c`` of θ and `q0`; True if predicted.
+@jitable
+def chord_slope(kq, kinv):
+    """``(K⁻¹K_q, a = 1 − K⁻¹K_q)`` of the combined load's residual ``r(q) = a∘q + K⁻¹g(q) + c``."""
+    kqk = kq * kinv
+    return kqk, 1.0 - kqk
 
-    Combined load (`combined`): ``a = 1 − K⁻¹K_q``, ``c = K⁻¹K_q q_d − θ``; gravity only: ``a = 1``,
-    ``c = −θ`` (`setpoint`, `kq` not read).  With `predict`, the chord step from the last solve
-    ``q0 = q̄_prev − MK(c − c_prev (+ (a − a_prev)∘q̄_prev if `variable`))``, trusted
-    (the return value) when ``‖q0 − q̄_prev‖₂ ≤ 0.05`` rad; else `q0` is not written.
+
+@entry
+def chord_start(
+    theta, setpoint, kq, kinv, kqk, a, combined, variable, predict, shift, q_prev, c_prev, a_prev, MK
+):
+    """``(a, c, q0, predicted)``: the residual ``r(q) = a∘q + K⁻¹g(q) + c`` of θ and its predicted start.
+
+    Combined load (`combined`): ``c = K⁻¹K_q q_d − θ`` with ``(K⁻¹K_q, a)`` = (`kqk`, `a`), or, when
+    `variable`, :func:`chord_slope` of `kq`; gravity only: ``c = −θ`` and `a` (ones) as given
+    (`setpoint`, `kq`, `kqk` not read).  With `predict`, the chord step from the last solve
+    ``q0 = q̄_prev − MK(c − c_prev (+ (a − a_prev)∘q̄_prev if `shift`))``, trusted (`predicted`)
+    when ``‖q0 − q̄_prev‖₂ ≤ 0.05`` rad; else `q0` is a placeholder (`c`).
     """
     if combined:
-        np.multiply(kq, kinv, a)  # K⁻¹K_q, then 1 − K⁻¹K_q
-        np.multiply(a, setpoint, c)
+        if variable:
+            kqk, a = chord_slope(kq, kinv)
+        c = kqk * setpoint
         c -= theta
-        np.subtract(1.0, a, a)
     else:
-        a[:] = 1.0
-        np.negative(theta, c)
+        c = -theta
     if predict:
         dr = c - c_prev
-        if variable:
+        if shift:
             dr += (a - a_prev) * q_prev
         dq = MK.dot(dr)
         if dq.dot(dq) <= 0.0025:  # ‖Δq̄‖ ≤ 0.05 rad: the linear predictor is trustworthy
-            np.subtract(q_prev, dq, q0)
-            return True
-    return False
+            return a, c, q_prev - dq, True
+    return a, c, c, False
 
 
 @jitable
-def chord_residual(g, q, a, c, kinv, r):
-    """``‖r‖₂`` of ``r = K⁻¹g + c + a∘q``, written into `r` (`g` = g(q), not modified)."""
-    np.multiply(g, kinv, r)
+def chord_residual(g, q, a, c, kinv):
+    """``(r, ‖r‖₂)`` of ``r = K⁻¹g + c + a∘q`` (`g` = g(q), not modified)."""
+    r = g * kinv
     r += c
     r += a * q
-    return math.sqrt(r.dot(r))
+    return r, math.sqrt(r.dot(r))
 
 
 @jitable
-def chord_step(q, M, r, out):
-    """``out = q − M r``: a chord (or full Newton) step."""
-    np.subtract(q, M.dot(r), out)
+def chord_step(q, M, r):
+    """``q − M r``: a chord (or full Newton) step."""
+    return q - M.dot(r)
 
 
 @entry
-def chord_residual_step(g, q, a, c, kinv, M, step, stop, r, out):
-    """:func:`chord_residual` into `r` (returned, ``‖r‖₂``) and, when `step` and ``‖r‖₂ > stop``,
-    the chord step from `q` with `M` (:func:`chord_step`) into `out`: the next step of a solve
-    that has not stopped, in the same call (else `out` is not written)."""
-    nr = chord_residual(g, q, a, c, kinv, r)
+def chord_residual_step(g, q, a, c, kinv, M, step, stop):
+    """``(r, ‖r‖₂, out)``: :func:`chord_residual` and, when `step` and ``‖r‖₂ > stop``, the chord step
+    from `q` with `M` (:func:`chord_step`): the next step of a solve that has not stopped, in the
+    same call (else `out` is a placeholder, `r`)."""
+    r, nr = chord_residual(g, q, a, c, kinv)
     if step and nr > stop:
-        chord_step(q, M, r, out)
-    return nr
+        return r, nr, chord_step(q, M, r)
+    return r, nr, r
 
 
 @jitable
@@ -187,8 +200,8 @@ def link_potential(U, th, qb, k):
 
 # ---------------------------------------------------------------------------------- variant A
 @entry
-def combined_terms(js, n, qb, r, r_s, kq, kq_s, varying, ratio_k, tau_map, tau_m):
-    """``∂H_c/∂s`` of variant A and τ_m into `tau_m`: ``τ_m = BB_θ⁻¹K(θ − q̄) + L_A js``,
+def combined_terms(js, n, qb, r, r_s, kq, kq_s, varying, ratio_k, tau_map):
+    """``(∂H_c/∂s, τ_m)`` of variant A: ``τ_m = BB_θ⁻¹K(θ − q̄) + L_A js``,
     ``∂H_c/∂s = −eᵀK_q q_d' (+ ½eᵀK_q'e)``, ``e = q̄ − q_d`` (`kq_s` read if `varying`)."""
     th = js[n : 2 * n]
     e = qb - r
@@ -196,10 +209,10 @@ def combined_terms(js, n, qb, r, r_s, kq, kq_s, varying, ratio_k, tau_map, tau_m
         dH_ds = e.dot(0.5 * kq_s * e - kq * r_s)
     else:
         dH_ds = -e.dot(kq * r_s)
-    np.subtract(th, qb, tau_m)
+    tau_m = th - qb
     tau_m *= ratio_k
     tau_m += tau_map.dot(js)
-    return dH_ds
+    return dH_ds, tau_m
 
 
 @entry

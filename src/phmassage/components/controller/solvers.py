@@ -44,7 +44,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .laws import controller_kernels
+from .laws import chord_slope, controller_kernels
 from .static import (
     _MAX_ITER,
     STATIC_TOLERANCE,
@@ -153,6 +153,9 @@ class AbstractStaticSolver(ABC):
         self._last_key = self._last = None
 
 
+_new_record = tuple.__new__  # a NamedTuple of a tuple of all its fields, without its generated __new__
+
+
 class ChordState(NamedTuple):
     """Workspace of :class:`ChordSolver` after a solve (the next solve's predictor and matrix).
 
@@ -233,12 +236,14 @@ class ChordSolver(AbstractStaticSolver):
         self._kinv = 1.0 / k
         self._eye = np.eye(n)
         self._combined = kq is not None
+        self._placeholder = np.zeros(n)  # the arguments a kernel does not read
         if kq is not None:
             self._kq = kq
             self._k_minus_kq = k - kq
-        self._placeholder = np.zeros(n)  # arguments a kernel does not read: q̄_prev is read-only,
-        self._placeholder_q = np.zeros(n)  # so is its stand-in (one compiled signature)
-        self._placeholder_q.setflags(write=False)
+            # (K⁻¹K_q, a = 1 − K⁻¹K_q) of the constant K_q, once (a time-varying K_q: per solve)
+            self._kqk, self._a = chord_slope(kq, self._kinv)
+        else:
+            self._kqk, self._a = self._placeholder, np.ones(n)  # r(q) = q + K⁻¹g(q) − θ: a = 1
         self._polish = bool(polish)
         self._state: ChordState | None = None
 
@@ -262,73 +267,62 @@ class ChordSolver(AbstractStaticSolver):
         if combined and not variable:
             kq = self._kq
         ws = self._state
-        n = self._n
-        empty = np.empty
-        a, c, q = empty(n), empty(n), empty(n)
         kinv = self._kinv
         sp, kk = (setpoint, kq) if combined else (theta, kinv)  # read only when combined
         if ws is None:
             MK = MKq = None
             ph = self._placeholder
-            predicted = self._kern.chord_start(
-                theta, sp, kk, kinv, combined, False, False, self._placeholder_q, ph, ph, self._eye, a, c, q
+            a, c, q, predicted = self._kern.chord_start(
+                theta, sp, kk, kinv, self._kqk, self._a, combined, variable, False, False, ph, ph, ph,
+                self._eye,
             )  # fmt: skip
         else:
             MK, MKq = ws.MK, ws.MKq
             # r(q̄_prev) = r_prev(q̄_prev) + (a − a_prev)∘q̄_prev + c − c_prev, the first term within
             # the tolerance
-            c_prev = ws.c
-            a_prev = ws.a if variable and ws.a is not None else None
-            predicted = self._kern.chord_start(
-                theta, sp, kk, kinv, combined, True, a_prev is not None, ws.q_bar, c_prev,
-                c_prev if a_prev is None else a_prev, MK, a, c, q,
+            a_prev = ws.a if variable else None
+            shift = a_prev is not None
+            a, c, q, predicted = self._kern.chord_start(
+                theta, sp, kk, kinv, self._kqk, self._a, combined, variable, True, shift, ws.q_bar, ws.c,
+                a_prev if shift else ws.c, MK,
             )  # fmt: skip
         if not predicted:
             q = (theta if self.warm_start is None else self.warm_start).copy()
         q, g, nr, it, MK, MKq, fresh = self._iterate(theta, q, a, c, kq, variable, MK, MKq)
         q.setflags(write=False)
-        self._state = ChordState(
-            q, c, a if variable else None, MK, MKq, kq.copy() if variable else None, fresh, g
+        self._state = _new_record(
+            ChordState, (q, c, a if variable else None, MK, MKq, kq.copy() if variable else None, fresh, g)
         )
         self.warm_start = q  # read-only; the solves copy their start
-        return StaticEquivalent(q, nr, it, "newton")
+        return _new_record(StaticEquivalent, (q, nr, it, "newton"))
 
     def _iterate(self, theta, q, a, c, kq, variable, MK, MKq):
         """The chord iteration from `q`: ``(q̄, g(q̄), residual, iterations, MK, MKq, exact)``.
 
         Each residual comes with the chord step from its point with the frozen matrix of the
-        moment (:func:`~.laws.chord_residual_step`, written while the solve has not stopped),
+        moment (:func:`~.laws.chord_residual_step`, computed while the solve has not stopped),
         the step the loop takes next if it takes one.
         """
         tol = self.tol
         kinv = self._kinv
         gravity = self._gravity
-        kern_residual = self._kern.chord_residual_step
-        n = self._n
-        empty = np.empty
-        polish = self._polish
-        stop = 0.01 * tol if polish else tol
-        eye = self._eye
-
-        def residual(g, q):
-            # r = K⁻¹g(q) + c + a∘q, ‖r‖ and, with a frozen matrix, the step q − MK r
-            r, s = empty(n), empty(n)
-            has_mk = MK is not None
-            return r, kern_residual(g, q, a, c, kinv, MK if has_mk else eye, has_mk, stop, r, s), s
-
+        residual = self._kern.chord_residual_step  # r = K⁻¹g(q) + c + a∘q, ‖r‖, the step q − MK r
+        stop = 0.01 * tol if self._polish else tol
+        has_mk = MK is not None
+        M = MK if has_mk else self._eye
         g = gravity(q)
-        r, nr, s = residual(g, q)
+        r, nr, s = residual(g, q, a, c, kinv, M, has_mk, stop)
         it = 0
         newton_here = False  # the frozen matrix was refactorized during this solve
         n_polish = 0
         while nr > stop:
             if nr <= tol:
                 # converged: frozen-matrix steps while they still halve the residual, at most 3
-                if MK is None or n_polish >= 3:
+                if not has_mk or n_polish >= 3:
                     break
                 q_new = s
                 g_new = gravity(q_new)
-                r_new, nr_new, s_new = residual(g_new, q_new)
+                r_new, nr_new, s_new = residual(g_new, q_new, a, c, kinv, M, has_mk, stop)
                 if not nr_new < 0.5 * nr:
                     break
                 q, g, r, nr, s = q_new, g_new, r_new, nr_new, s_new
@@ -337,10 +331,10 @@ class ChordSolver(AbstractStaticSolver):
             if it >= _MAX_ITER["newton"]:
                 raise not_converged(theta, nr, it, "newton", tol)
             it += 1
-            if MK is not None:
+            if has_mk:
                 q_new = s
                 g_new = gravity(q_new)
-                r_new, nr_new, s_new = residual(g_new, q_new)
+                r_new, nr_new, s_new = residual(g_new, q_new, a, c, kinv, M, has_mk, stop)
                 if nr_new <= 0.1 * nr or nr_new <= tol:
                     q, g, r, nr, s = q_new, g_new, r_new, nr_new, s_new
                     continue
@@ -348,13 +342,14 @@ class ChordSolver(AbstractStaticSolver):
                     q, g, r, nr, s = q_new, g_new, r_new, nr_new, s_new
             # Newton step with the Jacobian at q; its inverse is the next frozen matrix
             MK, MKq, _ = self._matrices(q, kq, variable, MK, theta)
+            M, has_mk = MK, True
             newton_here = True
             step = MK.dot(r)
             lam = 1.0
             for _ in range(30):  # backtracking on the residual norm
                 q_new = q - lam * step
                 g_new = gravity(q_new)
-                r_new, nr_new, s_new = residual(g_new, q_new)
+                r_new, nr_new, s_new = residual(g_new, q_new, a, c, kinv, M, has_mk, stop)
                 if nr_new < nr or nr_new <= tol:
                     break
                 lam *= 0.5

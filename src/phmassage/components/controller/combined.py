@@ -67,6 +67,7 @@ class CombinedImpedance(AbstractJointOuterLoop):
     def __init__(self, arm, inner, gains: GainArguments, *, method: str, tol: float):
         super().__init__(arm, inner, gains)
         self.motor_damping = self._d
+        self._varying = self.stiffness_gain.is_varying
         self._kinv = 1.0 / self._k
         self._ratio_k = inner.ratio_k
         self._tau_map = inner.damped_map(self._d)
@@ -83,15 +84,17 @@ class CombinedImpedance(AbstractJointOuterLoop):
 
     def _static(self, th, s, r):
         """``(q̄, K_q(s), dK_q/ds or None)``: the run-time solve of the point."""
-        sg = self.stiffness_gain
-        if not sg.is_varying:
+        if not self._varying:
             return self.solver.solve(th, r).q_bar, self._kq, None
-        kq, kq_s = sg.at(s)  # time-varying K_q(s): the solve reads K_q(s)
+        kq, kq_s = self.stiffness_gain.at(s)  # time-varying K_q(s): the solve reads K_q(s)
         return self.solver.solve(th, r, kq).q_bar, kq, kq_s
 
     def evaluate(self, js, s, r, r_s) -> CombinedTerms:
         n = self.n
-        qb, kq, kq_s = self._static(js[n : 2 * n], s, r)
+        if self._varying:
+            qb, kq, kq_s = self._static(js[n : 2 * n], s, r)
+        else:  # as _static, written out on the hot path
+            qb, kq, kq_s = self.solver.solve(js[n : 2 * n], r).q_bar, self._kq, None
         # τ_m = BB_θ⁻¹(K(θ − q̄) − D_θθ̇) + inner loop = BB_θ⁻¹K(θ − q̄) + L_A js;
         # ∂H_c/∂s = −eᵀK_q q_d' (+ ½eᵀK_q'e) (docs/physics.md §3.3)
         varying = kq_s is not None
@@ -115,7 +118,8 @@ class CombinedImpedance(AbstractJointOuterLoop):
         """``−W(θ)``, J, from the solve of q̄ alone."""
         th = js[self.n : 2 * self.n]
         qb, kq, _ = self._static(th, s, r)
-        return -self.potential(th, qb, r, kq)
+        U = self._potential_energy(qb)  # as potential(th, qb, r, kq), written out on the storages' path
+        return -float(self._kern.combined_potential(U, th, qb, r, self._k, kq))
 
     def control_input(self, terms, js) -> np.ndarray:
         """``u = K(θ − q̄) − D_θθ̇``, N·m."""

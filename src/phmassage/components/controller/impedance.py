@@ -20,7 +20,7 @@ from ..._validation import as_vector, require_choice, require_positive
 from ...errors import ParameterError
 from ...linearization import LocalJacobian, fd_local_jacobian
 from ...ports import EFFORT_OUT, PortKind, PowerPort, SignalPort
-from ...system import AbstractPHSystem, Context, cached
+from ...system import AbstractPHSystem, Context
 from .cartesian import CartesianImpedance
 from .combined import CombinedImpedance
 from .contraction import sample_gravity
@@ -440,17 +440,28 @@ class ImpedanceController(AbstractPHSystem):
         of a run) from what H needs only: the solve of q̄ and the potential, through the same
         kernels (the outer loop's :meth:`~.outer.AbstractOuterLoop.storage_at`).
         """
-        return cached(ctx, "storage", lambda: self._storage(x, ctx))
+        cache = None if ctx is None else ctx.cache  # as cached(ctx, "storage", ...), written out
+        if cache is None:
+            return self._storage(x, ctx, None)
+        H = cache.get("storage")
+        if H is None:
+            H = cache["storage"] = self._storage(x, ctx, cache.get("terms"))
+        return H
 
-    def _storage(self, x, ctx) -> float:
-        cache = None if ctx is None else ctx.cache
-        t = None if cache is None else cache.get("terms")
+    def _storage(self, x, ctx, t) -> float:
         if t is not None:
             return t.kinetic + self._outer.storage_potential(t.outer, t.joint_state, t.setpoint) + t.gates.T
         js = self._joint_state_vector(ctx)
-        s, gates = self._reference_time(x, ctx)
+        if self.tank is None:  # as _reference_time
+            s, T = ctx.t, 0.0
+        else:
+            s, T = float(x[1]), tank_gates(self.tank, x).T
         r, _ = self.reference.value_and_derivative(s)
-        return self._inner_powers(js)[2] + self._outer.storage_at(js, s, r) + gates.T
+        inner = self._inner
+        kinetic = self._kern.inner_powers(
+            self._quadratic_powers, js, self.n, inner.ds_k, inner.has_torque_derivative
+        )[2]
+        return kinetic + self._outer.storage_at(js, s, r) + T
 
     def grad_hamiltonian(self, x, ctx: Context | None = None) -> np.ndarray:
         """∂H_ctrl/∂(x_t, s) = (x_t, ∂H_c/∂s) with a tank; empty without."""

@@ -151,21 +151,17 @@ def newton_schulz_refresh(A, X, eye):
 
 
 @entry
-def newton_matrices(G, dk, MK, refresh, kinv, k, kq, combined, eye, MK_out, MKq_out):
-    """``A = ∂g/∂q + diag(dk)`` in `G` and, refreshed from the frozen `MK` (when `refresh`),
-    ``A⁻¹K`` in `MK_out` and ``A⁻¹K_q`` in `MKq_out` (if `combined`); False: A is to be factorized
-    (the outputs are not written)."""
-    n = dk.size
-    for i in range(n):
-        G[i, i] += dk[i]
+def newton_matrices(G, D, MK, refresh, kinv, k, kq, combined, eye):
+    """``(ok, A⁻¹K, A⁻¹K_q)`` of ``A = ∂g/∂q + D`` (formed in `G`; `D` diagonal (n, n)), refreshed
+    from the frozen `MK` (when `refresh`); ``A⁻¹K_q`` only if `combined` (else a placeholder).
+    ``ok`` False: A is to be factorized (the matrices are placeholders)."""
+    G += D
     if refresh:
         X, ok = newton_schulz_refresh(G, MK * kinv, eye)
         if ok:
-            np.multiply(X, k, MK_out)
-            if combined:
-                np.multiply(X, kq, MKq_out)
-            return True
-    return False
+            MK_new = X * k
+            return True, MK_new, (X * kq if combined else MK_new)
+    return False, G, G
 
 
 # ---------------------------------------------------------------------------------- inner loop (§3.1)

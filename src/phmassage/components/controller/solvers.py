@@ -239,10 +239,11 @@ class ChordSolver(AbstractStaticSolver):
         self._placeholder = np.zeros(n)  # the arguments a kernel does not read
         if kq is not None:
             self._kq = kq
-            self._k_minus_kq = k - kq
             # (K⁻¹K_q, a = 1 − K⁻¹K_q) of the constant K_q, once (a time-varying K_q: per solve)
             self._kqk, self._a = chord_slope(kq, self._kinv)
+            self._diag_dk = np.diag(k - kq)  # of K + ∂l/∂q = K − K_q + ∂g/∂q
         else:
+            self._diag_dk = np.diag(k)
             self._kqk, self._a = self._placeholder, np.ones(n)  # r(q) = q + K⁻¹g(q) − θ: a = 1
         self._polish = bool(polish)
         self._state: ChordState | None = None
@@ -365,29 +366,13 @@ class ChordSolver(AbstractStaticSolver):
     def _matrices(self, q, kq, variable, MK, theta):
         """``((K + ∂l/∂q)⁻¹K, (K + ∂l/∂q)⁻¹K_q or None, exact)`` at `q`, refreshed from `MK`."""
         combined = self._combined
-        if not combined:
-            dk = self._k
-        elif variable:
-            dk = self._k - kq
-        else:
-            dk = self._k_minus_kq
+        D = np.diag(self._k - kq) if variable else self._diag_dk  # K (− K_q), diagonal
         refresh = MK is not None
-        n = self._n
         A = self.arm.gravity_derivative(q)
-        MK_new, MKq_new = np.empty((n, n)), (np.empty((n, n)) if combined else self._eye)
-        ok = self._kern.newton_matrices(
-            A,
-            dk,
-            MK if refresh else self._eye,
-            refresh,
-            self._kinv,
-            self._k,
-            kq if combined else self._k,
-            combined,
-            self._eye,
-            MK_new,
-            MKq_new,
-        )
+        ok, MK_new, MKq_new = self._kern.newton_matrices(
+            A, D, MK if refresh else self._eye, refresh, self._kinv, self._k, kq if combined else self._k,
+            combined, self._eye,
+        )  # fmt: skip
         if ok:
             return MK_new, (MKq_new if combined else None), False
         try:

@@ -151,11 +151,14 @@ def test_chord_residual_step_is_the_residual_then_the_chord_step(rng, kind):
     kern = controller_kernels(kind).chord_residual_step
     g, q, a, c, kinv = (rng.normal(size=4) for _ in range(5))
     M = rng.normal(size=(4, 4))
-    r_ref, nr_ref = chord_residual(g, q, a, c, kinv)
+    r_ref, nr_ref = chord_residual(g, q, a, c, kinv, True)
     step_ref = chord_step(q, M, r_ref)
     assert np.array_equal(r_ref, g * kinv + c + a * q) and nr_ref == np.linalg.norm(r_ref)
-    r, nr, out = kern(g, q, a, c, kinv, M, True, 0.5 * nr_ref)
+    r, nr, out = kern(g, q, a, c, kinv, True, M, True, 0.5 * nr_ref)
     assert nr == nr_ref and np.array_equal(r, r_ref) and np.array_equal(out, step_ref)
     for step, stop in ((True, nr_ref), (False, 0.0)):
-        r, nr, out = kern(g, q, a, c, kinv, M, step, stop)
+        r, nr, out = kern(g, q, a, c, kinv, True, M, step, stop)
         assert nr == nr_ref and np.array_equal(r, r_ref) and np.array_equal(out, r_ref)
+    # without a slope (a = 1, not read): as with a of ones
+    r, nr, _ = kern(g, q, np.full(4, np.nan), c, kinv, False, M, False, 0.0)
+    assert np.array_equal(r, chord_residual(g, q, np.ones(4), c, kinv, True)[0])

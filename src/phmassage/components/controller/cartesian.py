@@ -98,8 +98,7 @@ class CartesianImpedance(AbstractOuterLoop):
         n = self.n
         arm = self.arm
         qb = self.solver.solve(js[n : 2 * n], r).q_bar
-        xt, u, tau_m = np.empty(3), np.empty(n), np.empty(n)
-        dH_ds, P_c = self._kern.cartesian_terms(
+        dH_ds, P_c, xt, u, tau_m = self._kern.cartesian_terms(
             js,
             n,
             qb,
@@ -112,9 +111,6 @@ class CartesianImpedance(AbstractOuterLoop):
             self._kx,
             self.inner.ratio,
             self.inner.inner_map,
-            xt,
-            u,
-            tau_m,
         )
         return CartesianTerms(qb, u, tau_m, float(dH_ds), float(P_c), 0.0, xt)
 

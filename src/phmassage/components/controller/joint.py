@@ -23,10 +23,12 @@ from .jacobian import ClosedFormJacobian, central_rate
 from .laws import setpoint_motor_angle
 from .outer import AbstractJointOuterLoop, GainArguments
 from .solvers import ChordSolver, IterativeSolver
-from .static import gravity_load
+from .static import arm_kernels, gravity_load
 from .tank import SetpointDerivatives
 
 __all__ = ["JointImpedance", "JointTerms"]
+
+_new_record = tuple.__new__  # a NamedTuple of a tuple of all its fields, without its generated __new__
 
 
 class JointTerms(NamedTuple):
@@ -71,6 +73,7 @@ class JointImpedance(AbstractJointOuterLoop):
         super().__init__(arm, inner, gains)
         k, n = self._k, self.n
         self._kinv = 1.0 / k
+        self._gravity = arm_kernels(arm).gravity  # g(q_d) of a float64 setpoint, unchecked
         if gains.motor_stiffness is None:
             sg = self.stiffness_gain
             if not np.all(sg.upper < k):
@@ -122,20 +125,18 @@ class JointImpedance(AbstractJointOuterLoop):
 
     def evaluate(self, js, s, r, r_s) -> JointTerms:
         n = self.n
-        arm = self.arm
         solver = self.solver
         qb = solver.solve(js[n : 2 * n], r).q_bar
         ktheta, ktheta_s, kq, kq_s = self._motor_stiffness_at(s)
         varying = ktheta_s is not None
-        th_d, dth_d_ds, u, tau_m = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-        dH_ds = self._kern.joint_terms(
+        dH_ds, th_d, dth_d_ds, u, tau_m = self._kern.joint_terms(
             js,
             n,
             solver.gravity_at(qb),
             r,
             r_s,
-            arm.gravity(r),
-            arm.gravity_derivative(r),
+            self._gravity(r),
+            self.arm.gravity_derivative(r),
             self._kinv,
             ktheta,
             ktheta_s if varying else ktheta,
@@ -143,12 +144,9 @@ class JointImpedance(AbstractJointOuterLoop):
             self._d,
             self.inner.ratio,
             self.inner.inner_map,
-            th_d,
-            dth_d_ds,
-            u,
-            tau_m,
         )
-        return JointTerms(qb, u, tau_m, float(dH_ds), None, 0.0, th_d, ktheta, dth_d_ds, ktheta_s, kq, kq_s)
+        fields = (qb, u, tau_m, float(dH_ds), None, 0.0, th_d, ktheta, dth_d_ds, ktheta_s, kq, kq_s)
+        return _new_record(JointTerms, fields)
 
     def _potential(self, th, qb, theta_d, ktheta) -> float:
         U = self._potential_energy(qb)
@@ -162,7 +160,7 @@ class JointImpedance(AbstractJointOuterLoop):
         """As :meth:`storage_potential`, from the solve of q̄_g and θ_d alone."""
         th = js[self.n : 2 * self.n]
         qb = self.solver.solve(th, r).q_bar
-        theta_d = setpoint_motor_angle(r, self.arm.gravity(r), self._kinv)
+        theta_d = setpoint_motor_angle(r, self._gravity(r), self._kinv)
         return self._potential(th, qb, theta_d, self._motor_stiffness_at(s)[0])
 
     def contraction(self, samples) -> ContractionBound:

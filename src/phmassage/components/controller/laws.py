@@ -22,7 +22,7 @@ by the classes between the kernels and its results are passed in as arrays.
 
 Arrays are float64 and contiguous where a product takes them; optional arrays are passed as a
 placeholder with a flag saying whether they are read (numba needs one type per argument).  The
-hot path's kernels (the chord solver's, variant A's terms) return their array results (on the
+hot path's kernels (the chord solver's, the outer loops' terms) return their array results (on the
 default plain path an operation allocating its result costs less than ``np.empty`` and an
 operation writing into it); the others write them into output arrays the caller allocates (a
 compiled kernel returning a new array pays more for handing it to Python than for the
@@ -105,11 +105,15 @@ def chord_start(
 
 
 @jitable
-def chord_residual(g, q, a, c, kinv):
-    """``(r, ‖r‖₂)`` of ``r = K⁻¹g + c + a∘q`` (`g` = g(q), not modified)."""
+def chord_residual(g, q, a, c, kinv, sloped):
+    """``(r, ‖r‖₂)`` of ``r = K⁻¹g + c + a∘q`` (`g` = g(q), not modified); `sloped` False: a = 1
+    (the gravity-only load), not read."""
     r = g * kinv
     r += c
-    r += a * q
+    if sloped:
+        r += a * q
+    else:
+        r += q
     return r, math.sqrt(r.dot(r))
 
 
@@ -120,11 +124,11 @@ def chord_step(q, M, r):
 
 
 @entry
-def chord_residual_step(g, q, a, c, kinv, M, step, stop):
+def chord_residual_step(g, q, a, c, kinv, sloped, M, step, stop):
     """``(r, ‖r‖₂, out)``: :func:`chord_residual` and, when `step` and ``‖r‖₂ > stop``, the chord step
     from `q` with `M` (:func:`chord_step`): the next step of a solve that has not stopped, in the
     same call (else `out` is a placeholder, `r`)."""
-    r, nr = chord_residual(g, q, a, c, kinv)
+    r, nr = chord_residual(g, q, a, c, kinv, sloped)
     if step and nr > stop:
         return r, nr, chord_step(q, M, r)
     return r, nr, r
@@ -181,10 +185,11 @@ def inner_powers(quadratic, js, n, ds_k, has_torque_derivative):
 
 
 @jitable
-def _inner_torque(ratio, u, inner_map, js, tau_m):
-    """``τ_m = BB_θ⁻¹u + L js`` into `tau_m`."""
-    np.multiply(ratio, u, tau_m)
+def _inner_torque(ratio, u, inner_map, js):
+    """``τ_m = BB_θ⁻¹u + L js``."""
+    tau_m = ratio * u
     tau_m += inner_map.dot(js)
+    return tau_m
 
 
 @jitable
@@ -243,28 +248,22 @@ def joint_terms(
     d,
     ratio,
     inner_map,
-    th_d,
-    dth_d_ds,
-    u,
-    tau_m,
 ):
-    """``∂H_c/∂s`` of variant B; θ_d, θ_d', u, τ_m into the last four (`g_qb` = g(q̄_g), `g_r`, `G_r` = g,
-    ∂g/∂q at q_d).
+    """``(∂H_c/∂s, θ_d, θ_d', u, τ_m)`` of variant B (`g_qb` = g(q̄_g), `g_r`, `G_r` = g, ∂g/∂q at q_d).
 
     ``θ_d = q_d + K⁻¹g(q_d)``, ``θ_d' = q_d' + K⁻¹∂g/∂q(q_d) q_d'``, ``u = g(q̄_g) − K_θ(θ − θ_d) − D_θθ̇``,
     ``∂H_c/∂s = −(θ − θ_d)ᵀK_θθ_d' (+ ½(θ − θ_d)ᵀK_θ'(θ − θ_d))`` (`ktheta_s` read if `varying`).
     """
     th = js[n : 2 * n]
-    th_d[:] = setpoint_motor_angle(r, g_r, kinv)
-    np.add(r_s, G_r.dot(r_s) * kinv, dth_d_ds)
+    th_d = setpoint_motor_angle(r, g_r, kinv)
+    dth_d_ds = r_s + G_r.dot(r_s) * kinv
     et = th - th_d
     dH_ds = -et.dot(ktheta * dth_d_ds)
     if varying:
         dH_ds += 0.5 * et.dot(ktheta_s * et)
-    np.subtract(g_qb, ktheta * et, u)
+    u = g_qb - ktheta * et
     u -= d * js[3 * n :]
-    _inner_torque(ratio, u, inner_map, js, tau_m)
-    return dH_ds
+    return dH_ds, th_d, dth_d_ds, u, _inner_torque(ratio, u, inner_map, js)
 
 
 @entry
@@ -278,8 +277,8 @@ def joint_potential(U, th, qb, theta_d, ktheta, k):
 
 # ---------------------------------------------------------------------------------- variant C
 @entry
-def paper_terms(js, n, qb, g_qb, r, r_s, G, diag_k, kq, d, ratio, inner_map, u, tau_m):
-    """``(∂H_c/∂s, P_C)`` of variant C; u, τ_m into the last two (`G` = ∂g/∂q at q̄_g, `g_qb` = g(q̄_g)).
+def paper_terms(js, n, qb, g_qb, r, r_s, G, diag_k, kq, d, ratio, inner_map):
+    """``(∂H_c/∂s, P_C, u, τ_m)`` of variant C (`G` = ∂g/∂q at q̄_g, `g_qb` = g(q̄_g)).
 
     ``S = (K + ∂g/∂q)⁻¹K = ∂q̄_g/∂θ``, ``u = g(q̄_g) − K_q e − D_q Sθ̇``, ``e = q̄_g − q_d``,
     ``P_C = θ̇ᵀSᵀK_q e − θ̇ᵀK_q e − θ̇ᵀD_q Sθ̇``.
@@ -289,12 +288,11 @@ def paper_terms(js, n, qb, g_qb, r, r_s, G, diag_k, kq, d, ratio, inner_map, u, 
     e = qb - r
     dqb = S @ dth
     kqe = kq * e
-    np.subtract(g_qb, kqe, u)
+    u = g_qb - kqe
     u -= d * dqb
     dH_ds = -e.dot(kq * r_s)
     P_C = dth.dot(S.T @ kqe) - dth.dot(kqe) - dth.dot(d * dqb)
-    _inner_torque(ratio, u, inner_map, js, tau_m)
-    return dH_ds, P_C
+    return dH_ds, P_C, u, _inner_torque(ratio, u, inner_map, js)
 
 
 @entry
@@ -342,23 +340,21 @@ def cartesian_load_jacobian(G, Jv, kx, kn, f, J_pm, h):
 
 
 @entry
-def cartesian_terms(js, n, qb, Jv, p, r, r_s, k, dx, kx, ratio, inner_map, xt, u, tau_m):
-    """``(∂H_c/∂s, P_c)`` of the cartesian variant; x̃, u, τ_m into the last three (`p` = x(q̄),
-    `Jv` = J_v(q̄) (3, n)).
+def cartesian_terms(js, n, qb, Jv, p, r, r_s, k, dx, kx, ratio, inner_map):
+    """``(∂H_c/∂s, P_c, x̃, u, τ_m)`` of the cartesian variant (`p` = x(q̄), `Jv` = J_v(q̄) (3, n)).
 
     ``u = K(θ − q̄) − J_vᵀD_xJ_vθ̇``, ``∂H_c/∂s = −x̃ᵀK_x x_d'``, ``P_c = θ̇ᵀJ_vᵀD_xJ_vθ̇``.
     """
     th = js[n : 2 * n]
     dth = js[3 * n :]
-    np.subtract(p, r, xt)
+    xt = p - r
     vJ = Jv @ dth
-    np.subtract(th, qb, u)
+    u = th - qb
     u *= k
     u -= Jv.T @ (dx @ vJ)
     dH_ds = -(xt @ (kx @ r_s))
     P_c = vJ @ dx @ vJ
-    _inner_torque(ratio, u, inner_map, js, tau_m)
-    return dH_ds, P_c
+    return dH_ds, P_c, xt, u, _inner_torque(ratio, u, inner_map, js)
 
 
 @entry

@@ -71,8 +71,7 @@ class PaperImpedance(AbstractJointOuterLoop):
         n = self.n
         solver = self.solver
         qb = solver.solve(js[n : 2 * n], r).q_bar
-        u, tau_m = np.empty(n), np.empty(n)
-        dH_ds, P_C = self._kern.paper_terms(
+        dH_ds, P_C, u, tau_m = self._kern.paper_terms(
             js,
             n,
             qb,
@@ -85,8 +84,6 @@ class PaperImpedance(AbstractJointOuterLoop):
             self._d,
             self.inner.ratio,
             self.inner.inner_map,
-            u,
-            tau_m,
         )
         return PaperTerms(qb, u, tau_m, float(dH_ds), None, float(P_C))
 

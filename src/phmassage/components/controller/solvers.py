@@ -309,10 +309,11 @@ class ChordSolver(AbstractStaticSolver):
         gravity = self._gravity
         residual = self._kern.chord_residual_step  # r = K⁻¹g(q) + c + a∘q, ‖r‖, the step q − MK r
         stop = 0.01 * tol if self._polish else tol
+        sloped = self._combined  # a = 1 of the gravity-only load is not read
         has_mk = MK is not None
         M = MK if has_mk else self._eye
         g = gravity(q)
-        r, nr, s = residual(g, q, a, c, kinv, M, has_mk, stop)
+        r, nr, s = residual(g, q, a, c, kinv, sloped, M, has_mk, stop)
         it = 0
         newton_here = False  # the frozen matrix was refactorized during this solve
         n_polish = 0
@@ -323,7 +324,7 @@ class ChordSolver(AbstractStaticSolver):
                     break
                 q_new = s
                 g_new = gravity(q_new)
-                r_new, nr_new, s_new = residual(g_new, q_new, a, c, kinv, M, has_mk, stop)
+                r_new, nr_new, s_new = residual(g_new, q_new, a, c, kinv, sloped, M, has_mk, stop)
                 if not nr_new < 0.5 * nr:
                     break
                 q, g, r, nr, s = q_new, g_new, r_new, nr_new, s_new
@@ -335,7 +336,7 @@ class ChordSolver(AbstractStaticSolver):
             if has_mk:
                 q_new = s
                 g_new = gravity(q_new)
-                r_new, nr_new, s_new = residual(g_new, q_new, a, c, kinv, M, has_mk, stop)
+                r_new, nr_new, s_new = residual(g_new, q_new, a, c, kinv, sloped, M, has_mk, stop)
                 if nr_new <= 0.1 * nr or nr_new <= tol:
                     q, g, r, nr, s = q_new, g_new, r_new, nr_new, s_new
                     continue
@@ -350,7 +351,7 @@ class ChordSolver(AbstractStaticSolver):
             for _ in range(30):  # backtracking on the residual norm
                 q_new = q - lam * step
                 g_new = gravity(q_new)
-                r_new, nr_new, s_new = residual(g_new, q_new, a, c, kinv, M, has_mk, stop)
+                r_new, nr_new, s_new = residual(g_new, q_new, a, c, kinv, sloped, M, has_mk, stop)
                 if nr_new < nr or nr_new <= tol:
                     break
                 lam *= 0.5

@@ -143,7 +143,7 @@ def newton_schulz_refresh(A, X, eye):
     """
     R = eye - A.dot(X)
     rf = R.ravel()
-    bound = rf.dot(rf)  # ‖I − AX‖_F² of the current X
+    bound = float(rf.dot(rf))  # ‖I − AX‖_F² of the current X (a Python float: cheaper arithmetic)
     if bound < 0.0625:
         while bound > 1e-24:
             X = X + X.dot(R)

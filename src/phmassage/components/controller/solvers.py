@@ -289,27 +289,14 @@ class ChordSolver(AbstractStaticSolver):
             )  # fmt: skip
         if not predicted:
             q = (theta if self.warm_start is None else self.warm_start).copy()
-        q, g, nr, it, MK, MKq, fresh = self._iterate(theta, q, a, c, kq, variable, MK, MKq)
-        q.setflags(write=False)
-        self._state = _new_record(
-            ChordState, (q, c, a if variable else None, MK, MKq, kq.copy() if variable else None, fresh, g)
-        )
-        self.warm_start = q  # read-only; the solves copy their start
-        return _new_record(StaticEquivalent, (q, nr, it, "newton"))
-
-    def _iterate(self, theta, q, a, c, kq, variable, MK, MKq):
-        """The chord iteration from `q`: ``(q̄, g(q̄), residual, iterations, MK, MKq, exact)``.
-
-        Each residual comes with the chord step from its point with the frozen matrix of the
-        moment (:func:`~.laws.chord_residual_step`, computed while the solve has not stopped),
-        the step the loop takes next if it takes one.
-        """
+        # the chord iteration from q: each residual comes with the chord step from its point with
+        # the frozen matrix of the moment (:func:`~.laws.chord_residual_step`, computed while the
+        # solve has not stopped), the step the loop takes next if it takes one
         tol = self.tol
-        kinv = self._kinv
         gravity = self._gravity
         residual = self._kern.chord_residual_step  # r = K⁻¹g(q) + c + a∘q, ‖r‖, the step q − MK r
         stop = 0.01 * tol if self._polish else tol
-        sloped = self._combined  # a = 1 of the gravity-only load is not read
+        sloped = combined  # a = 1 of the gravity-only load is not read
         has_mk = MK is not None
         M = MK if has_mk else self._eye
         g = gravity(q)
@@ -362,7 +349,12 @@ class ChordSolver(AbstractStaticSolver):
             # q̄, so that the next predictor is first-order accurate (a factorization made during
             # this solve is at a point within the tolerance's reach of q̄ and is kept)
             MK, MKq, fresh = self._matrices(q, kq, variable, MK, theta)
-        return q, g, nr, it, MK, MKq, fresh
+        q.setflags(write=False)
+        self._state = _new_record(
+            ChordState, (q, c, a if variable else None, MK, MKq, kq.copy() if variable else None, fresh, g)
+        )
+        self.warm_start = q  # read-only; the solves copy their start
+        return _new_record(StaticEquivalent, (q, nr, it, "newton"))
 
     def _matrices(self, q, kq, variable, MK, theta):
         """``((K + ∂l/∂q)⁻¹K, (K + ∂l/∂q)⁻¹K_q or None, exact)`` at `q`, refreshed from `MK`."""

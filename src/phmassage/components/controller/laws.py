@@ -8,7 +8,8 @@ through :func:`controller_kernels`.  Pinocchio (gravity, its derivative, the hea
 by the classes between the kernels and its results are passed in as arrays.
 
 * the chord solver of q̄ (§3.2, :class:`~.solvers.ChordSolver`): :func:`chord_start` (the problem
-  ``r(q) = a∘q + K⁻¹g(q) + c`` and the first-order predictor), :func:`chord_residual_step`
+  ``r(q) = a∘q + K⁻¹g(q) + c``, :func:`chord_slope`, and the first-order predictor),
+  :func:`chord_residual_step`
   (:func:`chord_residual` and the next :func:`chord_step` in one call), :func:`newton_matrices`
   (the frozen matrix refreshed by :func:`newton_schulz_refresh`);
 * the inner loop's quadratic powers (§3.1): :func:`inner_powers`;
@@ -20,9 +21,12 @@ by the classes between the kernels and its results are passed in as arrays.
 * the tank (§3.4): :func:`tank_gate`, the law of both gates.
 
 Arrays are float64 and contiguous where a product takes them; optional arrays are passed as a
-placeholder with a flag saying whether they are read (numba needs one type per argument).  Array
-results are written into output arrays the caller allocates (a compiled kernel returning a new
-array pays more for handing it to Python than for the arithmetic); scalars are returned.
+placeholder with a flag saying whether they are read (numba needs one type per argument).  The
+hot path's kernels (the chord solver's, the outer loops' terms) return their array results (on the
+default plain path an operation allocating its result costs less than ``np.empty`` and an
+operation writing into it); the others write them into output arrays the caller allocates (a
+compiled kernel returning a new array pays more for handing it to Python than for the
+arithmetic).  Scalars are returned.
 """
 
 from __future__ import annotations
@@ -43,6 +47,7 @@ __all__ = [
     "cartesian_terms",
     "chord_residual",
     "chord_residual_step",
+    "chord_slope",
     "chord_start",
     "chord_step",
     "combined_potential",
@@ -63,58 +68,70 @@ __all__ = [
 
 
 # ---------------------------------------------------------------------------------- chord solver (§3.2)
-@entry
-def chord_start(theta, setpoint, kq, kinv, combined, predict, variable, q_prev, c_prev, a_prev, MK, a, c, q0):
-    """Fill `a`, `c` of the residual ``r(q) = a∘q + K⁻¹g(q) + c`` of θ and `q0`; True if predicted.
+@jitable
+def chord_slope(kq, kinv):
+    """``(K⁻¹K_q, a = 1 − K⁻¹K_q)`` of the combined load's residual ``r(q) = a∘q + K⁻¹g(q) + c``."""
+    kqk = kq * kinv
+    return kqk, 1.0 - kqk
 
-    Combined load (`combined`): ``a = 1 − K⁻¹K_q``, ``c = K⁻¹K_q q_d − θ``; gravity only: ``a = 1``,
-    ``c = −θ`` (`setpoint`, `kq` not read).  With `predict`, the chord step from the last solve
-    ``q0 = q̄_prev − MK(c − c_prev (+ (a − a_prev)∘q̄_prev if `variable`))``, trusted
-    (the return value) when ``‖q0 − q̄_prev‖₂ ≤ 0.05`` rad; else `q0` is not written.
+
+@entry
+def chord_start(
+    theta, setpoint, kq, kinv, kqk, a, combined, variable, predict, shift, q_prev, c_prev, a_prev, MK
+):
+    """``(a, c, q0, predicted)``: the residual ``r(q) = a∘q + K⁻¹g(q) + c`` of θ and its predicted start.
+
+    Combined load (`combined`): ``c = K⁻¹K_q q_d − θ`` with ``(K⁻¹K_q, a)`` = (`kqk`, `a`), or, when
+    `variable`, :func:`chord_slope` of `kq`; gravity only: ``c = −θ`` and `a` (ones) as given
+    (`setpoint`, `kq`, `kqk` not read).  With `predict`, the chord step from the last solve
+    ``q0 = q̄_prev − MK(c − c_prev (+ (a − a_prev)∘q̄_prev if `shift`))``, trusted (`predicted`)
+    when ``‖q0 − q̄_prev‖₂ ≤ 0.05`` rad; else `q0` is a placeholder (`c`).
     """
     if combined:
-        np.multiply(kq, kinv, a)  # K⁻¹K_q, then 1 − K⁻¹K_q
-        np.multiply(a, setpoint, c)
+        if variable:
+            kqk, a = chord_slope(kq, kinv)
+        c = kqk * setpoint
         c -= theta
-        np.subtract(1.0, a, a)
     else:
-        a[:] = 1.0
-        np.negative(theta, c)
+        c = -theta
     if predict:
         dr = c - c_prev
-        if variable:
+        if shift:
             dr += (a - a_prev) * q_prev
         dq = MK.dot(dr)
         if dq.dot(dq) <= 0.0025:  # ‖Δq̄‖ ≤ 0.05 rad: the linear predictor is trustworthy
-            np.subtract(q_prev, dq, q0)
-            return True
-    return False
+            return a, c, q_prev - dq, True
+    return a, c, c, False
 
 
 @jitable
-def chord_residual(g, q, a, c, kinv, r):
-    """``‖r‖₂`` of ``r = K⁻¹g + c + a∘q``, written into `r` (`g` = g(q), not modified)."""
-    np.multiply(g, kinv, r)
+def chord_residual(g, q, a, c, kinv, sloped):
+    """``(r, ‖r‖₂)`` of ``r = K⁻¹g + c + a∘q`` (`g` = g(q), not modified); `sloped` False: a = 1
+    (the gravity-only load), not read."""
+    r = g * kinv
     r += c
-    r += a * q
-    return math.sqrt(r.dot(r))
+    if sloped:
+        r += a * q
+    else:
+        r += q
+    return r, math.sqrt(r.dot(r))
 
 
 @jitable
-def chord_step(q, M, r, out):
-    """``out = q − M r``: a chord (or full Newton) step."""
-    np.subtract(q, M.dot(r), out)
+def chord_step(q, M, r):
+    """``q − M r``: a chord (or full Newton) step."""
+    return q - M.dot(r)
 
 
 @entry
-def chord_residual_step(g, q, a, c, kinv, M, step, stop, r, out):
-    """:func:`chord_residual` into `r` (returned, ``‖r‖₂``) and, when `step` and ``‖r‖₂ > stop``,
-    the chord step from `q` with `M` (:func:`chord_step`) into `out`: the next step of a solve
-    that has not stopped, in the same call (else `out` is not written)."""
-    nr = chord_residual(g, q, a, c, kinv, r)
+def chord_residual_step(g, q, a, c, kinv, sloped, M, step, stop):
+    """``(r, ‖r‖₂, out)``: :func:`chord_residual` and, when `step` and ``‖r‖₂ > stop``, the chord step
+    from `q` with `M` (:func:`chord_step`): the next step of a solve that has not stopped, in the
+    same call (else `out` is a placeholder, `r`)."""
+    r, nr = chord_residual(g, q, a, c, kinv, sloped)
     if step and nr > stop:
-        chord_step(q, M, r, out)
-    return nr
+        return r, nr, chord_step(q, M, r)
+    return r, nr, r
 
 
 @jitable
@@ -126,7 +143,7 @@ def newton_schulz_refresh(A, X, eye):
     """
     R = eye - A.dot(X)
     rf = R.ravel()
-    bound = rf.dot(rf)  # ‖I − AX‖_F² of the current X
+    bound = float(rf.dot(rf))  # ‖I − AX‖_F² of the current X (a Python float: cheaper arithmetic)
     if bound < 0.0625:
         while bound > 1e-24:
             X = X + X.dot(R)
@@ -138,21 +155,17 @@ def newton_schulz_refresh(A, X, eye):
 
 
 @entry
-def newton_matrices(G, dk, MK, refresh, kinv, k, kq, combined, eye, MK_out, MKq_out):
-    """``A = ∂g/∂q + diag(dk)`` in `G` and, refreshed from the frozen `MK` (when `refresh`),
-    ``A⁻¹K`` in `MK_out` and ``A⁻¹K_q`` in `MKq_out` (if `combined`); False: A is to be factorized
-    (the outputs are not written)."""
-    n = dk.size
-    for i in range(n):
-        G[i, i] += dk[i]
+def newton_matrices(G, D, MK, refresh, kinv, k, kq, combined, eye):
+    """``(ok, A⁻¹K, A⁻¹K_q)`` of ``A = ∂g/∂q + D`` (formed in `G`; `D` diagonal (n, n)), refreshed
+    from the frozen `MK` (when `refresh`); ``A⁻¹K_q`` only if `combined` (else a placeholder).
+    ``ok`` False: A is to be factorized (the matrices are placeholders)."""
+    G += D
     if refresh:
         X, ok = newton_schulz_refresh(G, MK * kinv, eye)
         if ok:
-            np.multiply(X, k, MK_out)
-            if combined:
-                np.multiply(X, kq, MKq_out)
-            return True
-    return False
+            MK_new = X * k
+            return True, MK_new, (X * kq if combined else MK_new)
+    return False, G, G
 
 
 # ---------------------------------------------------------------------------------- inner loop (§3.1)
@@ -172,10 +185,11 @@ def inner_powers(quadratic, js, n, ds_k, has_torque_derivative):
 
 
 @jitable
-def _inner_torque(ratio, u, inner_map, js, tau_m):
-    """``τ_m = BB_θ⁻¹u + L js`` into `tau_m`."""
-    np.multiply(ratio, u, tau_m)
+def _inner_torque(ratio, u, inner_map, js):
+    """``τ_m = BB_θ⁻¹u + L js``."""
+    tau_m = ratio * u
     tau_m += inner_map.dot(js)
+    return tau_m
 
 
 @jitable
@@ -187,8 +201,8 @@ def link_potential(U, th, qb, k):
 
 # ---------------------------------------------------------------------------------- variant A
 @entry
-def combined_terms(js, n, qb, r, r_s, kq, kq_s, varying, ratio_k, tau_map, tau_m):
-    """``∂H_c/∂s`` of variant A and τ_m into `tau_m`: ``τ_m = BB_θ⁻¹K(θ − q̄) + L_A js``,
+def combined_terms(js, n, qb, r, r_s, kq, kq_s, varying, ratio_k, tau_map):
+    """``(∂H_c/∂s, τ_m)`` of variant A: ``τ_m = BB_θ⁻¹K(θ − q̄) + L_A js``,
     ``∂H_c/∂s = −eᵀK_q q_d' (+ ½eᵀK_q'e)``, ``e = q̄ − q_d`` (`kq_s` read if `varying`)."""
     th = js[n : 2 * n]
     e = qb - r
@@ -196,10 +210,10 @@ def combined_terms(js, n, qb, r, r_s, kq, kq_s, varying, ratio_k, tau_map, tau_m
         dH_ds = e.dot(0.5 * kq_s * e - kq * r_s)
     else:
         dH_ds = -e.dot(kq * r_s)
-    np.subtract(th, qb, tau_m)
+    tau_m = th - qb
     tau_m *= ratio_k
     tau_m += tau_map.dot(js)
-    return dH_ds
+    return dH_ds, tau_m
 
 
 @entry
@@ -234,28 +248,22 @@ def joint_terms(
     d,
     ratio,
     inner_map,
-    th_d,
-    dth_d_ds,
-    u,
-    tau_m,
 ):
-    """``∂H_c/∂s`` of variant B; θ_d, θ_d', u, τ_m into the last four (`g_qb` = g(q̄_g), `g_r`, `G_r` = g,
-    ∂g/∂q at q_d).
+    """``(∂H_c/∂s, θ_d, θ_d', u, τ_m)`` of variant B (`g_qb` = g(q̄_g), `g_r`, `G_r` = g, ∂g/∂q at q_d).
 
     ``θ_d = q_d + K⁻¹g(q_d)``, ``θ_d' = q_d' + K⁻¹∂g/∂q(q_d) q_d'``, ``u = g(q̄_g) − K_θ(θ − θ_d) − D_θθ̇``,
     ``∂H_c/∂s = −(θ − θ_d)ᵀK_θθ_d' (+ ½(θ − θ_d)ᵀK_θ'(θ − θ_d))`` (`ktheta_s` read if `varying`).
     """
     th = js[n : 2 * n]
-    th_d[:] = setpoint_motor_angle(r, g_r, kinv)
-    np.add(r_s, G_r.dot(r_s) * kinv, dth_d_ds)
+    th_d = setpoint_motor_angle(r, g_r, kinv)
+    dth_d_ds = r_s + G_r.dot(r_s) * kinv
     et = th - th_d
     dH_ds = -et.dot(ktheta * dth_d_ds)
     if varying:
         dH_ds += 0.5 * et.dot(ktheta_s * et)
-    np.subtract(g_qb, ktheta * et, u)
+    u = g_qb - ktheta * et
     u -= d * js[3 * n :]
-    _inner_torque(ratio, u, inner_map, js, tau_m)
-    return dH_ds
+    return dH_ds, th_d, dth_d_ds, u, _inner_torque(ratio, u, inner_map, js)
 
 
 @entry
@@ -269,8 +277,8 @@ def joint_potential(U, th, qb, theta_d, ktheta, k):
 
 # ---------------------------------------------------------------------------------- variant C
 @entry
-def paper_terms(js, n, qb, g_qb, r, r_s, G, diag_k, kq, d, ratio, inner_map, u, tau_m):
-    """``(∂H_c/∂s, P_C)`` of variant C; u, τ_m into the last two (`G` = ∂g/∂q at q̄_g, `g_qb` = g(q̄_g)).
+def paper_terms(js, n, qb, g_qb, r, r_s, G, diag_k, kq, d, ratio, inner_map):
+    """``(∂H_c/∂s, P_C, u, τ_m)`` of variant C (`G` = ∂g/∂q at q̄_g, `g_qb` = g(q̄_g)).
 
     ``S = (K + ∂g/∂q)⁻¹K = ∂q̄_g/∂θ``, ``u = g(q̄_g) − K_q e − D_q Sθ̇``, ``e = q̄_g − q_d``,
     ``P_C = θ̇ᵀSᵀK_q e − θ̇ᵀK_q e − θ̇ᵀD_q Sθ̇``.
@@ -280,12 +288,11 @@ def paper_terms(js, n, qb, g_qb, r, r_s, G, diag_k, kq, d, ratio, inner_map, u, 
     e = qb - r
     dqb = S @ dth
     kqe = kq * e
-    np.subtract(g_qb, kqe, u)
+    u = g_qb - kqe
     u -= d * dqb
     dH_ds = -e.dot(kq * r_s)
     P_C = dth.dot(S.T @ kqe) - dth.dot(kqe) - dth.dot(d * dqb)
-    _inner_torque(ratio, u, inner_map, js, tau_m)
-    return dH_ds, P_C
+    return dH_ds, P_C, u, _inner_torque(ratio, u, inner_map, js)
 
 
 @entry
@@ -333,23 +340,21 @@ def cartesian_load_jacobian(G, Jv, kx, kn, f, J_pm, h):
 
 
 @entry
-def cartesian_terms(js, n, qb, Jv, p, r, r_s, k, dx, kx, ratio, inner_map, xt, u, tau_m):
-    """``(∂H_c/∂s, P_c)`` of the cartesian variant; x̃, u, τ_m into the last three (`p` = x(q̄),
-    `Jv` = J_v(q̄) (3, n)).
+def cartesian_terms(js, n, qb, Jv, p, r, r_s, k, dx, kx, ratio, inner_map):
+    """``(∂H_c/∂s, P_c, x̃, u, τ_m)`` of the cartesian variant (`p` = x(q̄), `Jv` = J_v(q̄) (3, n)).
 
     ``u = K(θ − q̄) − J_vᵀD_xJ_vθ̇``, ``∂H_c/∂s = −x̃ᵀK_x x_d'``, ``P_c = θ̇ᵀJ_vᵀD_xJ_vθ̇``.
     """
     th = js[n : 2 * n]
     dth = js[3 * n :]
-    np.subtract(p, r, xt)
+    xt = p - r
     vJ = Jv @ dth
-    np.subtract(th, qb, u)
+    u = th - qb
     u *= k
     u -= Jv.T @ (dx @ vJ)
     dH_ds = -(xt @ (kx @ r_s))
     P_c = vJ @ dx @ vJ
-    _inner_torque(ratio, u, inner_map, js, tau_m)
-    return dH_ds, P_c
+    return dH_ds, P_c, xt, u, _inner_torque(ratio, u, inner_map, js)
 
 
 @entry

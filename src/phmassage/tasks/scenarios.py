@@ -37,7 +37,8 @@ from .._validation import (
     require_nonnegative,
     require_positive,
 )
-from ..components.arm import ArmParams, FlexibleJointArm
+from ..components.arm import BUNDLED_URDF, ArmParams, FlexibleJointArm
+from ..components.arm.model import bundled_model
 from ..components.controller import ImpedanceController, TankParams
 from ..components.human import HumanBody, HumanParams, human_body
 from ..components.interface import ContactInterface
@@ -47,6 +48,7 @@ from ..components.tissue import HuntCrossleyParams
 from ..errors import ParameterError
 from ..kernels import KINDS
 from ..network import NetworkBuilder
+from . import build_cache
 from .config import apply_overrides
 from .ik import solve_head_path, solve_head_position
 from .names import CONTROLLERS, SCENARIOS, TASKS
@@ -67,6 +69,8 @@ __all__ = [
     "build_scenario",
     "robot_network",
     "body_network",
+    "ElasticLaw",
+    "REFERENCE_TOL",
 ]
 
 
@@ -366,7 +370,7 @@ def build_scenario(
     site: SiteParams = config["site"]
     ctrl: ControllerParams = config["controller"]
 
-    arm = FlexibleJointArm.bundled(config["arm"])
+    arm = _bundled_arm(config["arm"])
     human = human_body(config["human"])
     n = arm.n_joints
     T_ws = _site_pose(human, site)
@@ -402,9 +406,7 @@ def build_scenario(
         compliance = np.zeros((3, 3))
         k_n = np.inf
 
-    def elastic(d, k=tissue.stiffness, e=tissue.exponent):
-        return k * d**e, e * k * d ** (e - 1.0)
-
+    elastic = ElasticLaw(tissue.stiffness, tissue.exponent)
     command = CompensatedMotion(motion, elastic, compliance, 1.0 / k_n)
     ctrl_component = _controller(arm, controller, config, command, q0, b_theta)
     contact = _contact(human, r, config)
@@ -512,8 +514,15 @@ def _preload_for_target(config) -> float:
     return d_target
 
 
+#: tolerance of the joint reference's inverse kinematics, m
+REFERENCE_TOL = 1e-11
+
+
 def _joint_reference(arm, motion, q0, duration: float, rate: float, config) -> SampledReference:
     """q_d(t) by inverse kinematics of the head reference, sampled at `rate` and splined.
+
+    The targets and their inverse kinematics come from :mod:`.build_cache` when a build of this
+    process already solved the same reference (:func:`_reference_key`): the same numbers.
 
     Raises
     ------
@@ -522,12 +531,69 @@ def _joint_reference(arm, motion, q0, duration: float, rate: float, config) -> S
     """
     n_samples = max(int(np.ceil(duration * rate)) + 1, 4)
     ts = np.linspace(0.0, duration, n_samples)
-    targets = np.array([motion.position(t) for t in ts])
-    path = solve_head_path(arm, targets, q0, tol=1e-11)
+    targets, path = build_cache.lookup(
+        "joint_reference", _reference_key(arm, motion, ts, q0), lambda: _solve_reference(arm, motion, ts, q0)
+    )
     if not path.converged:
         i = path.failed_at
         raise ParameterError(_reference_reach_text(motion, ts[i], targets[i], path.errors[i], config))
     return SampledReference(ts, path.q)
+
+
+def _solve_reference(arm, motion, ts, q0):
+    """``(targets, IKPath)`` of the head reference `motion` at the times `ts`, arrays read-only."""
+    targets = np.array([motion.position(t) for t in ts])
+    path = solve_head_path(arm, targets, q0, tol=REFERENCE_TOL)
+    for a in (targets, path.q, path.errors, path.iterations):
+        a.setflags(write=False)
+    return targets, path
+
+
+def _reference_key(arm, command: CompensatedMotion, ts, q0):
+    """Every value :func:`_solve_reference` depends on, as a :func:`~.build_cache.fingerprint`.
+
+    The inverse kinematics reads the arm's head pose and Jacobian only: the bundled model and
+    its head frame. The compensated reference ``x_m(t) − b f(d(t))`` is defined by the motion's
+    task, parameters, site pose, head radius, start and ramp time, the feed-forward vector b and
+    the elastic law f (:class:`~.references.CompensatedMotion`).
+    """
+    m = command.motion
+    return build_cache.fingerprint(
+        (
+            BUNDLED_URDF,
+            arm.params.head_frame,
+            m.task,
+            m.params,
+            m.T_ws,
+            m.head_radius,
+            m.start,
+            m.ramp_time,
+            command.b,
+            command.elastic_force,
+            ts,
+            q0,
+            REFERENCE_TOL,
+        )
+    )
+
+
+def _bundled_arm(params: ArmParams) -> FlexibleJointArm:
+    """:meth:`FlexibleJointArm.bundled` with the URDF parsed once per process (:mod:`.build_cache`;
+    each arm gets its own copy of the model)."""
+    return FlexibleJointArm.from_model(build_cache.lookup("arm_model", BUNDLED_URDF, bundled_model), params)
+
+
+@dataclass(frozen=True)
+class ElasticLaw:
+    """The elastic part of the Hunt–Crossley law, ``d -> (k dⁿ, n k dⁿ⁻¹)`` (N, N/m), for the
+    compliance feed-forward of :class:`~.references.CompensatedMotion`."""
+
+    stiffness: float  # k, N/m^n
+    exponent: float  # n, dimensionless
+
+    def __call__(self, d: float) -> tuple[float, float]:
+        k, e = self.stiffness, self.exponent
+        return k * d**e, e * k * d ** (e - 1.0)
 
 
 def _point(p) -> str:

@@ -75,19 +75,24 @@ _WARM: list[bool] = []  # [True] once this process has loaded its compiled kerne
 
 
 def _warm_up_once(scenario, task, controller, overrides, duration) -> None:
-    """Before the first point of a process: build the point once more and evaluate it in every mode
-    (:meth:`~phmassage.network.Network.warm_up`), so that loading (or compiling) the numba kernels
-    is not charged to the point's clock and `point_timeout`; that network is thrown away, so the
-    point's own run is the same as without warm-up."""
+    """Before the first point of a process that runs compiled kernels: build the point once more
+    and evaluate it in every mode (:meth:`~phmassage.network.Network.warm_up`), so that loading (or
+    compiling) the numba kernels is not charged to the point's clock and `point_timeout`; that
+    network is thrown away, so the point's own run is the same as without warm-up. With the plain
+    kernels (the default) there is nothing to load: only the configuration is read."""
     if _WARM:
         return
     _WARM.append(True)
-    from ..scenarios import build_scenario
+    from ...kernels import resolve_kind
+    from ..scenarios import build_scenario, configure
 
     with contextlib.suppress(Exception), warnings.catch_warnings():
         warnings.simplefilter("ignore")
+        config = configure(scenario, task, controller=controller, overrides=overrides, duration=duration)
+        if resolve_kind(config["sim"].kernels) != "numba":
+            return
         built = build_scenario(scenario, task, controller=controller, overrides=overrides, duration=duration)
-        if built.network.kernels == "numba" and hasattr(built.network, "warm_up"):
+        if hasattr(built.network, "warm_up"):
             built.network.warm_up(built.t_span[0], built.x0)
 
 

@@ -37,6 +37,7 @@ def _assert_same_build(a, b):
     assert np.array_equal(np.array([ra.value(t) for t in ts]), np.array([rb.value(t) for t in ts]))
     assert np.array_equal(np.array([ra.derivative(t) for t in ts]), np.array([rb.derivative(t) for t in ts]))
     assert np.array_equal(a.x0, b.x0)
+    assert a.network.components["controller"].contraction == b.network.components["controller"].contraction
     mode = a.network.initial_mode(a.x0)
     assert np.array_equal(a.network.rhs(0.3, a.x0, mode), b.network.rhs(0.3, b.x0, mode))
 
@@ -51,7 +52,7 @@ def test_a_cached_build_equals_a_fresh_one(controller):
     )
     counts = build_cache.info()
     assert counts["joint_reference"] == build_cache.CacheInfo(hits=1, misses=1, entries=1)
-    assert counts["arm_model"].hits == 1
+    assert counts["arm_model"].hits == 1 and counts["gravity_samples"].hits == 1
     fresh = _fresh(
         "lying", "pressing", controller=controller, duration=DURATION, overrides={"controller.damping": 4.0}
     )
@@ -184,3 +185,18 @@ def test_the_sweep_worker_builds_each_point_once_with_plain_kernels(monkeypatch)
     monkeypatch.setattr(scenarios, "build_scenario", counting)
     row = worker.run_point(0, [("controller.damping", 4.0)], "pressing", "lying", "A", 0.2)
     assert row["error"] == "" and len(builds) == 1
+
+
+def test_the_controller_takes_its_gravity_samples_computed_beforehand(arm):
+    """`gravity_samples` = what the controller draws by default gives its contraction record
+    (oracle: the controller without them); samples of another size are refused."""
+    from phmassage.components.controller import ImpedanceController
+    from phmassage.components.controller.contraction import sample_gravity
+    from phmassage.errors import ParameterError
+
+    gains = dict(stiffness=[150, 150, 80, 80], damping=[8, 8, 3, 3], reference=[0.0, 0.3, 0.0, 0.6])
+    own = ImpedanceController(arm, "A", **gains)
+    given = ImpedanceController(arm, "A", **gains, gravity_samples=sample_gravity(arm, 4, None, 256))
+    assert given.contraction == own.contraction
+    with pytest.raises(ParameterError, match="`gravity_samples`"):
+        ImpedanceController(arm, "A", **gains, gravity_samples=sample_gravity(arm, 4, None, 16))

@@ -6,6 +6,10 @@ only on values a sweep point usually does not change, keyed by exactly those val
 ``"arm_model"``
     the Pinocchio model parsed from the bundled URDF (keyed by the file name); every arm gets its
     own copy of it (``FlexibleJointArm.from_model``);
+``"gravity_samples"``
+    the configurations the impedance controller's contraction and convexity checks sample, and
+    the gravity Hessian there (:func:`~phmassage.components.controller.contraction.sample_gravity`),
+    keyed by the model (they depend on its gravity and joint limits only);
 ``"joint_reference"``
     the head targets of the joint reference and their inverse kinematics
     (:func:`~phmassage.tasks.ik.solve_head_path`), ~94 % of the build of a 10-s scenario, keyed

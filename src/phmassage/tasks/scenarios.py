@@ -40,6 +40,7 @@ from .._validation import (
 from ..components.arm import BUNDLED_URDF, ArmParams, FlexibleJointArm
 from ..components.arm.model import bundled_model
 from ..components.controller import ImpedanceController, TankParams
+from ..components.controller.contraction import sample_gravity
 from ..components.human import HumanBody, HumanParams, human_body
 from ..components.interface import ContactInterface
 from ..components.references import SampledReference
@@ -71,6 +72,7 @@ __all__ = [
     "body_network",
     "ElasticLaw",
     "REFERENCE_TOL",
+    "GRAVITY_SAMPLES",
 ]
 
 
@@ -450,6 +452,9 @@ def _controller(arm, variant: str, config, command, q0, b_theta) -> ImpedanceCon
     sim: SimulationParams = config["sim"]
     site: SiteParams = config["site"]
     tank = config["tank"].params() if config["tank"].enabled else None
+    samples = build_cache.lookup(
+        "gravity_samples", (BUNDLED_URDF, GRAVITY_SAMPLES), lambda: _gravity_samples(arm)
+    )
     if variant == "cartesian":
         return ImpedanceController(
             arm,
@@ -461,6 +466,7 @@ def _controller(arm, variant: str, config, command, q0, b_theta) -> ImpedanceCon
             posture=q0,
             posture_stiffness=ctrl.posture_stiffness,
             tank=tank,
+            gravity_samples=samples,
         )
     n = arm.n_joints
     q_ref = _joint_reference(arm, command, q0, sim.duration, site.reference_rate, config)
@@ -472,7 +478,22 @@ def _controller(arm, variant: str, config, command, q0, b_theta) -> ImpedanceCon
         reference=q_ref,
         shaped_inertia=b_theta,
         tank=tank,
+        gravity_samples=samples,
     )
+
+
+#: configurations the controller's contraction and convexity checks sample (its default `n_samples`)
+GRAVITY_SAMPLES = 256
+
+
+def _gravity_samples(arm):
+    """The samples of the controller's checks, ``sample_gravity(arm, n, None, GRAVITY_SAMPLES)``
+    as :class:`ImpedanceController` draws them, arrays read-only: they depend on the arm's
+    model only (its gravity and joint limits)."""
+    samples = sample_gravity(arm, arm.n_joints, None, GRAVITY_SAMPLES)
+    for a in (samples.q, *samples.hessians):
+        a.setflags(write=False)
+    return samples
 
 
 def robot_network(arm: FlexibleJointArm, controller: ImpedanceController):

@@ -23,7 +23,7 @@ from ...ports import EFFORT_OUT, PortKind, PowerPort, SignalPort
 from ...system import AbstractPHSystem, Context, cached
 from .cartesian import CartesianImpedance
 from .combined import CombinedImpedance
-from .contraction import sample_gravity
+from .contraction import GravitySamples, sample_gravity
 from .inner import InnerLoop
 from .jacobian import PerturbedPointCaches
 from .joint import JointImpedance
@@ -146,6 +146,11 @@ class ImpedanceController(AbstractPHSystem):
         Residual tolerance of the static equivalent, rad (default :data:`STATIC_TOLERANCE`).
     n_samples : int
         Number of sampled configurations for the checks.
+    gravity_samples : GravitySamples or None
+        The samples of the checks computed beforehand, ``sample_gravity(arm, n, joint_range,
+        n_samples)`` of this arm (:mod:`.contraction`; the scenarios keep them per process,
+        :mod:`phmassage.tasks.build_cache`); None computes them here.  Refused unless it holds
+        ``n_samples + 1`` configurations of n joints.
 
     Raises
     ------
@@ -196,6 +201,7 @@ class ImpedanceController(AbstractPHSystem):
         method: str = "newton",
         tol: float = STATIC_TOLERANCE,
         n_samples: int = 256,
+        gravity_samples: GravitySamples | None = None,
     ):
         require_choice("variant", variant, VARIANTS)
         require_choice("method", method, ("newton", "fixed_point"))
@@ -224,7 +230,15 @@ class ImpedanceController(AbstractPHSystem):
         self._quadratic_powers = self._inner.quadratic_powers(self._outer.motor_damping)
         self._has_time_power = tank is None and self._outer.is_time_varying
         self._kern = controller_kernels("python")
-        self.contraction = self._outer.contraction(sample_gravity(arm, n, joint_range, int(n_samples)))
+        expected = (int(n_samples) + 1, n)  # the draws and q = 0
+        if gravity_samples is None:
+            gravity_samples = sample_gravity(arm, n, joint_range, int(n_samples))
+        elif not isinstance(gravity_samples, GravitySamples) or np.shape(gravity_samples.q) != expected:
+            raise ParameterError(
+                f"`gravity_samples` must be `sample_gravity(arm, {n}, joint_range, {n_samples})` of this "
+                f"arm: a GravitySamples of {expected[0]} configurations of {n} joints."
+            )
+        self.contraction = self._outer.contraction(gravity_samples)
         self.signal_inputs = (
             SignalPort("joint_state", 4 * n, "arm joint state (q, θ, q̇, θ̇): rad, rad, rad/s, rad/s"),
         )

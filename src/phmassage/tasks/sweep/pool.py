@@ -154,24 +154,31 @@ class ProcessPool:
         self.close()
 
     # ------------------------------------------------------------------ running
+    def _dispatch(self, pending: list, running: dict) -> None:
+        """Send the next pending jobs to idle workers (started as needed) up to `n_workers` running."""
+        for w in [w for w in self._workers if w.point is None and not w.process.is_alive()]:
+            self._stop(w)  # an idle worker that died: replaced below if needed
+        while pending and len(running) < self.n_workers:
+            idle = next((w for w in self._workers if w.point is None), None) or self._start()
+            point, args = pending[-1]
+            try:
+                idle.tasks.send(args)
+            except OSError:  # it died while idle: replace it
+                self._stop(idle, kill=True)
+                continue
+            pending.pop()
+            idle.point, idle.started = point, time.monotonic()
+            running[point] = idle
+
     def run(self, jobs: Sequence[tuple[int, tuple]]) -> Iterator[dict]:
-        """Run ``(point, args)`` jobs; yield each row as it finishes (a failed row if its worker died)."""
+        """Run ``(point, args)`` jobs; yield each row as it finishes (a failed row if its worker died).
+
+        The workers that finished get their next jobs before the rows are yielded, so they do not
+        wait while the caller journals the rows."""
         pending = list(reversed(jobs))
         running: dict[int, _Worker] = {}
         while pending or running:
-            for w in [w for w in self._workers if w.point is None and not w.process.is_alive()]:
-                self._stop(w)  # an idle worker that died: replaced below if needed
-            while pending and len(running) < self.n_workers:
-                idle = next((w for w in self._workers if w.point is None), None) or self._start()
-                point, args = pending[-1]
-                try:
-                    idle.tasks.send(args)
-                except OSError:  # it died while idle: replace it
-                    self._stop(idle, kill=True)
-                    continue
-                pending.pop()
-                idle.point, idle.started = point, time.monotonic()
-                running[point] = idle
+            self._dispatch(pending, running)
             timeout = None
             if self.point_timeout is not None:
                 limit = self.point_timeout + TIMEOUT_GRACE
@@ -183,6 +190,7 @@ class ProcessPool:
                 by_handle[w.process.sentinel] = w
             ready = wait(list(by_handle), timeout)
             done = {by_handle[h].point: by_handle[h] for h in ready}
+            rows = []
             for point, w in done.items():
                 row = None
                 if w.tasks.poll():
@@ -198,7 +206,7 @@ class ProcessPool:
                 else:
                     w.point = None
                 del running[point]
-                yield row
+                rows.append(row)
             if self.point_timeout is not None:
                 now = time.monotonic()
                 for point, w in list(running.items()):
@@ -207,11 +215,16 @@ class ProcessPool:
                         w.process.join(1.0)
                         self.n_replaced += 1
                         del running[point]
-                        yield self.failed_row(
-                            point,
-                            f"PointTimeout: point {point} ran longer than `point_timeout` = "
-                            f"{self.point_timeout:g} s; its worker was stopped",
+                        rows.append(
+                            self.failed_row(
+                                point,
+                                f"PointTimeout: point {point} ran longer than `point_timeout` = "
+                                f"{self.point_timeout:g} s; its worker was stopped",
+                            )
                         )
+            if rows:
+                self._dispatch(pending, running)
+            yield from rows
 
 
 def _death_text(exitcode) -> str:

@@ -53,3 +53,37 @@ def test_errors_name_the_dotted_parameter():
         apply_overrides(CONFIG, {"tissue.stiffness": -1})
     with pytest.raises(ParameterError, match="Close matches: tissue.stiffness"):
         apply_overrides(CONFIG, {"tissue.stifness": 1.0})
+
+
+def test_overrides_as_name_value_texts_equal_pairs():
+    """``"name=value"`` texts are parsed as ``--set`` parses them: the same configuration as pairs
+    (oracle: apply_overrides with the pairs)."""
+    from phmassage.tasks.config import apply_overrides
+    from phmassage.tasks.scenarios import scenario_config
+
+    base = scenario_config("lying", "pressing")
+    as_text = apply_overrides(base, ["tissue.stiffness=6000", "sim.duration=2.5"])
+    as_pairs = apply_overrides(base, [("tissue.stiffness", 6000.0), ("sim.duration", 2.5)])
+    assert as_text == as_pairs
+    assert as_text["tissue"].stiffness == 6000.0
+    assert apply_overrides(base, "sim.duration=2.5")["sim"].duration == 2.5
+
+
+@pytest.mark.parametrize(
+    "overrides, fragment",
+    [
+        (["sim.duration"], "name=value"),
+        ([("sim.duration", 1.0, 2.0)], "(name, value) pairs"),
+        ([3.0], "(name, value) pairs"),
+        (7, "mapping or an iterable"),
+    ],
+)
+def test_malformed_overrides_are_refused_naming_them(overrides, fragment):
+    """An entry that is neither a pair nor a text assignment gives ParameterError naming
+    `overrides` (it was a bare unpacking ValueError from inside configure)."""
+    from phmassage.errors import ParameterError
+    from phmassage.tasks.scenarios import configure
+
+    with pytest.raises(ParameterError, match="overrides") as info:
+        configure("lying", "pressing", overrides=overrides)
+    assert fragment in str(info.value)

@@ -27,6 +27,7 @@ from ..errors import ParameterError
 __all__ = [
     "parameter_names",
     "apply_overrides",
+    "override_items",
     "parse_assignment",
     "parse_value",
     "coerce_value",
@@ -186,6 +187,44 @@ def parse_assignment(text: str) -> tuple[str, object]:
     return name, parse_value(value)
 
 
+def override_items(overrides) -> list[tuple[str, object]]:
+    """The ``(name, value)`` pairs of `overrides`: a mapping, or an iterable of pairs or of
+    ``"name=value"`` texts (parsed as ``--set`` parses them; one text alone is one assignment).
+
+    >>> override_items(["tissue.stiffness=6e3", ("sim.duration", 2.0)])
+    [('tissue.stiffness', 6000.0), ('sim.duration', 2.0)]
+
+    Raises
+    ------
+    ParameterError
+        For an entry that is neither a ``(name, value)`` pair with a text name nor a
+        ``"name=value"`` text, naming `overrides`.
+    """
+    if isinstance(overrides, Mapping):
+        return list(overrides.items())
+    if isinstance(overrides, str):
+        overrides = [overrides]
+    try:
+        entries = list(overrides)
+    except TypeError:
+        raise ParameterError(
+            f"`overrides` must be a mapping or an iterable of (name, value) pairs; got {overrides!r}."
+        ) from None
+    items = []
+    for entry in entries:
+        if isinstance(entry, str):
+            if "=" not in entry:
+                raise ParameterError(f"`overrides` entries as text take name=value; got {entry!r}.")
+            items.append(parse_assignment(entry))
+        elif isinstance(entry, (tuple, list)) and len(entry) == 2 and isinstance(entry[0], str):
+            items.append((entry[0], entry[1]))
+        else:
+            raise ParameterError(
+                f"`overrides` entries must be (name, value) pairs or 'name=value' texts; got {entry!r}."
+            )
+    return items
+
+
 def apply_overrides(config: Mapping[str, object], overrides: Iterable[tuple[str, object]] | Mapping):
     """Return a copy of `config` with the dotted overrides applied and validated.
 
@@ -195,7 +234,7 @@ def apply_overrides(config: Mapping[str, object], overrides: Iterable[tuple[str,
         For an unknown name (listing close matches) or a value the record refuses (naming the
         dotted parameter).
     """
-    items = list(overrides.items()) if isinstance(overrides, Mapping) else list(overrides)
+    items = override_items(overrides)
     known = parameter_names(config)
     by_section: dict[str, dict[str, object]] = {}
     given: dict[str, object] = {}

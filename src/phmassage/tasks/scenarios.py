@@ -50,7 +50,7 @@ from ..errors import ParameterError
 from ..kernels import KINDS
 from ..network import NetworkBuilder
 from . import build_cache
-from .config import apply_overrides
+from .config import apply_overrides, override_items
 from .ik import solve_head_path, solve_head_position
 from .names import CONTROLLERS, SCENARIOS, TASKS
 from .plausibility import check_plausibility, enforce
@@ -273,7 +273,7 @@ def configure(
     require_choice("scenario", scenario, SCENARIOS)
     require_choice("task", task, TASKS)
     require_choice("controller", controller, CONTROLLERS)
-    items = list(overrides.items()) if isinstance(overrides, dict) else list(overrides)
+    items = override_items(overrides)
     given = {name for name, _ in items}
     if duration is not None:
         if "sim.duration" in given:

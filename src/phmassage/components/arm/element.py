@@ -107,6 +107,7 @@ class FlexibleJointArm(AbstractPHSystem):
         self._has_motor_friction = bool(np.any(self._Dm != 0))
         self._n4 = 4 * n
         self._terms_size = 7 * n + 6 if self._has_motor_friction else 6 * n + 6  # laws.TERMS
+        self._y_block = slice(5 * n, 6 * n + 6)  # y = (θ̇, J_R q̇) in the terms (laws.TERMS.y)
         self.state_layout = (("q", n), ("theta", n), ("p", n), ("p_theta", n))
         self.ports = (
             PowerPort("motor", n, FLOW_OUT, PortKind.JOINT, "joint"),
@@ -343,26 +344,26 @@ class FlexibleJointArm(AbstractPHSystem):
         return pin.computeFrameJacobian(self._model, self._data, q, self._fid, self._LWA).copy()
 
     # ------------------------------------------------------------------ one evaluation per point
-    def _point(self, x, ctx):
-        """``(x as a float array, its _Kinematics)``: the point's record, cached as ``"kinematics"``.
+    def _point(self, x, ctx) -> _Kinematics:
+        """The point's record (a :class:`_Kinematics`), cached as ``"kinematics"``.
 
         A network evaluation asks the arm for its signals, outputs, state derivative and
         dissipation at the same point; through ``ctx.cache`` the Pinocchio passes run once
         (``crba`` + Cholesky in :meth:`_evaluate`, the rest in :meth:`_fill`, on first need).
         """
-        if type(x) is not _ndarray or x.dtype is not _F64 or not x.flags.c_contiguous:
-            x = np.ascontiguousarray(x, dtype=float)  # (the kernels: contiguous)
-        return x, cached(ctx, "kinematics", lambda: self._evaluate(x))
+        return cached(ctx, "kinematics", lambda: self._evaluate(x))
 
-    def _point_full(self, x, ctx):
+    def _point_full(self, x, ctx) -> _Kinematics:
         """:meth:`_point` with the record completed by :meth:`_fill`."""
-        x, k = self._point(x, ctx)
+        k = cached(ctx, "kinematics", lambda: self._evaluate(x))
         if not k.full:
             self._fill(k)
-        return x, k
+        return k
 
     def _evaluate(self, x) -> _Kinematics:
-        """A new record for `x` (a float64 array): q̇ = M⁻¹p, θ̇ = B⁻¹p_θ, the joint state."""
+        """A new record for the state `x`: q̇ = M⁻¹p, θ̇ = B⁻¹p_θ, the joint state."""
+        if type(x) is not _ndarray or x.dtype is not _F64 or not x.flags.c_contiguous:
+            x = np.ascontiguousarray(x, dtype=float)  # (the kernels: contiguous)
         m, d, n = self._model, self._data, self._n
         js = x * self._js_scale  # (q, θ, 0, B⁻¹p_θ): a copy of its own, q̇ goes in below
         _crba(m, d, js[:n])
@@ -372,8 +373,7 @@ class FlexibleJointArm(AbstractPHSystem):
             dq = dq.copy()
         js[2 * n : 3 * n] = dq
         k = _Kinematics()
-        k.js, k.dq, k.dth = js, dq, js[3 * n :]
-        k.n = n
+        k.js, k.dq = js, dq
         k.full = False
         k.diss = k.U = k.H = None
         return k
@@ -384,30 +384,37 @@ class FlexibleJointArm(AbstractPHSystem):
         Pinocchio's C, J_R and g, then the kernel :func:`~phmassage.components.arm.laws.arm_terms`
         into the record's buffer ``terms``.
         """
-        m, d, n, fid = self._model, self._data, self._n, self._fid
-        q = k.js[:n]
-        C = _coriolis(m, d, q, k.dq)  # also fills the joint placements and Jacobians for q
-        Jr = _frame_jacobian(m, d, fid, self._LWA)
+        m, d, js, dq = self._model, self._data, k.js, k.dq
+        q = js[: self._n]
+        C = _coriolis(m, d, q, dq)  # also fills the joint placements and Jacobians for q
+        Jr = _frame_jacobian(m, d, self._fid, self._LWA)
         g = _gravity(m, d, q)
         if self._copy_results:
             Jr, g = Jr.copy(), g.copy()
-        terms = _empty(self._terms_size)
+        k.terms = terms = _empty(self._terms_size)
         k.diss = self._terms_kernel(
-            k.js, C, Jr, g, self._diff_map, self._KDj, self._Dm, self._has_motor_friction, terms
+            js, dq, C, Jr, g, self._diff_map, self._KDj, self._Dm, self._has_motor_friction, terms
         )
-        k.terms, k.g, k.Jr = terms, g, Jr
+        k.g, k.Jr = g, Jr
         k.full = True
 
     def _fk_pose(self, q) -> np.ndarray:
-        """T_w,head (16, row-major) at link angles `q` by forward kinematics only (no crba, no q̇)."""
+        """T_w,head (4, 4) at link angles `q` by forward kinematics only (no crba, no q̇)."""
         m, d = self._model, self._data
         _forward_kinematics(m, d, q)
-        pose = _frame_placement(m, d, self._fid).homogeneous.reshape(16)
+        pose = _frame_placement(m, d, self._fid).homogeneous
         return pose.copy() if self._copy_results else pose
 
     def _pose(self, x, ctx) -> np.ndarray:
-        """The head pose of the point (16), cached as ``"head_pose"``; the cache's own, copy it out."""
-        return cached(ctx, "head_pose", lambda: self._fk_pose(x[: self._n]))
+        """The head pose of the point (4, 4), cached as ``"head_pose"``; the cache's own: hand out
+        ``flatten()`` (16, row-major, a copy)."""
+        return cached(ctx, "head_pose", lambda: self._fk_pose(self._q_of(x)))
+
+    def _q_of(self, x) -> np.ndarray:
+        """The link angles q of the state `x`, a float64 array."""
+        if type(x) is not _ndarray or x.dtype is not _F64:
+            x = np.asarray(x, dtype=float)
+        return x[: self._n]
 
     def _results_are_views(self) -> bool:
         """Whether a Pinocchio result the cache keeps (q̇, J_R, g, the head pose) may be a view.
@@ -429,18 +436,20 @@ class FlexibleJointArm(AbstractPHSystem):
     # ------------------------------------------------------------------ PH structure
     def hamiltonian(self, x, ctx: Context | None = None) -> float:
         """H = ½pᵀM⁻¹p + ½p_θᵀB⁻¹p_θ + ½(θ − q)ᵀK(θ − q) + U_g(q), J (docs/physics.md §2)."""
-        x, k = self._point(x, ctx)
+        k = cached(ctx, "kinematics", lambda: self._evaluate(x))
         H = k.H
         if H is None:
             if k.U is None:
                 k.U = float(_potential(self._model, self._data, k.js[: self._n]))
+            if type(x) is not _ndarray or x.dtype is not _F64 or not x.flags.c_contiguous:
+                x = np.ascontiguousarray(x, dtype=float)  # (the kernels: contiguous)
             # the kernel arm_storage; B⁻¹p_θ = θ̇ and M⁻¹p = q̇ are the record's
             H = k.H = float(self._storage_kernel(x, k.js, self._K, k.U))
         return H
 
     def grad_hamiltonian(self, x, ctx: Context | None = None) -> np.ndarray:
         """∂H/∂x = (−C(q,q̇)ᵀq̇ − τ + g(q), τ, q̇, θ̇), τ = K(θ − q) (docs/physics.md §2)."""
-        _, k = self._point_full(x, ctx)
+        k = self._point_full(x, ctx)
         return np.concatenate([-k.cq - k.tau + k.g, k.tau, k.dq, k.dth])
 
     def structure(self, x, ctx: Context | None = None):
@@ -465,9 +474,10 @@ class FlexibleJointArm(AbstractPHSystem):
     # ------------------------------------------------------------------ evaluation (fast paths)
     def outputs(self, x, u=None, ctx: Context | None = None) -> np.ndarray:
         """y = (θ̇, V_head), V_head = J_R(q)q̇ (LOCAL_WORLD_ALIGNED, linear first)."""
-        _, k = self._point_full(x, ctx)
-        n = self._n
-        return k.terms[5 * n : 6 * n + 6].copy()
+        k = cached(ctx, "kinematics", lambda: self._evaluate(x))
+        if not k.full:
+            self._fill(k)
+        return k.terms[self._y_block].copy()
 
     def state_derivative(self, x, u, ctx: Context | None = None) -> np.ndarray:
         """ẋ = (J − R)∂H/∂x + G_m τ_m + G_e(q)W, evaluated in component form (docs/physics.md §2).
@@ -482,7 +492,9 @@ class FlexibleJointArm(AbstractPHSystem):
 
     def state_derivative_and_powers(self, x, u, ctx: Context | None = None):
         """``(ẋ, P_d, 0, 0)`` from one evaluation of the point (the network's hot path)."""
-        _, k = self._point_full(x, ctx)
+        k = cached(ctx, "kinematics", lambda: self._evaluate(x))
+        if not k.full:
+            self._fill(k)
         if type(u) is not _ndarray or u.dtype is not _F64 or not u.flags.c_contiguous:
             u = np.ascontiguousarray(u, dtype=float)  # (the kernels: contiguous)
         # (q̇, θ̇) = js[2n:]; ṗ = Cᵀq̇ + τ_J − g + J_RᵀW; ṗ_θ = τ_m − τ_J − D_mθ̇ (kernel arm_rates)
@@ -492,7 +504,7 @@ class FlexibleJointArm(AbstractPHSystem):
 
     def dissipated_power(self, x, u=None, ctx: Context | None = None) -> float:
         """(θ̇ − q̇)ᵀD_j(θ̇ − q̇) + θ̇ᵀD_mθ̇, W (≥ 0)."""
-        _, k = self._point(x, ctx)
+        k = self._point(x, ctx)
         if k.diss is None:  # as in _fill
             r = k.dth - k.dq
             diss = r.dot(self._Dj * r)
@@ -503,24 +515,23 @@ class FlexibleJointArm(AbstractPHSystem):
 
     def signals(self, x, ctx: Context | None = None) -> dict[str, np.ndarray]:
         """``joint_state`` (q, θ, q̇, θ̇) and ``head_pose`` (T_w,head, 16, row-major)."""
-        x, k = self._point(x, ctx)
-        return {"joint_state": k.js.copy(), "head_pose": self._pose(x, ctx).copy()}
+        js = cached(ctx, "kinematics", lambda: self._evaluate(x)).js
+        pose = cached(ctx, "head_pose", lambda: self._fk_pose(js[: self._n]))
+        return {"joint_state": js.copy(), "head_pose": pose.flatten()}
 
     def signal(self, name: str, x, ctx: Context | None = None) -> np.ndarray:
         """One signal: ``head_pose`` by forward kinematics and the frame placement only (no crba,
         Cholesky or q̇), ``joint_state`` without the head pose."""
-        if type(x) is not _ndarray or x.dtype is not _F64:
-            x = np.asarray(x, dtype=float)
         if name == "head_pose":
-            return self._pose(x, ctx).copy()
+            return self._pose(x, ctx).flatten()
         if name == "joint_state":
-            return self._point(x, ctx)[1].js.copy()
+            return self._point(x, ctx).js.copy()
         return self.signals(x, ctx)[name]  # raises KeyError for an unknown name, as the default
 
     # ------------------------------------------------------------------ state helpers
     def velocities(self, x) -> tuple[np.ndarray, np.ndarray]:
         """``(q̇, θ̇)`` = ``(M⁻¹p, B⁻¹p_θ)``, rad/s."""
-        _, k = self._point(x, None)
+        k = self._point(x, None)
         return k.dq.copy(), k.dth.copy()
 
     def joint_torque(self, x) -> np.ndarray:
@@ -577,7 +588,7 @@ class FlexibleJointArm(AbstractPHSystem):
         no signals, so ``fs``/``ys`` are empty.
         """
         n = self._n
-        _, k = self._point_full(x, ctx)
+        k = self._point_full(x, ctx)
         der = self._derivatives(k, ctx)
         W = u[n:] if type(u) is np.ndarray else np.asarray(u, dtype=float)[n:]
         curv = jacobians.curvature(self._model, self._data, self._fid, k.js[:n], k.dq, k.cq, k.Jr, W)
@@ -586,7 +597,7 @@ class FlexibleJointArm(AbstractPHSystem):
     def signal_jacobians(self, x, ctx: Context | None = None) -> dict[str, np.ndarray]:
         """∂σ/∂x of ``joint_state`` and ``head_pose`` in closed form
         (:func:`phmassage.components.arm.jacobians.signal_jacobians`)."""
-        x, k = self._point_full(x, ctx)
+        k = self._point_full(x, ctx)
         der = self._derivatives(k, ctx)
         return jacobians.signal_jacobians(self._jac, der, k.Jr, self._pose(x, ctx))
 
@@ -603,7 +614,15 @@ class _Kinematics:
     out without a copy.
     """
 
-    __slots__ = ("js", "dq", "dth", "n", "full", "U", "H", "diss", "g", "Jr", "terms")
+    __slots__ = ("js", "dq", "full", "U", "H", "diss", "g", "Jr", "terms")
+
+    @property
+    def n(self) -> int:
+        return self.dq.shape[0]
+
+    @property
+    def dth(self) -> np.ndarray:
+        return self.js[3 * self.dq.shape[0] :]
 
     def _block(self, which: int) -> np.ndarray:
         n = self.n

@@ -15,7 +15,9 @@ needs is array arithmetic on those results, written once here as entry kernels
 
 The operations and their order are those of the arm's reference path (the differences
 ``θ − q`` are exact; the products and the sums of the dot products are NumPy's), so the
-``"python"`` kind gives the same floats as the arm always did.  The two array-valued kernels write
+``"python"`` kind gives the same floats as the arm always did.  Products are the array method
+``a.dot(b)``: the routine of ``np.dot(a, b)`` (the same floats) without its dispatch, about
+0.4 µs a call less in plain Python; numba compiles both alike.  The two array-valued kernels write
 into buffers the caller makes (``np.empty``): a compiled kernel that made and returned a new array
 would pay numba's boxing of it, about 1 µs, more than the arithmetic.
 """
@@ -23,8 +25,6 @@ would pay numba's boxing of it, about 1 µs, more than the arithmetic.
 from __future__ import annotations
 
 from typing import NamedTuple
-
-import numpy as np
 
 from ...kernels import entry
 
@@ -48,13 +48,15 @@ TERMS = TermsLayout(0, 1, 2, 3, 4, 5, 6)
 
 
 @entry
-def arm_terms(js, C, Jr, g, diff_map, KDj, Dm, has_friction, out):
+def arm_terms(js, dq, C, Jr, g, diff_map, KDj, Dm, has_friction, out):
     """The input-free terms of a point into `out`; returns ``P_d``.
 
     Parameters
     ----------
     js : ndarray (4n,)
         The joint state ``(q, θ, q̇, θ̇)``.
+    dq : ndarray (n,)
+        q̇, equal to ``js[2n:3n]`` (an array of its own: no slice made here).
     C, Jr, g : ndarray (n, n), (6, n), (n,)
         Pinocchio's ``C(q, q̇)``, ``J_R(q)`` (LOCAL_WORLD_ALIGNED) and ``g(q)``.
     diff_map : ndarray (4n, 2n)
@@ -75,10 +77,8 @@ def arm_terms(js, C, Jr, g, diff_map, KDj, Dm, has_friction, out):
         ``(θ̇ − q̇)ᵀD_j(θ̇ − q̇) + θ̇ᵀD_mθ̇``, W.
     """
     n = g.shape[0]
-    dq = js[2 * n : 3 * n]
-    dth = js[3 * n :]
-    cq = np.dot(dq, C)  # C(q, q̇)ᵀq̇
-    diff = np.dot(js, diff_map)  # (θ − q, θ̇ − q̇)
+    cq = dq.dot(C)  # C(q, q̇)ᵀq̇
+    diff = js.dot(diff_map)  # (θ − q, θ̇ − q̇)
     td = diff * KDj  # (τ, D_j r) = (K(θ − q), D_j(θ̇ − q̇))
     djr = td[n:]
     tau_j = td[:n] + djr
@@ -86,13 +86,14 @@ def arm_terms(js, C, Jr, g, diff_map, KDj, Dm, has_friction, out):
     out[n : 3 * n] = td
     out[3 * n : 4 * n] = tau_j
     out[4 * n : 5 * n] = cq + tau_j - g
-    out[5 * n : 6 * n] = dth
-    out[6 * n : 6 * n + 6] = np.dot(Jr, dq)
+    out[5 * n : 6 * n] = js[3 * n :]  # θ̇
+    out[6 * n : 6 * n + 6] = Jr.dot(dq)
     if has_friction:
+        dth = js[3 * n :]
         fric = Dm * dth
         out[6 * n + 6 :] = fric
-        return float(np.dot(diff[n:], djr) + np.dot(dth, fric))
-    return float(np.dot(diff[n:], djr))
+        return float(diff[n:].dot(djr) + dth.dot(fric))
+    return float(diff[n:].dot(djr))
 
 
 @entry
@@ -104,7 +105,7 @@ def arm_rates(js, terms, Jr, u, has_friction, out):
     """
     n = Jr.shape[1]
     out[: 2 * n] = js[2 * n :]
-    out[2 * n : 3 * n] = terms[4 * n : 5 * n] + np.dot(u[n:], Jr)
+    out[2 * n : 3 * n] = terms[4 * n : 5 * n] + u[n:].dot(Jr)
     if has_friction:
         out[3 * n :] = (u[:n] - terms[3 * n : 4 * n]) - terms[6 * n + 6 :]  # τ_m − τ_J − D_mθ̇
     else:
@@ -119,8 +120,8 @@ def arm_storage(x, js, K, U):
     q = js[:n]
     delta = js[n : 2 * n] - q
     return (
-        0.5 * float(np.dot(x[2 * n : 3 * n], js[2 * n : 3 * n]))
-        + 0.5 * float(np.dot(x[3 * n :], js[3 * n :]))
-        + 0.5 * float(np.dot(delta, K * delta))
+        0.5 * float(x[2 * n : 3 * n].dot(js[2 * n : 3 * n]))
+        + 0.5 * float(x[3 * n :].dot(js[3 * n :]))
+        + 0.5 * float(delta.dot(K * delta))
         + U
     )

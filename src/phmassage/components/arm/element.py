@@ -366,14 +366,15 @@ class FlexibleJointArm(AbstractPHSystem):
             x = np.ascontiguousarray(x, dtype=float)  # (the kernels: contiguous)
         m, d, n = self._model, self._data, self._n
         js = x * self._js_scale  # (q, θ, 0, B⁻¹p_θ): a copy of its own, q̇ goes in below
-        _crba(m, d, js[:n])
+        q = js[:n]
+        _crba(m, d, q)
         _chol_decompose(m, d)
         dq = _chol_solve(m, d, x[2 * n : 3 * n])
         if self._copy_results:
             dq = dq.copy()
         js[2 * n : 3 * n] = dq
         k = _Kinematics()
-        k.js, k.dq = js, dq
+        k.js, k.q, k.dq = js, q, dq
         k.full = False
         k.diss = k.U = k.H = None
         return k
@@ -384,8 +385,7 @@ class FlexibleJointArm(AbstractPHSystem):
         Pinocchio's C, J_R and g, then the kernel :func:`~phmassage.components.arm.laws.arm_terms`
         into the record's buffer ``terms``.
         """
-        m, d, js, dq = self._model, self._data, k.js, k.dq
-        q = js[: self._n]
+        m, d, js, q, dq = self._model, self._data, k.js, k.q, k.dq
         C = _coriolis(m, d, q, dq)  # also fills the joint placements and Jacobians for q
         Jr = _frame_jacobian(m, d, self._fid, self._LWA)
         g = _gravity(m, d, q)
@@ -440,7 +440,7 @@ class FlexibleJointArm(AbstractPHSystem):
         H = k.H
         if H is None:
             if k.U is None:
-                k.U = float(_potential(self._model, self._data, k.js[: self._n]))
+                k.U = float(_potential(self._model, self._data, k.q))
             if type(x) is not _ndarray or x.dtype is not _F64 or not x.flags.c_contiguous:
                 x = np.ascontiguousarray(x, dtype=float)  # (the kernels: contiguous)
             # the kernel arm_storage; B⁻¹p_θ = θ̇ and M⁻¹p = q̇ are the record's
@@ -515,9 +515,9 @@ class FlexibleJointArm(AbstractPHSystem):
 
     def signals(self, x, ctx: Context | None = None) -> dict[str, np.ndarray]:
         """``joint_state`` (q, θ, q̇, θ̇) and ``head_pose`` (T_w,head, 16, row-major)."""
-        js = cached(ctx, "kinematics", lambda: self._evaluate(x)).js
-        pose = cached(ctx, "head_pose", lambda: self._fk_pose(js[: self._n]))
-        return {"joint_state": js.copy(), "head_pose": pose.flatten()}
+        k = cached(ctx, "kinematics", lambda: self._evaluate(x))
+        pose = cached(ctx, "head_pose", lambda: self._fk_pose(k.q))
+        return {"joint_state": k.js.copy(), "head_pose": pose.flatten()}
 
     def signal(self, name: str, x, ctx: Context | None = None) -> np.ndarray:
         """One signal: ``head_pose`` by forward kinematics and the frame placement only (no crba,
@@ -575,8 +575,7 @@ class FlexibleJointArm(AbstractPHSystem):
         """Pinocchio's derivatives at the point of the completed record `k`, cached as ``"derivatives"``."""
 
         def compute():
-            q = k.js[: self._n]
-            return jacobians.rigid_body_derivatives(self._model, self._data, self._fid, q, k.dq, k.Jr)
+            return jacobians.rigid_body_derivatives(self._model, self._data, self._fid, k.q, k.dq, k.Jr)
 
         return cached(ctx, "derivatives", compute)
 
@@ -591,7 +590,7 @@ class FlexibleJointArm(AbstractPHSystem):
         k = self._point_full(x, ctx)
         der = self._derivatives(k, ctx)
         W = u[n:] if type(u) is np.ndarray else np.asarray(u, dtype=float)[n:]
-        curv = jacobians.curvature(self._model, self._data, self._fid, k.js[:n], k.dq, k.cq, k.Jr, W)
+        curv = jacobians.curvature(self._model, self._data, self._fid, k.q, k.dq, k.cq, k.Jr, W)
         return jacobians.local_jacobian(self._jac, der, curv, k.Jr, k.dq, k.dth)
 
     def signal_jacobians(self, x, ctx: Context | None = None) -> dict[str, np.ndarray]:
@@ -605,8 +604,9 @@ class FlexibleJointArm(AbstractPHSystem):
 class _Kinematics:
     """Input-free quantities of one arm state, built lazily (the arm's record of a point).
 
-    ``js`` the joint state (q, θ, q̇, θ̇) (q and θ copied from x), ``dq`` q̇, ``dth`` θ̇ (a view of
-    ``js``), ``n`` the joints, lazily ``U`` U_g, ``H`` and ``diss``; with ``full``
+    ``js`` the joint state (q, θ, q̇, θ̇) (q and θ copied from x), ``q`` and ``dth`` θ̇ views of
+    ``js`` (``dth`` made on demand), ``dq`` q̇ (an array of its own, equal to ``js[2n:3n]``), ``n``
+    the joints, lazily ``U`` U_g, ``H`` and ``diss``; with ``full``
     (:meth:`FlexibleJointArm._fill`): ``g``, ``Jr`` J_R(q), ``diss`` and the buffer ``terms`` of
     :func:`~phmassage.components.arm.laws.arm_terms`, read as ``cq`` C(q,q̇)ᵀq̇, ``tau`` K(θ − q),
     ``tau_j`` τ_J, ``sd_base`` ``Cᵀq̇ + τ_J − g`` (ṗ without the tool wrench) and ``fric`` D_mθ̇
@@ -614,7 +614,7 @@ class _Kinematics:
     out without a copy.
     """
 
-    __slots__ = ("js", "dq", "full", "U", "H", "diss", "g", "Jr", "terms")
+    __slots__ = ("js", "q", "dq", "full", "U", "H", "diss", "g", "Jr", "terms")
 
     @property
     def n(self) -> int:

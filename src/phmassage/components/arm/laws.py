@@ -17,7 +17,9 @@ The operations and their order are those of the arm's reference path (the differ
 ``θ − q`` are exact; the products and the sums of the dot products are NumPy's), so the
 ``"python"`` kind gives the same floats as the arm always did.  Products are the array method
 ``a.dot(b)``: the routine of ``np.dot(a, b)`` (the same floats) without its dispatch, about
-0.4 µs a call less in plain Python; numba compiles both alike.  The two array-valued kernels write
+0.4 µs a call less in plain Python; numba compiles both alike.  Element-wise results go straight
+into their blocks of the buffer (``np.add(a, b, out_block)``: the same floats as ``a + b``, one
+temporary and one copy less).  The two array-valued kernels write
 into buffers the caller makes (``np.empty``): a compiled kernel that made and returned a new array
 would pay numba's boxing of it, about 1 µs, more than the arithmetic.
 """
@@ -25,6 +27,8 @@ would pay numba's boxing of it, about 1 µs, more than the arithmetic.
 from __future__ import annotations
 
 from typing import NamedTuple
+
+import numpy as np
 
 from ...kernels import entry
 
@@ -78,14 +82,15 @@ def arm_terms(js, dq, C, Jr, g, diff_map, KDj, Dm, has_friction, out):
     """
     n = g.shape[0]
     cq = dq.dot(C)  # C(q, q̇)ᵀq̇
-    diff = js.dot(diff_map)  # (θ − q, θ̇ − q̇)
-    td = diff * KDj  # (τ, D_j r) = (K(θ − q), D_j(θ̇ − q̇))
-    djr = td[n:]
-    tau_j = td[:n] + djr
     out[:n] = cq
-    out[n : 3 * n] = td
-    out[3 * n : 4 * n] = tau_j
-    out[4 * n : 5 * n] = cq + tau_j - g
+    diff = js.dot(diff_map)  # (θ − q, θ̇ − q̇)
+    # the element-wise results straight into their blocks of `out` (a ufunc's output argument)
+    td = out[n : 3 * n]
+    np.multiply(diff, KDj, td)  # (τ, D_j r) = (K(θ − q), D_j(θ̇ − q̇))
+    djr = td[n:]
+    tau_j = out[3 * n : 4 * n]
+    np.add(td[:n], djr, tau_j)  # τ_J = τ + D_j r
+    np.subtract(cq + tau_j, g, out[4 * n : 5 * n])  # ṗ without W
     out[5 * n : 6 * n] = js[3 * n :]  # θ̇
     out[6 * n : 6 * n + 6] = Jr.dot(dq)
     if has_friction:
@@ -105,11 +110,11 @@ def arm_rates(js, terms, Jr, u, has_friction, out):
     """
     n = Jr.shape[1]
     out[: 2 * n] = js[2 * n :]
-    out[2 * n : 3 * n] = terms[4 * n : 5 * n] + u[n:].dot(Jr)
+    np.add(terms[4 * n : 5 * n], u[n:].dot(Jr), out[2 * n : 3 * n])
     if has_friction:
-        out[3 * n :] = (u[:n] - terms[3 * n : 4 * n]) - terms[6 * n + 6 :]  # τ_m − τ_J − D_mθ̇
+        np.subtract(u[:n] - terms[3 * n : 4 * n], terms[6 * n + 6 :], out[3 * n :])  # τ_m − τ_J − D_mθ̇
     else:
-        out[3 * n :] = u[:n] - terms[3 * n : 4 * n]  # τ_m − τ_J
+        np.subtract(u[:n], terms[3 * n : 4 * n], out[3 * n :])  # τ_m − τ_J
 
 
 @entry

@@ -399,15 +399,14 @@ class FlexibleJointArm(AbstractPHSystem):
         k.full = True
 
     def _fk_pose(self, q) -> np.ndarray:
-        """T_w,head (4, 4) at link angles `q` by forward kinematics only (no crba, no q̇)."""
+        """T_w,head (16, row-major) at link angles `q` by forward kinematics only (no crba, no q̇)."""
         m, d = self._model, self._data
         _forward_kinematics(m, d, q)
-        pose = _frame_placement(m, d, self._fid).homogeneous
+        pose = _frame_placement(m, d, self._fid).homogeneous.reshape(16)
         return pose.copy() if self._copy_results else pose
 
     def _pose(self, x, ctx) -> np.ndarray:
-        """The head pose of the point (4, 4), cached as ``"head_pose"``; the cache's own: hand out
-        ``flatten()`` (16, row-major, a copy)."""
+        """The head pose of the point (16), cached as ``"head_pose"``; the cache's own, copy it out."""
         return cached(ctx, "head_pose", lambda: self._fk_pose(self._q_of(x)))
 
     def _q_of(self, x) -> np.ndarray:
@@ -517,13 +516,13 @@ class FlexibleJointArm(AbstractPHSystem):
         """``joint_state`` (q, θ, q̇, θ̇) and ``head_pose`` (T_w,head, 16, row-major)."""
         k = cached(ctx, "kinematics", lambda: self._evaluate(x))
         pose = cached(ctx, "head_pose", lambda: self._fk_pose(k.q))
-        return {"joint_state": k.js.copy(), "head_pose": pose.flatten()}
+        return {"joint_state": k.js.copy(), "head_pose": pose.copy()}
 
     def signal(self, name: str, x, ctx: Context | None = None) -> np.ndarray:
         """One signal: ``head_pose`` by forward kinematics and the frame placement only (no crba,
         Cholesky or q̇), ``joint_state`` without the head pose."""
         if name == "head_pose":
-            return self._pose(x, ctx).flatten()
+            return self._pose(x, ctx).copy()
         if name == "joint_state":
             return self._point(x, ctx).js.copy()
         return self.signals(x, ctx)[name]  # raises KeyError for an unknown name, as the default

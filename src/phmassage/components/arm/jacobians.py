@@ -189,8 +189,7 @@ def local_jacobian(tpl: JacobianTemplate, der: ArmDerivatives, curv, Jr, dq, dth
 
 
 def signal_jacobians(tpl: JacobianTemplate, der: ArmDerivatives, Jr, pose) -> dict[str, np.ndarray]:
-    """∂σ/∂x of ``joint_state`` and ``head_pose`` (`pose` T_w,head, 4×4 or 16 row-major; see the
-    module docstring)."""
+    """∂σ/∂x of ``joint_state`` and ``head_pose`` (16, row-major `pose`; see the module docstring)."""
     n = Jr.shape[1]
     js = tpl.joint_state.copy()
     js[2 * n : 3 * n, :n] = -der.Minv.dot(der.D)

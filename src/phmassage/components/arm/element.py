@@ -443,7 +443,7 @@ class FlexibleJointArm(AbstractPHSystem):
             if type(x) is not _ndarray or x.dtype is not _F64 or not x.flags.c_contiguous:
                 x = np.ascontiguousarray(x, dtype=float)  # (the kernels: contiguous)
             # the kernel arm_storage; B⁻¹p_θ = θ̇ and M⁻¹p = q̇ are the record's
-            H = k.H = float(self._storage_kernel(x, k.js, self._K, k.U))
+            H = k.H = float(self._storage_kernel(x, k.js, k.q, k.dq, self._K, k.U))
         return H
 
     def grad_hamiltonian(self, x, ctx: Context | None = None) -> np.ndarray:

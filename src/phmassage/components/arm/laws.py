@@ -118,14 +118,14 @@ def arm_rates(js, terms, Jr, u, has_friction, out):
 
 
 @entry
-def arm_storage(x, js, K, U):
+def arm_storage(x, js, q, dq, K, U):
     """``H = ½pᵀq̇ + ½p_θᵀθ̇ + ½(θ − q)ᵀK(θ − q) + U`` (J) of the state `x` with joint state `js`
-    and gravitational potential `U` (docs/physics.md §2)."""
+    and gravitational potential `U` (docs/physics.md §2); `q` and `dq` (q̇) are ``js[:n]`` and
+    ``js[2n:3n]``, passed as the arrays the caller has (no slices made here)."""
     n = K.shape[0]
-    q = js[:n]
     delta = js[n : 2 * n] - q
     return (
-        0.5 * float(x[2 * n : 3 * n].dot(js[2 * n : 3 * n]))
+        0.5 * float(x[2 * n : 3 * n].dot(dq))
         + 0.5 * float(x[3 * n :].dot(js[3 * n :]))
         + 0.5 * float(delta.dot(K * delta))
         + U

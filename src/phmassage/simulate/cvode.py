@@ -175,21 +175,12 @@ class CVODESegment:
 def integrate_cvode(fun: Callable, t_span, y0, *, events, options: dict, save=None) -> CVODESegment:
     """Integrate one segment with CVODE's BDF (module docstring).
 
-    Parameters
-    ----------
-    fun : callable ``fun(t, y) -> ndarray``
-    t_span : (float, float)
-        Start and end of the segment, s.
-    y0 : ndarray
-        State at the start.
-    events : sequence of callable or None
-        Terminal event functions ``g(t, y)`` with a ``direction`` attribute; if the sequence has
-        ``values(t, y)`` (all of them at once), that is called instead.
-    options : dict
-        ``rtol``, ``atol`` (scalar or per entry), ``max_step`` and optionally ``jac``
-        (``jac(t, y) -> (m, m)``).
-    save : ndarray or None
-        The run's save points, s: output at those inside the segment; None: at every step.
+    The parameters are those of :func:`~.integrate.integrate_segment` without `method` and
+    `driver`: `events` are terminal event functions ``g(t, y)`` with a ``direction`` attribute
+    (when the sequence has ``values(t, y)``, all of them at once, that is called instead);
+    `options` holds ``rtol``, ``atol`` (scalar or per entry), ``max_step`` and optionally ``jac``
+    (``jac(t, y) -> (m, m)``); output is at the save points inside the segment (None: at every
+    step).
 
     Returns
     -------

@@ -117,23 +117,10 @@ class _StepWindow(NamedTuple):
 def integrate_lean(fun, t_span, y0, *, method: str, events, options: dict, save) -> SegmentResult:
     """Integrate one segment as ``solve_ivp(..., dense_output=True)`` would (module docstring).
 
-    Parameters
-    ----------
-    fun : callable ``fun(t, y) -> ndarray``
-    t_span : (float, float)
-        Start and end of the segment, s.
-    y0 : ndarray
-        State at the start.
-    method : str
-        The name of a scipy solver class (:data:`~.policies.METHODS`; scipy is imported here).
-    events : SegmentEvents or None
-        The segment's terminal events (:class:`~.guards.SegmentEvents`: ``values(t, y)``,
-        ``value(k, t, y)``, ``direction``).
-    options : dict
-        Solver options (tolerances, ``max_step``, ``jac``, ...).
-    save : ndarray or None
-        The run's save points, s (those strictly inside the segment are read from ``sol``);
-        None: every accepted step inside the segment is read from ``sol``.
+    The parameters are those of :func:`~.integrate.integrate_segment`; here `method` names a
+    scipy solver class (scipy is imported at the call), `events` is a
+    :class:`~.guards.SegmentEvents` (``values(t, y)``, ``value(k, t, y)``, ``direction``) and
+    `save` is required (None: every accepted step inside the segment is read from ``sol``).
     """
     import scipy.integrate
 

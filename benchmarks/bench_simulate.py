@@ -5,6 +5,11 @@ Scenario: ``phmassage.tasks.scenarios.build_scenario("lying", "pressing", contro
 with the scenario's own rtol, atol and max_step.  If a piece is missing the script prints one JSON
 line ``{"missing": ...}`` and exits 0.
 
+Each row runs twice on fresh scenarios with the same settings: ``wall_s``, ``wall_over_sim`` and
+``cpu_over_sim`` come from a run of the network itself (no timer anywhere: what a user's run
+costs), every other key from the second run through a timing proxy (per-call timers and the
+Pinocchio recording below add their own cost to that run, not to the wall figures).
+
 Keys: ``solver``, ``wall_s`` (s), ``sim_s`` (simulated s), ``wall_over_sim``, ``cpu_over_sim``
 (process CPU time over simulated time: equal to ``wall_over_sim`` on an idle machine, smaller
 when other processes compete; a VM whose own speed drifts moves both), ``rhs_calls``,
@@ -255,31 +260,39 @@ def _run_row(row: dict, args, simulate, build_scenario, analyze):
     # round-off (its Adams/BDF switching)
     sc = build_scenario(args.scenario, args.task, controller=args.controller, duration=args.duration, **kw)
     sim = sc.sim
-    if hasattr(sc.network, "plan"):
-        sc.network.plan = row["plan"]
     extra = {}
     if row["driver"] is not None and "driver" in inspect.signature(simulate).parameters:
         extra["driver"] = row["driver"]
-    net = _TimedNetwork(sc.network)
+
+    def run(network, plan_of):
+        if hasattr(plan_of, "plan"):
+            plan_of.plan = row["plan"]
+        return simulate(
+            network,
+            sc.t_span,
+            sc.x0,
+            mode0=plan_of.initial_mode(sc.x0, sc.t_span[0]),
+            method=row["method"],
+            rtol=sim.rtol,
+            atol=sim.atol,
+            max_step=sim.max_step,
+            save_dt=sim.save_dt,
+            jacobian=row["jacobian"],
+            progress=False,
+            throw=False,
+            **extra,
+        )
+
+    # the wall and CPU times from a run of the network itself (no timer in any call), then the
+    # per-call figures from a run of the same settings on a fresh scenario through _TimedNetwork
     t0 = time.perf_counter()
     c0 = time.process_time()
-    res = simulate(
-        net,
-        sc.t_span,
-        sc.x0,
-        mode0=sc.network.initial_mode(sc.x0, sc.t_span[0]),
-        method=row["method"],
-        rtol=sim.rtol,
-        atol=sim.atol,
-        max_step=sim.max_step,
-        save_dt=sim.save_dt,
-        jacobian=row["jacobian"],
-        progress=False,
-        throw=False,
-        **extra,
-    )
+    run(sc.network, sc.network)
     wall = time.perf_counter() - t0
     cpu = time.process_time() - c0
+    sc = build_scenario(args.scenario, args.task, controller=args.controller, duration=args.duration, **kw)
+    net = _TimedNetwork(sc.network)
+    res = run(net, sc.network)
     sim_s = float(res.t[-1] - res.t[0])
     fn = np.asarray(analyze(sc, res).normal_force, dtype=float)
     rhs_us, pin_us, pin_situ = net.rhs_us(), net.pinocchio_us(), net.pinocchio_us_in_situ()
@@ -338,6 +351,10 @@ def main(argv=None) -> int:
     except Exception as exc:  # a component not written yet, or a broken one
         return _missing("a component of the scenario", exc)
     rows = [_row_settings(spec, sim) for spec in args.solvers.split(",")]
+    # warm-up (not timed): the first run of a process imports scipy.integrate (~0.4 s) and
+    # compiles the plans' generated code; no row should carry that
+    warm = build_scenario(args.scenario, args.task, controller=args.controller, duration=0.2)
+    simulate(warm.network, warm.t_span, warm.x0, method=sim.method, progress=False, throw=False)
     best: dict[int, tuple] = {}
     for _ in range(max(1, args.repeat)):
         for k, row in enumerate(rows):

@@ -62,7 +62,8 @@ def _ledger_lines(network, samples: Samples, T, X, Q, labels, switched, failed) 
     with np.errstate(all="ignore") if failed else contextlib.nullcontext():
         if T.size:
             storages = network.storages
-            S = np.array([storages(T[k], X[k], samples.mode[k]) for k in range(T.size)], dtype=float)
+            modes = [tuple(m) for m in np.asarray(samples.mode).tolist()]  # hashable: the plan's lookup
+            S = np.array([storages(T[k], X[k], modes[k]) for k in range(T.size)], dtype=float)
             for j, c in enumerate(names[: S.shape[1]]):
                 storage[c] = S[:, j].copy()
     lines = {f"storage.{c}": v for c, v in storage.items()}

@@ -50,6 +50,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .._records import new_record
 from .._validation import require_positive
 from ..contact.kinematics import ContactFrame, plane_distance, signed_distance, sphere_contact_frame
 from ..contact.surfaces import AbstractSurface, Plane, Sphere
@@ -97,8 +98,6 @@ _U0.setflags(write=False)
 _Q0 = (0.0, 0.0, 0.0)  # the deformation argument of the contact pass without a slider (not read)
 _Q0_ARRAY = np.zeros(3)
 _Q0_ARRAY.setflags(write=False)
-
-_record = tuple.__new__  # a NamedTuple built without its Python-level __new__ (hot paths)
 
 
 def _cross(a, b):
@@ -355,7 +354,7 @@ class ContactInterface(AbstractPHSystem):
         r = self._pass(x, u, ctx)
         if type(r) is _NDARRAY:
             r = r.tolist()
-        return _record(
+        return new_record(
             ContactEvaluation,
             (
                 tuple(r[0:12]),

@@ -355,7 +355,7 @@ class FlexibleJointArm(AbstractPHSystem):
 
     def _point_full(self, x, ctx) -> _Kinematics:
         """:meth:`_point` with the record completed by :meth:`_fill`."""
-        k = cached(ctx, "kinematics", self._evaluate, x)
+        k = self._point(x, ctx)
         if not k.full:
             self._fill(k)
         return k
@@ -435,7 +435,7 @@ class FlexibleJointArm(AbstractPHSystem):
     # ------------------------------------------------------------------ PH structure
     def hamiltonian(self, x, ctx: Context | None = None) -> float:
         """H = ½pᵀM⁻¹p + ½p_θᵀB⁻¹p_θ + ½(θ − q)ᵀK(θ − q) + U_g(q), J (docs/physics.md §2)."""
-        k = cached(ctx, "kinematics", self._evaluate, x)
+        k = self._point(x, ctx)
         H = k.H
         if H is None:
             if k.U is None:
@@ -473,9 +473,7 @@ class FlexibleJointArm(AbstractPHSystem):
     # ------------------------------------------------------------------ evaluation (fast paths)
     def outputs(self, x, u=None, ctx: Context | None = None) -> np.ndarray:
         """y = (θ̇, V_head), V_head = J_R(q)q̇ (LOCAL_WORLD_ALIGNED, linear first)."""
-        k = cached(ctx, "kinematics", self._evaluate, x)
-        if not k.full:
-            self._fill(k)
+        k = self._point_full(x, ctx)
         return k.terms[self._y_block].copy()
 
     def state_derivative(self, x, u, ctx: Context | None = None) -> np.ndarray:
@@ -491,9 +489,7 @@ class FlexibleJointArm(AbstractPHSystem):
 
     def state_derivative_and_powers(self, x, u, ctx: Context | None = None):
         """``(ẋ, P_d, 0, 0)`` from one evaluation of the point (the network's hot path)."""
-        k = cached(ctx, "kinematics", self._evaluate, x)
-        if not k.full:
-            self._fill(k)
+        k = self._point_full(x, ctx)
         if type(u) is not _ndarray or u.dtype is not _F64 or not u.flags.c_contiguous:
             u = np.ascontiguousarray(u, dtype=float)  # (the kernels: contiguous)
         # (q̇, θ̇) = js[2n:]; ṗ = Cᵀq̇ + τ_J − g + J_RᵀW; ṗ_θ = τ_m − τ_J − D_mθ̇ (kernel arm_rates)
@@ -514,7 +510,7 @@ class FlexibleJointArm(AbstractPHSystem):
 
     def signals(self, x, ctx: Context | None = None) -> dict[str, np.ndarray]:
         """``joint_state`` (q, θ, q̇, θ̇) and ``head_pose`` (T_w,head, 16, row-major)."""
-        k = cached(ctx, "kinematics", self._evaluate, x)
+        k = self._point(x, ctx)
         pose = cached(ctx, "head_pose", self._fk_pose, k.q)
         return {"joint_state": k.js.copy(), "head_pose": pose.copy()}
 

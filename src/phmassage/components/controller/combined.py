@@ -17,6 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..._records import new_record
 from ...errors import ParameterError
 from .contraction import ContractionBound
 from .jacobian import ClosedFormJacobian, central_rate
@@ -26,8 +27,6 @@ from .static import combined_load
 from .tank import SetpointDerivatives
 
 __all__ = ["CombinedImpedance", "CombinedTerms"]
-
-_new_record = tuple.__new__  # a NamedTuple of a tuple of all its fields, without its generated __new__
 
 
 class CombinedTerms(NamedTuple):
@@ -91,17 +90,14 @@ class CombinedImpedance(AbstractJointOuterLoop):
 
     def evaluate(self, js, s, r, r_s) -> CombinedTerms:
         n = self.n
-        if self._varying:
-            qb, kq, kq_s = self._static(js[n : 2 * n], s, r)
-        else:  # as _static, written out on the hot path
-            qb, kq, kq_s = self.solver.solve(js[n : 2 * n], r).q_bar, self._kq, None
+        qb, kq, kq_s = self._static(js[n : 2 * n], s, r)
         # τ_m = BB_θ⁻¹(K(θ − q̄) − D_θθ̇) + inner loop = BB_θ⁻¹K(θ − q̄) + L_A js;
         # ∂H_c/∂s = −eᵀK_q q_d' (+ ½eᵀK_q'e) (docs/physics.md §3.3)
         varying = kq_s is not None
         dH_ds, tau_m = self._kern.combined_terms(
             js, n, qb, r, r_s, kq, kq_s if varying else kq, varying, self._ratio_k, self._tau_map
         )
-        return _new_record(CombinedTerms, (qb, None, tau_m, float(dH_ds), None, 0.0, kq, kq_s))
+        return new_record(CombinedTerms, (qb, None, tau_m, float(dH_ds), None, 0.0, kq, kq_s))
 
     def potential(self, th, q_bar, setpoint, kq=None) -> float:
         """W(θ) at its q̄ (docs/physics.md §3.3), J; `kq` K_q(s), None: the constant K_q."""
@@ -118,8 +114,7 @@ class CombinedImpedance(AbstractJointOuterLoop):
         """``−W(θ)``, J, from the solve of q̄ alone."""
         th = js[self.n : 2 * self.n]
         qb, kq, _ = self._static(th, s, r)
-        U = self._potential_energy(qb)  # as potential(th, qb, r, kq), written out on the storages' path
-        return -float(self._kern.combined_potential(U, th, qb, r, self._k, kq))
+        return -self.potential(th, qb, r, kq)
 
     def control_input(self, terms, js) -> np.ndarray:
         """``u = K(θ − q̄) − D_θθ̇``, N·m."""

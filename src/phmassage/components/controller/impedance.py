@@ -16,11 +16,12 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..._records import new_record
 from ..._validation import as_vector, require_choice, require_positive
 from ...errors import ParameterError
 from ...linearization import LocalJacobian, fd_local_jacobian
 from ...ports import EFFORT_OUT, PortKind, PowerPort, SignalPort
-from ...system import AbstractPHSystem, Context
+from ...system import AbstractPHSystem, Context, cached
 from .cartesian import CartesianImpedance
 from .combined import CombinedImpedance
 from .contraction import GravitySamples, sample_gravity
@@ -54,7 +55,6 @@ OUTER_LOOPS = {
 VARIANTS = tuple(OUTER_LOOPS)
 
 _NO_TANK = TankGates(0.0, 1.0, 1.0)  # T = 0, h = σ = 1: the setpoint time is t, P_c is dissipated
-_new_terms = tuple.__new__  # a NamedTuple of a tuple of its fields, without the generated __new__ (hot path)
 
 
 class ControllerTerms(NamedTuple):
@@ -395,17 +395,10 @@ class ImpedanceController(AbstractPHSystem):
         """Every quantity of one evaluation at ``(x, ctx)``, cached per point (``ctx.cache``).
 
         A network evaluation asks for the outputs, the powers, the storage and the Jacobian at
-        the same point, and all of them come from this one computation (the network's cache,
-        as :func:`~phmassage.system.cached` reads and fills it; a context without one
-        recomputes).  Without a tank the controller has no state and x is not read.
+        the same point, and all of them come from this one computation (the network's cache;
+        a context without one recomputes).  Without a tank the controller has no state and x is not read.
         """
-        cache = None if ctx is None else ctx.cache
-        if cache is None:
-            return self._compute_terms(x, ctx)
-        t = cache.get("terms")
-        if t is None:
-            t = cache["terms"] = self._compute_terms(x, ctx)
-        return t
+        return cached(ctx, "terms", self._compute_terms, x, ctx)
 
     def _reference_time(self, x, ctx):
         """``(s, gates)``: the reference time and the tank's gates (t and ``(0, 1, 1)`` without)."""
@@ -422,21 +415,15 @@ class ImpedanceController(AbstractPHSystem):
 
     def _compute_terms(self, x, ctx) -> ControllerTerms:
         js = self._joint_state_vector(ctx)
-        if self.tank is None:  # as _reference_time, written out on the hot path
-            s, gates = ctx.t, _NO_TANK
-        else:
-            s, gates = float(x[1]), tank_gates(self.tank, x)
+        s, gates = self._reference_time(x, ctx)
         r, r_s = self.reference.value_and_derivative(s)
-        inner = self._inner
-        P_c, fc, kinetic, td = self._kern.inner_powers(
-            self._quadratic_powers, js, self.n, inner.ds_k, inner.has_torque_derivative
-        )
+        P_c, fc, kinetic, td = self._inner_powers(js)
         outer = self._outer.evaluate(js, s, r, r_s)
         if outer.damping is not None:
             P_c = outer.damping
         rate = r_s if gates.h == 1.0 else gates.h * r_s
         fields = (outer, js, s, gates, r, rate, r_s, kinetic, P_c, fc, td, fc + td + outer.variant_c)
-        return _new_terms(ControllerTerms, fields)
+        return new_record(ControllerTerms, fields)
 
     def motor_torque(self, x, ctx: Context) -> np.ndarray:
         """τ_m = BB_θ⁻¹u + (I − BB_θ⁻¹)τ_J − BB_θ⁻¹D_sτ̇ (docs/physics.md §3.1), N·m (link side)."""
@@ -454,28 +441,17 @@ class ImpedanceController(AbstractPHSystem):
         of a run) from what H needs only: the solve of q̄ and the potential, through the same
         kernels (the outer loop's :meth:`~.outer.AbstractOuterLoop.storage_at`).
         """
-        cache = None if ctx is None else ctx.cache  # as cached(ctx, "storage", ...), written out
-        if cache is None:
-            return self._storage(x, ctx, None)
-        H = cache.get("storage")
-        if H is None:
-            H = cache["storage"] = self._storage(x, ctx, cache.get("terms"))
-        return H
+        return cached(ctx, "storage", self._storage, x, ctx)
 
-    def _storage(self, x, ctx, t) -> float:
+    def _storage(self, x, ctx) -> float:
+        cache = None if ctx is None else ctx.cache
+        t = None if cache is None else cache.get("terms")
         if t is not None:
             return t.kinetic + self._outer.storage_potential(t.outer, t.joint_state, t.setpoint) + t.gates.T
         js = self._joint_state_vector(ctx)
-        if self.tank is None:  # as _reference_time
-            s, T = ctx.t, 0.0
-        else:
-            s, T = float(x[1]), tank_gates(self.tank, x).T
+        s, gates = self._reference_time(x, ctx)
         r, _ = self.reference.value_and_derivative(s)
-        inner = self._inner
-        kinetic = self._kern.inner_powers(
-            self._quadratic_powers, js, self.n, inner.ds_k, inner.has_torque_derivative
-        )[2]
-        return kinetic + self._outer.storage_at(js, s, r) + T
+        return self._inner_powers(js)[2] + self._outer.storage_at(js, s, r) + gates.T
 
     def grad_hamiltonian(self, x, ctx: Context | None = None) -> np.ndarray:
         """∂H_ctrl/∂(x_t, s) = (x_t, ∂H_c/∂s) with a tank; empty without."""

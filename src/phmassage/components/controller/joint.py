@@ -16,6 +16,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..._records import new_record
 from ..._validation import as_diagonal, require_positive
 from ...errors import ParameterError
 from .contraction import ContractionBound, gravity_only_contraction
@@ -27,8 +28,6 @@ from .static import arm_kernels, gravity_load
 from .tank import SetpointDerivatives
 
 __all__ = ["JointImpedance", "JointTerms"]
-
-_new_record = tuple.__new__  # a NamedTuple of a tuple of all its fields, without its generated __new__
 
 
 class JointTerms(NamedTuple):
@@ -146,7 +145,7 @@ class JointImpedance(AbstractJointOuterLoop):
             self.inner.inner_map,
         )
         fields = (qb, u, tau_m, float(dH_ds), None, 0.0, th_d, ktheta, dth_d_ds, ktheta_s, kq, kq_s)
-        return _new_record(JointTerms, fields)
+        return new_record(JointTerms, fields)
 
     def _potential(self, th, qb, theta_d, ktheta) -> float:
         U = self._potential_energy(qb)

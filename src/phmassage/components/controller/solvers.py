@@ -44,6 +44,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..._records import new_record
 from .laws import chord_slope, controller_kernels
 from .static import (
     _MAX_ITER,
@@ -151,9 +152,6 @@ class AbstractStaticSolver(ABC):
         """Forget the workspace (warm start, last problem): the next solve starts from θ."""
         self.warm_start = None
         self._last_key = self._last = None
-
-
-_new_record = tuple.__new__  # a NamedTuple of a tuple of all its fields, without its generated __new__
 
 
 class ChordState(NamedTuple):
@@ -350,11 +348,11 @@ class ChordSolver(AbstractStaticSolver):
             # this solve is at a point within the tolerance's reach of q̄ and is kept)
             MK, MKq, fresh = self._matrices(q, kq, variable, MK, theta)
         q.setflags(write=False)
-        self._state = _new_record(
+        self._state = new_record(
             ChordState, (q, c, a if variable else None, MK, MKq, kq.copy() if variable else None, fresh, g)
         )
         self.warm_start = q  # read-only; the solves copy their start
-        return _new_record(StaticEquivalent, (q, nr, it, "newton"))
+        return new_record(StaticEquivalent, (q, nr, it, "newton"))
 
     def _matrices(self, q, kq, variable, MK, theta):
         """``((K + ∂l/∂q)⁻¹K, (K + ∂l/∂q)⁻¹K_q or None, exact)`` at `q`, refreshed from `MK`."""

@@ -27,6 +27,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..._records import new_record
 from ..._validation import as_vector, require_nonnegative, require_positive
 from ...errors import ParameterError
 from .laws import tank_gate
@@ -118,9 +119,6 @@ class TankEpisode:
     t_end: float
 
 
-_new_record = tuple.__new__  # a NamedTuple of a tuple of all its fields, without its generated __new__
-
-
 class TankGates(NamedTuple):
     """The tank's energy and gates at a state: T = ½x_t² (J), h(T) and σ(T)."""
 
@@ -151,8 +149,7 @@ def tank_gates(params: TankParams, x) -> TankGates:
     """T, h(T) and σ(T) of the controller state ``x = (x_t, s)``."""
     xt = float(x[0])
     T = 0.5 * xt * xt
-    lo, hi, width = params.min_energy, params.max_energy, params.transition  # as motion_gate, storage_gate
-    return _new_record(TankGates, (T, tank_gate(T, lo, hi, width, True), tank_gate(T, lo, hi, width, False)))
+    return new_record(TankGates, (T, params.motion_gate(T), params.storage_gate(T)))
 
 
 def tank_state_derivative(x, gates: TankGates, damping: float, dH_ds: float) -> np.ndarray:

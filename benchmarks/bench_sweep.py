@@ -11,17 +11,21 @@ the model from :mod:`phmassage.tasks.build_cache`). Then one JSON line per back 
 
 ``backend``, ``workers``, ``points``, ``duration_s`` (simulated per run), ``wall_s``,
 ``points_per_s`` (points / wall), ``run_s_mean`` (mean wall time of one run inside its worker),
-``speedup`` (the first back end's wall / this wall) and ``same_table`` (the table equals the first
-back end's without the wall-time columns). Timings are printed, never asserted. If dask or
-pyarrow is missing the script prints ``{"missing": ...}`` and exits 0.
+``speedup`` (the first row's wall / this wall) and ``same_table`` (the table equals the first
+row's of the same method, without the wall-time columns). ``--set NAME=VALUE`` (repeatable) fixes a
+parameter at every point, as ``phmassage sweep --set`` does; ``--methods LSODA,CVODE`` runs every
+back end once per solver (``sim.method``, a ``method`` key in each row; CVODE needs the ``cvode``
+extra), all in one run so that their ratios compare. Timings are printed, never asserted. If dask
+or pyarrow is missing the script prints ``{"missing": ...}`` and exits 0.
 
 Usage::
 
     .venv/bin/python benchmarks/bench_sweep.py [--points 8] [--duration 1.0] [--workers N]
         [--backends serial,processes,dask]
 
-Issue 16's sweep figure is ``--points 48 --workers 2 --backends processes``; compare trees in one
-sitting by running it with ``PYTHONPATH=<tree>/src`` for each, interleaved.
+Issue 16's sweep figure is ``--points 48 --workers 2 --backends processes`` (with ``--methods
+LSODA,CVODE``: the default solver and the CVODE option side by side); compare trees in one sitting
+by running it with ``PYTHONPATH=<tree>/src`` for each, interleaved.
 """
 
 from __future__ import annotations
@@ -40,6 +44,20 @@ def main(argv=None) -> int:
     parser.add_argument("--duration", type=float, default=1.0)
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--backends", default="serial,processes,dask")
+    parser.add_argument(
+        "--set",
+        dest="fixed",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="fix a parameter at every point (repeatable), e.g. sim.rtol=1e-8",
+    )
+    parser.add_argument(
+        "--methods",
+        default="",
+        help="comma-separated solvers (sim.method) to run each back end with, e.g. LSODA,CVODE "
+        "(default: the scenario's own)",
+    )
     args = parser.parse_args(argv)
     backends = [b.strip() for b in args.backends.split(",") if b.strip()]
     try:
@@ -59,29 +77,42 @@ def main(argv=None) -> int:
         builds.append(time.perf_counter() - t0)
     print(json.dumps({"build_s_first": round(builds[0], 4), "build_s_cached": round(builds[1], 4)}))
     dampings = [2.0 + 2.0 * i for i in range(args.points)]
-    spec = make_spec(duration=args.duration, grid={"controller.damping": dampings})
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()] or [None]
+    specs = {
+        m: make_spec(
+            duration=args.duration,
+            grid={"controller.damping": dampings},
+            fixed=[*args.fixed, *([f"sim.method={m}"] if m else [])],
+        )
+        for m in methods
+    }
     options = {"serial": {}, "processes": {"workers": args.workers}, "dask": {"dask_local": args.workers}}
-    runs = [(b, options[b]) for b in backends]
-    serial_wall = None
-    serial_rows = None
+    runs = [(m, b, options[b]) for m in methods for b in backends]
+    first_wall = None
+    first_rows = {}
     with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp:
-        for backend, kwargs in runs:
+        for method, backend, kwargs in runs:
+            spec = specs[method]
             t0 = time.perf_counter()
-            res = run_sweep(spec, os.path.join(tmp, backend), backend=backend, progress=False, **kwargs)
+            res = run_sweep(
+                spec, os.path.join(tmp, f"{method}-{backend}"), backend=backend, progress=False, **kwargs
+            )
             wall = time.perf_counter() - t0
-            if serial_wall is None:
-                serial_wall, serial_rows = wall, comparable(res.rows)
+            if first_wall is None:
+                first_wall = wall
+            first_rows.setdefault(method, comparable(res.rows))
             run_times = [r["wall_time_s"] for r in res.rows if r["wall_time_s"] is not None]
             line = {
                 "backend": backend,
+                **({"method": method} if method else {}),
                 "workers": kwargs.get("workers", kwargs.get("dask_local", 1)),
                 "points": spec.n_points,
                 "duration_s": args.duration,
                 "wall_s": round(wall, 3),
                 "points_per_s": round(spec.n_points / wall, 3),
                 "run_s_mean": round(sum(run_times) / max(len(run_times), 1), 3),
-                "speedup": round(serial_wall / wall, 3),
-                "same_table": comparable(res.rows) == serial_rows,
+                "speedup": round(first_wall / wall, 3),
+                "same_table": comparable(res.rows) == first_rows[method],
                 "failed": res.n_failed,
             }
             print(json.dumps(line), flush=True)

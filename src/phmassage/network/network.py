@@ -523,6 +523,21 @@ class Network:
         ctxs, _ = self._contexts(t, x, mode, xv=xv)
         return np.array([h(xv[k], ctxs[k]) for k, h in enumerate(self._hamiltonians)], dtype=float)
 
+    def reset_workspace(self) -> None:
+        """Forget what earlier calls left behind, so that the next evaluation depends only on its
+        arguments: the point caches, and the workspace of every component with the optional member
+        ``reset_workspace()`` (the controller's warm start).
+
+        :func:`~phmassage.simulate.simulate` calls it before it integrates, so that two runs of one
+        built network give the same floats (a static-equivalent solve depends on its start to
+        within its tolerance, and the solver carries that difference on).
+        """
+        self._workspace.clear()
+        for comp in self._components.values():
+            reset = getattr(comp, "reset_workspace", None)
+            if reset is not None:
+                reset()
+
     # ------------------------------------------------------------------ named evaluation
     def warm_up(self, t: float, x: np.ndarray) -> None:
         """Evaluate the hot paths once in every mode at `(t, x)`, so that compiled kernels are
@@ -530,9 +545,9 @@ class Network:
 
         The values are discarded and errors of a mode that is meaningless at `x` (a contact mode
         out of contact) are ignored; the components' warm starts (the controller's static solver)
-        move as in any evaluation, so warm up a network built for the purpose when a later run
-        must equal one without warm-up bit for bit (the sweep workers do this before their first
-        point's clock starts).
+        move as in any evaluation and are forgotten afterwards (:meth:`reset_workspace`, which
+        :func:`~phmassage.simulate.simulate` also calls), so a later run equals one without
+        warm-up bit for bit.
         """
         x = self._check_state(x)
         choices = [range(len(self._components[n].modes)) for n in self.switched_components]
@@ -541,7 +556,7 @@ class Network:
                 self.rhs_and_powers_stacked(t, x, mode)
                 self.storages(t, x, mode)
                 self.jacobian_and_powers(t, x, mode)
-        self._workspace.clear()
+        self.reset_workspace()
 
     def check_structures(self, t: float, x: np.ndarray, mode=()) -> None:
         """Refuse a component whose structure is not port-Hamiltonian at the network state `x`.

@@ -21,6 +21,11 @@ Two members are **optional**, and a network says that it lacks one by setting it
 * ``check_structures(t, x, mode)``: :func:`phmassage.system.check_structure` on every component,
   raising :class:`~phmassage.errors.ParameterError` naming the first that fails (what
   ``simulate(..., check_structure=True)`` calls).  With ``None`` that option is refused.
+
+One more member may be left out altogether (it is looked up with ``getattr``):
+``reset_workspace()``, called once before a run starts, forgets what earlier calls left in the
+network's workspace (a solver's warm start), so that a run depends only on its arguments and two
+runs of one network give the same floats (:meth:`phmassage.network.Network.reset_workspace`).
 """
 
 from __future__ import annotations

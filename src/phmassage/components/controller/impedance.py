@@ -273,6 +273,12 @@ class ImpedanceController(AbstractPHSystem):
         """The run-time static-equivalent solver (:mod:`.solvers`; workspace: its warm start)."""
         return self._outer.solver
 
+    def reset_workspace(self) -> None:
+        """Forget the run-time solver's warm start, so that the next evaluation depends only on its
+        arguments (:func:`~phmassage.simulate.simulate` calls this through the network before a
+        run: two runs of one built network give the same floats)."""
+        self._outer.solver.reset()
+
     @property
     def outer_loop(self):
         """The variant's outer loop (:data:`OUTER_LOOPS`)."""

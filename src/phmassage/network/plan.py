@@ -263,6 +263,30 @@ class _Writer:
         self.emit("else:")
         self.emit(f"({names}{',' if len(slots) == 1 else ''}), _ = got", indent=2)
 
+    def at_point(self, *, inputs: bool = True) -> None:
+        """The state views and the contexts of the point, then (unless not `inputs`) its ``U``, ``Y``."""
+        self.views()
+        self.contexts()
+        if inputs:
+            self.inputs()
+
+    def outputs(self, slots, view: bool = True) -> None:
+        """``Y`` at the point: the sources, then the outputs of `slots` without feedthrough, then
+        those with (their inputs read from ``Y``), in slot order; `view`: the states as ``x{i}``."""
+        spec = self.spec
+        self.emit(f"Y = _empty({spec.ny})")
+        if spec.zero_pad:
+            self.emit("Y[-1] = 0.0")
+        for k, (sl, fn) in enumerate(spec.sources):
+            self.emit(f"Y[{_sl(sl)}] = {self.const(f'_source{k}', fn)}(t)")
+        for ft in (False, True):
+            for s in slots:
+                if s.n_u and s.feedthrough == ft:
+                    out = self.const(f"_out{s.index}", s.comp.outputs)
+                    u = _signed(self, f"_src{s.index}", f"_sign{s.index}", s.us) if ft else "None"
+                    xi = f"x{s.index}" if view else f"x[{_sl(s.xs)}]"
+                    self.emit(f"Y[{_sl(s.us)}] = {out}({xi}, {u}, c{s.index})")
+
     def inputs(self) -> None:
         """``U`` and ``Y`` at the point, in evaluation order."""
         spec = self.spec
@@ -273,20 +297,7 @@ class _Writer:
             self.const("_general_inputs", spec.general.inputs)
             self.emit(f"U, Y = _general_inputs(t, _MODE, [{xs}], [{cs}])")
             return
-        self.emit(f"Y = _empty({spec.ny})")
-        if spec.zero_pad:
-            self.emit("Y[-1] = 0.0")
-        for k, (sl, fn) in enumerate(spec.sources):
-            self.emit(f"Y[{_sl(sl)}] = {self.const(f'_source{k}', fn)}(t)")
-        for s in slots:
-            if s.n_u and not s.feedthrough:
-                out = self.const(f"_out{s.index}", s.comp.outputs)
-                self.emit(f"Y[{_sl(s.us)}] = {out}(x{s.index}, None, c{s.index})")
-        for s in slots:
-            if s.n_u and s.feedthrough:
-                out = self.const(f"_out{s.index}", s.comp.outputs)
-                u = _signed(self, f"_src{s.index}", f"_sign{s.index}", s.us)
-                self.emit(f"Y[{_sl(s.us)}] = {out}(x{s.index}, {u}, c{s.index})")
+        self.outputs(slots)
         self.emit(f"U = Y[{self.const('_SRC', spec.src)}]")
         self.emit(f"U *= {self.const('_SIGN', spec.sign)}")
 
@@ -323,9 +334,7 @@ class _Writer:
 
 def _rhs_body(w: _Writer, stacked: bool):
     def body():
-        w.views()
-        w.contexts()
-        w.inputs()
+        w.at_point()
         w.results(stacked)
 
     return body
@@ -333,9 +342,7 @@ def _rhs_body(w: _Writer, stacked: bool):
 
 def _xdot_body(w: _Writer):
     def body():
-        w.views()
-        w.contexts()
-        w.inputs()
+        w.at_point()
         w.emit(f"out = _empty({w.spec.n_states})")
         for s in w.spec.slots:
             if s.xs.stop > s.xs.start:
@@ -348,9 +355,7 @@ def _xdot_body(w: _Writer):
 
 def _inputs_body(w: _Writer):
     def body():
-        w.views()
-        w.contexts()
-        w.inputs()
+        w.at_point()
         w.emit(f"return [{', '.join(f'c{s.index}' for s in w.spec.slots)}], U, Y")
 
     return body
@@ -358,8 +363,7 @@ def _inputs_body(w: _Writer):
 
 def _storages_body(w: _Writer):
     def body():
-        w.views()
-        w.contexts()
+        w.at_point(inputs=False)
         hs = []
         for s in w.spec.slots:
             fn = w.const(f"_h{s.index}", s.comp.hamiltonian)
@@ -495,19 +499,7 @@ def _port_function(spec: PlanSpec, mode: tuple, ports: tuple, inputs):
         w.build_contexts(with_ctx, pubs, 2, view=False)
         w.emit("else:")
         w.emit(*(f"c{s.index} = got[0][{s.index}]" for s in run), indent=2)
-        w.emit(f"Y = _empty({spec.ny})")
-        if spec.zero_pad:
-            w.emit("Y[-1] = 0.0")
-        for k, (sl, fn) in enumerate(spec.sources):
-            w.emit(f"Y[{_sl(sl)}] = {w.const(f'_source{k}', fn)}(t)")
-        for ft in (False, True):
-            for s in run:
-                if s.n_u and s.feedthrough == ft:
-                    out = w.const(f"_out{s.index}", s.comp.outputs)
-                    u = "None"
-                    if ft:
-                        u = _signed(w, f"_src{s.index}", f"_sign{s.index}", s.us)
-                    w.emit(f"Y[{_sl(s.us)}] = {out}(x[{_sl(s.xs)}], {u}, c{s.index})")
+        w.outputs(run, view=False)
         items = []
         for k, p in enumerate(ports):
             sl = spec.port_index[p][0]

@@ -117,6 +117,11 @@ def test_delegates_and_refuses():
     net = _network()
     assert net.layout is net.network.layout and net.n_states == 3
     assert net.jacobian_and_powers is None
+    for switch in ("caching", "plan"):  # settable through the wrapper: the wrapped network's
+        assert getattr(net, switch) is True
+        setattr(net, switch, False)
+        assert getattr(net, switch) is False and getattr(net.network, switch) is False
+        assert "settable" in getattr(ConstrainedNetwork, switch).__doc__
     with pytest.raises(PortError, match="`port`"):
         ConstrainedNetwork(net.network, "m1.left", net.source, rate=1.0)
     with pytest.raises(ParameterError, match="`source`"):

@@ -63,6 +63,15 @@ class ConstraintInput:
         return self.value
 
 
+def _wrapped_switch(name: str) -> property:
+    """The wrapped network's switch `name`, read and set through (``__getattr__`` only reads)."""
+    return property(
+        lambda self: getattr(self._network, name),
+        lambda self, value: setattr(self._network, name, value),
+        doc=f"The wrapped network's :attr:`~phmassage.network.Network.{name}` (settable).",
+    )
+
+
 @final
 class ConstrainedNetwork:
     """A network whose exported port `port` is an ideal constraint (module docstring).  Final.
@@ -124,23 +133,8 @@ class ConstrainedNetwork:
         """The wrapped network."""
         return self._network
 
-    @property
-    def caching(self) -> bool:
-        """The wrapped network's :attr:`~phmassage.network.Network.caching` (settable)."""
-        return self._network.caching
-
-    @caching.setter
-    def caching(self, value: bool) -> None:
-        self._network.caching = value
-
-    @property
-    def plan(self) -> bool:
-        """The wrapped network's :attr:`~phmassage.network.Network.plan` (settable)."""
-        return self._network.plan
-
-    @plan.setter
-    def plan(self, value: bool) -> None:
-        self._network.plan = value
+    caching = _wrapped_switch("caching")
+    plan = _wrapped_switch("plan")
 
     # ------------------------------------------------------------------ the multiplier
     def is_active(self, mode) -> bool:

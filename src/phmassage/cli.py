@@ -109,13 +109,7 @@ def build_parser() -> argparse.ArgumentParser:
         set_help="override a parameter by dotted name, e.g. tissue.stiffness=6e3 (repeatable)",
         out_default="results/<task>-<scenario>",
     )
-    run.add_argument(
-        "--timeout",
-        type=float,
-        default=None,
-        metavar="S",
-        help="stop a simulation after S wall-clock seconds (a failure, exit code 3; default: no limit)",
-    )
+    _add_time_limit(run, "--timeout", "a simulation", "past it the run fails, exit code 3")
     run.add_argument("--all", action="store_true", help="run all 5 tasks × 2 scenarios and a summary")
     run.add_argument(
         "--animate", action="store_true", help="also write animation.html and animation.gif (3-D)"
@@ -158,6 +152,12 @@ def _add_common_arguments(parser, *, duration_help: str, set_help: str, out_defa
         "sim.allow_implausible=true): values outside their physical range without a warning, the "
         "step, memory and reference limits as warnings",
     )
+
+
+def _add_time_limit(parser, flag: str, what: str, past: str) -> None:
+    """`flag` S: the wall-clock limit of `what`, seconds (a float; default None: no limit)."""
+    help_text = f"wall-clock limit of {what}, s: {past} (default: no limit)"
+    parser.add_argument(flag, type=float, default=None, metavar="S", help=help_text)
 
 
 def _add_animate_parser(sub) -> None:
@@ -260,13 +260,7 @@ def _add_sweep_parser(sub) -> None:
         action="store_true",
         help="serve the dashboard of the local Dask cluster (on 127.0.0.1, a free port; off by default)",
     )
-    sweep.add_argument(
-        "--point-timeout",
-        type=float,
-        default=None,
-        metavar="S",
-        help="wall-clock limit of one point, s: a point past it is a failed row (default: none)",
-    )
+    _add_time_limit(sweep, "--point-timeout", "one point", "a point past it is a failed row")
     sweep.add_argument("--quiet", action="store_true", help="no progress output")
 
 
@@ -350,16 +344,17 @@ def _run_with(args, figures) -> int:
     if args.list_parameters:
         print(list_parameters(args.scenario, args.task, controller=args.controller))
         return 0
+    options = dict(  # what one run and the grid of runs take alike
+        duration=args.duration,
+        controller=args.controller,
+        out=args.out,
+        overrides=args.overrides,
+        plots=not args.no_plots,
+        timeout_s=args.timeout,
+        animate=args.animate,
+    )
     if args.all:
-        grid = run_grid(
-            duration=args.duration,
-            controller=args.controller,
-            out=args.out,
-            overrides=args.overrides,
-            plots=not args.no_plots,
-            timeout_s=args.timeout,
-            animate=args.animate,
-        )
+        grid = run_grid(**options)
         print(grid.table)
         if grid.n_failed:
             print(
@@ -369,18 +364,7 @@ def _run_with(args, figures) -> int:
             return EXIT_CODES["run_failed"]
         return 0
     _note_first_compile(args.overrides)
-    report = run_task(
-        args.task,
-        args.scenario,
-        duration=args.duration,
-        controller=args.controller,
-        out=args.out,
-        overrides=args.overrides,
-        plots=not args.no_plots,
-        timeout_s=args.timeout,
-        animate=args.animate,
-        figures=figures,
-    )
+    report = run_task(args.task, args.scenario, **options, figures=figures)
     print(report.summary_text())
     if args.animate:
         print(f"  animation: {report.output / 'animation.html'}, {report.output / 'animation.gif'}")

@@ -235,13 +235,14 @@ def _component_balance(component, x, u, ctx, t) -> _Balance:
     return _Balance(float(rate), ports, float(d), float(tp), float(npw), float(err))
 
 
+def _network_mode(network, x, t, mode) -> tuple:
+    """`mode` as a tuple of ints; None: ``network.initial_mode(x, t)``."""
+    return network.initial_mode(x, t) if mode is None else tuple(int(k) for k in mode)
+
+
 def _network_points(network, x, t, mode):
     xs = [network.initial_state()] if x is None else _rows(x, network.n_states, None, "x")
-    out = []
-    for xi in xs:
-        md = network.initial_mode(xi, t) if mode is None else tuple(int(k) for k in mode)
-        out.append((xi, md))
-    return out
+    return [(xi, _network_mode(network, xi, t, mode)) for xi in xs]
 
 
 def _network_balances(network, x, t, mode) -> dict:
@@ -516,7 +517,7 @@ def assert_local_jacobian(
     """
     x = np.asarray(x, dtype=float)
     if _is_network(system):
-        md = system.initial_mode(x, t) if mode is None else tuple(int(k) for k in mode)
+        md = _network_mode(system, x, t, mode)
         J, JP = system.jacobian_and_powers(t, x, md)
         rows = system.layout.entry_names()
         fd = central_difference(lambda xx: system.rhs(t, xx, md), x, h=_H3)

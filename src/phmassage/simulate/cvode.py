@@ -105,10 +105,8 @@ class SavedStates:
 
     Parameters
     ----------
-    t : ndarray, shape (k,)
-        Increasing output times of the segment, s.
-    y : ndarray, shape (m, k)
-        The states there.
+    t, y : ndarray
+        The segment's :attr:`CVODESegment.t` (increasing) and :attr:`CVODESegment.y`.
 
     Examples
     --------

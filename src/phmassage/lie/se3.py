@@ -5,9 +5,8 @@ Twists ``V = (v, ω)``, ``V̂ = [[ω̂, v], [0, 0]]``; wrenches ``W = (f, τ)``;
 These agree with Pinocchio: ``pin.exp6``, ``pin.log6``, ``pin.SE3(T).action``, ``pin.Motion(V).action``.
 
 Public functions validate their arguments (``ParameterError`` naming the argument; a pose `T`
-must be a homogeneous transform with a rotation block); the underscored twins (``_exp6`` …)
-skip the checks for inner loops and assume float arrays of the right shape (poses with an
-orthonormal rotation block).
+must be a homogeneous transform with a rotation block); the underscored twins (``_exp6`` …) skip the checks for inner loops and assume float arrays of
+the right shape (poses with an orthonormal rotation block).
 """
 
 from __future__ import annotations

@@ -4,8 +4,8 @@ Twists ``V = (v, ω)``, ``V̂ = [[ω̂, v], [0, 0]]``; wrenches ``W = (f, τ)``;
 ``Ad_T = [[R, p̂R], [0, R]]`` so that ``V_a = Ad_{T_ab} V_b`` and ``W_b = Ad_{T_ab}ᵀ W_a``.
 These agree with Pinocchio: ``pin.exp6``, ``pin.log6``, ``pin.SE3(T).action``, ``pin.Motion(V).action``.
 
-Public functions validate their arguments (``ParameterError`` naming the argument; a pose `T`
-must be a homogeneous transform with a rotation block); the underscored twins (``_exp6`` …) skip the checks for inner loops and assume float arrays of
+Public functions validate their arguments (``ParameterError`` naming the argument); the
+underscored twins (``_exp6`` …) skip the checks for inner loops and assume float arrays of
 the right shape (poses with an orthonormal rotation block).
 """
 
@@ -121,6 +121,11 @@ def log6(T):
     V : ndarray, shape (6,)
         ``ω = log3(R)``, ``v = J_l(ω)⁻¹ p``.
 
+    Raises
+    ------
+    ParameterError
+        If `T` is not a homogeneous transform with a rotation block.
+
     Examples
     --------
     >>> T = [[1.0, 0.0, 0.0, 1.0], [0.0, 0.0, -1.0, 2.0], [0.0, 1.0, 0.0, 3.0], [0.0, 0.0, 0.0, 1.0]]
@@ -174,6 +179,11 @@ def adjoint(T):
     ndarray, shape (6, 6)
         Acts on twists ``(v, ω)``; its transpose maps wrenches back, ``W_b = Ad_{T_ab}ᵀ W_a``.
         Equals ``pin.SE3(T).action``.
+
+    Raises
+    ------
+    ParameterError
+        If `T` is not a homogeneous transform with a rotation block.
 
     Examples
     --------

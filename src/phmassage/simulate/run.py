@@ -10,6 +10,10 @@ status is set: 0 the end of ``t_span`` was reached, 1 a stop guard fired, -1 fai
 failure, a non-finite right-hand side, the penetration limit, chattering, a limit of
 :class:`~.policies.LimitPolicy`: right-hand sides or wall time).
 
+A run starts from a clean workspace: its construction calls ``network.reset_workspace()`` when
+the network has it (:mod:`.protocol`), so that a run depends on its arguments only (the
+controller's warm start left by earlier calls would move its q̄ within the solver's tolerance).
+
 Restart rule
 ------------
 A guard that is (nearly) zero at a restart, or belongs to the event that started the segment,
@@ -125,6 +129,9 @@ class SimulationRun:
     ):
         self._wall0 = _time.perf_counter()
         self.network = network
+        reset_workspace = getattr(network, "reset_workspace", None)  # optional (.protocol)
+        if reset_workspace is not None:
+            reset_workspace()  # the run depends on its arguments only, not on earlier calls
         self.t0, self.t1 = t_span
         self.solver, self.event_policy = solver, events
         self.grid = save.times(self.t0, self.t1)

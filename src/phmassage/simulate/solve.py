@@ -251,9 +251,6 @@ def simulate(
     x0 = _check_x0(network, network.initial_state() if x0 is None else x0)
     solver.state_atol(x0.size)
     mode = _check_mode0(network, t_span[0], x0, mode0)
-    reset_workspace = getattr(network, "reset_workspace", None)  # optional (.protocol)
-    if reset_workspace is not None:
-        reset_workspace()
 
     run = SimulationRun(
         network,

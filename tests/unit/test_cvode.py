@@ -208,6 +208,26 @@ def test_default_scenario_cvode_matches_lsoda(pressing_pair):
 
 @needs_sksundae
 @pytest.mark.slow
+def test_cvode_books_close_as_lsoda_s_at_the_same_tolerances():
+    """Oracle: the ledger identity (docs/physics.md §6) and the report's "books close" evidence
+    (residual ≤ 1e-6 of the energy moved), which LSODA meets here with 1.4e-7.  One second of
+    pressing with the damping at 4 N·m·s/rad, at the scenario's rtol 1e-7: with CVODE's RMS
+    error test at the raw tolerances one step on the approach put 2.3e-6 J into the residual
+    (1.2e-5 of the dissipated energy) and the verdict "coupled stable" failed on the books alone;
+    with the tolerances divided by √m (simulate/cvode.py, "Tolerances") they close as LSODA's."""
+    from phmassage.tasks.report import analyze
+    from phmassage.tasks.run import simulate_scenario
+    from phmassage.tasks.scenarios import build_scenario
+
+    sc = build_scenario("lying", "pressing", duration=1.0, overrides=["controller.damping=4"])
+    cv = simulate_scenario(sc, method="CVODE")
+    assert cv.status == 0 and cv.events
+    assert cv.ledger.residual_rel < 1e-6
+    assert analyze(sc, cv).coupled_stable
+
+
+@needs_sksundae
+@pytest.mark.slow
 def test_cli_runs_with_sim_method_cvode(tmp_path):
     """Oracle: the written result records the method and the override; the run succeeded."""
     from phmassage.cli import main

@@ -10,9 +10,12 @@ a switch.
 * **Method**: variable-order BDF (orders 1–5) with Newton iterations on a dense direct linear
   solver; the run's ``rtol``, the per-entry ``atol`` of ``y`` (the state's, then
   ``energy_atol`` for each quadrature) and ``max_step``; as scipy's solvers, a step below ten
-  float spacings of the time fails.  CVODE's error test is a weighted RMS norm over the ``m``
-  entries of ``y``, LSODA's a weighted max norm: at equal ``rtol`` CVODE's error is up to
-  ``√m`` times larger (docs/howto.md, "Long runs with CVODE").
+  float spacings of the time fails.
+* **Tolerances**: CVODE's error test is a weighted RMS norm over the ``m`` entries of ``y``,
+  scipy's a weighted max norm, and an RMS norm ≤ 1 lets one entry's error reach ``√m`` times
+  its weight ``rtol |y_i| + atol_i``.  CVODE is therefore given ``rtol/√m`` and ``atol/√m``:
+  its test then implies the max-norm bound, entry by entry, so ``rtol`` and ``atol`` mean
+  the same for every method (docs/howto.md, "Long runs with CVODE").
 * **Jacobian**: the ``jac`` of the options (``make_jacobian`` of :mod:`.plant`: the network's
   Jacobian of the whole ``y`` with the ledger's power rows); without one (``jacobian="solver"``)
   CVODE's own difference quotients.
@@ -43,6 +46,7 @@ from __future__ import annotations
 import contextlib
 import importlib.util
 import io
+import math
 import re
 import sys
 from collections.abc import Callable
@@ -213,11 +217,14 @@ def _rhs(fun):
 
 
 def _cvode_options(m: int, t0: float, t1: float, events: list, options: dict) -> dict:
-    atol = np.broadcast_to(np.asarray(options["atol"], dtype=float), (m,)).copy()
+    # the tolerances divided by √m: CVODE's weighted RMS test then implies the weighted max-norm
+    # bound of scipy's solvers, entry by entry (module docstring, "Tolerances")
+    scale = 1.0 / math.sqrt(m)
+    atol = scale * np.broadcast_to(np.asarray(options["atol"], dtype=float), (m,))
     max_step = float(options.get("max_step", np.inf))
     out = dict(
         method="BDF",
-        rtol=float(options["rtol"]),
+        rtol=scale * float(options["rtol"]),
         atol=atol,
         max_step=max_step,  # inf: no limit (CVODE stores 1/hmax)
         linsolver="dense",

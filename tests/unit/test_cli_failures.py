@@ -151,7 +151,9 @@ def _start(tmp_path, *argv):
     [(signal.SIGINT, EXIT_CODES["interrupted"], "interrupted"), (signal.SIGTERM, 143, "terminated")],
 )
 def test_interrupt_is_clean_and_writes_nothing(tmp_path, sig, code, word):
-    proc = _start(tmp_path, "run", "--duration", "20", "--out", "run")
+    # 60 s of pressing: the build and the simulation last from ~1 s to ~4.5 s after 'ready' here
+    # (a 20-s run was over after 2.5 s, and a signal at 3 s met the interpreter's shutdown)
+    proc = _start(tmp_path, "run", "--duration", "60", "--out", "run")
     time.sleep(3.0)  # inside the build or the simulation
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)

@@ -36,6 +36,9 @@ R, g)``.  Everything else has a default built from them.
   (and ``signal(name, x, ctx)`` when one is much cheaper than all).
 * **Switching** (optional part): ``modes``, ``switching_function(x, ctx)``, ``mode_for(value)``,
   ``reset(x, new_mode, ctx)``.
+* **Workspace hooks** (optional, looked up with ``getattr``): ``bind_kernels(kind)`` (the law
+  kernels of the network's kind, at build) and ``reset_workspace()`` (forget a warm start, before
+  every run: :meth:`phmassage.network.Network.reset_workspace`).
 
 Attributes vs properties: what is fixed at construction and cheap (``state_layout``, ``ports``,
 ``modes``, ``signal_inputs``, ``signal_outputs``) is a plain attribute, of the class or set in

@@ -48,3 +48,22 @@ def test_a_failed_deciding_check_says_no_and_fail(analysis):
     assert not a.coupled_stable
     text, _ = _consistent(a)
     assert "coupled stable: NO" in text and "[FAIL] storage_excess_J" in text
+
+
+def test_books_that_do_not_close_say_not_certified_rather_than_unstable():
+    """Oracle: the ledger identity (docs/physics.md §6). At rtol 1e-4 the residual is ~6e-5 of the
+    dissipated energy, far above the books' 1e-6, so the verdict is NO and it says why (the
+    integration, not the coupled system); at the scenario's rtol the books close."""
+    loose = build_scenario("lying", "pressing", duration=0.6, overrides=["sim.rtol=1e-4", "sim.atol=1e-6"])
+    a = analyze(loose, simulate_scenario(loose))
+    assert a.ledger.residual_rel > 1e-5
+    assert not a.books_close and not a.coupled_stable
+    assert a.report_dict()["books_close"] is False
+    assert "the books did not close: tighten `sim.rtol`" in a.summary_text()
+    assert "The books did not close" in a.markdown()
+    _consistent(a)
+
+
+def test_books_close_at_the_scenario_tolerances(analysis):
+    assert analysis.books_close and analysis.report_dict()["books_close"] is True
+    assert "did not close" not in analysis.summary_text() and "did not close" not in analysis.markdown()

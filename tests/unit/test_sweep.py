@@ -261,3 +261,14 @@ def test_cli_sweep_killed_then_resumed(tmp_path):
     n_resumed = int(done.stdout.split("(")[1].split()[0])
     assert 2 <= n_resumed < 6
     assert [r["point"] for r in read_table(out)] == list(range(6))
+
+
+def test_points_whose_books_do_not_close_are_counted_as_not_certified(tmp_path):
+    """Oracle: the ledger identity; at rtol 1e-3 the residual is far above the books' 1e-6 of the
+    energy moved, at the scenario's 1e-7 it is not (tests/unit/test_report_verdict.py)."""
+    spec = make_spec(duration=DURATION, grid={"sim.rtol": [1e-7, 1e-3]})
+    res = run_sweep(spec, tmp_path, backend="serial", progress=False)
+    assert [r["books_close"] for r in res.rows] == [True, False]
+    assert res.rows[1]["coupled_stable"] is False
+    assert "1 coupled stable, 1 not certified: their books did not close" in res.summary_text()
+    assert [r["books_close"] for r in read_table(res.folder)] == [True, False]  # through Parquet

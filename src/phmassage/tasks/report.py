@@ -27,7 +27,7 @@ from ..errors import ParameterError
 from .sections import add_task_section
 from .sections import check as _check
 
-__all__ = ["TaskAnalysis", "analyze", "EVIDENCE_TOLERANCES"]
+__all__ = ["TaskAnalysis", "analyze", "EVIDENCE_TOLERANCES", "BOOKS_CHECK"]
 
 #: thresholds of the evidence checks (J, W, m, or a fraction)
 EVIDENCE_TOLERANCES = {
@@ -38,6 +38,9 @@ EVIDENCE_TOLERANCES = {
     "force_window_N": (10.0, 40.0),
     "positive_force_fraction": 0.95,
 }
+
+#: the evidence check that says whether the energy books closed (:attr:`TaskAnalysis.books_close`)
+BOOKS_CHECK = "ledger_residual_vs_energy_moved"
 
 
 @dataclass
@@ -67,6 +70,17 @@ class TaskAnalysis:
     def coupled_stable(self) -> bool:
         return all(e["passed"] for e in self.evidence if e.get("stability", True))
 
+    @property
+    def books_close(self) -> bool:
+        """Whether the energy books closed (the evidence :data:`BOOKS_CHECK`).
+
+        The stability evidence is read from the ledger, so it counts only when they do: a run
+        that is not coupled stable *and* whose books did not close is not certified either way
+        (the integration was too loose for the evidence; tighten ``sim.rtol``), which is not the
+        same as a run whose books close and whose passivity or storage checks fail.
+        """
+        return all(e["passed"] for e in self.evidence if e["check"] == BOOKS_CHECK)
+
     def report_dict(self) -> dict:
         out = {
             "task": self.task,
@@ -75,6 +89,7 @@ class TaskAnalysis:
             **self.metrics,
             **{key: section.data for key, section in self.sections.items()},
             "coupled_stable": bool(self.coupled_stable),
+            "books_close": bool(self.books_close),
             "evidence": self.evidence,
         }
         if self.timing is not None:
@@ -93,7 +108,9 @@ class TaskAnalysis:
             f"  energy dissipated {m['energy_dissipated_J']:.4f} J; ledger residual max "
             f"{m['ledger_residual_max_J']:.2e} J ({m['ledger_residual_rel']:.2e} of the dissipated)",
             *(section.summary for section in self.sections.values()),
-            f"  coupled stable: {'yes' if self.coupled_stable else 'NO'} (from the checks below)",
+            f"  coupled stable: {'yes' if self.coupled_stable else 'NO'} (from the checks below"
+            + ("" if self.books_close else "; the books did not close: tighten `sim.rtol`")
+            + ")",
         ]
         deciding, targets = self._split_evidence()
         for e in deciding:
@@ -122,6 +139,12 @@ class TaskAnalysis:
         target_rows = "\n".join(
             f"| {e['check']} | {e['value']:.3e} | {e['criterion']} | {'met' if e['passed'] else 'not met'} |"
             for e in targets
+        )
+        open_books = (
+            ""
+            if self.books_close
+            else " The books did not close, so the other checks certify nothing either way: tighten\n"
+            "`sim.rtol` and run again."
         )
         return f"""# Massage run: {self.task}, {self.scenario}, controller {self.controller}
 
@@ -154,7 +177,7 @@ Simulated {m["duration_s"]:.2f} s in {m["wall_time_s"]:.2f} s of wall time
 
 ## Coupled stability: {"yes" if self.coupled_stable else "no"}
 
-The verdict is "yes" exactly when every check of this table passes.
+The verdict is "yes" exactly when every check of this table passes.{open_books}
 
 | check | value | criterion | result |
 |---|---|---|---|
@@ -437,7 +460,7 @@ def _evidence(result, metrics, robot) -> list:
         # the books close relative to the energy that moved (with a tank most of the damping
         # power is stored, not dissipated, so the dissipated energy alone is a poor scale)
         _check(
-            "ledger_residual_vs_energy_moved",
+            BOOKS_CHECK,
             led.residual_max / max(led.energy_dissipated, led.energy_moved, 1e-300),
             led.residual_max <= tol["ledger_residual_rel"] * max(led.energy_dissipated, led.energy_moved),
             f"≤ {tol['ledger_residual_rel']:g} of max(dissipated, largest line) (books close)",

@@ -43,6 +43,7 @@ METRIC_COLUMNS: dict[str, str] = {
     "ledger_residual_max_J": "float",
     "ledger_residual_rel": "float",
     "coupled_stable": "bool",
+    "books_close": "bool",
     "max_penetration_m": "float",
     "force_ripple_N": "float",
     "loss_of_contact_count": "int",

@@ -49,10 +49,15 @@ class SweepResult:
     def summary_text(self) -> str:
         """One line: points, resumed, failed, coupled stable, wall time, where the table is."""
         stable = sum(1 for r in self.rows if r["coupled_stable"])
+        # a run whose books did not close certifies nothing either way (TaskAnalysis.books_close)
+        open_books = sum(
+            1 for r in self.rows if r["coupled_stable"] is False and r.get("books_close") is False
+        )
+        uncertified = f", {open_books} not certified: their books did not close" if open_books else ""
         return (
             f"sweep of {len(self.rows)} points ({self.n_resumed} resumed, {self.n_failed} failed, "
-            f"{stable} coupled stable) in {self.wall_time_s:.1f} s; table: {self.csv_path}, "
-            f"{self.parquet_path}"
+            f"{stable} coupled stable{uncertified}) in {self.wall_time_s:.1f} s; table: "
+            f"{self.csv_path}, {self.parquet_path}"
         )
 
 

@@ -153,6 +153,7 @@ def run_point(
                 ledger_residual_max_J=float(m["ledger_residual_max_J"]),
                 ledger_residual_rel=float(m["ledger_residual_rel"]),
                 coupled_stable=bool(analysis.coupled_stable),
+                books_close=bool(analysis.books_close),
                 max_penetration_m=float(m["max_penetration_m"]),
                 force_ripple_N=float(m["force_ripple_N"]),
                 loss_of_contact_count=int(m["loss_of_contact_count"]),

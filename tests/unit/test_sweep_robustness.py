@@ -138,8 +138,8 @@ def test_unreachable_scheduler(tmp_path, monkeypatch):
 
 @pytest.mark.parametrize("backend", ["serial", "processes"])
 def test_point_timeout_fails_only_its_point(tmp_path, backend):
-    """Point 0 simulates 30 s (several seconds of computing); a 1.5 s limit stops it, the rest run."""
-    spec = make_spec(grid={"sim.duration": [30.0, 0.05, 0.05]}, fixed=SHORT)
+    """Point 0 simulates 90 s (~6 s of computing here); a 1.5 s limit stops it, the rest run."""
+    spec = make_spec(grid={"sim.duration": [90.0, 0.05, 0.05]}, fixed=SHORT)
     res = run_sweep(spec, tmp_path, backend=backend, workers=1, progress=False, point_timeout=1.5)
     assert res.rows[0]["error"].startswith("PointTimeout: point 0 ran longer than `point_timeout` = 1.5 s")
     assert [r["error"] for r in res.rows[1:]] == ["", ""]
@@ -158,9 +158,9 @@ def _sweep_workers():
 
 
 def test_killed_worker_fails_its_point_and_the_pool_goes_on(tmp_path):
-    """SIGKILL of the worker running point 0 (a 30 s simulation): that point fails, the rest complete."""
+    """SIGKILL of the worker running point 0 (a 90 s simulation): that point fails, the rest complete."""
     pytest.importorskip("psutil")
-    spec = make_spec(grid={"sim.duration": [30.0, 0.05, 0.05, 0.05]}, fixed=SHORT)
+    spec = make_spec(grid={"sim.duration": [90.0, 0.05, 0.05, 0.05]}, fixed=SHORT)
     killed = []
 
     def killer():

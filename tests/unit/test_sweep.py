@@ -272,3 +272,32 @@ def test_points_whose_books_do_not_close_are_counted_as_not_certified(tmp_path):
     assert res.rows[1]["coupled_stable"] is False
     assert "1 coupled stable, 1 not certified: their books did not close" in res.summary_text()
     assert [r["books_close"] for r in read_table(res.folder)] == [True, False]  # through Parquet
+
+
+def test_a_journal_written_before_a_result_column_existed_resumes(tmp_path, failing_sweep):
+    """Oracle: the uninterrupted run (``failing_sweep``). A journal without the `books_close`
+    column (as phmassage wrote them before it) resumes: its rows have that cell None, the other
+    points run, and the journal is rewritten with every column. A journal missing a parameter
+    column is still refused."""
+    spec = failing_sweep.spec
+    with (failing_sweep.folder / JOURNAL).open(newline="") as fh:
+        lines = list(csv.reader(fh))
+    drop = lines[0].index("books_close")
+    old = [[f for k, f in enumerate(line) if k != drop] for line in lines[:3]]  # header, points 0, 1
+    with (tmp_path / JOURNAL).open("w", newline="") as fh:
+        csv.writer(fh).writerows(old)
+    (tmp_path / "sweep.json").write_text((failing_sweep.folder / "sweep.json").read_text())
+    ran = []
+    res = run_sweep(spec, tmp_path, backend="serial", progress=False, on_row=lambda r: ran.append(r["point"]))
+    assert ran == [2] and res.n_resumed == 2
+    assert [r["books_close"] for r in res.rows] == [None, None, failing_sweep.rows[2]["books_close"]]
+    assert comparable([{**r, "books_close": None} for r in res.rows[:2]]) == comparable(
+        [{**r, "books_close": None} for r in failing_sweep.rows[:2]]
+    )
+    with (tmp_path / JOURNAL).open(newline="") as fh:
+        assert next(csv.reader(fh)) == lines[0]
+    no_param = [[f for k, f in enumerate(line) if k != 1] for line in lines[:2]]
+    with (tmp_path / JOURNAL).open("w", newline="") as fh:
+        csv.writer(fh).writerows(no_param)
+    with pytest.raises(ParameterError, match="not those of this sweep"):
+        run_sweep(spec, tmp_path, backend="serial", progress=False)

@@ -15,7 +15,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from ...errors import FileFormatError, ParameterError
-from .rows import from_text, normalise_row, to_text, write_csv
+from .rows import METRIC_COLUMNS, from_text, normalise_row, to_text, write_csv
 from .spec import SPEC_JSON, SweepSpec
 
 __all__ = ["JOURNAL", "finished_rows", "read_journal", "Journal"]
@@ -73,7 +73,8 @@ def read_journal(path: Path, spec: SweepSpec, types: dict[str, str]) -> dict[int
     FileFormatError
         If the journal is not text CSV.
     ParameterError
-        If its columns are not those of `spec`.
+        If its columns are not those of `spec` (a journal without some result columns, written
+        before they existed, is read with those cells None).
     """
     try:
         return _read_journal(path, spec, types)
@@ -92,22 +93,30 @@ def _read_journal(path: Path, spec: SweepSpec, types: dict[str, str]) -> dict[in
         header = next(reader, None)
         if header is None:
             return done
-        if header != columns:
+        if header != columns and not _older_columns(header, columns):
             raise ParameterError(
                 f"the journal `{path}` has columns {header}, not those of this sweep ({columns}); "
                 "use another `out` folder or delete the journal."
             )
         for fields in reader:
-            if len(fields) != len(columns):
+            if len(fields) != len(header):
                 continue  # a line torn by the interruption
             try:
-                raw = {c: from_text(f, types[c]) for c, f in zip(columns, fields)}
+                raw = {c: from_text(f, types[c]) for c, f in zip(header, fields)}
             except (ValueError, KeyError, TypeError):
                 continue
             point = raw["point"]
             if 0 <= point < spec.n_points and point not in done:
                 done[point] = normalise_row(raw, spec, types)
     return done
+
+
+def _older_columns(header: list[str], columns: list[str]) -> bool:
+    """Whether `header` is `columns` without some result columns: the journal of the same sweep
+    written by an older phmassage, before those columns existed (their cells read as None, and
+    the journal is rewritten with every column when the sweep resumes)."""
+    absent = [c for c in columns if c not in header]
+    return [c for c in columns if c in header] == header and set(absent) <= set(METRIC_COLUMNS)
 
 
 class Journal:

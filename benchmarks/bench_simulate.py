@@ -255,9 +255,8 @@ def _run_row(row: dict, args, simulate, build_scenario, analyze):
     import numpy as np
 
     kw = {"kernels": row["kernels"]} if "kernels" in inspect.signature(build_scenario).parameters else {}
-    # a fresh scenario per run: the components' warm starts (static-equivalent solver) would
-    # otherwise carry one run's end into the next, and LSODA's step sequence is sensitive to
-    # round-off (its Adams/BDF switching)
+    # a fresh scenario per run, built with the row's kernel kind (simulate itself forgets the
+    # warm starts of an earlier run: Network.reset_workspace)
     sc = build_scenario(args.scenario, args.task, controller=args.controller, duration=args.duration, **kw)
     sim = sc.sim
     extra = {}

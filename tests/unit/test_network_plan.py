@@ -78,15 +78,6 @@ def _modes(net):
     return list(itertools.product(*(range(len(comps[n].modes)) for n in net.switched_components)))
 
 
-def _reset_warm_starts(net) -> None:
-    """Forget the warm starts of iterative solves (the controller's static equivalent), so that
-    each setting below starts from the same one: a solve depends on its start to round-off."""
-    for comp in net.components.values():
-        solver = getattr(comp, "solver", None)
-        if solver is not None and hasattr(solver, "reset"):
-            solver.reset()
-
-
 def assert_plan_equals_reference(net, points):
     """Every hot path with the plans equals the reference path (cache on and off), bit for bit."""
     for mode in _modes(net):
@@ -95,7 +86,7 @@ def assert_plan_equals_reference(net, points):
             for setting in ("reference", "uncached", "plan"):
                 net.plan = setting == "plan"
                 net.caching = setting != "uncached"
-                _reset_warm_starts(net)
+                net.reset_workspace()  # each setting from the same warm start (a solve depends on it)
                 got[setting] = _evaluations(net, t, x, mode)
             net.plan, net.caching = True, True
             for key, arrays in got["plan"].items():

@@ -50,9 +50,7 @@ class SweepResult:
         """One line: points, resumed, failed, coupled stable, wall time, where the table is."""
         stable = sum(1 for r in self.rows if r["coupled_stable"])
         # a run whose books did not close certifies nothing either way (TaskAnalysis.books_close)
-        open_books = sum(
-            1 for r in self.rows if r["coupled_stable"] is False and r.get("books_close") is False
-        )
+        open_books = sum(1 for r in self.rows if r["coupled_stable"] is False and r["books_close"] is False)
         uncertified = f", {open_books} not certified: their books did not close" if open_books else ""
         return (
             f"sweep of {len(self.rows)} points ({self.n_resumed} resumed, {self.n_failed} failed, "

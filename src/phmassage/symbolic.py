@@ -198,6 +198,38 @@ def _match_parameter_names(parameters: dict, exprs) -> dict:
     return {by_name.get(k.name, k): v for k, v in parameters.items()}
 
 
+def _state_parameters(parameters, exprs, states, what: str = "a state") -> dict:
+    """The parameters (:func:`_parse_parameters`, matched by name in `exprs`); a state among them is refused.
+
+    A state given a value would be substituted like a parameter and frozen: its equation would
+    still be integrated, but H and the structure would no longer read it.
+    """
+    params = _match_parameter_names(_parse_parameters(parameters), exprs)
+    names = {k.name for k in params}
+    for s in states:
+        if s in params or s.name in names:
+            raise ParameterError(f"`{s}` is {what}; it cannot be a parameter (remove it from `parameters`).")
+    return params
+
+
+def _scalar_expression(name: str, value) -> sp.Expr:
+    """`value` as one scalar sympy expression, or ParameterError naming `name`."""
+    try:
+        expr = sp.sympify(value)
+    except sp.SympifyError as exc:
+        raise ParameterError(f"`{name}` must be a scalar sympy expression; got {value!r}.") from exc
+    if isinstance(expr, sp.MatrixBase | sp.MatrixExpr):
+        raise ParameterError(
+            f"`{name}` must be a scalar sympy expression; got a matrix of shape {expr.shape} "
+            "(for a 1 × 1 matrix, pass its entry)."
+        )
+    if not isinstance(expr, sp.Expr):
+        raise ParameterError(
+            f"`{name}` must be a scalar sympy expression; got {value!r} ({type(value).__name__})."
+        )
+    return expr
+
+
 def _check_free_symbols(what: str, expr, allowed: set) -> None:
     extra = sorted((s for s in sp.sympify(expr).free_symbols if s not in allowed), key=str)
     if extra:
@@ -263,6 +295,33 @@ def _check_psd_at_samples(name: str, fn, size: int, samples, state_names) -> Non
             raise ParameterError(
                 f"`{name}` must be positive semidefinite (dissipation ≥ 0): at the sampled state "
                 f"({at or 'no states'}) it has the eigenvalue {lam[0]:.6g}{entry}."
+            )
+
+
+def _check_mass_matrix(M: sp.Matrix, coordinates, samples) -> None:
+    """``M(q) ≻ 0`` at every sample configuration where M is defined (one sample when M is constant).
+
+    `M` has its parameter values substituted; one that still depends on other symbols is left to
+    the constructor (which names them).  A singular or indefinite M has no Legendre transform: H
+    would hold ``zoo`` or a negative kinetic energy.
+    """
+    if not M.rows or M.free_symbols - set(coordinates):
+        return
+    fn = _compile(coordinates, _flat(M))
+    for q in samples[:1] if not M.free_symbols else samples:
+        vals = _numeric_values(fn, q)
+        if vals is None:
+            continue
+        Mq = vals.reshape(M.shape)
+        lam = float(np.linalg.eigvalsh(0.5 * (Mq + Mq.T))[0])
+        if lam <= _PSD_TOL * max(1.0, float(np.max(np.abs(Mq)))):
+            at = ", ".join(f"{s} = {v:.6g}" for s, v in zip(coordinates, q))
+            where = f"at the sampled configuration ({at}) " if M.free_symbols else ""
+            raise ParameterError(
+                "`lagrangian`: the mass matrix M = ∂²L/∂q̇² must be positive definite (kinetic "
+                f"energy ½q̇ᵀMq̇ > 0 for every q̇ ≠ 0); {where}it is {np.round(Mq, 6).tolist()}, "
+                f"smallest eigenvalue {lam:.6g}. Check the signs of L's kinetic terms and the "
+                "values in `parameters`."
             )
 
 
@@ -349,7 +408,8 @@ class SymbolicComponent(AbstractPHSystem):
     Raises
     ------
     ParameterError
-        Shapes that do not fit, free symbols that are neither states nor parameters, J or S not
+        A `hamiltonian` that is not one scalar expression, a state among `parameters` (it would
+        be frozen), shapes that do not fit, free symbols that are neither states nor parameters, J or S not
         skew (naming the entry), R or P not symmetric (the entry) or indefinite (the eigenvalue
         and the sampled state), a function the compiled code cannot evaluate.
 
@@ -378,10 +438,7 @@ class SymbolicComponent(AbstractPHSystem):
     ):
         layout, xs = _parse_states(states)
         n = len(xs)
-        try:
-            H = sp.sympify(hamiltonian)
-        except sp.SympifyError as exc:
-            raise ParameterError(f"`hamiltonian` must be a sympy expression; got {hamiltonian!r}.") from exc
+        H = _scalar_expression("hamiltonian", hamiltonian)
         given = None if ports is None else _parse_ports(ports, None)
         if given is not None:
             m = sum(p.dim for p in given)
@@ -397,7 +454,7 @@ class SymbolicComponent(AbstractPHSystem):
             raise ParameterError(f"`feedthrough` must be a pair (S, P); got {feedthrough!r}.")
         S_in, P_in = feedthrough if feedthrough is not None else (None, None)
         Sm, Pm = _matrix("S", S_in, m, m), _matrix("P", P_in, m, m)
-        params = _match_parameter_names(_parse_parameters(parameters), [H, Jm, Rm, gm, Sm, Pm])
+        params = _state_parameters(parameters, [H, Jm, Rm, gm, Sm, Pm], xs)
         allowed = set(xs) | set(params)
         for what, e in (("hamiltonian", H), ("J", Jm), ("R", Rm), ("g", gm), ("S", Sm), ("P", Pm)):
             _check_free_symbols(what, e, allowed)
@@ -493,13 +550,17 @@ class SymbolicComponent(AbstractPHSystem):
         Raises
         ------
         ParameterError
-            L not quadratic in q̇, or with terms linear in q̇; the other errors of the constructor.
+            L not quadratic in q̇, or with terms linear in q̇; a mass matrix ``M = ∂²L/∂q̇²`` that
+            is not positive definite (singular or indefinite; checked where it is constant, else
+            at the sample configurations: q = 0 and seeded draws, or the q part of
+            `sample_states`); a coordinate or velocity among `parameters`; the other errors of
+            the constructor.
         """
         q, qd = list(coordinates), list(velocities)
         n = len(q)
         if len(qd) != n or not all(isinstance(s, sp.Symbol) for s in q + qd):
             raise ParameterError("`coordinates` and `velocities` must be sympy symbols, as many of each.")
-        L = sp.sympify(lagrangian)
+        L = _scalar_expression("lagrangian", lagrangian)
         M = sp.hessian(L, qd).applyfunc(sp.trigsimp)
         if M.free_symbols & set(qd):
             raise ParameterError(
@@ -512,6 +573,10 @@ class SymbolicComponent(AbstractPHSystem):
                     f"`lagrangian` has terms linear in the velocity `{v}` (gyroscopic forces); "
                     "write them into J of a SymbolicComponent instead."
                 )
+        params = _state_parameters(parameters, [L], q)
+        _state_parameters(parameters, [L], qd, "a velocity")
+        samples = [x[:n] for x in _samples(2 * n, sample_states)]
+        _check_mass_matrix(M.xreplace(params), q, samples)
         V = -L.subs(at_rest)
         p = list(momenta) if momenta is not None else [sp.Symbol(f"p_{s.name}", real=True) for s in q]
         pv = sp.Matrix(p)

@@ -291,3 +291,55 @@ def test_from_lagrangian_refuses_non_quadratic_and_gyroscopic_terms():
         SymbolicComponent.from_lagrangian([q], [v], v**4)
     with pytest.raises(ParameterError, match="linear in the velocity `v`"):
         SymbolicComponent.from_lagrangian([q], [v], v**2 / 2 + q * v)
+
+
+def test_a_state_given_in_parameters_is_refused():
+    """Oracle: a state is not a parameter; substituting it would freeze H at its value silently.
+
+    Before the check, ``parameters={theta: 2.0}`` gave H(0) = 2 and ∂H/∂θ = 2 at θ = 0.
+    """
+    th, p, m = sp.symbols("theta p m")
+    H = p**2 / (2 * m) + th**2 / 2
+    for params in ({m: 1.0, th: 2.0}, {"m": 1.0, "theta": 2.0}):
+        with pytest.raises(ParameterError, match="`theta` is a state; it cannot be a parameter"):
+            SymbolicComponent([th, p], H, J=[[0, 1], [-1, 0]], parameters=params)
+    q, v = sp.symbols("q v")
+    with pytest.raises(ParameterError, match="`q` is a state"):
+        SymbolicComponent.from_lagrangian([q], [v], v**2 / 2, parameters={q: 1.0})
+    with pytest.raises(ParameterError, match="`v` is a velocity"):
+        SymbolicComponent.from_lagrangian([q], [v], v**2 / 2, parameters={v: 1.0})
+
+
+def test_the_hamiltonian_must_be_one_scalar_expression():
+    """Oracle: H is a scalar; a list or a matrix is refused naming `hamiltonian` (was AttributeError)."""
+    x = sp.Symbol("x")
+    for bad in ([x**2], sp.Matrix([x**2]), sp.true):
+        with pytest.raises(ParameterError, match="`hamiltonian` must be a scalar sympy expression"):
+            SymbolicComponent([x], bad)
+    q, v = sp.symbols("q v")
+    with pytest.raises(ParameterError, match="`lagrangian` must be a scalar sympy expression"):
+        SymbolicComponent.from_lagrangian([q], [v], [v**2 / 2])
+
+
+@pytest.mark.parametrize(
+    "lagrangian, parameters, where",
+    [
+        ("-q**2/2", None, r"it is \[\[0\.0\]\]"),  # no kinetic energy: M = 0
+        ("-v**2/2 - q**2/2", None, "smallest eigenvalue -1"),  # negative kinetic energy
+        ("m*v**2/2", {"m": -2.0}, "smallest eigenvalue -2"),  # through a parameter's value
+        ("sin(q)*v**2/2", None, r"at the sampled configuration \(q = 0\)"),  # M(q) singular at 0
+    ],
+)
+def test_from_lagrangian_refuses_a_mass_matrix_not_positive_definite(lagrangian, parameters, where):
+    """Oracle: the Legendre transform needs M = ∂²L/∂q̇² ≻ 0; else H holds zoo (M singular) or a
+    negative kinetic energy. Before the check each of these built with H = nan or zoo."""
+    q, v = sp.symbols("q v")
+    L = sp.sympify(lagrangian, locals={"q": q, "v": v})
+    with pytest.raises(ParameterError, match=f"`lagrangian`: the mass matrix .*positive definite.*{where}"):
+        SymbolicComponent.from_lagrangian([q], [v], L, parameters=parameters)
+    q1, q2, v1, v2 = sp.symbols("q1 q2 v1 v2")
+    with pytest.raises(ParameterError, match="smallest eigenvalue 0"):  # one coordinate without inertia
+        SymbolicComponent.from_lagrangian([q1, q2], [v1, v2], v1**2 / 2 - q1**2 / 2 - q2**2 / 2)
+    # a configuration-dependent M that is positive definite everywhere is accepted
+    comp = SymbolicComponent.from_lagrangian([q], [v], (2 + sp.sin(q)) * v**2 / 2)
+    assert comp.hamiltonian(np.array([0.0, 2.0])) == pytest.approx(1.0)

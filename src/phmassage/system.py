@@ -58,11 +58,14 @@ speed.
 
 from __future__ import annotations
 
+import numbers
 from abc import ABC
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from .errors import ParameterError, PortError
 from .linearization import LocalJacobian, fd_local_jacobian, fd_signal_jacobians
 from .ports import PowerPort, SignalPort
 
@@ -164,72 +167,168 @@ def _min_symmetric_eigenvalue(A) -> float:
     return float(np.linalg.eigvalsh(0.5 * (A + A.T))[0])
 
 
-def check_structure(component, x, ctx=None, *, name: str | None = None, tol: float = 1e-9) -> None:
-    """Refuse a component whose ``structure`` or ``feedthrough`` is not port-Hamiltonian at `x`.
+def _shape_text(shape) -> str:
+    return "(" + ", ".join(str(k) for k in shape) + ("," if len(shape) == 1 else "") + ")"
 
-    Checks ``J = −Jᵀ``, ``R = Rᵀ ⪰ 0`` and, for a declared feed-through, ``S = −Sᵀ`` and
-    ``P = Pᵀ ⪰ 0``, each to `tol` relative to the matrix's largest entry (at least 1).
+
+def _checked_member(label: str, member: str, value, shape: tuple, why: str, skip_nonfinite: bool):
+    """`value` as a float array of `shape` (any empty shape for an empty one), or ParameterError.
+
+    Returns None for a non-finite value when `skip_nonfinite` (the sample is outside the domain).
+    """
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(
+            f"{label}: `{member}` must be numeric ({why}); got {type(value).__name__} at the sampled state."
+        ) from None
+    if arr.shape != shape and not (arr.size == 0 and 0 in shape):
+        raise ParameterError(
+            f"{label}: `{member}` must be {why}, shape {_shape_text(shape)}; got shape "
+            f"{_shape_text(arr.shape)} at the sampled state."
+        )
+    if not np.all(np.isfinite(arr)):
+        if skip_nonfinite:
+            return None
+        bad = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
+        where = f" entry {bad} =" if bad else ""
+        raise ParameterError(
+            f"{label}: `{member}` must be finite; got{where} {arr[bad]} at the sampled state."
+        )
+    return arr
+
+
+def _check_matrix(label: str, member: str, M: np.ndarray, kind: str, tol: float) -> None:
+    """`M` skew (`kind` "skew") or symmetric ⪰ 0 ("psd") to `tol` relative to its largest entry."""
+    if M.size == 0:
+        return
+    scale = max(1.0, float(np.max(np.abs(M))))
+    if kind == "skew":
+        err = np.abs(M + M.T)
+        if err.max() > tol * scale:
+            i, j = np.unravel_index(int(np.argmax(err)), err.shape)
+            raise ParameterError(
+                f"{label}: `{member}` must be skew-symmetric; entry ({i}, {j}) + ({j}, {i}) = "
+                f"{M[i, j] + M[j, i]:.3e} at the sampled state."
+            )
+        return
+    asym = np.abs(M - M.T)
+    if asym.max() > tol * scale:
+        i, j = np.unravel_index(int(np.argmax(asym)), asym.shape)
+        raise ParameterError(
+            f"{label}: `{member}` must be symmetric; entry ({i}, {j}) − ({j}, {i}) = "
+            f"{M[i, j] - M[j, i]:.3e} at the sampled state."
+        )
+    lam = _min_symmetric_eigenvalue(M)
+    if lam < -tol * scale:
+        raise ParameterError(
+            f"{label}: `{member}` must be positive semidefinite (dissipation ≥ 0); it has "
+            f"the eigenvalue {lam:.6g} at the sampled state."
+        )
+
+
+def check_structure(
+    component, x, ctx=None, *, name: str | None = None, tol: float = 1e-9, skip_nonfinite: bool = False
+) -> None:
+    """Refuse a component whose members are not a port-Hamiltonian system at `x`.
+
+    Checks the shapes of ``H`` (a scalar), ``∂H/∂x`` (n,), ``J``, ``R`` (n, n), ``g`` (n, m)
+    and, for a declared feed-through, ``S``, ``P`` (m, m), with n the states of
+    ``state_layout`` and m the inputs of ``ports``; that every entry is finite; and
+    ``J = −Jᵀ``, ``R = Rᵀ ⪰ 0``, ``S = −Sᵀ``, ``P = Pᵀ ⪰ 0``, each to `tol` relative to the
+    matrix's largest entry (at least 1).  With `skip_nonfinite`, a non-finite value ends the
+    check without an error (the builder's perturbed samples, which may lie outside a
+    component's domain).
 
     Raises
     ------
     ParameterError
-        Naming the component, the matrix, and the offending eigenvalue or entry.
+        Naming the component, the member, and the expected and actual shape, the non-finite
+        entry, or the offending eigenvalue or entry.
 
     >>> from phmassage.components.linear import Damper
     >>> check_structure(Damper(2.0), np.zeros(0), name="damper")  # passes silently
     """
-    from .errors import ParameterError
-
     label = f"component `{name}`" if name else f"component {type(component).__name__}"
+    n, m = component.n_states, component.n_inputs
+    members = [
+        ("hamiltonian", component.hamiltonian(x, ctx), (), "a real scalar"),
+        ("grad_hamiltonian", component.grad_hamiltonian(x, ctx), (n,), "a vector, one entry per state"),
+    ]
     J, R, g = component.structure(x, ctx)
-    mats = [("J", J, "skew"), ("R", R, "psd")]
+    square = f"an n_states × n_states matrix (n_states = {n} from `state_layout`)"
+    members += [
+        ("J", J, (n, n), square),
+        ("R", R, (n, n), square),
+        ("g", g, (n, m), f"an n_states × n_inputs matrix ({n} from `state_layout`, {m} from `ports`)"),
+    ]
     if _declares_feedthrough(component):
         S, P = component.feedthrough(x, ctx)
-        mats += [("S", S, "skew"), ("P", P, "psd")]
-    for label_m, M, kind in mats:
-        M = np.asarray(M, dtype=float)
-        if M.size == 0:
-            continue
-        scale = max(1.0, float(np.max(np.abs(M))))
-        if kind == "skew":
-            err = np.abs(M + M.T)
-            if err.max() > tol * scale:
-                i, j = np.unravel_index(int(np.argmax(err)), err.shape)
-                raise ParameterError(
-                    f"{label}: `{label_m}` must be skew-symmetric; entry ({i}, {j}) + ({j}, {i}) = "
-                    f"{M[i, j] + M[j, i]:.3e} at the sampled state."
-                )
-        else:
-            asym = np.abs(M - M.T)
-            if asym.max() > tol * scale:
-                i, j = np.unravel_index(int(np.argmax(asym)), asym.shape)
-                raise ParameterError(
-                    f"{label}: `{label_m}` must be symmetric; entry ({i}, {j}) − ({j}, {i}) = "
-                    f"{M[i, j] - M[j, i]:.3e} at the sampled state."
-                )
-            lam = _min_symmetric_eigenvalue(M)
-            if lam < -tol * scale:
-                raise ParameterError(
-                    f"{label}: `{label_m}` must be positive semidefinite (dissipation ≥ 0); it has "
-                    f"the eigenvalue {lam:.6g} at the sampled state."
-                )
+        inputs = f"an n_inputs × n_inputs matrix (n_inputs = {m} from `ports`)"
+        members += [("S", S, (m, m), inputs), ("P", P, (m, m), inputs)]
+    arrays = {}
+    for member, value, shape, why in members:
+        arr = _checked_member(label, member, value, shape, why, skip_nonfinite)
+        if arr is None:
+            return
+        arrays[member] = arr
+    for member, kind in (("J", "skew"), ("R", "psd"), ("S", "skew"), ("P", "psd")):
+        if member in arrays:
+            _check_matrix(label, member, arrays[member], kind, tol)
+
+
+def _layout_entries(entries, what: str) -> tuple[tuple[str, int], ...]:
+    """`entries` as a tuple of ``(name, size)``; ParameterError for anything else (see StateLayout)."""
+    if isinstance(entries, str | bytes) or not isinstance(entries, Iterable):
+        raise ParameterError(f"`{what}` must be a tuple of (name, size) pairs; got {entries!r}.")
+    out = []
+    for item in entries:
+        if not (isinstance(item, tuple | list) and len(item) == 2 and isinstance(item[0], str) and item[0]):
+            raise ParameterError(
+                f"`{what}` must be a tuple of (name, size) pairs with non-empty names; got the entry "
+                f"{item!r}."
+            )
+        name, size = item
+        if isinstance(size, bool | np.bool_) or not isinstance(size, numbers.Integral) or size < 0:
+            raise ParameterError(
+                f"`{what}` entry `{name}` has size {size!r}; sizes are non-negative integers."
+            )
+        out.append((name, int(size)))
+    return tuple(out)
 
 
 class StateLayout:
     """Names and slices of the entries of a flat state vector.
 
+    Parameters
+    ----------
+    entries : sequence of (str, int)
+        ``(name, size)`` in state order: distinct non-empty names, sizes non-negative integers.
+    what : str
+        The argument's name in the messages (``"state_layout"``, ``"state_names"``).
+
+    Raises
+    ------
+    ParameterError
+        An entry that is not a ``(name, size)`` pair, a size that is not a non-negative integer,
+        a name given twice.
+
     >>> layout = StateLayout([("q", 2), ("p", 2)])
     >>> layout.n, layout.slice("p")
     (4, slice(2, 4, None))
+    >>> StateLayout([("a", 3), ("b", -1)])
+    Traceback (most recent call last):
+    ...
+    phmassage.errors.ParameterError: `state_layout` entry `b` has size -1; sizes are non-negative integers.
     """
 
-    def __init__(self, entries):
-        self.entries: tuple[tuple[str, int], ...] = tuple((str(n), int(s)) for n, s in entries)
+    def __init__(self, entries, *, what: str = "state_layout"):
+        self.entries: tuple[tuple[str, int], ...] = _layout_entries(entries, what)
         self._slices: dict[str, slice] = {}
         i = 0
         for name, size in self.entries:
             if name in self._slices:
-                raise ValueError(f"duplicate state name {name!r}")
+                raise ParameterError(f"`{what}` names the state `{name}` twice; state names are distinct.")
             self._slices[name] = slice(i, i + size)
             i += size
         self.n = i
@@ -243,8 +342,6 @@ class StateLayout:
             return self._slices[name]
         except KeyError:
             import difflib
-
-            from .errors import ParameterError
 
             close = difflib.get_close_matches(name, list(self._slices), n=3)
             hint = f" Close matches: {', '.join(close)}." if close else ""
@@ -308,8 +405,6 @@ class AbstractPHSystem(ABC):
         for p in self.ports:
             if p.name == name:
                 return p
-        from .errors import PortError
-
         raise PortError(
             f"unknown port `{name}`; this component has {', '.join(p.name for p in self.ports) or 'none'}."
         )
@@ -349,8 +444,6 @@ class AbstractPHSystem(ABC):
 
     def _require_stateless(self, member: str) -> None:
         if self.n_states:
-            from .errors import ParameterError
-
             raise ParameterError(
                 f"{type(self).__name__} has {self.n_states} states and must define `{member}` "
                 "(a component with states implements hamiltonian, grad_hamiltonian and structure)."

@@ -68,3 +68,17 @@ def test_public_names_resolve():
         assert getattr(phmassage, name) is not None, name
     with pytest.raises(AttributeError):
         phmassage.no_such_name  # noqa: B018
+
+
+def test_state_layout_refuses_bad_entries():
+    """Oracle: a layout is distinct (name, size ≥ 0) pairs; a negative size shifted every later
+    slice and a duplicate raised a bare ValueError before."""
+    for entries, match in (
+        ([("a", 3), ("b", -1)], "`state_layout` entry `b` has size -1"),
+        ([("a", 1), ("a", 2)], "`state_layout` names the state `a` twice"),
+        (["a"], r"`state_layout` must be a tuple of \(name, size\) pairs"),
+        ([("a", True)], "`state_layout` entry `a` has size True"),
+    ):
+        with pytest.raises(errors.ParameterError, match=match):
+            StateLayout(entries)
+    assert StateLayout([("a", 0), ("b", np.int64(2))]).entries == (("a", 0), ("b", 2))

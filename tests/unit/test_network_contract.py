@@ -14,9 +14,9 @@ import pytest
 from tests.helpers import assert_overrides_match_defaults, random_samples
 
 from phmassage.components.linear import Mass, Spring
-from phmassage.errors import ParameterError
+from phmassage.errors import ParameterError, PortError
 from phmassage.network import NetworkBuilder
-from phmassage.ports import EFFORT_OUT, FLOW_OUT, PortKind, PowerPort
+from phmassage.ports import EFFORT_OUT, FLOW_OUT, PortKind, PowerPort, SignalPort
 from phmassage.simulate import simulate
 from phmassage.system import AbstractPHSystem
 
@@ -232,6 +232,123 @@ def test_undeclared_state_layout_or_ports_is_refused_at_add():
     with pytest.raises(ParameterError, match=r"`half` \(LayoutOnly\) does not declare `ports`;"):
         b.add("half", LayoutOnly())
     b.add("whole", AsProperty())
+
+
+def test_a_port_declared_twice_is_refused_at_add():
+    """Oracle: port names are unique within a component (docs/developer.md). Before the check, the
+    twin of a port declared twice was accepted; its input was never written (np.empty) and the
+    right-hand side read uninitialised memory or raised IndexError."""
+    port = PowerPort("p", 1, EFFORT_OUT, PortKind.TRANSLATIONAL)
+
+    class Twins(_Linear1):
+        ports = (port, port)
+
+        def structure(self, x, ctx=None):
+            return np.zeros((1, 1)), np.zeros((1, 1)), np.ones((1, 2))
+
+    class SignalClash(_Linear1):
+        signal_outputs = (SignalPort("end", 1),)
+
+    b = NetworkBuilder()
+    with pytest.raises(PortError, match=r"component `twins` \(Twins\) declares the port `p` twice"):
+        b.add("twins", Twins())
+    with pytest.raises(
+        PortError, match=r"`clash` \(SignalClash\) declares the port `end` twice.*`signal_outputs`"
+    ):
+        b.add("clash", SignalClash())
+    b.add("twins", _Linear1())  # the refusals added nothing: the name is still free
+
+
+@pytest.mark.parametrize(
+    "attrs, match",
+    [
+        ({"ports": PowerPort("end", 1, FLOW_OUT)}, r"`ports` must be a tuple of PowerPort; got PowerPort"),
+        ({"state_layout": ("x",)}, r"`state_layout` must be a tuple of \(name, size\) pairs.*'x'"),
+        ({"state_layout": (("x", 1), ("x", 1))}, r"`state_layout` names the state `x` twice"),
+        ({"state_layout": (("x", 2), ("y", -1))}, r"`state_layout` entry `y` has size -1"),
+        ({"state_layout": (("x", 1.0),)}, r"`state_layout` entry `x` has size 1\.0"),
+    ],
+)
+def test_a_malformed_declaration_is_refused_at_add(attrs, match):
+    """Oracle: `state_layout` is a tuple of distinct (name, size ≥ 0) pairs and `ports` a tuple of
+    PowerPort (docs/developer.md); each of these raised TypeError or ValueError from the builder's
+    internals, or none at all (a negative size), before."""
+    comp = type("Bad", (_Linear1,), attrs)()
+    with pytest.raises((ParameterError, PortError), match=r"component `bad` \(Bad\): " + match):
+        NetworkBuilder().add("bad", comp)
+
+
+class _Shaped(_Linear1):
+    """`_Linear1` with one member replaced (for the shape and finiteness refusals)."""
+
+    def __init__(self, **members):
+        super().__init__()
+        self.members = members
+
+    def hamiltonian(self, x, ctx=None):
+        return self.members.get("H", super().hamiltonian)(x)
+
+    def grad_hamiltonian(self, x, ctx=None):
+        return self.members.get("grad", super().grad_hamiltonian)(x)
+
+    def structure(self, x, ctx=None):
+        J, R, g = super().structure(x, ctx)
+        return self.members.get("J", J), self.members.get("R", R), self.members.get("g", g)
+
+
+@pytest.mark.parametrize(
+    "members, match",
+    [
+        (
+            {"g": np.ones((1, 2))},
+            r"`g` must be an n_states × n_inputs matrix .*shape \(1, 1\); got shape \(1, 2\)",
+        ),
+        (
+            {"J": np.zeros((2, 2))},
+            r"`J` must be an n_states × n_states matrix .*\(1, 1\); got shape \(2, 2\)",
+        ),
+        (
+            {"grad": lambda x: np.array([x[0], 0.0])},
+            r"`grad_hamiltonian` must be a vector.*\(1,\); got shape \(2,\)",
+        ),
+        (
+            {"H": lambda x: np.array([0.5 * x[0] ** 2, 1.0])},
+            r"`hamiltonian` must be a real scalar.*got shape \(2,\)",
+        ),
+        ({"R": np.array([[np.nan]])}, r"`R` must be finite; got entry \(0, 0\) = nan"),
+        ({"H": lambda x: np.inf}, r"`hamiltonian` must be finite; got inf"),
+        ({"J": "zero"}, r"`J` must be numeric"),
+    ],
+)
+def test_members_of_the_wrong_shape_or_not_finite_are_refused_at_build(members, match):
+    """Oracle: H is a scalar, ∂H/∂x has n entries, J and R are n × n and g n × m (docs/physics.md
+    §1), every entry finite. Before the check the build passed and the right-hand side raised a
+    numpy broadcasting or matmul error, or (R = [[nan]]) returned nan; the message now names the
+    component, the member and the expected against the actual shape."""
+    with pytest.raises(ParameterError, match=r"component `odd`: " + match):
+        _with("odd", _Shaped(**members)).build()
+
+
+def test_a_feedthrough_of_the_wrong_shape_is_refused_at_build():
+    """Oracle: S and P are m × m (m = 2 inputs here); (1, 1) matrices were accepted before."""
+
+    class Link(ViscousLink):
+        def feedthrough(self, x, ctx=None):
+            return np.zeros((1, 1)), np.eye(1)
+
+    with pytest.raises(
+        ParameterError, match=r"`link`: `S` must be an n_inputs × n_inputs.*\(2, 2\); got shape \(1, 1\)"
+    ):
+        _chain(link=Link())
+
+
+def test_values_not_finite_only_at_perturbed_samples_are_skipped():
+    """Oracle: a perturbed sample may lie outside a component's domain (checks.py); R = nan away from
+    x = 0 builds (as a failure there is skipped), R = nan at the initial state does not."""
+    net = _with("edge", _Linear1(R=lambda x: 0.0 if x[0] == 0.0 else np.nan)).build()
+    assert net.n_states == 2
+    with pytest.raises(ParameterError, match=r"component `edge`: `R` must be finite"):
+        net.check_structures(0.0, np.array([0.0, 0.1]))
 
 
 # ---------------------------------------------------------------------------------------------- caching

@@ -20,7 +20,7 @@ import numpy as np
 from .._validation import as_matrix, require_positive, require_psd
 from ..errors import ParameterError
 from ..ports import EFFORT_OUT, FLOW_OUT, PortKind, PowerPort
-from ..system import AbstractPHSystem
+from ..system import AbstractPHSystem, StateLayout
 
 __all__ = ["LinearPHSystem", "Mass", "Spring", "Damper"]
 
@@ -66,7 +66,8 @@ class LinearPHSystem(AbstractPHSystem):
     Raises
     ------
     ParameterError
-        Shapes that do not fit, J not skew, R or Q not symmetric PSD, port dims not adding up to m.
+        Shapes that do not fit, J not skew, R or Q not symmetric PSD, port dims not adding up to m,
+        `state_names` not distinct ``(name, size)`` pairs with non-negative sizes adding up to n.
 
     Notes
     -----
@@ -112,7 +113,7 @@ class LinearPHSystem(AbstractPHSystem):
         if state_names is None:
             layout = (("x", n),)
         else:
-            layout = tuple((str(a), int(b)) for a, b in state_names)
+            layout = StateLayout(state_names, what="state_names").entries
             if sum(b for _, b in layout) != n:
                 raise ParameterError(f"`state_names` must have sizes adding up to {n}; got {layout}.")
         self.J, self.R, self.g, self.Q = J, R, g, Q

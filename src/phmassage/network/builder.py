@@ -97,7 +97,11 @@ class NetworkBuilder:
             A bad name, a name used twice, not an AbstractPHSystem or Network, a component with
             states that does not define ``hamiltonian``, ``grad_hamiltonian`` and ``structure``,
             or a class that sets a ``has_feedthrough`` attribute (feed-through is declared by
-            ``feedthrough``).
+            ``feedthrough``); a ``state_layout`` that is not a tuple of ``(name, size)`` pairs
+            with distinct names and non-negative integer sizes.
+        PortError
+            ``ports`` not a tuple of PowerPort (or the signals not tuples of SignalPort), or a
+            port or signal name declared twice by the component.
         """
         name = self._new_name(name)
         if isinstance(component, Network):
@@ -457,9 +461,10 @@ class NetworkBuilder:
         DiracError
             An element or the composed interconnection that is not a Dirac structure.
         ParameterError
-            A component whose ``structure`` or ``feedthrough`` is not port-Hamiltonian (J or S not
-            skew, R or P not symmetric ⪰ 0) at one of the sample states, naming the component
-            and the matrix's eigenvalue (:func:`phmassage.system.check_structure`).
+            A component whose members are not a port-Hamiltonian system at one of the sample
+            states: H, ∂H/∂x, J, R, g, S or P of the wrong shape (expected against actual) or not
+            finite, J or S not skew, R or P not symmetric ⪰ 0 (the matrix's eigenvalue), naming
+            the component (:func:`phmassage.system.check_structure`).
         """
         kind = resolve_kind(kernels)
         if not self._components:

@@ -1,7 +1,8 @@
 """The checks of ``NetworkBuilder.build`` that need a component or a built network.
 
 * :func:`check_contract` — a component meets the contract of docs/developer.md (five members,
-  feed-through declared, no ``has_feedthrough`` flag);
+  a well-formed ``state_layout``, ``ports`` and signals with names used once, feed-through
+  declared, no ``has_feedthrough`` flag);
 * :func:`check_samples` — every component's structure is port-Hamiltonian, and every algebraic
   loop is affine and uniquely solvable, at the network's initial state (initial mode, every mode
   of its switched elements) and two seeded perturbations of it.
@@ -11,8 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import ParameterError
-from ..system import AbstractPHSystem
+from ..errors import ParameterError, PortError
+from ..ports import PowerPort, SignalPort
+from ..system import AbstractPHSystem, StateLayout
 
 __all__ = ["check_contract", "check_samples"]
 
@@ -33,13 +35,19 @@ def check_contract(name: str, component: AbstractPHSystem) -> None:
                 "declare `feedthrough(x, ctx) -> (S, P)` instead (feed-through is known from that "
                 "declaration; without one the outputs do not read the inputs)."
             )
-    missing = component.missing_members()
-    if missing and missing[0] in ("state_layout", "ports"):
+    undeclared = [m for m in ("state_layout", "ports") if not hasattr(component, m)]
+    if undeclared:
         raise ParameterError(
             f"component `{name}` ({cls.__name__}) does not declare "
-            f"{', '.join(f'`{m}`' for m in missing)}; every component sets `state_layout` (tuple of "
+            f"{', '.join(f'`{m}`' for m in undeclared)}; every component sets `state_layout` (tuple of "
             "(name, size)) and `ports` (tuple of PowerPort), e.g. as attributes in `__init__`."
         )
+    try:
+        StateLayout(component.state_layout)
+    except ParameterError as exc:
+        raise ParameterError(f"component `{name}` ({cls.__name__}): {exc}") from None
+    _check_ports(name, component)
+    missing = component.missing_members()
     if missing:
         raise ParameterError(
             f"component `{name}` ({cls.__name__}) has {component.n_states} states and does not define "
@@ -48,13 +56,40 @@ def check_contract(name: str, component: AbstractPHSystem) -> None:
         )
 
 
+def _check_ports(name: str, component: AbstractPHSystem) -> None:
+    """`ports` a tuple of PowerPort and the signals tuples of SignalPort, every name used once.
+
+    A name given twice would make the second port unreachable by ``connect`` (the builder finds the
+    first) while it still takes its place in ``u``: its input would never be written.
+    """
+    label = f"component `{name}` ({type(component).__name__})"
+    seen: dict[str, str] = {}
+    for member, cls in (("ports", PowerPort), ("signal_outputs", SignalPort), ("signal_inputs", SignalPort)):
+        value = getattr(component, member)
+        if not isinstance(value, tuple | list) or not all(isinstance(p, cls) for p in value):
+            raise PortError(
+                f"{label}: `{member}` must be a tuple of {cls.__name__}; got {value!r} "
+                f"({type(value).__name__})."
+            )
+        for p in value:
+            if p.name in seen:
+                raise PortError(
+                    f"{label} declares the port `{p.name}` twice (in `{seen[p.name]}`"
+                    f"{'' if seen[p.name] == member else f' and `{member}`'}); port and signal names "
+                    "are unique within a component."
+                )
+            seen[p.name] = member
+
+
 def check_samples(network) -> None:
     """:meth:`Network.check_structures` and the loop checks at the initial state and two perturbations.
 
     The perturbations are seeded (the same build always checks the same states) and small,
     ``1e-3 (1 + |x₀|)`` per entry, so that a structure that degenerates at the often special
-    initial state (zero velocities, a spring at rest) is also seen nearby.  The samples are
-    evaluated through the network's contexts, so that signal inputs hold their values there.
+    initial state (zero velocities, a spring at rest) is also seen nearby; a component whose
+    values are not finite at a perturbed sample is skipped there (outside its domain, below).
+    The samples are evaluated through the network's contexts, so that signal inputs hold their
+    values there.
     A loop whose check fails at the initial state is refused there (:class:`PortError`).
     """
     x0 = network.initial_state()
@@ -65,7 +100,7 @@ def check_samples(network) -> None:
     for _ in range(2):
         x = x0 + SAMPLE_PERTURBATION * (1.0 + np.abs(x0)) * rng.standard_normal(x0.size)
         try:
-            network.check_structures(0.0, x, mode)
+            network.check_structures(0.0, x, mode, skip_nonfinite=True)
         except ParameterError:
             raise
         except Exception:  # noqa: BLE001 -- see below

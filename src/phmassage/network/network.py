@@ -558,25 +558,28 @@ class Network:
                 self.jacobian_and_powers(t, x, mode)
         self.reset_workspace()
 
-    def check_structures(self, t: float, x: np.ndarray, mode=()) -> None:
+    def check_structures(self, t: float, x: np.ndarray, mode=(), *, skip_nonfinite: bool = False) -> None:
         """Refuse a component whose structure is not port-Hamiltonian at the network state `x`.
 
-        Each component's ``structure`` (and declared ``feedthrough``) is checked with
-        :func:`phmassage.system.check_structure` at its part of `x`, through the network's
+        Each component's ``hamiltonian``, ``grad_hamiltonian``, ``structure`` (and declared
+        ``feedthrough``) are checked with :func:`phmassage.system.check_structure` at its part of
+        `x` (shapes, finite entries, J and S skew, R and P symmetric ⪰ 0), through the network's
         contexts (mode and signals at `x`); the builder does this at a few sample states, and
-        ``simulate(..., check_structure=True)`` during a run.
+        ``simulate(..., check_structure=True)`` during a run.  With `skip_nonfinite`, a component
+        whose values are not finite at `x` is skipped (the builder's perturbed samples).
 
         Raises
         ------
         ParameterError
-            Naming the component, the matrix (J, R, S or P) and its offending eigenvalue or entry.
+            Naming the component, the member and its expected and actual shape, a non-finite
+            entry, or the matrix (J, R, S or P) and its offending eigenvalue or entry.
         """
         t = float(t)
         x = self._check_state(x)
         mode = self._check_mode(mode)
         ctxs, _ = self._contexts(t, x, mode)
         for s in self._slots:
-            check_structure(s.comp, x[s.xs], ctxs[s.index], name=s.name)
+            check_structure(s.comp, x[s.xs], ctxs[s.index], name=s.name, skip_nonfinite=skip_nonfinite)
 
     def check_loops(self, t: float, x: np.ndarray, mode=()) -> None:
         """Refuse an algebraic loop that is not affine or not uniquely solvable at state `x`.

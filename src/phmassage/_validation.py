@@ -183,7 +183,7 @@ def require_finite(name: str, value: float) -> float:
     if (
         isinstance(value, bool | np.bool_)
         or not isinstance(value, numbers.Real | np.ndarray)
-        or (isinstance(value, np.ndarray) and value.dtype.kind not in "fiu")
+        or (isinstance(value, np.ndarray) and (value.dtype.kind not in "fiu" or value.ndim))
     ):
         raise ParameterError(f"`{name}` must be a number; got {_describe(value)}.")
     try:
@@ -195,9 +195,20 @@ def require_finite(name: str, value: float) -> float:
     return v
 
 
-def require_positive(name: str, value) -> float | np.ndarray:
-    """Scalar or array: every entry positive and finite."""
-    if np.ndim(value) == 0:
+def require_positive(name: str, value, *, scalar: bool = False) -> float | np.ndarray:
+    """Scalar or array: every entry positive and finite; with `scalar`, one real number only.
+
+    Pass ``scalar=True`` where a number is meant (a mass, a stiffness): an array, even of one
+    entry, is refused there instead of flowing into the component's matrices.
+
+    >>> require_positive("m", [2.0])
+    array([2.])
+    >>> require_positive("m", [2.0], scalar=True)
+    Traceback (most recent call last):
+    ...
+    phmassage.errors.ParameterError: `m` must be a number; got [2.0].
+    """
+    if scalar or np.ndim(value) == 0:
         v = require_finite(name, value)
         if not v > 0:
             raise ParameterError(f"`{name}` must be positive and finite; got {value!r}.")
@@ -208,9 +219,9 @@ def require_positive(name: str, value) -> float | np.ndarray:
     return arr
 
 
-def require_nonnegative(name: str, value) -> float | np.ndarray:
-    """Scalar or array: every entry non-negative and finite."""
-    if np.ndim(value) == 0:
+def require_nonnegative(name: str, value, *, scalar: bool = False) -> float | np.ndarray:
+    """Scalar or array: every entry non-negative and finite; with `scalar`, one real number only."""
+    if scalar or np.ndim(value) == 0:
         v = require_finite(name, value)
         if not v >= 0:
             raise ParameterError(f"`{name}` must be non-negative and finite; got {value!r}.")

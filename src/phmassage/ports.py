@@ -59,7 +59,8 @@ class PowerPort:
         What the component computes: ``"flow_out"`` takes the effort as input and returns the
         flow; ``"effort_out"`` takes the flow and returns the effort.
     kind : PortKind
-        Physical kind; connected ports must have the same kind (GENERIC matches any).
+        Physical kind; connected ports must have the same kind (GENERIC matches any).  Anything
+        but a PortKind (a string such as ``"translational"`` too) is refused with PortError.
     frame : str or None
         Frame the effort and flow are resolved in ("world", "contact", "joint"), for docs.
     """
@@ -80,6 +81,15 @@ class PowerPort:
                 f"`causality` of port `{self.name}` must be 'flow_out' or 'effort_out'; "
                 f"got {self.causality!r}."
             )
+        if not isinstance(self.kind, PortKind):
+            match = str(self.kind).upper() if isinstance(self.kind, str) else None
+            hint = f"; did you mean PortKind.{match}?" if match in PortKind.__members__ else "."
+            raise PortError(
+                f"`kind` of port `{self.name}` must be a PortKind ("
+                f"{', '.join(f'PortKind.{k}' for k in PortKind.__members__)}); got {self.kind!r}{hint}"
+            )
+        if self.frame is not None and not isinstance(self.frame, str):
+            raise PortError(f"`frame` of port `{self.name}` must be a string or None; got {self.frame!r}.")
 
     @property
     def input_name(self) -> str:

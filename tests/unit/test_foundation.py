@@ -82,3 +82,22 @@ def test_state_layout_refuses_bad_entries():
         with pytest.raises(errors.ParameterError, match=match):
             StateLayout(entries)
     assert StateLayout([("a", 0), ("b", np.int64(2))]).entries == (("a", 0), ("b", 2))
+
+
+def test_a_port_kind_must_be_a_port_kind():
+    """Oracle: `kind` is a PortKind; "banana" was accepted and failed with AttributeError at build."""
+    with pytest.raises(errors.PortError, match=r"`kind` of port `a` must be a PortKind.*got 'banana'\."):
+        PowerPort("a", 1, EFFORT_OUT, "banana")
+    with pytest.raises(errors.PortError, match=r"got 'translational'; did you mean PortKind.TRANSLATIONAL\?"):
+        PowerPort("a", 1, EFFORT_OUT, "translational")
+    with pytest.raises(errors.PortError, match="`frame` of port `a` must be a string or None"):
+        PowerPort("a", 1, EFFORT_OUT, PortKind.SPATIAL, 3)
+
+
+def test_require_positive_scalar_refuses_arrays():
+    """Oracle: where a number is meant an array is refused, even of one entry; arrays stay arrays."""
+    assert require_positive("m", 2, scalar=True) == 2.0
+    np.testing.assert_array_equal(require_positive("m", [2.0]), [2.0])
+    for bad in ([2.0], np.array([2.0]), np.array([1.0, 2.0])):
+        with pytest.raises(errors.ParameterError, match="`m` must be a number"):
+            require_positive("m", bad, scalar=True)

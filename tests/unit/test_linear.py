@@ -12,6 +12,7 @@ import pytest
 from tests.helpers import assert_close, assert_overrides_match_defaults, random_samples
 
 from phmassage.components.linear import Damper, LinearPHSystem, Mass, Spring
+from phmassage.errors import ParameterError
 from phmassage.system import check_structure
 
 
@@ -71,3 +72,20 @@ def test_the_helper_catches_a_wrong_override(rng):
     w = Wrong([[0.0, 1.0], [-1.0, 0.0]], np.zeros((2, 2)), [[0.0], [1.0]], np.eye(2))
     with pytest.raises(AssertionError, match="outputs"):
         assert_overrides_match_defaults(w, random_samples(w, rng))
+
+
+@pytest.mark.parametrize("bad", [np.array([1.0, 2.0]), [2.0], np.array([2.0]), (3.0,)])
+def test_the_elements_take_one_number(bad):
+    """Oracle: m, k and c are scalars (docs/physics.md §1); an array was accepted and failed later
+    in a network's matmul (Mass(np.array([1., 2.])) built, its rhs raised)."""
+    for make, name in ((Mass, "m"), (Spring, "k"), (Damper, "c")):
+        with pytest.raises(ParameterError, match=f"`{name}` must be a number"):
+            make(bad)
+
+
+def test_linear_ph_system_refuses_negative_state_sizes():
+    """Oracle: sizes are non-negative; (3, -1) added up to n = 2 and was accepted before."""
+    with pytest.raises(ParameterError, match="`state_names` entry `b` has size -1"):
+        LinearPHSystem(
+            [[0, 1], [-1, 0]], np.zeros((2, 2)), [[0], [1]], np.eye(2), state_names=[("a", 3), ("b", -1)]
+        )

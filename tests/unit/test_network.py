@@ -181,6 +181,7 @@ def test_dimension_mismatch_message():
         ("m1left", "s1.left", "component.port"),
         ("s1.right", "m2.left", "already connected to `m1.left`"),
         ("tach.v", "m2.left", "signal output, size 1"),
+        ("m1.left", "m1.left", "cannot connect `m1.left` to itself"),  # said "both are flow_out" before
     ],
 )
 def test_connect_errors(a, b, match):

@@ -172,6 +172,17 @@ def _refusal_cases():
     def zero_ratio():
         NetworkBuilder().transformer("t", 0.0)
 
+    def zero_matrix_ratio():  # built before, as the scalar 0 was refused
+        NetworkBuilder().transformer("t", np.zeros((2, 2)))
+
+    def zero_matrix_modulus():
+        NetworkBuilder().gyrator("g", np.zeros((2, 3)))
+
+    def element_port_to_itself():
+        b = NetworkBuilder()
+        b.transformer("t", 2.0)
+        b.connect("t.0", "t.0")
+
     def switched_without_function():
         sd = SwitchedDirac({"a": transformer_dirac(1.0), "b": transformer_dirac(2.0)})
         NetworkBuilder().interconnect("g", sd)
@@ -217,6 +228,17 @@ def _refusal_cases():
             r"element `v`: `signs` must be 3 entries, each \+1 or -1",
         ),
         "zero ratio": (zero_ratio, ParameterError, r"element `t`: `ratio` must be nonzero"),
+        "zero matrix ratio": (
+            zero_matrix_ratio,
+            ParameterError,
+            r"element `t`: `ratio` must be a nonzero matrix .*zeros of shape \(2, 2\)",
+        ),
+        "zero matrix modulus": (
+            zero_matrix_modulus,
+            ParameterError,
+            r"element `g`: `modulus` must be a nonzero matrix",
+        ),
+        "element port to itself": (element_port_to_itself, PortError, r"cannot connect `t.0` to itself"),
         "switched, no function": (
             switched_without_function,
             ParameterError,

@@ -83,8 +83,8 @@ class BallParams:
 
     def __post_init__(self):
         for name in ("radius", "mass", "constraint_rate"):
-            object.__setattr__(self, name, float(require_positive(name, getattr(self, name))))
-        damping = float(require_nonnegative("bearing_damping", self.bearing_damping))
+            object.__setattr__(self, name, float(require_positive(name, getattr(self, name), scalar=True)))
+        damping = float(require_nonnegative("bearing_damping", self.bearing_damping, scalar=True))
         object.__setattr__(self, "bearing_damping", damping)
         require_choice("rolling", self.rolling, ROLLING_MODELS)
 

@@ -216,7 +216,7 @@ class ContactInterface(AbstractPHSystem):
         if not isinstance(surface, AbstractSurface):
             raise ParameterError(f"`surface` must be an AbstractSurface; got {type(surface).__name__}.")
         self.surface = surface
-        self.head_radius = float(require_positive("head_radius", head_radius))
+        self.head_radius = float(require_positive("head_radius", head_radius, scalar=True))
         self.head = Sphere(self.head_radius)
         if normal is None:
             normal = HuntCrossleyParams()

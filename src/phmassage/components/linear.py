@@ -170,7 +170,7 @@ class Mass(AbstractPHSystem):
     state_layout = (("p", 1),)
 
     def __init__(self, m: float, *, ports=("left", "right")):
-        self.m = require_positive("m", m)
+        self.m = require_positive("m", m, scalar=True)
         names = _port_names(ports, (1, 2, 3, 4))
         self.ports = tuple(PowerPort(n, 1, FLOW_OUT, PortKind.TRANSLATIONAL) for n in names)
         self._k = len(names)
@@ -210,7 +210,7 @@ class Spring(AbstractPHSystem):
     state_layout = (("x", 1),)
 
     def __init__(self, k: float, *, ports=("left", "right")):
-        self.k = require_positive("k", k)
+        self.k = require_positive("k", k, scalar=True)
         names = _port_names(ports, (1, 2))
         self.ports = tuple(PowerPort(n, 1, EFFORT_OUT, PortKind.TRANSLATIONAL) for n in names)
         self._g = np.array([[-1.0, 1.0]]) if len(names) == 2 else np.ones((1, 1))
@@ -256,7 +256,7 @@ class Damper(AbstractPHSystem):
     state_layout = ()
 
     def __init__(self, c: float, *, ports=("left", "right")):
-        self.c = require_positive("c", c)
+        self.c = require_positive("c", c, scalar=True)
         names = _port_names(ports, (1, 2))
         self.ports = tuple(PowerPort(n, 1, EFFORT_OUT, PortKind.TRANSLATIONAL) for n in names)
         d = np.array([-1.0, 1.0]) if len(names) == 2 else np.ones(1)

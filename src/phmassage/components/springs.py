@@ -59,7 +59,7 @@ __all__ = [
 
 def _set(obj, name: str, check) -> None:
     """Replace field `name` of a frozen dataclass by ``float(check(name, value))``."""
-    object.__setattr__(obj, name, float(check(name, getattr(obj, name))))
+    object.__setattr__(obj, name, float(check(name, getattr(obj, name), scalar=True)))
 
 
 def _as_6x6(name: str, value, *, definite: bool) -> np.ndarray:

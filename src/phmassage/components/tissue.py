@@ -125,7 +125,7 @@ def effective_restitution(chi: float) -> float:
     >>> effective_restitution(0.0)
     1.0
     """
-    chi = float(require_nonnegative("chi", chi))
+    chi = float(require_nonnegative("chi", chi, scalar=True))
     if chi == 0.0:
         return 1.0
     if chi < 1e-7:  # series: e = 1 − 2χ/3 + 2χ²/9 + O(χ³)
@@ -268,9 +268,11 @@ class HuntCrossleyParams:
     damping: float = 1.5e4  # λ, N·s/m^(n+1) (§9.2 default λ = 3k)
 
     def __post_init__(self):
-        object.__setattr__(self, "stiffness", float(require_positive("stiffness", self.stiffness)))
-        object.__setattr__(self, "exponent", float(require_positive("exponent", self.exponent)))
-        object.__setattr__(self, "damping", float(require_nonnegative("damping", self.damping)))
+        object.__setattr__(
+            self, "stiffness", float(require_positive("stiffness", self.stiffness, scalar=True))
+        )
+        object.__setattr__(self, "exponent", float(require_positive("exponent", self.exponent, scalar=True)))
+        object.__setattr__(self, "damping", float(require_nonnegative("damping", self.damping, scalar=True)))
 
     @property
     def alpha(self) -> float:
@@ -370,8 +372,10 @@ class KelvinVoigtParams:
     damping: float = 10.0  # c, N·s/m
 
     def __post_init__(self):
-        object.__setattr__(self, "stiffness", float(require_positive("stiffness", self.stiffness)))
-        object.__setattr__(self, "damping", float(require_nonnegative("damping", self.damping)))
+        object.__setattr__(
+            self, "stiffness", float(require_positive("stiffness", self.stiffness, scalar=True))
+        )
+        object.__setattr__(self, "damping", float(require_nonnegative("damping", self.damping, scalar=True)))
 
     def damping_ratio(self, mass: float) -> float:
         """``ζ = c/(2√(k m))`` for a mass `mass` (kg)."""

@@ -81,13 +81,19 @@ def junction_dirac(common: str, n_ports: int, dim: int = 1, signs=None) -> Kerne
 
 
 def as_ratio(name: str, value) -> np.ndarray:
-    """`value` as a matrix: a nonzero finite scalar as 1 × 1, or a finite matrix."""
+    """`value` as a matrix: a nonzero finite scalar as 1 × 1, or a finite matrix that is not zero."""
     if np.ndim(value) == 0:
         v = require_finite(name, value)
         if v == 0.0:
             raise ParameterError(f"`{name}` must be nonzero (a zero {name} disconnects the ports); got 0.")
         return np.array([[v]])
-    return as_matrix(name, value)
+    M = as_matrix(name, value)
+    if not np.any(M):
+        raise ParameterError(
+            f"`{name}` must be a nonzero matrix (a zero {name} disconnects the ports); got zeros of "
+            f"shape {M.shape}."
+        )
+    return M
 
 
 def _two_port(M):

@@ -204,14 +204,14 @@ class NetworkBuilder:
     def transformer(self, name: str, ratio) -> None:
         """A transformer ``f₁ = N f₀``, ``e₀ = −Nᵀ e₁`` on ports ``name.0``, ``name.1``.
 
-        `ratio` is a nonzero scalar (1-D ports) or a matrix N (d₁ × d₀).
+        `ratio` is a nonzero scalar (1-D ports) or a matrix N (d₁ × d₀) that is not all zeros.
         """
         self._element(name, lambda: Transformer(ratio))
 
     def gyrator(self, name: str, modulus) -> None:
         """A gyrator ``e₁ = G f₀``, ``e₀ = −Gᵀ f₁`` on ports ``name.0``, ``name.1``.
 
-        `modulus` is a nonzero scalar (1-D ports) or a matrix G (d₁ × d₀).
+        `modulus` is a nonzero scalar (1-D ports) or a matrix G (d₁ × d₀) that is not all zeros.
         """
         self._element(name, lambda: Gyrator(modulus))
 
@@ -325,10 +325,15 @@ class NetworkBuilder:
         ------
         PortError
             Unknown component, element or port, mismatch of dimension, kind or causality, a port
-            used twice.
+            used twice, a port connected to itself.
         """
         oa, pa, wa = self._lookup(a)
         ob, pb, wb = self._lookup(b)
+        if a == b:
+            raise PortError(
+                f"cannot connect `{a}` to itself: a connection joins two different ports "
+                "(to close a port, export it: `builder.export(...)`)."
+            )
         if "element" in (wa, wb) and {wa, wb} <= {"element", "power"}:
             self._bond(a, oa, pa, wa, b, ob, pb, wb)
             return None
@@ -356,8 +361,6 @@ class NetworkBuilder:
         for full in (a, b):
             if full in self._used_ports:
                 raise PortError(f"port `{full}` is already {self._used_ports[full]}.")
-        if a == b:
-            raise PortError(f"cannot connect `{a}` to itself.")
         for full in (a, b):
             if full in self._open:  # a port of an added network: connected here instead
                 self._open.discard(full)

@@ -19,6 +19,7 @@ from phmassage.network import NetworkBuilder
 from phmassage.ports import EFFORT_OUT, FLOW_OUT, PortKind, PowerPort, SignalPort
 from phmassage.simulate import simulate
 from phmassage.system import AbstractPHSystem
+from phmassage.tasks.scenarios import build_scenario
 
 _FORCE_PORT = PowerPort("end", 1, FLOW_OUT, PortKind.TRANSLATIONAL)
 
@@ -385,3 +386,16 @@ def test_caching_off_gives_the_same_scenario_run():
     scale = np.maximum(1.0, np.max(np.abs(a.x), axis=0))
     assert np.max(np.abs(a.x - b.x) / scale) <= 1e-9
     assert b.ledger.energy_dissipated == pytest.approx(a.ledger.energy_dissipated, rel=1e-9)
+
+
+def test_a_built_network_starts_without_a_warm_start():
+    """Oracle: the build's sample checks evaluate H, ∂H/∂x and the structure of every component,
+    which moves the controller's static-solver warm start; `build` forgets it, so the first
+    evaluation of a built network equals that after `reset_workspace()`, bit for bit (without the
+    reset they differed by ~1e-10 on the default scenario)."""
+    net = build_scenario("lying", "pressing", controller="A", duration=1.0).network
+    x = net.initial_state()
+    x = x + 1e-3 * np.random.default_rng(3).standard_normal(x.size)
+    first = net.rhs_and_powers_stacked(0.1, x, net.initial_mode(x))
+    net.reset_workspace()
+    np.testing.assert_array_equal(net.rhs_and_powers_stacked(0.1, x, net.initial_mode(x)), first)

@@ -508,6 +508,9 @@ class NetworkBuilder:
         network = Network(declaration)
         network.kernels = kind
         check_samples(network)
+        # the sample checks evaluated the components: forget any warm start they moved, so that a
+        # built network's first evaluation does not depend on which members the checks called
+        network.reset_workspace()
         return network
 
     def _require_wired(self, full: str, size: int) -> None:

@@ -179,7 +179,9 @@ def _add_animate_parser(sub) -> None:
 
 def _animate(args) -> int:
     from .animation import write_animation
+    from .animation.gif import check_gif_frames
 
+    check_gif_frames(args.gif_frames, "--gif-frames")  # named as typed, before anything is written
     files = write_animation(
         args.result_dir,
         args.out,

@@ -19,6 +19,7 @@ from tests.helpers import assert_close
 
 from phmassage.animation import (
     AnimationScene,
+    SceneMesh,
     animation_html,
     build_scene,
     load_run,
@@ -268,10 +269,54 @@ def test_gif_has_at_least_50_frames(default_run):
         assert im.n_frames == 100 and im.size == (480, 360)
 
 
-@pytest.mark.slow
-def test_gif_refuses_fewer_than_50_frames(loaded, tmp_path):
-    with pytest.raises(ParameterError, match="`n_frames`"):
-        write_animation(loaded, out=tmp_path, html=False, gif_frames=20, max_frames=30)
+def test_gif_refuses_fewer_than_50_frames(tmp_path):
+    """Oracle: `write_gif` takes an integer ≥ 50 frames (MIN_GIF_FRAMES) and a size of two
+    positive integers; anything else is a ParameterError naming the argument (no scene needed:
+    the check comes first)."""
+    from phmassage.animation import write_gif
+
+    for n_frames in (20, 49, 60.0, True):
+        with pytest.raises(ParameterError, match="`n_frames` must be an integer of at least 50"):
+            write_gif(None, tmp_path / "a.gif", n_frames=n_frames)
+    for size in ((480,), (0, 360), (480.5, 360), "big"):
+        with pytest.raises(ParameterError, match="`size`"):
+            write_gif(None, tmp_path / "a.gif", size=size)
+    assert not list(tmp_path.iterdir())
+
+
+def test_write_animation_checks_before_writing(tmp_path):
+    """Audit finding: `write_animation(..., gif_frames=10)` wrote animation.html (overwriting the
+    run's page) before the GIF refused its frames. Oracle: the refusal names `gif_frames` (or
+    `gif_size`), the argument the caller wrote, and the folder is left byte for byte as it was."""
+    ball = SceneMesh("head", sphere(0.05), (0.9, 0.9, 0.9, 1.0), 0)
+    scene = AnimationScene(
+        t=np.linspace(0.0, 1.0, 3), meshes=(ball,), track_names=("head",),
+        poses=np.tile(np.eye(4), (3, 1, 1, 1)), contact_point=np.zeros((3, 3)), force=np.zeros((3, 3)),
+        in_contact=np.zeros(3, bool), normal_force=np.zeros(3),
+    )  # fmt: skip
+    assert write_animation(scene, tmp_path / "ok", gif=False).html.is_file()  # the page alone is fine
+    page = tmp_path / "animation.html"
+    page.write_text("the page of an earlier call")
+    for kwargs, name in (({"gif_frames": 10}, "`gif_frames`"), ({"gif_size": (0, 10)}, "`gif_size`")):
+        with pytest.raises(ParameterError, match=name):
+            write_animation(scene, tmp_path, **kwargs)
+        with pytest.raises(ParameterError, match=name):
+            write_animation(scene, tmp_path / "new", **kwargs)
+        with pytest.raises(ParameterError, match=name):
+            write_animation(tmp_path, **kwargs)  # a folder: refused before it is read
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["animation.html", "ok"]
+    assert page.read_text() == "the page of an earlier call"
+
+
+def test_cli_animate_refuses_few_gif_frames_before_writing(tmp_path, capsys):
+    """Audit finding: `phmassage animate RUN --gif-frames 10` exited 2 with "`n_frames` must be at
+    least 50" after writing animation.html. Oracle: exit 2 (bad input), the message names the
+    flag `--gif-frames`, nothing is written into --out or the run folder."""
+    out = tmp_path / "out"
+    assert main(["animate", str(tmp_path), "--out", str(out), "--gif-frames", "10"]) == 2
+    err = capsys.readouterr().err
+    assert "`--gif-frames` must be an integer of at least 50; got 10" in err and "n_frames" not in err
+    assert not out.exists() and not list(tmp_path.iterdir())
 
 
 # ---------------------------------------------------------------- Python API, notebooks, CLI

@@ -8,6 +8,7 @@ matplotlib (and its Pillow) is imported inside :func:`write_gif` only.
 from __future__ import annotations
 
 import math
+import numbers
 from pathlib import Path
 
 import numpy as np
@@ -15,12 +16,46 @@ import numpy as np
 from ..errors import ParameterError
 from .page import Camera, default_camera, force_scale
 
-__all__ = ["project", "write_gif", "MIN_GIF_FRAMES"]
+__all__ = ["project", "write_gif", "check_gif_frames", "check_gif_size", "MIN_GIF_FRAMES"]
 
 #: The fewest frames a GIF gets (a shorter run repeats no sample; it shows them all).
 MIN_GIF_FRAMES = 50
 
 _LIGHT = np.array([0.35, -0.45, 0.82]) / np.linalg.norm([0.35, -0.45, 0.82])
+
+
+def check_gif_frames(n_frames, name: str = "n_frames") -> int:
+    """`n_frames`, the frames of a GIF, checked: an integer ≥ :data:`MIN_GIF_FRAMES`.
+
+    The one check of the frame count; a caller that takes it under another name
+    (``write_animation(gif_frames=...)``, ``phmassage animate --gif-frames``) passes that `name`,
+    so the message names what its user wrote, and checks before it writes anything.
+
+    >>> check_gif_frames(60)
+    60
+    >>> check_gif_frames(10, "--gif-frames")
+    Traceback (most recent call last):
+    ...
+    phmassage.errors.ParameterError: `--gif-frames` must be an integer of at least 50; got 10.
+    """
+    if isinstance(n_frames, bool) or not isinstance(n_frames, numbers.Integral) or n_frames < MIN_GIF_FRAMES:
+        raise ParameterError(f"`{name}` must be an integer of at least {MIN_GIF_FRAMES}; got {n_frames!r}.")
+    return int(n_frames)
+
+
+def check_gif_size(size, name: str = "size") -> tuple[int, int]:
+    """`size`, a GIF's (width, height) in pixels, checked: two positive integers."""
+    try:
+        width, height = size
+    except (TypeError, ValueError):
+        width = height = None
+    if not all(
+        isinstance(v, numbers.Integral) and not isinstance(v, bool) and v > 0 for v in (width, height)
+    ):
+        raise ParameterError(
+            f"`{name}` must be (width, height), two positive integers (pixels); got {size!r}."
+        )
+    return int(width), int(height)
 
 
 def _basis(camera: Camera):
@@ -103,10 +138,10 @@ def write_gif(
     Raises
     ------
     ParameterError
-        `n_frames` below 50.
+        `n_frames` not an integer ≥ 50 (:func:`check_gif_frames`), `size` not two positive
+        integers (:func:`check_gif_size`).
     """
-    if int(n_frames) < MIN_GIF_FRAMES:
-        raise ParameterError(f"`n_frames` must be at least {MIN_GIF_FRAMES}; got {n_frames!r}.")
+    n_frames, size = check_gif_frames(n_frames), check_gif_size(size)
     import matplotlib
 
     matplotlib.use("Agg", force=True)
@@ -115,11 +150,11 @@ def write_gif(
     from matplotlib.collections import PolyCollection
 
     camera = camera if camera is not None else default_camera(scene)
-    frames = _gif_frames(scene.n_frames, int(n_frames))
+    frames = _gif_frames(scene.n_frames, n_frames)
     span = float(scene.t[-1] - scene.t[0])
     if fps is None:
         fps = min(30.0, max(1.0, frames.size / span)) if span > 0 else 10.0
-    width, height = int(size[0]), int(size[1])
+    width, height = size
     scale, legend = force_scale(scene)
     dpi = 100
     fig = plt.figure(figsize=(width / dpi, height / dpi), dpi=dpi)

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 from ..errors import ParameterError
-from .gif import write_gif
+from .gif import check_gif_frames, check_gif_size, write_gif
 from .page import page_html
 from .scene import AnimationScene, build_scene, load_run
 
@@ -75,7 +75,7 @@ def write_animation(
     html, gif : bool
         Which files to write.
     gif_frames : int
-        Frames of the GIF (≥ 50), spread evenly over the run.
+        Frames of the GIF (an integer ≥ 50), spread evenly over the run.
     gif_size : (int, int)
         GIF width and height, pixels.
     **options
@@ -91,8 +91,13 @@ def write_animation(
     Raises
     ------
     ParameterError
-        No `out` for a source that is not a folder; a folder that is not a run's.
+        No `out` for a source that is not a folder; a folder that is not a run's; `gif_frames`
+        below 50 or `gif_size` not two positive integers (checked whether or not `gif` is set).
+        Every argument is checked before anything is written: a refused call leaves `out` as it
+        was.
     """
+    check_gif_frames(gif_frames, "gif_frames")
+    check_gif_size(gif_size, "gif_size")
     if out is None:
         if not isinstance(source, str | Path):
             raise ParameterError("`out` is required when `source` is not a run folder.")

@@ -13,7 +13,8 @@ references:
 :func:`as_reference` turns what a user passes (an array, a callable, a ``(value, derivative)``
 pair or a reference) into one of these, checking the size.
 
-References are parameters (STYLE.md §3): immutable, pure in ``t``, no state.  The energy tank
+References are parameters, constant for a run like a component's parameter record: immutable,
+pure in ``t``, no state (so one reference can be shared between networks and threads).  The energy tank
 (docs/physics.md §3.4) holds a setpoint by freezing the *reference time* at which it is evaluated,
 not by changing the reference (see :class:`phmassage.components.controller.ImpedanceController`).
 """
@@ -171,7 +172,7 @@ class SampledReference(AbstractReference):
     t : array_like, shape (N,)
         Strictly increasing sample times, s (N ≥ 2).
     values : array_like, shape (N, size) or (N,)
-        Samples, time-first (STYLE.md §4).
+        Samples, time-first: row k is ``r(t_k)`` (docs/conventions.md, "Arrays").
     bc_type : {"not-a-knot", "clamped", "natural", "periodic"}
         Spline end conditions; ``"clamped"`` gives zero velocity at both ends, so the held
         value outside the samples joins with a continuous derivative.

@@ -239,7 +239,7 @@ class HuntCrossleyParams:
     """Hunt–Crossley tissue parameters (docs/physics.md §4; defaults §9.2).
 
     The third field is the damping ``λ`` in N·s/m^{n+1} (docs/physics.md writes λ). The ratio
-    ``α = λ/k`` (s/m, the "damping" of STYLE.md's example and of Marhefka–Orin) is the property
+    ``α = λ/k`` (s/m, the "damping" α of Marhefka–Orin; docs/conventions.md, "Units") is the property
     :attr:`alpha`; :meth:`from_alpha` builds the record from it.
 
     Parameters

@@ -1,4 +1,7 @@
-"""Guards: the zero crossings that switch the discrete mode (STYLE.md §4, docs/physics.md §1, §6).
+"""Guards: the zero crossings that switch the discrete mode (docs/physics.md §1, §6).
+
+A guard is an object (name, function, direction, reset to the next mode), not attributes set on
+a function; :func:`~phmassage.simulate.simulate` owns the stop–reset–restart loop.
 
 A :class:`Guard` is a scalar function of ``(t, x, mode)`` whose zero crossing, in its
 ``direction``, stops the integration; ``reset`` then names the next mode (or ``None``: the run

@@ -1,4 +1,8 @@
-"""The energy ledger of a run (docs/physics.md §6, "Ledger identity"; STYLE.md §4).
+"""The energy ledger of a run (docs/physics.md §6, "Ledger identity").
+
+The dissipated, time, non-passive and supplied powers are integrated by the solver itself, as
+extra quadrature states beside ``x`` (its accuracy, no trapezoid rule afterwards; they are not
+in ``result.x``); the energy before and after every mode switch is recorded.
 
 Lines (cumulative energies in J, sampled at the result's save points)::
 

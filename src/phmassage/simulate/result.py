@@ -1,8 +1,9 @@
-"""SimulationResult: what :func:`phmassage.simulate.simulate` returns (STYLE.md §4).
+"""SimulationResult: what :func:`phmassage.simulate.simulate` returns (docs/conventions.md, "Arrays").
 
-Arrays are time-first: ``t`` (N,), ``x`` (N, n), ``mode`` (N, k) with one integer per switched
-component.  At an event the time appears twice: the last sample of the old segment (state before
-the reset, old mode) and the first of the new one (state after the reset, new mode).
+A result is an object with named fields, never a bare tuple.  Arrays are time-first: ``t`` (N,),
+``x`` (N, n), ``mode`` (N, k) with one integer per switched component.  At an event the time
+appears twice: the last sample of the old segment (state before the reset, old mode) and the
+first of the new one (state after the reset, new mode).
 """
 
 from __future__ import annotations

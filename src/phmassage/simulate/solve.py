@@ -1,4 +1,6 @@
-"""simulate(): the stop–reset–restart loop around scipy's event-aware solvers (STYLE.md §4).
+"""simulate(): the stop–reset–restart loop around scipy's event-aware solvers.
+
+The design and its modules: docs/developer.md, section "phmassage.simulate".
 
 The contact mode is discrete state carried beside ``x``.  Each *segment* integrates one mode
 with terminal events on the network's switching functions (:mod:`.guards`); at an event the

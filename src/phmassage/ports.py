@@ -1,4 +1,4 @@
-"""Power ports and signal ports (docs/conventions.md, "Ports").
+"""Power ports and signal ports (docs/conventions.md, "Port-Hamiltonian signs" and "Joining ports").
 
 A *power port* carries a conjugate pair (effort e, flow f) of equal dimension whose pairing
 ``eᵀf`` is the power flowing **into** the component that owns the port (docs/physics.md §1: a

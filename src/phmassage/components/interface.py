@@ -22,9 +22,9 @@ are the efforts of the interface's ports, ``y = −W`` (power into the interface
 
 **Modes** ``("separated", "contact")``: switching function Δ, ``mode_for(Δ) = 0 if Δ > 0 else 1``
 (Δ = 0 is contact, erratum 9). Separated: no force, the tangential deformation is frozen and keeps
-P(g) (docs/physics.md §6 "contact break", option 1); at make ``g ← I`` and ``E_reset = P(g_before)`` is
+P(g) (docs/physics.md §6 "Contact break", rule 1); at make ``g ← I`` and ``E_reset = P(g_before)`` is
 booked by :meth:`reset`. In contact, as ``f → 0`` before a break the slider unloads the spring
-continuously (option 2), so E_reset is usually tiny.
+continuously (rule 2), so E_reset is usually tiny.
 
 **Storage** ``H = U(d) + P(g)`` (U only in the contact mode). Because U depends on the poses
 (signals), the balance ``dH/dt = Σuᵀy − P_diss`` holds along network trajectories; the tests
@@ -736,7 +736,10 @@ class ContactInterface(AbstractPHSystem):
         return SEPARATED if value > 0.0 else CONTACT
 
     def reset(self, x, new_mode: int, ctx: Context):
-        """At make: ``g ← I``, ``E_reset = P(g_before)`` (docs/physics.md §6, option 1); at break: frozen."""
+        """At make: ``g ← I``, ``E_reset = P(g_before)``; at break: frozen.
+
+        docs/physics.md §6 "Contact break", rule 1.
+        """
         x = np.array(x, dtype=float)
         if new_mode == CONTACT and self.tangential is not None:
             e = self.tangential.stored_energy(x)

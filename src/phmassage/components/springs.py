@@ -4,7 +4,7 @@
   port twist in / wrench out; :class:`SpatialDamper` — ``W = D V``, dissipation ``VᵀDV``.
   For the human support (docs/physics.md §9.3) or generic use.
 * :class:`KineticFriction` — regularized kinetic Coulomb friction in the contact frame
-  (docs/physics.md §6 "Damper and friction"): ``f_t = μ f_n v_t/√(|v_t|² + ε_v²)``,
+  (the slider law of docs/physics.md §6 "Slider", erratum 18): ``f_t = μ f_n v_t/√(|v_t|² + ε_v²)``,
   ``τ_z = μ r_c f_n ω_z/√(ω_z² + ε_ω²)`` (the efforts the element presents; the wrench on the
   head is their negative), dissipation ≥ 0.
 * :class:`TangentialSpringSlider` — the recommended tangential tissue element (docs/physics.md §6):
@@ -121,7 +121,7 @@ class SpatialSpring(AbstractPHSystem):
 
 
 class SpatialDamper(AbstractPHSystem):
-    """Linear spatial damper, state-less (docs/physics.md §6 "Damper"): ``W = D V``, dissipation ``VᵀDV``.
+    """Linear spatial damper, state-less, a feed-through (docs/physics.md §1): ``W = D V``, loss ``VᵀDV``.
 
     Port ``port`` (6, spatial, effort_out): twist V in, wrench ``W = D V`` out.  Declared by its
     feed-through ``(S, P) = (0, D)`` alone; outputs and dissipated power are the contract's
@@ -217,7 +217,7 @@ def kinetic_friction(
     velocity_regularization_2: float,
     angular_regularization_2: float,
 ) -> FrictionEffort:
-    """Regularized kinetic Coulomb friction on floats (docs/physics.md §6 "Damper and friction").
+    """Regularized kinetic Coulomb friction on floats (docs/physics.md §6 "Slider", erratum 18).
 
     No storage; for the slip ``(v_x, v_y, ω_z)`` and ``f_n`` (negative values read as 0)
 
@@ -575,7 +575,7 @@ class TangentialSpringSlider(AbstractPHSystem):
     with ``smoothmax(a, 0; ε²) = ½(a + √(a² + ε⁴))``: exactly the inverse of the regularized
     Coulomb law inside the yield surface (``Y² − |w|² ≫ ε_f²``), finite and smooth everywhere,
     and a fast (viscoplastic) unloading outside it — in particular when ``f_n → 0`` before
-    contact break (docs/physics.md §6 "contact break", option 2), with no singularity.
+    contact break (docs/physics.md §6 "Contact break", rule 2), with no singularity.
 
     In coordinates this is a PH system with state-dependent dissipation (no clips, no events):
 

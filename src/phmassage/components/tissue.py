@@ -16,7 +16,7 @@ The law objects (:class:`HuntCrossleyContact`, :class:`KelvinVoigtContact`) serv
   used by :class:`phmassage.components.interface.ContactInterface` with the *geometric* ``d``
   (no state), and
 * as a one-state PH element (state ``d``, port ``normal``: velocity ``ḋ`` in, force ``f``
-  out, docs/physics.md §4 "PH element"), used by the impact tests.
+  out, docs/physics.md §4, after the Hunt–Crossley law), used by the impact tests.
 
 Restitution (docs/physics.md §4): with ``χ = λ v_in / k`` the free 1-DOF impact returns with
 ``e_eff(χ)`` solving ``−χe − ln(1 − χe) = χ − ln(1 + χ)``; :func:`effective_restitution`,

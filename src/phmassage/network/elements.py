@@ -14,7 +14,7 @@ function; the mode of a switched element is carried by a stateless, portless com
 (:class:`ModeCarrier`) so that the network's events and modes treat it like any switched
 component.
 
-Power: each structure satisfies ``Σ_ports eᵀf = 0`` (checked by ``tests/unit/test_elements.py``).
+Power: each structure satisfies ``Σ_ports eᵀf = 0`` (checked by ``tests/unit/test_network_elements.py``).
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ Jacobian without its power rows: ``jacobian_and_powers`` returns ``(J, None)``; 
 
 * :class:`PressedMass` — a 1-DOF head of mass m under gravity, pulled by a spring–damper towards a
   moving setpoint ``z_d(t)`` and pressing into a Hunt–Crossley tissue at z = 0 (Δ = z), with an
-  optional tangential-like store that is reset at every make (docs/physics.md §4, §6, booking 1).
+  optional tangential-like store that is reset at every make (docs/physics.md §4; §6 "Contact break", rule 1).
 * :class:`Oscillator` — a conservative mass–spring (no switching).
 """
 

@@ -6,7 +6,7 @@ State ``x = (q, θ, p, p_θ) ∈ ℝ⁴ⁿ`` with ``p = M(q)q̇`` and ``p_θ = B
 
 explicit form ``ẋ = (J − R)∂H/∂x + G_m τ_m + G_e(q) W`` with ports ``motor`` (τ_m in, θ̇ out) and
 ``tool`` (the wrench W on the head, at the head-frame origin with world axes, in; the head twist
-``V_head = J_R(q)q̇`` out).  Spong's assumption (erratum 11): each rotor is symmetric about its axis,
+``V_head = J_R(q)q̇`` out).  Spong's assumption (docs/physics.md §2): each rotor is symmetric about its axis,
 its mass is lumped into the preceding link and its kinetic energy comes only from its own spin.
 
 The package, one idea per module:

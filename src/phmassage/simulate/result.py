@@ -106,7 +106,9 @@ class SimulationResult:
     x : ndarray, shape (N, n)
         States (the ledger's quadratures are not included).
     mode : ndarray of int, shape (N, k)
-        Discrete mode per sample, one column per switched component.
+        Discrete mode per sample, one column per switched component: the index into that
+        component's modes (`mode_names`); for a contact ``("separated", "contact")``, so 1 is in
+        contact, 0 separated (the opposite of the Dirac switch s, docs/conventions.md "Contact").
     events : list of Event
     stats : SimulationStats
     status : int
@@ -343,8 +345,9 @@ class SimulationResult:
         )
 
     def to_csv(self, path) -> None:
-        """Write a tidy table: one row per sample; columns ``t``, ``mode.<c>``, every state entry,
-        every ledger line and ``residual`` (SI units, J for energies)."""
+        """Write a tidy table: one row per sample; columns ``t``, ``mode.<c>`` (the mode index: 1
+        in contact, 0 separated for a contact), every state entry, every ledger line and
+        ``residual`` (SI units, J for energies)."""
         cols = ["t"] + [f"mode.{c}" for c in self.switched_components]
         for name, size in self.layout:
             cols += [name] if size == 1 else [f"{name}[{k}]" for k in range(size)]

@@ -27,14 +27,24 @@ __all__ = ["SweepResult", "run_sweep"]
 class SweepResult:
     """The table of a finished sweep and where it was written."""
 
+    #: What was swept (task, scenario, points, fixed overrides).
     spec: SweepSpec
+    #: One dict per point, in point order, keyed by :attr:`columns`: ``point``, the swept values,
+    #: then ``METRIC_COLUMNS`` (the metrics, ``error``: None or the failure's message, ``warnings``,
+    #: ``wall_time_s``).
     rows: list[dict]
+    #: The table's columns, in order.
     columns: list[str]
+    #: The output folder.
     folder: Path
+    #: ``sweep.csv`` and ``sweep.parquet`` in it.
     csv_path: Path
     parquet_path: Path
-    n_resumed: int = 0  # rows taken from the journal of an earlier, interrupted sweep
+    #: Rows taken from the journal of an earlier, interrupted sweep.
+    n_resumed: int = 0
+    #: Wall-clock time of the sweep, s.
     wall_time_s: float = 0.0
+    #: Figures drawn from the table (``phmassage sweep`` sets it: :func:`~phmassage.sweep_plots.plot_sweep`).
     figures: list[Path] = field(default_factory=list)
 
     @property

@@ -56,7 +56,11 @@ ANIMATION_FILES = ("animation.html", "animation.gif")
 
 
 def list_parameters(scenario: str = "lying", task: str = "pressing", controller: str = "A") -> str:
-    """The dotted parameter names of a scenario with their default values."""
+    """The dotted parameter names of a scenario with their default values.
+
+    The order is ``(scenario, task)``, as :func:`~phmassage.tasks.scenarios.build_scenario`'s (the
+    opposite of :func:`run_task`'s ``(task, scenario)``); keywords leave no doubt.
+    """
     config = scenario_config(scenario, task)
     out = []
     for name in parameter_names(config):
@@ -120,6 +124,11 @@ def run_task(
     figures=None,
 ) -> TaskAnalysis:
     """Build, simulate and report one task in one scenario; return its analysis.
+
+    The order is ``run_task(task, scenario)``, the task first, as the command line's ``--task …
+    --scenario …`` and the folder ``results/<task>-<scenario>`` (``run_task("kneading",
+    "sitting")``); :func:`~phmassage.tasks.scenarios.build_scenario` and :func:`list_parameters`
+    take ``(scenario, task)``.  Keywords (``task=…, scenario=…``) leave no doubt.
 
     Writes ``result.npz``, ``result.csv``, ``forces.png``, ``energy.png``, ``contact.png``,
     ``report.md`` and ``report.json`` into `out` (default ``results/<task>-<scenario>``);

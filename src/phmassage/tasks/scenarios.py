@@ -329,10 +329,15 @@ def build_scenario(
 ) -> Scenario:
     """Build a ready-to-simulate massage scenario.
 
+    The order is ``build_scenario(scenario, task)``, the scenario first (``build_scenario("sitting",
+    "kneading")``), as in :func:`~phmassage.tasks.run.list_parameters`; :func:`~phmassage.tasks.run.run_task`
+    takes ``(task, scenario)``, as the command line's ``--task … --scenario …``.  Pass them by
+    keyword (``scenario=…, task=…``) to leave no doubt.
+
     Parameters
     ----------
     scenario : {"lying", "sitting"}
-    task : {"pressing", "kneading", "plucking"}
+    task : {"pressing", "kneading", "plucking", "tapping", "rolling"}
     controller : {"A", "B", "C", "cartesian"}
     overrides : iterable of (name, value) or mapping
         Dotted-name overrides (``("tissue.stiffness", 6e3)``), validated by the records and

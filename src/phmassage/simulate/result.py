@@ -1,8 +1,9 @@
-"""SimulationResult: what :func:`phmassage.simulate.simulate` returns (STYLE.md §4).
+"""SimulationResult: what :func:`phmassage.simulate.simulate` returns (docs/conventions.md, "Arrays").
 
-Arrays are time-first: ``t`` (N,), ``x`` (N, n), ``mode`` (N, k) with one integer per switched
-component.  At an event the time appears twice: the last sample of the old segment (state before
-the reset, old mode) and the first of the new one (state after the reset, new mode).
+A result is an object with named fields, never a bare tuple.  Arrays are time-first: ``t`` (N,),
+``x`` (N, n), ``mode`` (N, k) with one integer per switched component.  At an event the time
+appears twice: the last sample of the old segment (state before the reset, old mode) and the
+first of the new one (state after the reset, new mode).
 """
 
 from __future__ import annotations
@@ -105,7 +106,9 @@ class SimulationResult:
     x : ndarray, shape (N, n)
         States (the ledger's quadratures are not included).
     mode : ndarray of int, shape (N, k)
-        Discrete mode per sample, one column per switched component.
+        Discrete mode per sample, one column per switched component: the index into that
+        component's modes (`mode_names`); for a contact ``("separated", "contact")``, so 1 is in
+        contact, 0 separated (the opposite of the Dirac switch s, docs/conventions.md "Contact").
     events : list of Event
     stats : SimulationStats
     status : int
@@ -342,8 +345,9 @@ class SimulationResult:
         )
 
     def to_csv(self, path) -> None:
-        """Write a tidy table: one row per sample; columns ``t``, ``mode.<c>``, every state entry,
-        every ledger line and ``residual`` (SI units, J for energies)."""
+        """Write a tidy table: one row per sample; columns ``t``, ``mode.<c>`` (the mode index: 1
+        in contact, 0 separated for a contact), every state entry, every ledger line and
+        ``residual`` (SI units, J for energies)."""
         cols = ["t"] + [f"mode.{c}" for c in self.switched_components]
         for name, size in self.layout:
             cols += [name] if size == 1 else [f"{name}[{k}]" for k in range(size)]

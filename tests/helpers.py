@@ -381,3 +381,22 @@ def blowup_mass():
             return J
 
     return BlowupMass(z0=1.0)
+
+
+def clutch_network(switching_function=lambda t, signals: 0.5 - t):
+    """Mass (m = 1) → switched clutch → spring (k = 4): mode ``on`` (a unit transformer) while the
+    switching function is positive, ``off`` (both ports at zero flow) once it is negative. State
+    ``(m.p, s.x)``; the default switching function ``0.5 − t`` opens the clutch at t = 0.5 s."""
+    from phmassage.components.linear import Mass, Spring
+    from phmassage.dirac import KernelDirac, SwitchedDirac, transformer_dirac
+    from phmassage.network import NetworkBuilder
+
+    off = KernelDirac(np.diag([1.0, 0.0]), np.diag([0.0, 1.0]), port_dims=[1, 1])
+    clutch = SwitchedDirac({"on": transformer_dirac(1.0), "off": off})
+    b = NetworkBuilder()
+    b.add("m", Mass(1.0, ports=("p",)))
+    b.add("s", Spring(4.0, ports=("p",)))
+    b.interconnect("clutch", clutch, switching_function=switching_function)
+    b.connect("m.p", "clutch.0")
+    b.connect("clutch.1", "s.p")
+    return b.build()

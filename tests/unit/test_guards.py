@@ -82,3 +82,21 @@ def test_guards_must_be_guard_objects():
     net = Oscillator()
     with pytest.raises(ParameterError, match="`guards`"):
         simulate(net, (0.0, 1.0), net.initial_state(), guards=[lambda t, y: y[0]])
+
+
+def test_penetration_limit_only_on_contacts():
+    """Oracle: the limit is on −Δ of a contact (``is_contact``); a clutch whose switching function
+    ``0.5 − t`` reaches −0.5 is no penetration, so the default ``max_penetration`` = 0.1 m does not
+    stop its run (before, it stopped at t = 0.6 s); the toy tissue still gets its limit guard."""
+    from tests.helpers import clutch_network
+
+    from phmassage.simulate.guards import is_contact
+
+    net = clutch_network()
+    assert not is_contact(net, "clutch")
+    assert [g.kind for g in network_guards(net, (1,), max_penetration=0.1)] == ["switch"]
+    res = simulate(net, (0.0, 1.0), np.array([0.0, 0.1]))
+    assert res.success and res.t[-1] == 1.0
+    assert [e.guard for e in res.events] == ["clutch.leave_on"]
+    assert is_contact(PressedMass(), "tissue")
+    assert [g.kind for g in network_guards(PressedMass(), (1,), max_penetration=0.1)] == ["switch", "limit"]

@@ -195,6 +195,7 @@ class BallContactInterface(AbstractPHSystem):
             surface, head_radius=ball.radius, normal=normal, tangential=None if self.is_ideal else tangential
         )
         self.modes = self.inner.modes
+        self.is_contact = self.inner.is_contact  # Δ of the ball: the penetration limit applies
         self.signal_inputs = self.inner.signal_inputs
         self._inertia = ball.inertia
         self._damping = ball.bearing_damping

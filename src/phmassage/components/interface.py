@@ -207,6 +207,8 @@ class ContactInterface(AbstractPHSystem):
     """
 
     modes = ("separated", "contact")
+    #: the switching function is the signed distance Δ (m): `simulate`'s `max_penetration` applies
+    is_contact = True
     signal_inputs = (
         SignalPort("head_pose", 16, "T_w,head: pose of the head frame (sphere centre), row-major"),
         SignalPort("surface_pose", 16, "T_w,surface: pose of the human surface frame, row-major"),

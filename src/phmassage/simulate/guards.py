@@ -4,7 +4,9 @@ A :class:`Guard` is a scalar function of ``(t, x, mode)`` whose zero crossing, i
 ``direction``, stops the integration; ``reset`` then names the next mode (or ``None``: the run
 stops there).  :func:`network_guards` builds, for the current mode, one make/break guard per
 switched component of a network (on its switching function, Δ for a contact) and, optionally,
-one penetration-limit guard per contact.
+one penetration-limit guard per contact: a switched component that declares ``is_contact = True``
+(its switching function is a signed distance Δ, m; :func:`is_contact`).  A generic switched
+element (a clutch on a time switch, say) gets no penetration limit.
 
 Trigger rule
 ------------
@@ -34,6 +36,7 @@ __all__ = [
     "mode_region_sign",
     "mode_label",
     "mode_for_value",
+    "is_contact",
 ]
 
 
@@ -95,6 +98,24 @@ class Guard:
 def _modes_of(network, name):
     comp = network.components[name] if hasattr(network, "components") else None
     return tuple(getattr(comp, "modes", ()) or ("separated", "contact"))
+
+
+def is_contact(network, name: str) -> bool:
+    """Does switched component `name` declare ``is_contact = True`` (its switching function is Δ)?
+
+    A contact's switching function is the signed distance Δ (m, docs/physics.md §1), so that a
+    depth ``−Δ`` can be limited (``simulate``'s ``max_penetration``); any other switched
+    component (a :class:`~phmassage.dirac.switched.SwitchedDirac` element, a user's component
+    without the attribute) is not a contact.
+
+    Examples
+    --------
+    >>> from phmassage.simulate.toys import PressedMass
+    >>> is_contact(PressedMass(), "tissue"), is_contact(PressedMass(), "body")
+    (True, False)
+    """
+    comp = network.components.get(name) if hasattr(network.components, "get") else None
+    return getattr(comp, "is_contact", False) is True
 
 
 def mode_label(network, mode) -> str:
@@ -311,14 +332,15 @@ def network_guards(network, mode, *, max_penetration: float | None = None) -> li
     mode : tuple of int
         Current discrete mode, one entry per switched component.
     max_penetration : float or None
-        Depth ``−Δ`` (m) beyond which the run is stopped with an error; ``None``: no limit.
+        Depth ``−Δ`` (m) of a contact beyond which the run is stopped with an error; ``None``: no
+        limit.
 
     Returns
     -------
     list of Guard
         For component ``c`` in mode ``m``: ``"c.make"`` or ``"c.break"`` (direction leaving the
-        region of ``m``) and, if a limit is given, ``"c.penetration"`` (``Δ + max_penetration``,
-        direction −1; only meaningful for contacts, whose switching function is Δ).
+        region of ``m``) and, if a limit is given and ``c`` is a contact (:func:`is_contact`:
+        its switching function is Δ), ``"c.penetration"`` (``Δ + max_penetration``, direction −1).
     """
     names = tuple(getattr(network, "switched_components", ()))
     guards = []
@@ -340,7 +362,7 @@ def network_guards(network, mode, *, max_penetration: float | None = None) -> li
         action = "make" if label == "separated" else ("break" if label == "contact" else f"leave_{label}")
         switch = SwitchingEntry(network, i)
         guards.append(Guard(f"{name}.{action}", switch, -sign, reset, component=name, kind="switch"))
-        if max_penetration is not None:
+        if max_penetration is not None and is_contact(network, name):
             limit = SwitchingEntry(network, i, max_penetration)
             guards.append(Guard(f"{name}.penetration", limit, -1, None, component=name, kind="limit"))
     return guards

@@ -53,7 +53,8 @@ class SimulableNetwork(Protocol):
     components : Mapping[str, object]
         The components by name, in network order (the order of :meth:`storages`).  A switched
         component has ``modes`` (tuple of mode names) and ``mode_for(value) -> int`` (the mode
-        whose region contains switching-function value ``value``).
+        whose region contains switching-function value ``value``); a contact also declares
+        ``is_contact = True`` (its switching function is Δ: the penetration limit applies).
     switched_components : tuple of str
         Names of the switched components, in the order of the entries of a network mode.
     power_labels : tuple of str

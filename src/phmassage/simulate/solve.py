@@ -175,7 +175,9 @@ def simulate(
         Anti-chattering dwell time, s: a component's next switch is suppressed for this long after
         a switch (module docstring; booked on ``dwell.<c>``). 0 disables the rule.
     max_penetration : float or None
-        Depth −Δ, m, beyond which the run stops with an error instead of integrating through.
+        Depth −Δ, m, beyond which the run stops with an error instead of integrating through;
+        applies to the contacts only (switched components declaring ``is_contact = True``, whose
+        switching function is the signed distance Δ: :func:`~phmassage.simulate.guards.is_contact`).
     guards : sequence of Guard
         Extra user guards (stop conditions, or switches with a ``reset``).
     jacobian : None, "network", "fd", "solver" or callable

@@ -38,8 +38,9 @@ class ToyEvaluation:
 
 
 class _Component:
-    def __init__(self, modes=()):
+    def __init__(self, modes=(), is_contact=False):
         self.modes = tuple(modes)
+        self.is_contact = is_contact  # the switching function is Δ (the penetration limit applies)
 
     def mode_for(self, value):
         return 0 if value > 0 else 1
@@ -106,7 +107,7 @@ class PressedMass:
         self.components = {
             "body": _Component(),
             "press": _Component(),
-            "tissue": _Component(("separated", "contact")),
+            "tissue": _Component(("separated", "contact"), is_contact=True),
         }
 
     # -------------------------------------------------------------- API

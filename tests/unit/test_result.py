@@ -165,6 +165,42 @@ def test_option_errors(net, kwargs, match):
         simulate(net, (0.0, 1.0), net.initial_state(), **kwargs)
 
 
+def test_default_mode0_is_the_mode_of_x0(net):
+    """Oracle: without `mode0` the initial mode is the one the switching function gives at x0
+    (Δ = z < 0 here: contact), whatever `network.initial_state()` is (separated); before, simulate
+    refused this x0 blaming a `mode0` that was not given."""
+    x0 = np.array([-0.01, 0.0, 0.0])
+    res = simulate(net, (0.0, 0.05), x0)
+    assert res.success and tuple(res.mode[0]) == (1,)
+    assert tuple(simulate(net, (0.0, 0.05)).mode[0]) == net.initial_mode() == (0,)
+
+
+@pytest.mark.parametrize(
+    ("mode0", "mode"), [(("contact",), (1,)), ("contact", (1,)), ((1,), (1,)), (np.array([1]), (1,))]
+)
+def test_mode0_by_name_or_index(net, mode0, mode):
+    """Oracle: the toy's tissue modes are ('separated', 'contact'); a name selects its index."""
+    res = simulate(net, (0.0, 0.05), np.array([-0.01, 0.0, 0.0]), mode0=mode0)
+    assert tuple(res.mode[0]) == mode
+
+
+@pytest.mark.parametrize(
+    ("mode0", "match"),
+    [
+        (("touching",), r"`mode0`: `tissue` has no mode 'touching'; its modes are 'separated', 'contact'"),
+        ((7,), r"`mode0`: the entry of `tissue` must be a mode index 0…1 or one of the names"),
+        ((1.0,), r"`mode0`: the entry of `tissue`"),
+        (5, r"`mode0` must have 1 entries \(one per switched component: `tissue` \('separated', 'cont"),
+        (("separated",), "`mode0` is inconsistent with `x0`"),
+    ],
+)
+def test_mode0_errors_name_the_valid_modes(net, mode0, match):
+    """Oracle: a bad `mode0` is a ParameterError naming `mode0` and the modes (before: a ValueError
+    of int() for a name)."""
+    with pytest.raises(ParameterError, match=match):
+        simulate(net, (0.0, 0.05), np.array([-0.01, 0.0, 0.0]), mode0=mode0)
+
+
 @pytest.mark.parametrize("t_span", [(1.0, 0.0), (0.0, np.inf), "ab", (0.0,)])
 def test_t_span_errors(net, t_span):
     with pytest.raises(ParameterError, match="`t_span`"):

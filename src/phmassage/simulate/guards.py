@@ -37,6 +37,7 @@ __all__ = [
     "mode_label",
     "mode_for_value",
     "is_contact",
+    "mode_names",
 ]
 
 
@@ -95,8 +96,16 @@ class Guard:
         return float(self.fn(t, np.asarray(x), mode))
 
 
-def _modes_of(network, name):
-    comp = network.components[name] if hasattr(network, "components") else None
+def mode_names(network, name: str) -> tuple[str, ...]:
+    """The mode names of switched component `name` (its ``modes``; the contact's by default).
+
+    Examples
+    --------
+    >>> from phmassage.simulate.toys import PressedMass
+    >>> mode_names(PressedMass(), "tissue")
+    ('separated', 'contact')
+    """
+    comp = network.components.get(name) if hasattr(network.components, "get") else None
     return tuple(getattr(comp, "modes", ()) or ("separated", "contact"))
 
 
@@ -135,8 +144,7 @@ def mode_label(network, mode) -> str:
         return "unswitched" if not mode else str(mode)
     labels = []
     for name, m in zip(names, mode):
-        comp = network.components.get(name) if hasattr(network.components, "get") else None
-        modes = tuple(getattr(comp, "modes", ()) or ("separated", "contact"))
+        modes = mode_names(network, name)
         labels.append(modes[m] if 0 <= m < len(modes) else str(m))
     if len(labels) == 1:
         return labels[0]
@@ -357,7 +365,7 @@ def network_guards(network, mode, *, max_penetration: float | None = None) -> li
             out[_i] = new
             return tuple(out)
 
-        modes = _modes_of(network, name)
+        modes = mode_names(network, name)
         label = modes[mode[i]] if 0 <= mode[i] < len(modes) else str(mode[i])
         action = "make" if label == "separated" else ("break" if label == "contact" else f"leave_{label}")
         switch = SwitchingEntry(network, i)

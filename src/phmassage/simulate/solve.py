@@ -29,7 +29,7 @@ import math
 import numpy as np
 
 from ..errors import ParameterError
-from .guards import mode_for_value, mode_label
+from .guards import mode_for_value, mode_label, mode_names
 from .policies import METHODS, EventPolicy, LimitPolicy, SavePolicy, SolverPolicy
 from .progress import Progress
 from .protocol import missing_members
@@ -99,12 +99,14 @@ X0_LIMIT = 1e30
 
 
 def _check_mode0(network, t0: float, x0: np.ndarray, mode0) -> tuple[int, ...]:
+    """The initial mode: `mode0` (indices or names, checked against `x0`), or the mode of `x0`."""
     switched = tuple(network.switched_components)
-    mode = tuple(int(m) for m in (network.initial_mode() if mode0 is None else mode0))
-    if len(mode) != len(switched):
-        raise ParameterError(
-            f"`mode0` must have {len(switched)} entries (one per switched component); got {mode!r}."
-        )
+    if mode0 is None:  # the mode each switching function gives at (t0, x0)
+        if not switched:
+            return ()
+        s0 = np.atleast_1d(network.switching_functions(t0, x0, tuple(0 for _ in switched)))
+        return tuple(mode_for_value(network, name, float(s0[i])) for i, name in enumerate(switched))
+    mode = _mode_indices(network, switched, mode0)
     if switched:
         s0 = np.atleast_1d(network.switching_functions(t0, x0, mode))
         for i, name in enumerate(switched):
@@ -114,6 +116,38 @@ def _check_mode0(network, t0: float, x0: np.ndarray, mode0) -> tuple[int, ...]:
                     f"'{mode_label(network, mode)}' but its switching function is {s0[i]:.3e}."
                 )
     return mode
+
+
+def _mode_indices(network, switched: tuple, mode0) -> tuple[int, ...]:
+    """`mode0` as mode indices: an index or a mode name per switched component (a bare name when
+    there is one)."""
+    names = [mode_names(network, c) for c in switched]
+    valid = ", ".join(f"`{c}` ({', '.join(repr(m) for m in ms)})" for c, ms in zip(switched, names))
+    entries = (mode0,) if isinstance(mode0, str) else mode0
+    try:
+        entries = tuple(entries)
+    except TypeError:
+        entries = None
+    if entries is None or len(entries) != len(switched):
+        raise ParameterError(
+            f"`mode0` must have {len(switched)} entries (one per switched component: "
+            f"{valid or 'none'}); got {mode0!r}."
+        )
+    mode = []
+    for c, modes, m in zip(switched, names, entries):
+        listed = ", ".join(map(repr, modes))
+        if isinstance(m, str):
+            if m not in modes:
+                raise ParameterError(f"`mode0`: `{c}` has no mode {m!r}; its modes are {listed}.")
+            mode.append(modes.index(m))
+        elif isinstance(m, int | np.integer) and not isinstance(m, bool) and 0 <= m < len(modes):
+            mode.append(int(m))
+        else:
+            raise ParameterError(
+                f"`mode0`: the entry of `{c}` must be a mode index 0…{len(modes) - 1} or one of the "
+                f"names {listed}; got {m!r}."
+            )
+    return tuple(mode)
 
 
 # ---------------------------------------------------------------------- the entry point
@@ -153,8 +187,10 @@ def simulate(
         Start and end time, s.
     x0 : ndarray, shape (n,), optional
         Initial state; default ``network.initial_state()``.
-    mode0 : tuple of int, optional
-        Initial mode; default ``network.initial_mode()``.
+    mode0 : tuple of int or str, optional
+        Initial mode: per switched component a mode index or a mode name (``("contact",)``; a
+        bare name for one switched component), checked against `x0`; default the mode that the
+        switching functions give at ``(t_span[0], x0)``.
     method : {"LSODA", "RK45", "RK23", "DOP853", "Radau", "BDF", "CVODE"}
         scipy solver (LSODA by default: fastest on the pressing benchmark, see
         ``benchmarks/bench_simulate.py``), or SUNDIALS CVODE (BDF, :mod:`.cvode`; needs

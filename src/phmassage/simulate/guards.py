@@ -38,7 +38,24 @@ __all__ = [
     "mode_for_value",
     "is_contact",
     "mode_names",
+    "NonFiniteSwitching",
 ]
+
+
+class NonFiniteSwitching(Exception):
+    """A switching function returned NaN (``t``, ``x``, and the entry ``index`` of the network's
+    switching functions): its sign selects no mode, so the run stops there (:mod:`.run`)."""
+
+    def __init__(self, t, x, index: int):
+        super().__init__(f"switching function {index} returned nan")
+        self.t, self.x, self.index = t, np.array(x, dtype=float), index
+
+
+def _refuse_nan(t, x, values) -> None:
+    """Raise NonFiniteSwitching for the first NaN among the switching-function `values`."""
+    for i, v in enumerate(values):
+        if v != v:
+            raise NonFiniteSwitching(t, x, i)
 
 
 @dataclass(frozen=True)
@@ -221,7 +238,10 @@ class SwitchingEntry:
         return value if self.offset is None else value + self.offset
 
     def __call__(self, t, x, mode):
-        return self.of(self.network.switching_functions(t, x, mode))
+        value = self.of(self.network.switching_functions(t, x, mode))
+        if value != value:  # NaN selects no mode
+            _refuse_nan(t, x, self.network.switching_functions(t, x, mode))
+        return value
 
 
 @final
@@ -281,10 +301,13 @@ class SegmentEvents:
     def values(self, t, y) -> list:
         """All the guards at ``(t, y)``, the network's own from one ``switching_functions`` call.
 
-        The network's float64 values are read as Python floats (``tolist``: the same numbers).
+        The network's float64 values are read as Python floats (``tolist``: the same numbers); a
+        NaN among them raises :class:`NonFiniteSwitching`.
         """
         if self._only_own and not (self._armed_own and t == self.t0):
             sf = _floats(self.network.switching_functions(t, y[: self.n], self.mode))
+            if (total := sum(sf)) != total:  # a NaN (or +inf and -inf) among them
+                _refuse_nan(t, y[: self.n], sf)
             return [entry.of(sf) for entry in self._entries]
         out = [None] * len(self.guards)
         at_start = t == self.t0
@@ -297,6 +320,7 @@ class SegmentEvents:
                 pending.append((k, entry))
         if pending:
             sf = _floats(self.network.switching_functions(t, y[: self.n], self.mode))
+            _refuse_nan(t, y[: self.n], sf)
             for k, entry in pending:
                 out[k] = entry.of(sf)
         for k in self._others:

@@ -18,7 +18,7 @@ from ..errors import ParameterError
 from .policies import SolverPolicy
 from .result import SimulationStats
 
-__all__ = ["Plant", "NonFiniteRHS", "ArithmeticRHS", "LimitReached", "fd_jacobian", "make_jacobian"]
+__all__ = ["Plant", "NonFiniteRHS", "RaisedRHS", "LimitReached", "fd_jacobian", "make_jacobian"]
 
 
 class NonFiniteRHS(Exception):
@@ -29,14 +29,15 @@ class NonFiniteRHS(Exception):
         self.t, self.x, self.out = t, x, out
 
 
-class ArithmeticRHS(NonFiniteRHS):
-    """The right-hand side raised an ArithmeticError (a division by zero, an overflow in ``math``).
+class RaisedRHS(NonFiniteRHS):
+    """The right-hand side raised (``t``, ``x`` and the exception ``error``).
 
     A value out of float range inside a component (``g·g`` overflowing in a kernel, say) shows
-    as such an error rather than as a NaN; it is the same failure, reported the same way.
+    as an ArithmeticError rather than as a NaN; any other exception comes from a callback (a
+    source, a component): the run reports which (:mod:`.blame`), with the exception chained.
     """
 
-    def __init__(self, t, x, error: ArithmeticError):
+    def __init__(self, t, x, error: Exception):
         super().__init__(t, x, np.full(x.shape, np.nan))
         self.error = error
 
@@ -93,13 +94,14 @@ class Plant:
         return np.asarray(xdot, dtype=float), np.asarray(p, dtype=float)
 
     def f(self, t, y):
-        """ẏ at ``(t, y)`` in :attr:`mode` (scipy's ``fun``); raises NonFiniteRHS on NaN or inf."""
+        """ẏ at ``(t, y)`` in :attr:`mode` (scipy's ``fun``); raises NonFiniteRHS on NaN or inf,
+        RaisedRHS (with the exception) when the network raises."""
         x = y[: self.n]
         self.calls += 1
         try:  # free unless raised (3.11)
             out = self._stacked(t, x, self.mode)
-        except ArithmeticError as exc:
-            raise ArithmeticRHS(t, x.copy(), exc) from exc
+        except Exception as exc:  # diagnosed by the run, once (.blame)
+            raise RaisedRHS(t, x.copy(), exc) from exc
         # out·out is finite iff every entry is, unless it overflows (|entries| > 1e154): then look
         if not math.isfinite(out.dot(out)):
             if not np.all(np.isfinite(out)):

@@ -7,7 +7,8 @@ samples (:mod:`.assemble`) and the status.  :meth:`SimulationRun.step` integrate
 next dwell expiry) and handles its end; at an event it calls ``network.reset``, books the
 removed energy, switches the mode and restarts.  :meth:`SimulationRun.run` steps until the
 status is set: 0 the end of ``t_span`` was reached, 1 a stop guard fired, -1 failed (solver
-failure, a non-finite right-hand side, the penetration limit, chattering, a limit of
+failure, a non-finite right-hand side or switching function, a callback of the network raising,
+named by :mod:`.blame` with its exception chained, the penetration limit, chattering, a limit of
 :class:`~.policies.LimitPolicy`: right-hand sides or wall time).
 
 A run starts from a clean workspace: its construction calls ``network.reset_workspace()`` when
@@ -46,11 +47,12 @@ from typing import NamedTuple, final
 
 import numpy as np
 
-from ..errors import ParameterError, SimulationError
+from ..errors import ParameterError, PHMassageError, SimulationError
 from .assemble import Samples, assemble_result
-from .guards import Guard, SegmentEvents, mode_for_value, mode_label, network_guards
+from .blame import find_culprit, probe_sources
+from .guards import Guard, NonFiniteSwitching, SegmentEvents, mode_for_value, mode_label, network_guards
 from .integrate import integrate_segment
-from .plant import ArithmeticRHS, LimitReached, NonFiniteRHS, Plant, make_jacobian
+from .plant import LimitReached, NonFiniteRHS, Plant, RaisedRHS, make_jacobian
 from .policies import EventPolicy, LimitPolicy, SavePolicy, SolverPolicy
 from .progress import Progress
 from .result import Event, SimulationResult, SimulationStats
@@ -66,17 +68,21 @@ _SCIPY_MESSAGES = {
 
 
 class Failure(NamedTuple):
-    """Why and where a run failed: time (s), state, mode and the message (with its hint)."""
+    """Why and where a run failed: time (s), state, mode, the message (with its hint) and the
+    exception of a callback that caused it (chained to the error), if any."""
 
     t: float
     x: np.ndarray
     mode: tuple
     message: str
+    cause: BaseException | None = None
 
     def error(self) -> SimulationError:
-        """The :class:`SimulationError` for this failure."""
+        """The :class:`SimulationError` for this failure (``__cause__``: :attr:`cause`)."""
         hint = self.message.split("Hint: ", 1)[-1] if "Hint: " in self.message else None
-        return SimulationError(self.message, t=self.t, x=np.asarray(self.x), mode=self.mode, hint=hint)
+        err = SimulationError(self.message, t=self.t, x=np.asarray(self.x), mode=self.mode, hint=hint)
+        err.__cause__ = self.cause
+        return err
 
 
 @final
@@ -169,12 +175,19 @@ class SimulationRun:
                     self.step()
                 else:
                     self.status, self.message = 0, "the end of `t_span` was reached"
+        except RaisedRHS as exc:
+            self._fail_raised(exc.error, exc.t, exc.x)
         except NonFiniteRHS as exc:
             self._fail_non_finite(exc)
-        except ArithmeticError as exc:  # out of range in the network outside the right-hand side
-            self._fail_non_finite(ArithmeticRHS(self.t, self.y[: self.n].copy(), exc))
+        except NonFiniteSwitching as exc:
+            self._fail_nan_switching(exc)
         except LimitReached as exc:
             self._fail_limit(exc)
+        except PHMassageError:
+            raise  # the library's own errors (check_structure's), as they are
+        except Exception as exc:  # a callback outside the right-hand side (a switching function)
+            if not self._fail_raised(exc, None, None):
+                raise
         finally:
             self.bar.close()
         return self
@@ -381,10 +394,10 @@ class SimulationRun:
         self.samples.record(t_e, self.y, self.mode)
 
     # ------------------------------------------------------------------ failures
-    def _fail(self, message: str, t=None, x=None) -> None:
+    def _fail(self, message: str, t=None, x=None, cause=None) -> None:
         t = self.t if t is None else t
         x = self.y[: self.n] if x is None else x
-        self.failure = Failure(t, x, self.mode, message)
+        self.failure = Failure(t, x, self.mode, message, cause)
         self.status, self.message = -1, message
 
     def _failure_message(self, t, x, reason: str, hint: str) -> str:
@@ -417,24 +430,57 @@ class SimulationRun:
             "raise `max_penetration`.",
         )
 
+    def _fail_raised(self, error: Exception, t, x) -> bool:
+        """A call into the network raised `error` (at `t`, `x` when known): fail naming the callback.
+
+        Returns False, leaving the run as it is, when the error is not a callback's (no user code
+        in its traceback, no source failing when called again) and not an ArithmeticError: a
+        failure of the library itself, to be raised as it is.
+        """
+        culprit = find_culprit(self.network, error, self.event_policy.guards)
+        if t is None:
+            t, x = (culprit.t, culprit.x) if culprit is not None and culprit.t is not None else (None, None)
+        t = self.t if t is None else float(t)
+        x = self.y[: self.n].copy() if x is None else x
+        raised = f"raised {type(error).__name__} ({error})"
+        if culprit is not None:
+            reason = f"{culprit.what} {raised}"
+        else:
+            reason = probe_sources(self.network, t)
+            if reason is None and not isinstance(error, ArithmeticError):
+                return False
+            reason = reason or f"the network {raised}: a value out of float range"
+        out_of_range = culprit is None and "float range" in reason
+        if out_of_range or isinstance(error, OverflowError | FloatingPointError):
+            hint = (
+                "the state grew out of range: lower `max_step` or `rtol`, try an implicit method "
+                "(method='Radau'), or check the stiffnesses."
+            )
+        else:
+            hint = "fix that callback at that time and state (its exception is chained to this error)."
+        self._fail(self._failure_message(t, x, reason, hint), t, x, cause=error)
+        return True
+
     def _fail_non_finite(self, exc: NonFiniteRHS) -> None:
         t = float(exc.t)
-        if isinstance(exc, ArithmeticRHS):
-            err = exc.error
-            reason = f"the network raised {type(err).__name__} ({err}): a value out of float range"
-        else:
-            bad = int(np.flatnonzero(~np.isfinite(exc.out))[0])
-            names = list(self.network.layout.entry_names()) + list(self.plant.labels)
-            what = names[bad] if bad < len(names) else f"entry {bad}"
-            reason = f"the right-hand side returned {exc.out[bad]} in `{what}`"
+        bad = int(np.flatnonzero(~np.isfinite(exc.out))[0])
+        names = list(self.network.layout.entry_names()) + list(self.plant.labels)
+        what = names[bad] if bad < len(names) else f"entry {bad}"
+        reason = f"the right-hand side returned {exc.out[bad]} in `{what}`"
         hint = (
-            "the state grew out of range: lower `max_step` or `rtol`, try an implicit method "
-            "(method='Radau'), or check the stiffnesses."
-            if isinstance(exc, ArithmeticRHS)
-            else "check the parameters (masses, stiffnesses) and the initial state; "
+            "check the parameters (masses, stiffnesses) and the initial state; "
             "a NaN is caught at the first evaluation that produces it."
         )
+        source = probe_sources(self.network, t)  # a source returning None or NaN shows as a NaN
+        if source is not None:
+            reason, hint = f"{source}, so {reason}", "fix that source."
         self._fail(self._failure_message(t, exc.x, reason, hint), t, exc.x)
+
+    def _fail_nan_switching(self, exc: NonFiniteSwitching) -> None:
+        name = self.switched[exc.index]
+        reason = f"the switching function of `{name}` returned nan"
+        hint = "a switching function must return a number whose sign selects the mode."
+        self._fail(self._failure_message(float(exc.t), exc.x, reason, hint), float(exc.t), exc.x)
 
     def _fail_limit(self, exc: LimitReached) -> None:
         t = float(exc.t)

@@ -19,6 +19,8 @@ Layout of the package, one idea per module (after diffrax's ``diffeqsolve`` over
   ``solve_ivp``;
 * :mod:`.plant`: the ODE ``y = (x, q)`` with the ledger's energy quadratures ``q``, and the
   Jacobians given to implicit solvers;
+* :mod:`.blame`: which callback of the network (a source, a component, a switching function)
+  made a run fail, worked out once after the failure;
 * :mod:`.assemble`: the samples of a run and the result and ledger built from them.
 """
 
@@ -28,7 +30,8 @@ import math
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import ParameterError, PHMassageError, SimulationError
+from .blame import find_culprit
 from .guards import mode_for_value, mode_label, mode_names
 from .policies import METHODS, EventPolicy, LimitPolicy, SavePolicy, SolverPolicy
 from .progress import Progress
@@ -104,11 +107,11 @@ def _check_mode0(network, t0: float, x0: np.ndarray, mode0) -> tuple[int, ...]:
     if mode0 is None:  # the mode each switching function gives at (t0, x0)
         if not switched:
             return ()
-        s0 = np.atleast_1d(network.switching_functions(t0, x0, tuple(0 for _ in switched)))
+        s0 = _switching_at_start(network, t0, x0, tuple(0 for _ in switched))
         return tuple(mode_for_value(network, name, float(s0[i])) for i, name in enumerate(switched))
     mode = _mode_indices(network, switched, mode0)
     if switched:
-        s0 = np.atleast_1d(network.switching_functions(t0, x0, mode))
+        s0 = _switching_at_start(network, t0, x0, mode)
         for i, name in enumerate(switched):
             if mode_for_value(network, name, float(s0[i])) != mode[i]:
                 raise ParameterError(
@@ -116,6 +119,33 @@ def _check_mode0(network, t0: float, x0: np.ndarray, mode0) -> tuple[int, ...]:
                     f"'{mode_label(network, mode)}' but its switching function is {s0[i]:.3e}."
                 )
     return mode
+
+
+def _switching_at_start(network, t0: float, x0: np.ndarray, mode: tuple) -> np.ndarray:
+    """The switching functions at the start; a callback raising there, or a NaN, is a
+    SimulationError naming it (raised whatever `throw`: there is no run yet)."""
+    where = f"at t = {t0:g} s (the start of `t_span`)"
+    try:
+        s0 = np.atleast_1d(network.switching_functions(t0, x0, mode))
+    except PHMassageError:
+        raise
+    except Exception as exc:
+        culprit = find_culprit(network, exc)
+        if culprit is None:
+            raise
+        raise SimulationError(
+            f"{culprit.what} raised {type(exc).__name__} ({exc}) {where}. Hint: fix that callback "
+            "(its exception is chained to this error).",
+            t=t0, x=x0.copy(), mode=mode, hint="fix that callback (its exception is chained to this error).",
+        ) from exc  # fmt: skip
+    for i, name in enumerate(network.switched_components):
+        if s0[i] != s0[i]:
+            hint = "a switching function must return a number whose sign selects the mode."
+            raise SimulationError(
+                f"the switching function of `{name}` returned nan {where}. Hint: {hint}",
+                t=t0, x=x0.copy(), mode=mode, hint=hint,
+            )  # fmt: skip
+    return s0
 
 
 def _mode_indices(network, switched: tuple, mode0) -> tuple[int, ...]:
@@ -188,9 +218,8 @@ def simulate(
     x0 : ndarray, shape (n,), optional
         Initial state; default ``network.initial_state()``.
     mode0 : tuple of int or str, optional
-        Initial mode: per switched component a mode index or a mode name (``("contact",)``; a
-        bare name for one switched component), checked against `x0`; default the mode that the
-        switching functions give at ``(t_span[0], x0)``.
+        Initial mode, an index or a name per switched component (``("contact",)``), checked
+        against `x0`; default the mode the switching functions give at ``(t_span[0], x0)``.
     method : {"LSODA", "RK45", "RK23", "DOP853", "Radau", "BDF", "CVODE"}
         scipy solver (LSODA by default: fastest on the pressing benchmark, see
         ``benchmarks/bench_simulate.py``), or SUNDIALS CVODE (BDF, :mod:`.cvode`; needs
@@ -211,9 +240,8 @@ def simulate(
         Anti-chattering dwell time, s: a component's next switch is suppressed for this long after
         a switch (module docstring; booked on ``dwell.<c>``). 0 disables the rule.
     max_penetration : float or None
-        Depth −Δ, m, beyond which the run stops with an error instead of integrating through;
-        applies to the contacts only (switched components declaring ``is_contact = True``, whose
-        switching function is the signed distance Δ: :func:`~phmassage.simulate.guards.is_contact`).
+        Depth −Δ, m, of a contact (``is_contact = True``: its switching function is Δ) beyond
+        which the run stops with an error instead of integrating through.
     guards : sequence of Guard
         Extra user guards (stop conditions, or switches with a ``reset``).
     jacobian : None, "network", "fd", "solver" or callable
@@ -263,9 +291,9 @@ def simulate(
         :class:`~phmassage.simulate.protocol.SimulableNetwork` (before anything is allocated);
         with `check_structure`, a component whose structure fails the check.
     SimulationError
-        Solver failure, a non-finite right-hand side, a penetration beyond
-        ``max_penetration``, or a limit reached (`max_rhs_calls`, `timeout_s`) (with
-        ``throw=True``).
+        Solver failure, NaN in the right-hand side or a switching function, a callback raising
+        (named; its exception is ``__cause__``), a penetration beyond ``max_penetration``, a limit
+        reached (with ``throw=True``; whatever `throw` at ``t_span[0]``, in the mode check).
     TypeError
         An unknown keyword argument.
 

@@ -156,6 +156,22 @@ def test_chain_layout_describe_and_rhs():
     assert repr(net).startswith("Network(s1, m1")
 
 
+@pytest.mark.parametrize("x", [np.zeros(3), np.zeros(5), np.zeros((4, 1)), [[0.0] * 4]])
+def test_rhs_and_jacobian_check_x(x):
+    """Oracle: the chain has 4 states; an `x` of another shape is refused naming `x`, the shape
+    expected and the components' sizes (before: a 5-vector's extra entry was ignored, a
+    3-vector gave a matmul ValueError), as `evaluate` does; a list of 4 numbers is accepted."""
+    b = chain_builder()
+    b.export("s2.right")
+    net = b.build()
+    for fn in (net.rhs, net.jacobian):
+        with pytest.raises(ParameterError, match=r"`x` must have shape \(4,\) for this network \(s1 1, m1 1"):
+            fn(0.0, x)
+    np.testing.assert_array_equal(
+        net.rhs(0.0, [0.01, 0.3, -0.2, 0.02]), net.rhs(0.0, np.array([0.01, 0.3, -0.2, 0.02]))
+    )
+
+
 def test_dimension_mismatch_message():
     b = NetworkBuilder()
     b.add("arm", _body(1.0))

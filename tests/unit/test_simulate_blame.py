@@ -121,11 +121,11 @@ def test_a_nan_switching_function_is_refused():
 
 
 def test_a_library_error_is_not_blamed_on_a_callback():
-    """Oracle: a TypeError raised in no callback and no source failing: find_culprit and
-    probe_sources find nothing (the run then re-raises it as it is)."""
+    """Oracle: an error raised in the network's own code (the unchecked hot path given no state)
+    runs through no callback, and every source gives a value: find_culprit and probe_sources find
+    nothing (the run then re-raises such an error as it is)."""
     net = driven(lambda t: np.array([0.1]))
-    try:
-        net.rhs(0.0, None)
-    except TypeError as exc:
-        assert find_culprit(net, exc) is None
+    with pytest.raises(Exception) as info:
+        net.rhs_and_powers_stacked(0.0, None)
+    assert find_culprit(net, info.value) is None
     assert probe_sources(net, 0.0) is None

@@ -380,9 +380,12 @@ class Network:
     def rhs(self, t: float, x: np.ndarray, mode=()) -> np.ndarray:
         """ẋ of the whole network in network mode `mode` (a tuple; ``()`` when unswitched).
 
-        Inputs are assumed valid (this runs ~10⁵ times per simulation); use :meth:`evaluate` for a
-        checked, named evaluation.
+        `x` is checked (a :class:`~phmassage.errors.ParameterError` naming `x` and the shape
+        expected unless it is an array of shape ``(n_states,)``); `mode` is assumed valid.
+        ``simulate`` integrates :meth:`rhs_and_powers_stacked`, which checks nothing (the hot path);
+        :meth:`evaluate` is the checked, named evaluation.
         """
+        x = self._check_state(x)
         if self._plans is not None:
             return self.mode_plan(mode).rhs(t, x)
         xv = self._views(x)
@@ -480,8 +483,9 @@ class Network:
         Signals enter along their publishers' tangent directions ``∂σ/∂x_pub``.  Exported ports'
         sources depend on time only.  Checked against whole-network differences in
         ``tests/unit/test_network_jacobian.py`` (and :func:`phmassage.simulate.check_jacobian`).
+        `x` is checked as in :meth:`rhs`; the solver's :meth:`jacobian_and_powers` checks nothing.
         """
-        return self._jacobian(t, x, mode, False)[0]
+        return self._jacobian(t, self._check_state(x), mode, False)[0]
 
     def jacobian_and_powers(self, t: float, x: np.ndarray, mode=()):
         """:meth:`jacobian` and ∂(powers)/∂x, the rows of :meth:`rhs_and_powers`' power vector.

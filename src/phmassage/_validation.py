@@ -292,3 +292,30 @@ def as_params(name: str, value, cls, *, default: bool = False):
         article = "an" if cls.__name__[0] in "AEIOU" else "a"
         raise ParameterError(f"`{name}` must be {article} {cls.__name__}; got {type(value).__name__}.")
     return value
+
+
+def require_finite_entries(name: str, value, entry_names=()) -> np.ndarray:
+    """`value` as a float array (a state, or rows of states) whose entries are all finite.
+
+    The first non-finite entry is named by `entry_names` (the names along the last axis, e.g. a
+    network's ``layout.entry_names()``), with its row for rows of states.
+
+    >>> require_finite_entries("x0", [0.1, np.nan], ("m.q", "m.p"))
+    Traceback (most recent call last):
+    ...
+    phmassage.errors.ParameterError: `x0` must be finite; entry `m.p` is nan.
+    >>> require_finite_entries("x", [[0.0, 1.0], [np.inf, 0.0]])
+    Traceback (most recent call last):
+    ...
+    phmassage.errors.ParameterError: `x` must be finite; row 1, entry 0 is inf.
+    """
+    arr = np.asarray(value, dtype=float)
+    if np.all(np.isfinite(arr)):
+        return arr
+    index = np.unravel_index(int(np.flatnonzero(~np.isfinite(arr))[0]), arr.shape)
+    col = int(index[-1]) if arr.ndim else 0
+    names = list(entry_names)
+    what = f"entry `{names[col]}`" if col < len(names) else f"entry {col}"
+    if arr.ndim > 1:
+        what = f"row {', '.join(str(int(i)) for i in index[:-1])}, {what}"
+    raise ParameterError(f"`{name}` must be finite; {what} is {arr[index]}.")

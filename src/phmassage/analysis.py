@@ -46,6 +46,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._validation import require_finite_entries
 from .errors import ParameterError, SimulationError
 from .linearization import LocalJacobian
 from .ports import EFFORT_OUT, FLOW_OUT, PowerPort
@@ -269,15 +270,19 @@ def _exported_inputs(network, t, x, mode, inputs) -> np.ndarray:
             v = np.asarray(given[p], dtype=float).reshape(-1)
             if v.shape != u.shape:
                 raise ParameterError(f"`inputs[{p!r}]` must have shape {u.shape}; got {v.shape}.")
+            require_finite_entries(f"inputs[{p!r}]", v)
             u = v
         parts.append(u)
     return np.concatenate(parts) if parts else np.zeros(0)
 
 
-def _check(network, x, t, mode):
+def _check(network, x, t, mode, name="x"):
     x = np.array(x, dtype=float).reshape(-1)
     if x.shape != (network.n_states,):
-        raise ParameterError(f"`x` must have shape ({network.n_states},) for this network; got {x.shape}.")
+        raise ParameterError(
+            f"`{name}` must have shape ({network.n_states},) for this network; got {x.shape}."
+        )
+    require_finite_entries(name, x, network.layout.entry_names())
     mode = network.initial_mode(x, t) if mode is None else tuple(int(m) for m in mode)
     return x, float(t), mode
 
@@ -328,6 +333,11 @@ def linearize(network, x, t: float = 0.0, mode=None, *, inputs=None) -> Lineariz
         Default ``network.initial_mode(x, t)``.
     inputs : mapping port → ndarray, optional
         Exported inputs to linearize at, instead of the sources' values at t.
+
+    Raises
+    ------
+    ParameterError
+        `x` of the wrong shape or not finite (the entry named), an input of `inputs` likewise.
 
     Returns
     -------
@@ -408,6 +418,8 @@ def find_equilibrium(
 
     Raises
     ------
+    ParameterError
+        `x_guess` of the wrong shape or not finite, an input of `inputs` likewise.
     SimulationError
         When no root with ``max |rhs| ≤ tol`` is found (with the best residual, the state entry
         where it is largest and a hint), or when the root lies outside `mode` (its switching
@@ -421,7 +433,7 @@ def find_equilibrium(
     """
     from scipy.optimize import least_squares
 
-    x0, t, mode = _check(network, x_guess, t, mode)
+    x0, t, mode = _check(network, x_guess, t, mode, "x_guess")
     n = network.n_states
     if inputs:
         aug, _ = _probed(network)

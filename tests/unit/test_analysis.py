@@ -103,8 +103,20 @@ def test_find_equilibrium_with_a_held_force_and_errors():
     b.export("mass.push", source=lambda t: np.array([1.0]))  # a constant force on a free mass
     with pytest.raises(SimulationError, match=r"no equilibrium found.*largest at `mass.p`"):
         find_equilibrium(b.build(), np.zeros(1))
-    with pytest.raises(ParameterError, match=r"`x` must have shape \(2,\)"):
+    with pytest.raises(ParameterError, match=r"`x_guess` must have shape \(2,\)"):
         find_equilibrium(net, np.zeros(3))
+
+
+def test_non_finite_points_are_refused():
+    """Oracle: a NaN state or input has no linearization or equilibrium; refused naming the
+    argument and the state entry (before: numpy's LinAlgError 'SVD did not converge')."""
+    net = msd()
+    with pytest.raises(ParameterError, match=r"`x` must be finite; entry `spring.x` is nan"):
+        linearize(net, [np.nan, 0.0])
+    with pytest.raises(ParameterError, match=r"`x_guess` must be finite; entry `mass.p` is inf"):
+        find_equilibrium(net, [0.0, np.inf])
+    with pytest.raises(ParameterError, match=r"`inputs\['mass.push'\]` must be finite"):
+        linearize(net, np.zeros(2), inputs={"mass.push": [np.nan]})
 
 
 def test_modes_of_a_matrix():

@@ -52,6 +52,31 @@ def test_check_names_the_worst_time_and_the_line():
     assert led.check(tol=1e-2) == pytest.approx(1e-3)
 
 
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [({"rel": -1.0}, "`rel` must be non-negative"), ({"rel": np.nan}, "`rel` must be finite"),
+     ({"tol": -1e-3}, "`tol` must be non-negative"), ({"tol": np.inf}, "`tol` must be finite")],
+)  # fmt: skip
+def test_check_refuses_bad_tolerances(kwargs, match):
+    """Oracle: a negative or non-finite tolerance bounds nothing (before, rel = -1 made a closed
+    book fail with 'tolerance -1.06e-02 J')."""
+    with pytest.raises(ParameterError, match=match):
+        _ledger().check(**kwargs)
+
+
+def test_a_jacobian_callable_of_the_wrong_shape_is_refused():
+    """Oracle: the oscillator has 2 states, so ∂ẋ/∂x is (2, 2); a (3, 3) callable is refused at
+    its first call, t = 0, naming `jacobian` and the shapes (before: a broadcast ValueError from
+    inside the solver); one that raises likewise, with its exception chained."""
+    net = Oscillator()
+    with pytest.raises(ParameterError, match=r"`jacobian` must be a callable .* shape \(2, 2\); at t = 0 s "
+                       r"it returned shape \(3, 3\)"):  # fmt: skip
+        simulate(net, (0.0, 1.0), method="Radau", jacobian=lambda t, x, mode: np.zeros((3, 3)))
+    with pytest.raises(ParameterError, match=r"`jacobian` .* it raised KeyError") as info:
+        simulate(net, (0.0, 1.0), method="Radau", jacobian=lambda t, x, mode: {}["J"], throw=False)
+    assert isinstance(info.value.__cause__, KeyError)
+
+
 def test_bad_lines_are_refused():
     t = np.zeros(3)
     with pytest.raises(ValueError, match="kind"):

@@ -28,6 +28,7 @@ from phmassage.components import (
 from phmassage.components.human import human_body
 from phmassage.components.springs import KineticFriction, SpatialDamper, SpatialSpring, TangentialSpringSlider
 from phmassage.dirac.switched import SwitchedDirac, contact_dirac, paper_contact_dirac
+from phmassage.errors import ParameterError
 from phmassage.linearization import LocalJacobian
 from phmassage.ports import FLOW_OUT, PortKind, PowerPort
 from phmassage.simulate import EnergyLedger
@@ -172,6 +173,23 @@ def test_ledger_that_does_not_close_names_the_line():
     leaky = EnergyLedger(t, {"storage.m": 1.0 - 0.5 * t, "dissipated.m": 0.4 * t})
     with pytest.raises(AssertionError, match=r"max \|r\| = 1\.000e-01 J.*`storage.m`"):
         assert_ledger_closes(leaky, rtol=1e-6)
+
+
+def test_non_finite_samples_and_wrong_arguments_are_refused():
+    """Oracle: no balance holds at a NaN state, so a NaN sample is refused naming it (before: an
+    AssertionError blaming the component); a non-ledger, or a negative tolerance, is refused
+    saying what was expected (before: AttributeError on None)."""
+    with pytest.raises(ParameterError, match=r"`x` must be finite; row 0, entry `x` is nan"):
+        assert_power_balance(Spring(100.0), x=[[np.nan]])
+    with pytest.raises(ParameterError, match=r"`u` must be finite; row 1, entry `left` is inf"):
+        assert_power_balance(Spring(100.0), x=[[0.1], [0.2]], u=[[0.0, 0.0], [np.inf, 0.0]])
+    with pytest.raises(
+        ParameterError, match=r"`result` must be a SimulationResult or an EnergyLedger; got NoneType"
+    ):
+        assert_ledger_closes(None)
+    closed = EnergyLedger(np.linspace(0.0, 1.0, 3), {"storage.m": np.ones(3)})
+    with pytest.raises(ParameterError, match="`rtol` must be non-negative"):
+        assert_ledger_closes(closed, rtol=-1.0)
 
 
 # ------------------------------------------------------------------------------------------ in-tree

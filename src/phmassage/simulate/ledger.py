@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._validation import require_nonnegative
 from ..errors import EnergyBalanceError
 
 __all__ = ["EnergyLedger", "LINE_SIGNS"]
@@ -183,7 +184,7 @@ class EnergyLedger:
             Absolute tolerance on max |r|, J. If omitted, ``rel`` times the energy dissipated
             (or, when nothing was dissipated, times the energy moved by the largest line).
         rel : float
-            Relative tolerance used when `tol` is omitted.
+            Relative tolerance used when `tol` is omitted.  Both must be finite and ≥ 0.
 
         Returns
         -------
@@ -192,10 +193,15 @@ class EnergyLedger:
 
         Raises
         ------
+        ParameterError
+            A negative or non-finite `tol` or `rel`.
         EnergyBalanceError
             Naming the worst time, the sample interval over which r grew fastest (up to that time)
             and the line that moved most over that interval.
         """
+        if tol is not None:
+            tol = require_nonnegative("tol", tol)
+        rel = require_nonnegative("rel", rel)
         r = self.residual
         if r.size == 0:
             return 0.0

@@ -157,8 +157,9 @@ def make_jacobian(solver: SolverPolicy, network, plant: Plant, stats: Simulation
 
     ``None``/``"network"`` read ``network.jacobian_and_powers`` (None there: the solver's own
     differences for ``None``, a ParameterError for ``"network"``); its power rows, when given,
-    fill the quadrature rows, otherwise these stay zero.  A user callable gives ∂ẋ/∂x only.
-    Every call counts in ``stats.jac_calls``.
+    fill the quadrature rows, otherwise these stay zero.  A user callable gives ∂ẋ/∂x only (a
+    ParameterError if it raises or gives another shape than (n, n)).  Every call counts in
+    ``stats.jac_calls``.
     """
     n, nq = plant.n, plant.nq
     jacobian = solver.jacobian
@@ -191,10 +192,19 @@ def make_jacobian(solver: SolverPolicy, network, plant: Plant, stats: Simulation
 
         return jac
 
+    expected = f"`jacobian` must be a callable (t, x, mode) -> ∂ẋ/∂x of shape ({n}, {n})"
+
     def jac(t, y):
         # a user's Jacobian of ẋ only: the quadrature rows are left zero (they do not feed back)
         stats.jac_calls += 1
-        Jx = np.asarray(jacobian(t, y[:n], plant.mode), dtype=float)
+        try:
+            Jx = np.asarray(jacobian(t, y[:n], plant.mode), dtype=float)
+        except Exception as exc:
+            raise ParameterError(
+                f"{expected}; at t = {t:.6g} s it raised {type(exc).__name__} ({exc})."
+            ) from exc
+        if Jx.shape != (n, n):  # a few calls per run: the check costs nothing
+            raise ParameterError(f"{expected}; at t = {t:.6g} s it returned shape {Jx.shape}.")
         J = np.zeros((n + nq, n + nq))
         J[:n, :n] = Jx
         return J

@@ -30,6 +30,7 @@ import math
 
 import numpy as np
 
+from .._validation import require_finite_entries
 from ..errors import ParameterError, PHMassageError, SimulationError
 from .blame import find_culprit
 from .guards import mode_for_value, mode_label, mode_names
@@ -82,10 +83,7 @@ def _check_x0(network, x0) -> np.ndarray:
         else:
             got = "(" + ", ".join(str(s) for s in arr.shape) + ("," if arr.ndim == 1 else "") + ")"
         raise ParameterError(f"`x0` must have shape ({n},) for this network ({parts}); got {got}.")
-    if not np.all(np.isfinite(arr)):
-        bad = int(np.flatnonzero(~np.isfinite(arr))[0])
-        name = network.layout.entry_names()[bad]
-        raise ParameterError(f"`x0` must be finite; entry `{name}` is {arr[bad]}.")
+    require_finite_entries("x0", arr, network.layout.entry_names())
     if arr.size and float(np.max(np.abs(arr))) > X0_LIMIT:
         bad = int(np.argmax(np.abs(arr)))
         name = network.layout.entry_names()[bad]
@@ -248,17 +246,16 @@ def simulate(
         For implicit solvers: ``"network"`` is ``network.jacobian_and_powers(t, x, mode)`` (for
         a :class:`~phmassage.network.Network`, composed from the components' closed-form or
         component-local Jacobians, with the rows of the ledger powers); None is ``"network"``
-        if the network has one (not None), else
-        ``"solver"``; ``"fd"`` forward differences of the whole network over the physical state;
-        ``"solver"`` the solver's own differences (over all states, quadratures included); a
-        callable ``(t, x, mode) -> (n, n)``.
+        if the network has one (not None), else ``"solver"``; ``"fd"`` forward differences of
+        the whole network over the physical state; ``"solver"`` the solver's own differences
+        (over all states, quadratures included); a callable ``(t, x, mode) -> (n, n)`` (another
+        shape is a ParameterError).
     energy_atol : float or None
         Absolute tolerance of the ledger's energy quadratures (dissipated, supplied, … energies),
         J; default ``rtol × 1 J``: an energy line needs no tighter control than the balance it is
-        checked against.  With the state's ``atol`` instead (1e-9 in the scenarios) the
-        quadratures, zero at the start, set the first steps' size for nothing (a third of the
-        right-hand sides of 4 s of lying pressing), while the residual stays ~1e-7 of the
-        dissipated energy either way.
+        checked against.  With the state's ``atol`` (1e-9 in the scenarios) the quadratures, zero
+        at the start, would set the first steps' size for nothing (a third of the right-hand
+        sides of 4 s of lying pressing); the residual stays ~1e-7 of the dissipated energy.
     driver : {"lean", "solve_ivp"}
         How scipy's solver is driven (bit-identical results): ``"lean"`` (:mod:`.driver`) builds
         dense output only where read and checks the network's guards from one call per step;
@@ -289,7 +286,8 @@ def simulate(
     ParameterError
         Bad ``t_span``, ``x0``, ``method``, ``driver`` or option, or a network lacking a member of
         :class:`~phmassage.simulate.protocol.SimulableNetwork` (before anything is allocated);
-        with `check_structure`, a component whose structure fails the check.
+        with `check_structure`, a component whose structure fails the check; a `jacobian`
+        callable that raises or returns another shape than (n, n) (at its first such call).
     SimulationError
         Solver failure, NaN in the right-hand side or a switching function, a callback raising
         (named; its exception is ``__cause__``), a penetration beyond ``max_penetration``, a limit

@@ -32,6 +32,7 @@ import dataclasses
 
 import numpy as np
 
+from .._validation import require_finite_entries, require_nonnegative
 from ..errors import EnergyBalanceError, ParameterError
 from ..linearization import powers
 from ..system import StateLayout
@@ -101,11 +102,12 @@ def _port_entry_names(ports) -> list[str]:
     return out
 
 
-def _rows(value, size: int, count: int | None, name: str) -> list[np.ndarray]:
+def _rows(value, size: int, count: int | None, name: str, entries=()) -> list[np.ndarray]:
     arr = np.asarray(value, dtype=float)
     arr = arr.reshape(1, -1) if arr.ndim <= 1 else arr
     if arr.shape[1] != size:
         raise ParameterError(f"`{name}` must have {size} entries (or rows of {size}); got shape {arr.shape}.")
+    require_finite_entries(name, arr, entries)  # a balance at NaN fails for no fault of the system
     if count is not None and arr.shape[0] == 1:
         arr = np.repeat(arr, count, axis=0)
     return [row.copy() for row in arr]
@@ -124,8 +126,12 @@ def _component_points(component, x, u, ctx, n_samples, seed, scale):
     if x is None:
         xs = [component.default_state() + scale * rng.standard_normal(n) for _ in range(n_samples)]
     else:
-        xs = _rows(x, n, None, "x")
-    us = [scale * rng.standard_normal(m) for _ in xs] if u is None else _rows(u, m, len(xs), "u")
+        xs = _rows(x, n, None, "x", component.layout.entry_names())
+    us = (
+        [scale * rng.standard_normal(m) for _ in xs]
+        if u is None
+        else _rows(u, m, len(xs), "u", _port_entry_names(component.ports))
+    )
     if len(us) != len(xs):
         raise ParameterError(f"`u` must have one row per state of `x` ({len(xs)}); got {len(us)}.")
     return list(zip(xs, us))
@@ -241,7 +247,11 @@ def _network_mode(network, x, t, mode) -> tuple:
 
 
 def _network_points(network, x, t, mode):
-    xs = [network.initial_state()] if x is None else _rows(x, network.n_states, None, "x")
+    xs = (
+        [network.initial_state()]
+        if x is None
+        else _rows(x, network.n_states, None, "x", network.layout.entry_names())
+    )
     return [(xi, _network_mode(network, xi, t, mode)) for xi in xs]
 
 
@@ -323,6 +333,8 @@ def assert_power_balance(
 
     Raises
     ------
+    ParameterError
+        `x` or `u` of the wrong shape, or not finite (the entry named: no balance holds at NaN).
     AssertionError
         Saying by how much the balance fails, at which state, and the port powers (or the
         gradient entry that disagrees).
@@ -644,11 +656,19 @@ def assert_ledger_closes(result, rtol: float = 1e-6, atol: float = 0.0) -> None:
 
     Raises
     ------
+    ParameterError
+        `result` neither a SimulationResult nor an EnergyLedger; a negative or non-finite
+        `rtol` or `atol`.
     AssertionError
         With the worst residual, its time, and the ledger line that moved most where the
         residual grew fastest.
     """
     ledger = getattr(result, "ledger", result)
+    if not all(hasattr(ledger, m) for m in ("check", "energy_dissipated", "energy_moved")):
+        raise ParameterError(
+            f"`result` must be a SimulationResult or an EnergyLedger; got {type(result).__name__}."
+        )
+    rtol, atol = require_nonnegative("rtol", rtol), require_nonnegative("atol", atol)
     scale = ledger.energy_dissipated
     if scale <= 0:
         scale = ledger.energy_moved

@@ -14,7 +14,7 @@ import os
 import numpy as np
 import pytest
 
-from phmassage.errors import FileFormatError, PHMassageError, ResourceError
+from phmassage.errors import FileFormatError, ParameterError, PHMassageError, ResourceError
 from phmassage.simulate import SimulationResult, simulate
 from phmassage.simulate.toys import PressedMass
 
@@ -144,6 +144,33 @@ def test_damaged_bytes_are_refused(saved, tmp_path, what, content):
         bad.write_bytes(content)
     with pytest.raises(FileFormatError, match=f"`{bad}` is not a valid phmassage result"):
         SimulationResult.load(bad)
+
+
+def test_text_file_named_npz_is_not_called_pickled(tmp_path):
+    """Oracle: a text file holds no pickle; the message says it is not an .npz archive (before:
+    'it holds pickled objects', numpy's reading of any unknown bytes)."""
+    junk = tmp_path / "junk.npz"
+    junk.write_text("junk")
+    with pytest.raises(FileFormatError, match=r"not an \.npz archive \(it starts with b'junk'\)"):
+        SimulationResult.load(junk)
+
+
+def test_save_writes_the_path_given_and_load_reads_it(saved, tmp_path):
+    """Oracle: save(p) writes p (a name without suffix gets .npz, as numpy does, and load(p) finds
+    it); a missing folder is created; a .csv path is refused before anything is written (before:
+    'r.csv.npz' was written silently and load('r.csv') failed; a missing folder was a raw
+    FileNotFoundError)."""
+    run = SimulationResult.load(saved[0])
+    written = run.save(tmp_path / "new" / "deeper" / "r.npz")
+    assert written == tmp_path / "new" / "deeper" / "r.npz" and written.is_file()
+    assert run.save(tmp_path / "plain") == tmp_path / "plain.npz"
+    np.testing.assert_array_equal(SimulationResult.load(tmp_path / "plain").x, run.x)
+    for bad in ("r.csv", "out/r.txt"):
+        with pytest.raises(ParameterError, match=r"`path` must end in \.npz .*Hint: `to_csv`"):
+            run.save(tmp_path / bad)
+        with pytest.raises(ParameterError, match=r"`path` must end in \.npz"):
+            SimulationResult.load(tmp_path / bad)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["new", "plain.npz"]
 
 
 def test_missing_file_and_folder(tmp_path):

@@ -10,13 +10,14 @@ from __future__ import annotations
 import json
 import re
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 
 import numpy as np
 
-from ..errors import FileFormatError, ParameterError
+from ..errors import FileFormatError, ParameterError, ResourceError
 from ..system import StateLayout
 from .ledger import EnergyLedger
-from .resultfile import read_result
+from .resultfile import read_result, result_path
 
 __all__ = ["SimulationResult", "Event", "SimulationStats"]
 
@@ -279,9 +280,21 @@ class SimulationResult:
         return {k: np.asarray(v) for k, v in rows.items() if len(v) == self.t.size}
 
     # ------------------------------------------------------------------ persistence
-    def save(self, path) -> None:
-        """Write the result to ``path`` (``.npz``, :mod:`.resultfile`); :meth:`load` reads it back
-        (without the network)."""
+    def save(self, path) -> Path:
+        """Write the result to ``path`` (an ``.npz`` archive, :mod:`.resultfile`); :meth:`load`
+        reads it back from the same `path` (without the network).
+
+        `path` ends in ``.npz``, or has no suffix (``.npz`` is then added, as numpy does); missing
+        parent folders are created (as the CLI's ``--out`` does).  Returns the path written.
+
+        Raises
+        ------
+        ParameterError
+            A `path` with another suffix (``"r.csv"``: :meth:`to_csv` writes a CSV table).
+        ResourceError
+            If the file or its folder cannot be written.
+        """
+        target = result_path(path)
         names, arr = self.ledger.to_arrays()
         meta = {
             "layout": [list(e) for e in self.layout],
@@ -294,22 +307,31 @@ class SimulationResult:
             "method": self.method,
             "ledger_lines": names,
         }
-        np.savez(
-            path,
-            t=self.t,
-            x=self.x,
-            mode=self.mode,
-            ledger=arr,
-            residual=self.ledger.residual,
-            meta=np.array(json.dumps(meta)),
-        )
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+            with open(target, "wb") as fh:  # exactly this file (savez would add .npz to a name)
+                np.savez(
+                    fh,
+                    t=self.t,
+                    x=self.x,
+                    mode=self.mode,
+                    ledger=arr,
+                    residual=self.ledger.residual,
+                    meta=np.array(json.dumps(meta)),
+                )
+        except OSError as exc:
+            raise ResourceError(f"cannot write the result `{target}`: {exc}") from exc
+        return target
 
     @classmethod
     def load(cls, path) -> SimulationResult:
-        """Read and verify a result written by :meth:`save` (:func:`.resultfile.read_result`).
+        """Read and verify a result written by :meth:`save` to the same `path`
+        (:func:`.resultfile.read_result`).
 
         Raises
         ------
+        ParameterError
+            A `path` whose suffix is neither ``.npz`` nor absent.
         FileFormatError
             For a file that is not a valid result: not an archive or truncated, pickled objects
             (never loaded), shapes that disagree with the layout, non-finite or decreasing times,

@@ -24,10 +24,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..errors import FileFormatError, ResourceError
+from ..errors import FileFormatError, ParameterError, ResourceError
 from .ledger import LINE_SIGNS
 
-__all__ = ["ResultArrays", "read_result", "RESIDUAL_TOLERANCE"]
+__all__ = ["ResultArrays", "read_result", "result_path", "RESIDUAL_TOLERANCE"]
 
 #: the recomputed residual must match the stored one to this, relative to the energy moved
 #: (both come from the same lines by the same sums: in practice they agree to round-off)
@@ -58,6 +58,32 @@ class ResultArrays(NamedTuple):
     meta: dict
 
 
+#: the first bytes of a zip archive (an .npz), of an empty one, and of a single .npy array
+_MAGIC = (b"PK\x03\x04", b"PK\x05\x06", b"\x93NUMPY")
+
+
+def result_path(path) -> Path:
+    """The file a result named `path` is written to and read from: `path` if it ends in ``.npz``,
+    `path` + ``.npz`` if it has no suffix (as numpy's ``savez`` does); any other suffix is refused.
+
+    >>> str(result_path("out/run")), str(result_path("out/run.npz"))
+    ('out/run.npz', 'out/run.npz')
+    >>> result_path("out/run.csv")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    phmassage.errors.ParameterError: `path` must end in .npz (or have no suffix, ...); got 'out/run.csv'. ...
+    """
+    p = Path(path)
+    if p.suffix == ".npz":
+        return p
+    if p.suffix == "":
+        return p.with_name(p.name + ".npz")
+    raise ParameterError(
+        f"`path` must end in .npz (or have no suffix, then .npz is added); got {str(path)!r}. "
+        "Hint: `to_csv` writes a CSV table."
+    )
+
+
 def _bad(path, what: str) -> FileFormatError:
     return FileFormatError(f"`{path}` is not a valid phmassage result: {what}.")
 
@@ -65,6 +91,10 @@ def _bad(path, what: str) -> FileFormatError:
 def _load_arrays(path) -> dict:
     try:
         with open(path, "rb") as fh:  # our handle: closed whatever numpy or zipfile make of the bytes
+            head = fh.read(6)
+            if not head.startswith(_MAGIC):  # numpy would take any other bytes for a pickle
+                raise _bad(path, f"not an .npz archive (it starts with {head!r})")
+            fh.seek(0)
             data = np.load(fh, allow_pickle=False)
             if not isinstance(data, np.lib.npyio.NpzFile):
                 raise _bad(path, "a single .npy array, not an .npz archive")
@@ -161,7 +191,7 @@ def _check_ledger(path, meta, t, ledger, residual) -> None:
 
 
 def read_result(path) -> ResultArrays:
-    """Read and verify a result file (module docstring).
+    """Read and verify the result file :func:`result_path` gives for `path` (module docstring).
 
     Raises
     ------
@@ -169,8 +199,10 @@ def read_result(path) -> ResultArrays:
         For anything that is not a valid result written by ``SimulationResult.save``.
     ResourceError
         If the file cannot be opened (missing, no permission).
+    ParameterError
+        A `path` whose suffix is neither ``.npz`` nor absent (:func:`result_path`).
     """
-    path = Path(path)
+    path = result_path(path)
     data = _load_arrays(path)
     meta = _meta(path, data["meta"])
     t = _numeric(path, "t", data["t"], 1)

@@ -7,7 +7,9 @@ A :class:`Guard` is a scalar function of ``(t, x, mode)`` whose zero crossing, i
 ``direction``, stops the integration; ``reset`` then names the next mode (or ``None``: the run
 stops there).  :func:`network_guards` builds, for the current mode, one make/break guard per
 switched component of a network (on its switching function, Δ for a contact) and, optionally,
-one penetration-limit guard per contact.
+one penetration-limit guard per contact: a switched component that declares ``is_contact = True``
+(its switching function is a signed distance Δ, m; :func:`is_contact`).  A generic switched
+element (a clutch on a time switch, say) gets no penetration limit.
 
 Trigger rule
 ------------
@@ -37,7 +39,26 @@ __all__ = [
     "mode_region_sign",
     "mode_label",
     "mode_for_value",
+    "is_contact",
+    "mode_names",
+    "NonFiniteSwitching",
 ]
+
+
+class NonFiniteSwitching(Exception):
+    """A switching function returned NaN (``t``, ``x``, and the entry ``index`` of the network's
+    switching functions): its sign selects no mode, so the run stops there (:mod:`.run`)."""
+
+    def __init__(self, t, x, index: int):
+        super().__init__(f"switching function {index} returned nan")
+        self.t, self.x, self.index = t, np.array(x, dtype=float), index
+
+
+def _refuse_nan(t, x, values) -> None:
+    """Raise NonFiniteSwitching for the first NaN among the switching-function `values`."""
+    for i, v in enumerate(values):
+        if v != v:
+            raise NonFiniteSwitching(t, x, i)
 
 
 @dataclass(frozen=True)
@@ -95,9 +116,35 @@ class Guard:
         return float(self.fn(t, np.asarray(x), mode))
 
 
-def _modes_of(network, name):
-    comp = network.components[name] if hasattr(network, "components") else None
+def mode_names(network, name: str) -> tuple[str, ...]:
+    """The mode names of switched component `name` (its ``modes``; the contact's by default).
+
+    Examples
+    --------
+    >>> from phmassage.simulate.toys import PressedMass
+    >>> mode_names(PressedMass(), "tissue")
+    ('separated', 'contact')
+    """
+    comp = network.components.get(name) if hasattr(network.components, "get") else None
     return tuple(getattr(comp, "modes", ()) or ("separated", "contact"))
+
+
+def is_contact(network, name: str) -> bool:
+    """Does switched component `name` declare ``is_contact = True`` (its switching function is Δ)?
+
+    A contact's switching function is the signed distance Δ (m, docs/physics.md §1), so that a
+    depth ``−Δ`` can be limited (``simulate``'s ``max_penetration``); any other switched
+    component (a :class:`~phmassage.dirac.switched.SwitchedDirac` element, a user's component
+    without the attribute) is not a contact.
+
+    Examples
+    --------
+    >>> from phmassage.simulate.toys import PressedMass
+    >>> is_contact(PressedMass(), "tissue"), is_contact(PressedMass(), "body")
+    (True, False)
+    """
+    comp = network.components.get(name) if hasattr(network.components, "get") else None
+    return getattr(comp, "is_contact", False) is True
 
 
 def mode_label(network, mode) -> str:
@@ -117,8 +164,7 @@ def mode_label(network, mode) -> str:
         return "unswitched" if not mode else str(mode)
     labels = []
     for name, m in zip(names, mode):
-        comp = network.components.get(name) if hasattr(network.components, "get") else None
-        modes = tuple(getattr(comp, "modes", ()) or ("separated", "contact"))
+        modes = mode_names(network, name)
         labels.append(modes[m] if 0 <= m < len(modes) else str(m))
     if len(labels) == 1:
         return labels[0]
@@ -195,7 +241,10 @@ class SwitchingEntry:
         return value if self.offset is None else value + self.offset
 
     def __call__(self, t, x, mode):
-        return self.of(self.network.switching_functions(t, x, mode))
+        value = self.of(self.network.switching_functions(t, x, mode))
+        if value != value:  # NaN selects no mode
+            _refuse_nan(t, x, self.network.switching_functions(t, x, mode))
+        return value
 
 
 @final
@@ -255,10 +304,13 @@ class SegmentEvents:
     def values(self, t, y) -> list:
         """All the guards at ``(t, y)``, the network's own from one ``switching_functions`` call.
 
-        The network's float64 values are read as Python floats (``tolist``: the same numbers).
+        The network's float64 values are read as Python floats (``tolist``: the same numbers); a
+        NaN among them raises :class:`NonFiniteSwitching`.
         """
         if self._only_own and not (self._armed_own and t == self.t0):
             sf = _floats(self.network.switching_functions(t, y[: self.n], self.mode))
+            if (total := sum(sf)) != total:  # a NaN (or +inf and -inf) among them
+                _refuse_nan(t, y[: self.n], sf)
             return [entry.of(sf) for entry in self._entries]
         out = [None] * len(self.guards)
         at_start = t == self.t0
@@ -271,6 +323,7 @@ class SegmentEvents:
                 pending.append((k, entry))
         if pending:
             sf = _floats(self.network.switching_functions(t, y[: self.n], self.mode))
+            _refuse_nan(t, y[: self.n], sf)
             for k, entry in pending:
                 out[k] = entry.of(sf)
         for k in self._others:
@@ -314,14 +367,15 @@ def network_guards(network, mode, *, max_penetration: float | None = None) -> li
     mode : tuple of int
         Current discrete mode, one entry per switched component.
     max_penetration : float or None
-        Depth ``−Δ`` (m) beyond which the run is stopped with an error; ``None``: no limit.
+        Depth ``−Δ`` (m) of a contact beyond which the run is stopped with an error; ``None``: no
+        limit.
 
     Returns
     -------
     list of Guard
         For component ``c`` in mode ``m``: ``"c.make"`` or ``"c.break"`` (direction leaving the
-        region of ``m``) and, if a limit is given, ``"c.penetration"`` (``Δ + max_penetration``,
-        direction −1; only meaningful for contacts, whose switching function is Δ).
+        region of ``m``) and, if a limit is given and ``c`` is a contact (:func:`is_contact`:
+        its switching function is Δ), ``"c.penetration"`` (``Δ + max_penetration``, direction −1).
     """
     names = tuple(getattr(network, "switched_components", ()))
     guards = []
@@ -338,12 +392,12 @@ def network_guards(network, mode, *, max_penetration: float | None = None) -> li
             out[_i] = new
             return tuple(out)
 
-        modes = _modes_of(network, name)
+        modes = mode_names(network, name)
         label = modes[mode[i]] if 0 <= mode[i] < len(modes) else str(mode[i])
         action = "make" if label == "separated" else ("break" if label == "contact" else f"leave_{label}")
         switch = SwitchingEntry(network, i)
         guards.append(Guard(f"{name}.{action}", switch, -sign, reset, component=name, kind="switch"))
-        if max_penetration is not None:
+        if max_penetration is not None and is_contact(network, name):
             limit = SwitchingEntry(network, i, max_penetration)
             guards.append(Guard(f"{name}.penetration", limit, -1, None, component=name, kind="limit"))
     return guards

@@ -18,7 +18,7 @@ from ..errors import ParameterError
 from .policies import SolverPolicy
 from .result import SimulationStats
 
-__all__ = ["Plant", "NonFiniteRHS", "ArithmeticRHS", "LimitReached", "fd_jacobian", "make_jacobian"]
+__all__ = ["Plant", "NonFiniteRHS", "RaisedRHS", "LimitReached", "fd_jacobian", "make_jacobian"]
 
 
 class NonFiniteRHS(Exception):
@@ -29,14 +29,15 @@ class NonFiniteRHS(Exception):
         self.t, self.x, self.out = t, x, out
 
 
-class ArithmeticRHS(NonFiniteRHS):
-    """The right-hand side raised an ArithmeticError (a division by zero, an overflow in ``math``).
+class RaisedRHS(NonFiniteRHS):
+    """The right-hand side raised (``t``, ``x`` and the exception ``error``).
 
     A value out of float range inside a component (``g·g`` overflowing in a kernel, say) shows
-    as such an error rather than as a NaN; it is the same failure, reported the same way.
+    as an ArithmeticError rather than as a NaN; any other exception comes from a callback (a
+    source, a component): the run reports which (:mod:`.blame`), with the exception chained.
     """
 
-    def __init__(self, t, x, error: ArithmeticError):
+    def __init__(self, t, x, error: Exception):
         super().__init__(t, x, np.full(x.shape, np.nan))
         self.error = error
 
@@ -93,13 +94,14 @@ class Plant:
         return np.asarray(xdot, dtype=float), np.asarray(p, dtype=float)
 
     def f(self, t, y):
-        """ẏ at ``(t, y)`` in :attr:`mode` (scipy's ``fun``); raises NonFiniteRHS on NaN or inf."""
+        """ẏ at ``(t, y)`` in :attr:`mode` (scipy's ``fun``); raises NonFiniteRHS on NaN or inf,
+        RaisedRHS (with the exception) when the network raises."""
         x = y[: self.n]
         self.calls += 1
         try:  # free unless raised (3.11)
             out = self._stacked(t, x, self.mode)
-        except ArithmeticError as exc:
-            raise ArithmeticRHS(t, x.copy(), exc) from exc
+        except Exception as exc:  # diagnosed by the run, once (.blame)
+            raise RaisedRHS(t, x.copy(), exc) from exc
         # out·out is finite iff every entry is, unless it overflows (|entries| > 1e154): then look
         if not math.isfinite(out.dot(out)):
             if not np.all(np.isfinite(out)):
@@ -155,8 +157,9 @@ def make_jacobian(solver: SolverPolicy, network, plant: Plant, stats: Simulation
 
     ``None``/``"network"`` read ``network.jacobian_and_powers`` (None there: the solver's own
     differences for ``None``, a ParameterError for ``"network"``); its power rows, when given,
-    fill the quadrature rows, otherwise these stay zero.  A user callable gives ∂ẋ/∂x only.
-    Every call counts in ``stats.jac_calls``.
+    fill the quadrature rows, otherwise these stay zero.  A user callable gives ∂ẋ/∂x only (a
+    ParameterError if it raises or gives another shape than (n, n)).  Every call counts in
+    ``stats.jac_calls``.
     """
     n, nq = plant.n, plant.nq
     jacobian = solver.jacobian
@@ -189,10 +192,19 @@ def make_jacobian(solver: SolverPolicy, network, plant: Plant, stats: Simulation
 
         return jac
 
+    expected = f"`jacobian` must be a callable (t, x, mode) -> ∂ẋ/∂x of shape ({n}, {n})"
+
     def jac(t, y):
         # a user's Jacobian of ẋ only: the quadrature rows are left zero (they do not feed back)
         stats.jac_calls += 1
-        Jx = np.asarray(jacobian(t, y[:n], plant.mode), dtype=float)
+        try:
+            Jx = np.asarray(jacobian(t, y[:n], plant.mode), dtype=float)
+        except Exception as exc:
+            raise ParameterError(
+                f"{expected}; at t = {t:.6g} s it raised {type(exc).__name__} ({exc})."
+            ) from exc
+        if Jx.shape != (n, n):  # a few calls per run: the check costs nothing
+            raise ParameterError(f"{expected}; at t = {t:.6g} s it returned shape {Jx.shape}.")
         J = np.zeros((n + nq, n + nq))
         J[:n, :n] = Jx
         return J

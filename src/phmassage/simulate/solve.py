@@ -21,6 +21,8 @@ Layout of the package, one idea per module (after diffrax's ``diffeqsolve`` over
   ``solve_ivp``;
 * :mod:`.plant`: the ODE ``y = (x, q)`` with the ledger's energy quadratures ``q``, and the
   Jacobians given to implicit solvers;
+* :mod:`.blame`: which callback of the network (a source, a component, a switching function)
+  made a run fail, worked out once after the failure;
 * :mod:`.assemble`: the samples of a run and the result and ledger built from them.
 """
 
@@ -30,8 +32,10 @@ import math
 
 import numpy as np
 
-from ..errors import ParameterError
-from .guards import mode_for_value, mode_label
+from .._validation import require_finite_entries
+from ..errors import ParameterError, PHMassageError, SimulationError
+from .blame import find_culprit
+from .guards import mode_for_value, mode_label, mode_names
 from .policies import METHODS, EventPolicy, LimitPolicy, SavePolicy, SolverPolicy
 from .progress import Progress
 from .protocol import missing_members
@@ -81,10 +85,7 @@ def _check_x0(network, x0) -> np.ndarray:
         else:
             got = "(" + ", ".join(str(s) for s in arr.shape) + ("," if arr.ndim == 1 else "") + ")"
         raise ParameterError(f"`x0` must have shape ({n},) for this network ({parts}); got {got}.")
-    if not np.all(np.isfinite(arr)):
-        bad = int(np.flatnonzero(~np.isfinite(arr))[0])
-        name = network.layout.entry_names()[bad]
-        raise ParameterError(f"`x0` must be finite; entry `{name}` is {arr[bad]}.")
+    require_finite_entries("x0", arr, network.layout.entry_names())
     if arr.size and float(np.max(np.abs(arr))) > X0_LIMIT:
         bad = int(np.argmax(np.abs(arr)))
         name = network.layout.entry_names()[bad]
@@ -101,14 +102,16 @@ X0_LIMIT = 1e30
 
 
 def _check_mode0(network, t0: float, x0: np.ndarray, mode0) -> tuple[int, ...]:
+    """The initial mode: `mode0` (indices or names, checked against `x0`), or the mode of `x0`."""
     switched = tuple(network.switched_components)
-    mode = tuple(int(m) for m in (network.initial_mode() if mode0 is None else mode0))
-    if len(mode) != len(switched):
-        raise ParameterError(
-            f"`mode0` must have {len(switched)} entries (one per switched component); got {mode!r}."
-        )
+    if mode0 is None:  # the mode each switching function gives at (t0, x0)
+        if not switched:
+            return ()
+        s0 = _switching_at_start(network, t0, x0, tuple(0 for _ in switched))
+        return tuple(mode_for_value(network, name, float(s0[i])) for i, name in enumerate(switched))
+    mode = _mode_indices(network, switched, mode0)
     if switched:
-        s0 = np.atleast_1d(network.switching_functions(t0, x0, mode))
+        s0 = _switching_at_start(network, t0, x0, mode)
         for i, name in enumerate(switched):
             if mode_for_value(network, name, float(s0[i])) != mode[i]:
                 raise ParameterError(
@@ -116,6 +119,65 @@ def _check_mode0(network, t0: float, x0: np.ndarray, mode0) -> tuple[int, ...]:
                     f"'{mode_label(network, mode)}' but its switching function is {s0[i]:.3e}."
                 )
     return mode
+
+
+def _switching_at_start(network, t0: float, x0: np.ndarray, mode: tuple) -> np.ndarray:
+    """The switching functions at the start; a callback raising there, or a NaN, is a
+    SimulationError naming it (raised whatever `throw`: there is no run yet)."""
+    where = f"at t = {t0:g} s (the start of `t_span`)"
+    try:
+        s0 = np.atleast_1d(network.switching_functions(t0, x0, mode))
+    except PHMassageError:
+        raise
+    except Exception as exc:
+        culprit = find_culprit(network, exc)
+        if culprit is None:
+            raise
+        raise SimulationError(
+            f"{culprit.what} raised {type(exc).__name__} ({exc}) {where}. Hint: fix that callback "
+            "(its exception is chained to this error).",
+            t=t0, x=x0.copy(), mode=mode, hint="fix that callback (its exception is chained to this error).",
+        ) from exc  # fmt: skip
+    for i, name in enumerate(network.switched_components):
+        if s0[i] != s0[i]:
+            hint = "a switching function must return a number whose sign selects the mode."
+            raise SimulationError(
+                f"the switching function of `{name}` returned nan {where}. Hint: {hint}",
+                t=t0, x=x0.copy(), mode=mode, hint=hint,
+            )  # fmt: skip
+    return s0
+
+
+def _mode_indices(network, switched: tuple, mode0) -> tuple[int, ...]:
+    """`mode0` as mode indices: an index or a mode name per switched component (a bare name when
+    there is one)."""
+    names = [mode_names(network, c) for c in switched]
+    valid = ", ".join(f"`{c}` ({', '.join(repr(m) for m in ms)})" for c, ms in zip(switched, names))
+    entries = (mode0,) if isinstance(mode0, str) else mode0
+    try:
+        entries = tuple(entries)
+    except TypeError:
+        entries = None
+    if entries is None or len(entries) != len(switched):
+        raise ParameterError(
+            f"`mode0` must have {len(switched)} entries (one per switched component: "
+            f"{valid or 'none'}); got {mode0!r}."
+        )
+    mode = []
+    for c, modes, m in zip(switched, names, entries):
+        listed = ", ".join(map(repr, modes))
+        if isinstance(m, str):
+            if m not in modes:
+                raise ParameterError(f"`mode0`: `{c}` has no mode {m!r}; its modes are {listed}.")
+            mode.append(modes.index(m))
+        elif isinstance(m, int | np.integer) and not isinstance(m, bool) and 0 <= m < len(modes):
+            mode.append(int(m))
+        else:
+            raise ParameterError(
+                f"`mode0`: the entry of `{c}` must be a mode index 0…{len(modes) - 1} or one of the "
+                f"names {listed}; got {m!r}."
+            )
+    return tuple(mode)
 
 
 # ---------------------------------------------------------------------- the entry point
@@ -155,8 +217,9 @@ def simulate(
         Start and end time, s.
     x0 : ndarray, shape (n,), optional
         Initial state; default ``network.initial_state()``.
-    mode0 : tuple of int, optional
-        Initial mode; default ``network.initial_mode()``.
+    mode0 : tuple of int or str, optional
+        Initial mode, an index or a name per switched component (``("contact",)``), checked
+        against `x0`; default the mode the switching functions give at ``(t_span[0], x0)``.
     method : {"LSODA", "RK45", "RK23", "DOP853", "Radau", "BDF", "CVODE"}
         scipy solver (LSODA by default: fastest on the pressing benchmark, see
         ``benchmarks/bench_simulate.py``), or SUNDIALS CVODE (BDF, :mod:`.cvode`; needs
@@ -177,24 +240,24 @@ def simulate(
         Anti-chattering dwell time, s: a component's next switch is suppressed for this long after
         a switch (module docstring; booked on ``dwell.<c>``). 0 disables the rule.
     max_penetration : float or None
-        Depth −Δ, m, beyond which the run stops with an error instead of integrating through.
+        Depth −Δ, m, of a contact (``is_contact = True``: its switching function is Δ) beyond
+        which the run stops with an error instead of integrating through.
     guards : sequence of Guard
         Extra user guards (stop conditions, or switches with a ``reset``).
     jacobian : None, "network", "fd", "solver" or callable
         For implicit solvers: ``"network"`` is ``network.jacobian_and_powers(t, x, mode)`` (for
         a :class:`~phmassage.network.Network`, composed from the components' closed-form or
         component-local Jacobians, with the rows of the ledger powers); None is ``"network"``
-        if the network has one (not None), else
-        ``"solver"``; ``"fd"`` forward differences of the whole network over the physical state;
-        ``"solver"`` the solver's own differences (over all states, quadratures included); a
-        callable ``(t, x, mode) -> (n, n)``.
+        if the network has one (not None), else ``"solver"``; ``"fd"`` forward differences of
+        the whole network over the physical state; ``"solver"`` the solver's own differences
+        (over all states, quadratures included); a callable ``(t, x, mode) -> (n, n)`` (another
+        shape is a ParameterError).
     energy_atol : float or None
         Absolute tolerance of the ledger's energy quadratures (dissipated, supplied, … energies),
         J; default ``rtol × 1 J``: an energy line needs no tighter control than the balance it is
-        checked against.  With the state's ``atol`` instead (1e-9 in the scenarios) the
-        quadratures, zero at the start, set the first steps' size for nothing (a third of the
-        right-hand sides of 4 s of lying pressing), while the residual stays ~1e-7 of the
-        dissipated energy either way.
+        checked against.  With the state's ``atol`` (1e-9 in the scenarios) the quadratures, zero
+        at the start, would set the first steps' size for nothing (a third of the right-hand
+        sides of 4 s of lying pressing); the residual stays ~1e-7 of the dissipated energy.
     driver : {"lean", "solve_ivp"}
         How scipy's solver is driven (bit-identical results): ``"lean"`` (:mod:`.driver`) builds
         dense output only where read and checks the network's guards from one call per step;
@@ -225,11 +288,12 @@ def simulate(
     ParameterError
         Bad ``t_span``, ``x0``, ``method``, ``driver`` or option, or a network lacking a member of
         :class:`~phmassage.simulate.protocol.SimulableNetwork` (before anything is allocated);
-        with `check_structure`, a component whose structure fails the check.
+        with `check_structure`, a component whose structure fails the check; a `jacobian`
+        callable that raises or returns another shape than (n, n) (at its first such call).
     SimulationError
-        Solver failure, a non-finite right-hand side, a penetration beyond
-        ``max_penetration``, or a limit reached (`max_rhs_calls`, `timeout_s`) (with
-        ``throw=True``).
+        Solver failure, NaN in the right-hand side or a switching function, a callback raising
+        (named; its exception is ``__cause__``), a penetration beyond ``max_penetration``, a limit
+        reached (with ``throw=True``; whatever `throw` at ``t_span[0]``, in the mode check).
     TypeError
         An unknown keyword argument.
 

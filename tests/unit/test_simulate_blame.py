@@ -129,3 +129,17 @@ def test_a_library_error_is_not_blamed_on_a_callback():
         net.rhs_and_powers_stacked(0.0, None)
     assert find_culprit(net, info.value) is None
     assert probe_sources(net, 0.0) is None
+
+
+def test_the_library_s_own_errors_inside_the_right_hand_side_pass_through():
+    """Oracle: the exception raised. A sweep point's time limit (PointTimeout, raised by SIGALRM
+    wherever the run is, most often inside a right-hand side) must reach the sweep as itself, not
+    be turned into 'the source ... raised PointTimeout'; here the source raises it at t = 0.05."""
+    from phmassage.tasks.sweep.worker import PointTimeout
+
+    def expire():
+        raise PointTimeout("point 0 ran longer than `point_timeout` = 1 s")
+
+    with pytest.raises(PointTimeout, match=r"^point 0 ran longer") as info:
+        simulate(driven(late(expire)), (0.0, 0.2), np.zeros(2))
+    assert info.value.__cause__ is None

@@ -14,7 +14,7 @@ from typing import final
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import ParameterError, PHMassageError
 from .policies import SolverPolicy
 from .result import SimulationStats
 
@@ -100,6 +100,8 @@ class Plant:
         self.calls += 1
         try:  # free unless raised (3.11)
             out = self._stacked(t, x, self.mode)
+        except PHMassageError:
+            raise  # the library's own errors as they are (a sweep point's time limit fires here)
         except Exception as exc:  # diagnosed by the run, once (.blame)
             raise RaisedRHS(t, x.copy(), exc) from exc
         # out·out is finite iff every entry is, unless it overflows (|entries| > 1e154): then look

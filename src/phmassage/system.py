@@ -35,7 +35,9 @@ R, g)``.  Everything else has a default built from them.
 * **Signals** (optional part): ``signal_outputs``/``signal_inputs`` with ``signals(x, ctx)``
   (and ``signal(name, x, ctx)`` when one is much cheaper than all).
 * **Switching** (optional part): ``modes``, ``switching_function(x, ctx)``, ``mode_for(value)``,
-  ``reset(x, new_mode, ctx)``.
+  ``reset(x, new_mode, ctx)``; ``is_contact = True`` (looked up with ``getattr``) when the
+  switching function is a contact's signed distance Δ, m, so that simulate's penetration limit
+  guards it.
 * **Workspace hooks** (optional, looked up with ``getattr``): ``bind_kernels(kind)`` (the law
   kernels of the network's kind, at build) and ``reset_workspace()`` (forget a warm start, before
   every run: :meth:`phmassage.network.Network.reset_workspace`).

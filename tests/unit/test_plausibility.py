@@ -143,3 +143,16 @@ def test_every_task_passes_the_rules_at_its_defaults(task, scenario):
     tapping has a rate and a hold depth instead of a frequency and a preload."""
     config = configure(scenario, task)
     assert [f for f in check_plausibility(config, "A") if f.severity == "error"] == []
+
+
+@pytest.mark.parametrize(("duration", "left"), [(0.5, 0), (1.0, 1), (1.18, 19), (1.19, None)])
+def test_too_few_samples_after_the_ramp_warn(duration, left):
+    """Oracle: the saved samples at t ≥ site.ramp_time (1 s) of a 0.01-s grid: floor((d − 1)/0.01)
+    + 1, none for d < 1; fewer than MIN_SAMPLES (20) is a warning, the run is not refused."""
+    found = [f for f in _findings({"sim.duration": duration}) if "after the" in f.message]
+    if left is None:
+        assert found == []
+        return
+    assert [(f.severity, f.parameters) for f in found] == [("warning", ("sim.duration", "site.ramp_time"))]
+    assert f"leaves {left} saved sample" in found[0].message and "not assess" in found[0].message
+    assert ("the whole run" in found[0].message) == (left == 0)

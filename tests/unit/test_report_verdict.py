@@ -1,7 +1,7 @@
 """The report's verdict follows from the lines it prints.
 
 Oracle: the verdict is "yes" exactly when no deciding check shows FAIL; the task targets (which
-do not decide it) are printed apart as met / not met, never as FAIL beside a "yes".
+do not decide it) are printed apart as met / not met / not assessed, never as FAIL beside a "yes".
 """
 
 from __future__ import annotations
@@ -17,7 +17,8 @@ from phmassage.tasks.scenarios import build_scenario
 
 @pytest.fixture(scope="module")
 def analysis():
-    """0.3 s of pressing: before the first touch, so the force targets are not met."""
+    """0.3 s of pressing: before the first touch and the end of the ramp, so the force targets are
+    not assessed (no sample after the ramp)."""
     built = build_scenario("lying", "pressing", duration=0.3)
     a = analyze(built, simulate_scenario(built))
     a.metrics["wall_time_s"], a.metrics["wall_over_sim"] = 0.0, 0.0
@@ -35,9 +36,9 @@ def _consistent(a):
 
 def test_unmet_targets_are_informative_beside_yes(analysis):
     assert analysis.coupled_stable
-    assert any(not e["passed"] for e in analysis.evidence)  # targets not met in 0.3 s
+    assert any(not e["passed"] for e in analysis.evidence)  # targets not assessed in 0.3 s
     text, md = _consistent(analysis)
-    assert "[not met] peak_normal_force_N" in text and "task targets (informative" in text
+    assert "[not assessed] peak_normal_force_N" in text and "task targets (informative" in text
     assert "| peak_normal_force_N |" in md.split("## Task targets")[1]
 
 

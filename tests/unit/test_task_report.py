@@ -49,3 +49,37 @@ def test_report_json_has_the_required_keys(run):
     d = analyze(sc, res).report_dict()
     for key in REPORT_KEYS:
         assert key in d
+
+
+def test_the_report_says_which_samples_its_force_statistics_cover(run):
+    """Oracle: the samples at or after the ramp (t ≥ ramp_time) of the 1.5-s run's 0.01-s grid,
+    counted here; fewer than plausibility.MIN_SAMPLES of them leave the force targets unassessed,
+    a run that ends before the ramp falls back to the whole run and says so."""
+    from phmassage.tasks.plausibility import MIN_SAMPLES
+
+    sc, res = run
+    t = np.asarray(res.t)
+    full = analyze(sc, res)
+    w = full.report_dict()["metrics_window"]
+    assert w["after_ramp"] and w["assessed"] and w["n_samples"] == int(np.sum(t >= 1.0)) >= MIN_SAMPLES
+    assert "(after the 1.00 s ramp)" in full.summary_text()
+    assert "not assessed" not in full.summary_text() + full.markdown()
+
+    before = analyze(sc, res, ramp_time=2.0)  # the run ends before this ramp
+    w = before.report_dict()["metrics_window"]
+    assert not w["after_ramp"] and not w["assessed"] and w["n_samples"] == t.size
+    assert before.metrics["peak_normal_force_N"] == pytest.approx(float(np.max(before.normal_force)))
+    assert "(whole run: it ends before the 2.00 s ramp)" in before.summary_text()
+    assert "## Contact force (whole run: it ends before the 2.00 s ramp)" in before.markdown()
+
+    few = analyze(sc, res, ramp_time=1.45)
+    n = few.metrics["metrics_window"]["n_samples"]
+    assert n == int(np.sum(t >= 1.45)) and 1 < n < MIN_SAMPLES
+    assert f"after the 1.45 s ramp: only {n} samples" in few.summary_text()
+    for a in (before, few):
+        for name in ("peak_normal_force_N", "positive_force_fraction"):
+            e = _check(a, name)
+            assert e["assessed"] is False and e["passed"] is False
+            assert f"[not assessed] {name}" in a.summary_text()
+            assert f"| {name} | {e['value']:.3e} | {e['criterion']} | not assessed |" in a.markdown()
+    assert "assessed" not in _check(full, "peak_normal_force_N")  # assessed rows keep their keys

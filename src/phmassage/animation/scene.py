@@ -11,7 +11,8 @@ draw this one description.
 
 A run is given as ``(scenario, result)`` (or ``(network, result)`` for any network with one
 :class:`~phmassage.components.arm.FlexibleJointArm`, one human body and one
-:class:`~phmassage.components.interface.ContactInterface`), or as the folder ``phmassage run``
+:class:`~phmassage.components.interface.ContactInterface` or ball head
+:class:`~phmassage.components.ball.BallContactInterface`), or as the folder ``phmassage run``
 wrote (:func:`load_run`: the scenario is rebuilt from ``report.json["run"]``).
 """
 
@@ -27,7 +28,15 @@ import numpy as np
 from ..errors import ParameterError
 from .mesh import TriangleMesh, shape_mesh, sphere, surface_mesh
 
-__all__ = ["SceneMesh", "AnimationScene", "LoadedRun", "load_run", "build_scene", "frame_indices"]
+__all__ = [
+    "SceneMesh",
+    "AnimationScene",
+    "LoadedRun",
+    "load_run",
+    "build_scene",
+    "animated_components",
+    "frame_indices",
+]
 
 HEAD_COLOR = (0.96, 0.95, 0.92, 1.0)  # the ceramic head
 MOUNT_COLOR = (0.45, 0.47, 0.50, 1.0)  # the column under the arm's base
@@ -164,10 +173,36 @@ def _one(network, kind, what: str) -> str:
     found = [n for n, c in network.components.items() if isinstance(c, kind)]
     if len(found) != 1:
         raise ParameterError(
-            f"`source` must hold exactly one {what} to animate; found {len(found)} "
+            f"the run's network must hold exactly one {what} to animate; found {len(found)} "
             f"({', '.join(found) or 'none'})."
         )
     return found[0]
+
+
+def animated_components(network) -> tuple[str, str, str]:
+    """The names of the arm, the human body and the contact interface :func:`build_scene` draws.
+
+    Cheap (the network's components only): :func:`phmassage.tasks.run.run_task` asks it before
+    simulating a run it is to animate.
+
+    Raises
+    ------
+    ParameterError
+        Unless the network holds exactly one of each (the contact interface a
+        :class:`~phmassage.components.interface.ContactInterface` or a
+        :class:`~phmassage.components.ball.BallContactInterface`).
+    """
+    from ..components.arm import FlexibleJointArm
+    from ..components.ball import BallContactInterface
+    from ..components.human import AbstractHumanBody
+    from ..components.interface import ContactInterface
+
+    contact_kinds = (ContactInterface, BallContactInterface)  # the ball: a sphere of its radius
+    return (
+        _one(network, FlexibleJointArm, "FlexibleJointArm"),
+        _one(network, AbstractHumanBody, "human body"),
+        _one(network, contact_kinds, "contact interface (ContactInterface, BallContactInterface)"),
+    )
 
 
 def _network_of(source, result):
@@ -246,18 +281,15 @@ def build_scene(
     Raises
     ------
     ParameterError
-        No single arm, human body or contact interface in the network; `result` not of it.
+        No single arm, human body or contact interface (a :class:`ContactInterface`, or a
+        :class:`~phmassage.components.ball.BallContactInterface` whose ball is drawn as the head
+        sphere of its radius) in the network; `result` not of it.
     """
-    from ..components.arm import FlexibleJointArm
     from ..components.arm.visuals import arm_visuals, frame_poses
-    from ..components.human import AbstractHumanBody
-    from ..components.interface import ContactInterface
     from ..tasks.report import analyze
 
     network = _network_of(source, result)
-    arm_name = _one(network, FlexibleJointArm, "FlexibleJointArm")
-    human_name = _one(network, AbstractHumanBody, "human body")
-    contact_name = _one(network, ContactInterface, "ContactInterface")
+    arm_name, human_name, contact_name = animated_components(network)
     arm, human = network.components[arm_name], network.components[human_name]
     contact = network.components[contact_name]
     if tuple(network.layout.entries) != tuple(result.layout):

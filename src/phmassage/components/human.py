@@ -47,7 +47,7 @@ from .._validation import (
     require_positive,
     require_spd,
 )
-from ..contact.surfaces import Plane
+from ..contact.surfaces import AbstractSurface, Plane
 from ..errors import ParameterError
 from ..lie.so3 import _exp3, _hat3, _right_jacobian3_inverse
 from ..linearization import LocalJacobian
@@ -131,6 +131,11 @@ class HumanParams:
         D = as_diagonal("damping", self.damping, 3).copy()
         require_nonnegative("damping", D)
         T = as_pose("support_pose", self.support_pose).copy()
+        if self.surface is not None and not isinstance(self.surface, AbstractSurface):
+            raise ParameterError(
+                "`surface` must be None (the plane z = 0) or a surface of phmassage.contact.surfaces "
+                f"(Plane, Sphere, Ellipsoid, Capsule); got {self.surface!r}, not a known surface."
+            )
         for arr in (K, D, T):
             arr.setflags(write=False)
         object.__setattr__(self, "mass", float(m))

@@ -15,6 +15,7 @@ is refused too (``--set human.mass=30 --set human.mass=40`` is an error, not "th
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import difflib
 import numbers
@@ -31,6 +32,7 @@ __all__ = [
     "parse_assignment",
     "parse_value",
     "coerce_value",
+    "naming_overrides",
     "BOOL_WORDS",
 ]
 
@@ -255,10 +257,46 @@ def apply_overrides(config: Mapping[str, object], overrides: Iterable[tuple[str,
         record = config[section]
         try:
             out[section] = dataclasses.replace(record, **changes)
-        except ParameterError as exc:
-            names = ", ".join(f"`{section}.{f}`" for f in changes)
-            raise ParameterError(f"invalid value for {names}: {exc}") from exc
-        except (TypeError, ValueError) as exc:
-            names = ", ".join(f"`{section}.{f}`" for f in changes)
+        except (TypeError, ValueError) as exc:  # ParameterError is a ValueError
+            names = ", ".join(f"`{section}.{f}`" for f in _at_fault(record, changes))
             raise ParameterError(f"invalid value for {names}: {exc}") from exc
     return out
+
+
+def _at_fault(record, changes: dict) -> list[str]:
+    """The fields of `changes` the record refuses on their own (each replaced alone), or all of
+    them when only their combination is refused (``tank.min_energy`` above ``tank.max_energy``)."""
+    if len(changes) == 1:
+        return list(changes)
+    alone = []
+    for field, value in changes.items():
+        try:
+            dataclasses.replace(record, **{field: value})
+        except (TypeError, ValueError):
+            alone.append(field)
+    return alone or list(changes)
+
+
+@contextlib.contextmanager
+def naming_overrides(section: str, given):
+    """Name the dotted parameter in a :class:`ParameterError` a component raises while it is built.
+
+    A component's own checks name its argument (```head_frame` 'abc' is not a frame``); when
+    that argument is the field of `section` that an override set (`given`: the overridden dotted
+    names), the error is re-raised as :func:`apply_overrides` words its own: ``invalid value for
+    `arm.head_frame`: …``.
+
+    >>> with naming_overrides("arm", {"arm.head_frame"}):
+    ...     raise ParameterError("`head_frame` 'abc' is not a frame.")
+    Traceback (most recent call last):
+    ...
+    phmassage.errors.ParameterError: invalid value for `arm.head_frame`: `head_frame` 'abc' is not a frame.
+    """
+    try:
+        yield
+    except ParameterError as exc:
+        text = str(exc)
+        field = text[1:].split("`", 1)[0] if text.startswith("`") else None
+        if field is None or f"{section}.{field}" not in set(given):
+            raise
+        raise ParameterError(f"invalid value for `{section}.{field}`: {text}") from exc

@@ -186,6 +186,21 @@ def _sampling(config, controller: str, out: list[Finding]) -> None:
                 f"{duration / MIN_SAMPLES:.3g} s.",
             )
         )
+    ramp = float(site.ramp_time)
+    n_after = math.floor((duration - ramp) / save_dt + 1e-9) + 1 if duration >= ramp else 0
+    if n_samples >= MIN_SAMPLES and n_after < MIN_SAMPLES:
+        out.append(
+            Finding(
+                ("sim.duration", "site.ramp_time"),
+                "warning",
+                f"`sim.duration` = {duration:g} s leaves {n_after} saved sample{'' if n_after == 1 else 's'} "
+                f"after the `site.ramp_time` = {ramp:g} s ramp (every `sim.save_dt` = {save_dt:g} s), "
+                f"fewer than the {MIN_SAMPLES} the force statistics need: they cover "
+                + ("the whole run" if n_after == 0 else "only those")
+                + " and the report does not assess the force targets; use `sim.duration` ≥ "
+                f"{ramp + (MIN_SAMPLES - 1) * save_dt:.3g} s.",
+            )
+        )
     # (parameter, its interval in s, what it samples, how it reads, the fix at GOOD_PER_PERIOD)
     good = GOOD_PER_PERIOD * f
     intervals = [

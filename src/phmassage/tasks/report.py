@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ParameterError
+from .plausibility import MIN_SAMPLES
 from .sections import add_task_section
 from .sections import check as _check
 
@@ -103,7 +104,7 @@ class TaskAnalysis:
             f"{m['duration_s']:.2f} s simulated in {m['wall_time_s']:.2f} s",
             f"  normal force: peak {m['peak_normal_force_N']:.2f} N, "
             f"mean {m['mean_normal_force_N']:.2f} N "
-            f"(after the {self.ramp_time:.2f} s ramp); "
+            f"({_window_text(m['metrics_window'])}); "
             f"contact {100 * m['contact_fraction']:.1f} % of the time",
             f"  energy dissipated {m['energy_dissipated_J']:.4f} J; ledger residual max "
             f"{m['ledger_residual_max_J']:.2e} J ({m['ledger_residual_rel']:.2e} of the dissipated)",
@@ -119,7 +120,7 @@ class TaskAnalysis:
         if targets:
             lines.append("  task targets (informative: they do not decide the verdict):")
             for e in targets:
-                mark = "met    " if e["passed"] else "not met"
+                mark = _target_mark(e).ljust(7)
                 lines.append(f"    [{mark}] {e['check']}: {e['value']:.3e} ({e['criterion']})")
         return "\n".join(lines)
 
@@ -128,8 +129,14 @@ class TaskAnalysis:
         deciding = [e for e in self.evidence if e.get("stability", True)]
         return deciding, [e for e in self.evidence if not e.get("stability", True)]
 
-    def markdown(self) -> str:
+    def markdown(self, figures=None) -> str:
+        """``report.md``; `figures`: the names of the figure files beside it (default the three
+        of :data:`phmassage.plotting.FIGURE_FILES`; :meth:`write` lists those in its folder)."""
+        from ..plotting import FIGURE_FILES
+
         m = self.metrics
+        figures = FIGURE_FILES if figures is None else tuple(figures)
+        shown = ", ".join(f"`{name}`" for name in figures) if figures else "none (plots were off)"
         deciding, targets = self._split_evidence()
         rows = "\n".join(
             f"| {e['check']} | {e['value']:.3e} | {e['criterion']} | "
@@ -137,8 +144,7 @@ class TaskAnalysis:
             for e in deciding
         )
         target_rows = "\n".join(
-            f"| {e['check']} | {e['value']:.3e} | {e['criterion']} | {'met' if e['passed'] else 'not met'} |"
-            for e in targets
+            f"| {e['check']} | {e['value']:.3e} | {e['criterion']} | {_target_mark(e)} |" for e in targets
         )
         open_books = (
             ""
@@ -151,7 +157,7 @@ class TaskAnalysis:
 Simulated {m["duration_s"]:.2f} s in {m["wall_time_s"]:.2f} s of wall time
 ({m["wall_over_sim"]:.3f} s per simulated second); solver status {self.status} ({self.message}).
 
-## Contact force (after the {self.ramp_time:.2f} s ramp-in)
+## Contact force ({_window_text(m["metrics_window"])})
 
 | quantity | value |
 |---|---|
@@ -190,16 +196,27 @@ The verdict is "yes" exactly when every check of this table passes.{open_books}
 |---|---|---|---|
 {target_rows}
 
-Figures: `forces.png`, `energy.png`, `contact.png`. Data: `result.npz`, `result.csv`.
+Figures: {shown}. Data: `result.npz`, `result.csv`.
 """
 
     def write(self, folder) -> list[Path]:
+        """Write ``report.json`` and ``report.md`` into `folder`; the report lists the figures
+        of :data:`phmassage.plotting.FIGURE_FILES` the folder holds."""
+        from ..plotting import FIGURE_FILES
+
         folder = Path(folder)
         p_json = folder / "report.json"
         p_md = folder / "report.md"
         p_json.write_text(json.dumps(self.report_dict(), indent=2) + "\n")
-        p_md.write_text(self.markdown())
+        p_md.write_text(self.markdown(figures=[n for n in FIGURE_FILES if (folder / n).is_file()]))
         return [p_json, p_md]
+
+
+def _target_mark(e: dict) -> str:
+    """How a task target reads: met, not met, or not assessed (too few samples to judge)."""
+    if not e.get("assessed", True):
+        return "not assessed"
+    return "met" if e["passed"] else "not met"
 
 
 def _jsonable(obj):
@@ -409,10 +426,43 @@ def analyze(
     return analysis
 
 
-def _metrics(t, fn, ft, delta, in_contact, ramp, result) -> dict:
+def _window(t, ramp: float) -> tuple[np.ndarray, dict]:
+    """The samples the force statistics cover, and ``report.json["metrics_window"]``.
+
+    The samples at or after the ramp; a run that ends before the ramp has none, and its
+    statistics cover the whole run (``after_ramp`` false). ``assessed`` says whether the window
+    holds :data:`~phmassage.tasks.plausibility.MIN_SAMPLES` samples, the fewest the force
+    targets are judged on.
+    """
     after = t >= ramp
-    if not np.any(after):
+    after_ramp = bool(np.any(after))
+    if not after_ramp:
         after = np.ones_like(t, dtype=bool)
+    n = int(np.count_nonzero(after))
+    window = {
+        "start_s": float(t[after][0]) if n else 0.0,
+        "end_s": float(t[after][-1]) if n else 0.0,
+        "n_samples": n,
+        "after_ramp": after_ramp,
+        "ramp_time_s": float(ramp),
+        "assessed": after_ramp and n >= MIN_SAMPLES,
+    }
+    return after, window
+
+
+def _window_text(window: dict) -> str:
+    """What the force statistics cover, for the summary and report.md."""
+    ramp = window["ramp_time_s"]
+    if not window["after_ramp"]:
+        return f"whole run: it ends before the {ramp:.2f} s ramp"
+    n = window["n_samples"]
+    if n < MIN_SAMPLES:
+        return f"after the {ramp:.2f} s ramp: only {n} sample{'s' if n != 1 else ''}"
+    return f"after the {ramp:.2f} s ramp"
+
+
+def _metrics(t, fn, ft, delta, in_contact, ramp, result) -> dict:
+    after, window = _window(t, ramp)
     fa = fn[after]
     led = result.ledger
     duration = float(t[-1] - t[0]) if len(t) else 0.0
@@ -441,6 +491,7 @@ def _metrics(t, fn, ft, delta, in_contact, ramp, result) -> dict:
         "wall_over_sim": wall / duration if duration > 0 else float("nan"),
         "rhs_calls": int(getattr(result.stats, "rhs_calls", 0)),
         "n_events": len(result.events),
+        "metrics_window": window,
     }
 
 
@@ -517,7 +568,10 @@ def _evidence(result, metrics, robot) -> list:
             "max_penetration_m", pen, pen < tol["penetration_limit_m"], f"< {tol['penetration_limit_m']} m"
         )
     )
+    # the force targets are statistics of the post-ramp samples: not judged on fewer than
+    # MIN_SAMPLES of them (a run that ends at or before the ramp)
     lo, hi = tol["force_window_N"]
+    assessed = metrics["metrics_window"]["assessed"]
     evidence.append(
         _check(
             "positive_force_fraction",
@@ -525,6 +579,7 @@ def _evidence(result, metrics, robot) -> list:
             metrics["positive_force_fraction"] >= tol["positive_force_fraction"],
             "≥ 0.95 after ramp-in (task)",
             stability=False,
+            assessed=assessed,
         )
     )
     evidence.append(
@@ -534,6 +589,7 @@ def _evidence(result, metrics, robot) -> list:
             lo <= metrics["peak_normal_force_N"] <= hi,
             f"in [{lo:g}, {hi:g}] N (task)",
             stability=False,
+            assessed=assessed,
         )
     )
     return evidence

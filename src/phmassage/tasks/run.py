@@ -56,8 +56,16 @@ ANIMATION_FILES = ("animation.html", "animation.gif")
 
 
 def list_parameters(scenario: str = "lying", task: str = "pressing", controller: str = "A") -> str:
-    """The dotted parameter names of a scenario with their default values."""
-    config = scenario_config(scenario, task)
+    """The dotted parameter names of a scenario with the values a run uses when none is set.
+
+    Those are the defaults (:func:`~phmassage.tasks.scenarios.scenario_config`), except
+    ``motion.preload``: a run derives it from ``site.target_force`` unless it is set
+    (:func:`~phmassage.tasks.scenarios.configure`), and the list shows that value with a note.
+    """
+    defaults = scenario_config(scenario, task)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PHMassageWarning)
+        config = configure(scenario, task, controller=controller)
     out = []
     for name in parameter_names(config):
         section, field = name.split(".", 1)
@@ -65,6 +73,9 @@ def list_parameters(scenario: str = "lying", task: str = "pressing", controller:
         text = repr(value.tolist()) if hasattr(value, "tolist") else repr(value)
         if len(text) > 70:
             text = text[:67] + "..."
+        default = getattr(defaults[section], field)
+        if name == "motion.preload" and value != default:
+            text += f"  (from site.target_force unless set; the record's default is {default!r})"
         out.append(f"{name} = {text}")
     return "\n".join(out)
 
@@ -147,7 +158,11 @@ def run_task(
         folder); checked before the simulation; nothing is written.
     SimulationError
         If the integration fails, or takes longer than `timeout_s` wall-clock seconds (None: no
-        limit); nothing is written.
+        limit; it bounds the simulation only, not the build before it); nothing is written.
+    ResourceError
+        With `animate`, if the animation cannot be written: the run's other files are written
+        (the animation comes after them). A network the animation cannot draw is refused
+        (ParameterError) before the simulation.
     """
     clock = RunClock.start(_IMPORTS_DONE)
     items = _parse_overrides(overrides)
@@ -166,6 +181,10 @@ def run_task(
         with clock.phase("build_s"):
             built = build_scenario(scenario, task, controller=controller, overrides=items, duration=duration)
             check_output_folder(folder, RESULT_FILES + ANIMATION_FILES)
+            if animate:  # refused before the simulation, not after it
+                from ..animation.scene import animated_components
+
+                animated_components(built.network)
         wall0 = time.perf_counter()
         with clock.phase("simulate_s"):
             result = simulate_scenario(built, progress=progress, timeout_s=timeout_s)
@@ -204,13 +223,18 @@ def run_task(
         RunRecord(task, scenario, controller, built.sim.duration, built.sim.save_dt, tuple(items)).write_into(
             tmp / "report.json"
         )
-        if animate:
-            from ..animation import write_animation
-
-            write_animation((built, result), out=tmp, analysis=analysis)
 
     publish(folder, write, RESULT_FILES + ANIMATION_FILES)
     analysis.output = folder
+    if animate:  # after the data: a failure here leaves the run's files in place
+        from ..animation import write_animation
+
+        try:
+            write_animation((built, result), out=folder, analysis=analysis)
+        except (PHMassageError, OSError) as exc:
+            raise ResourceError(
+                f"the run is written into `out` = {str(folder)!r}, but its animation could not be: {exc}"
+            ) from exc
     return analysis
 
 

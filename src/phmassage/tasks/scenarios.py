@@ -50,7 +50,7 @@ from ..errors import ParameterError
 from ..kernels import KINDS
 from ..network import NetworkBuilder
 from . import build_cache
-from .config import apply_overrides, override_items
+from .config import apply_overrides, naming_overrides, override_items
 from .ik import solve_head_path, solve_head_position
 from .names import CONTROLLERS, SCENARIOS, TASKS
 from .plausibility import check_plausibility, enforce
@@ -371,8 +371,10 @@ def build_scenario(
     sim: SimulationParams = config["sim"]
     site: SiteParams = config["site"]
     ctrl: ControllerParams = config["controller"]
+    given = {name for name, _ in override_items(overrides)}
 
-    arm = _bundled_arm(config["arm"])
+    with naming_overrides("arm", given):
+        arm = _bundled_arm(config["arm"])
     human = human_body(config["human"])
     n = arm.n_joints
     T_ws = _site_pose(human, site)
@@ -410,7 +412,8 @@ def build_scenario(
 
     elastic = ElasticLaw(tissue.stiffness, tissue.exponent)
     command = CompensatedMotion(motion, elastic, compliance, 1.0 / k_n)
-    ctrl_component = _controller(arm, controller, config, command, q0, b_theta)
+    with naming_overrides("controller", given):
+        ctrl_component = _controller(arm, controller, config, command, q0, b_theta)
     contact = _contact(human, r, config)
 
     robot, body = robot_network(arm, ctrl_component), body_network(human)

@@ -40,15 +40,22 @@ class TaskSection(NamedTuple):
     replaces: tuple  # names of generic task checks that do not apply
 
 
-def check(name: str, value, passed, criterion: str, *, stability: bool = True) -> dict:
-    """One evidence row of a report (``stability``: whether it counts for coupled stability)."""
-    return {
+def check(name: str, value, passed, criterion: str, *, stability: bool = True, assessed: bool = True) -> dict:
+    """One evidence row of a report (``stability``: whether it counts for coupled stability).
+
+    A task target the run holds too few samples to judge has ``assessed`` false: it reads "not
+    assessed" and ``passed`` is false (the row carries the key ``"assessed"`` only then).
+    """
+    row = {
         "check": name,
         "value": float(value),
-        "passed": bool(passed),
+        "passed": bool(passed) and assessed,
         "criterion": criterion,
         "stability": stability,
     }
+    if not assessed:
+        row["assessed"] = False
+    return row
 
 
 def partner_component(network, port: str):

@@ -38,7 +38,7 @@ def grid_points(grid: Mapping[str, Sequence] | Sequence[tuple[str, Sequence]]):
     Raises
     ------
     ParameterError
-        If a name repeats or has no values.
+        If a name repeats, has no values or gives a value twice.
 
     Examples
     --------
@@ -51,6 +51,12 @@ def grid_points(grid: Mapping[str, Sequence] | Sequence[tuple[str, Sequence]]):
     for name, values in items:
         if len(values) == 0:
             raise ParameterError(f"`grid` entry `{name}` has no values.")
+        shown = [repr(v) for v in values]
+        twice = next((v for i, v in enumerate(shown) if v in shown[:i]), None)
+        if twice is not None:
+            raise ParameterError(
+                f"`grid` entry `{name}` gives the value {twice} twice; a grid point runs once."
+            )
     return names, [tuple(p) for p in itertools.product(*(list(v) for _, v in items))]
 
 

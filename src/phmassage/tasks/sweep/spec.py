@@ -110,9 +110,13 @@ def make_spec(
     ParameterError
         For a bad task, scenario, controller or duration; an unknown parameter name (swept or
         fixed; with close matches, the message of :func:`~phmassage.tasks.config.apply_overrides`);
-        a fixed value its record refuses; neither or both of `grid` and `sample`; a swept value
-        that does not parse as its parameter (a word for a number). A swept value that parses
-        but that its record refuses fails only its own point.
+        a fixed value its record refuses; neither or both of `grid` and `sample`; `n` with
+        `grid`; a value repeated in a grid; a swept value that does not parse as its parameter
+        (a word for a number); a point that ``phmassage run --set`` would refuse before building
+        (a value its record refuses, such as a negative or NaN stiffness, or a setting the
+        plausibility rules refuse), naming the point. What only the build can tell (a site out
+        of the arm's reach, controller gains the contraction check refuses) fails only its own
+        point.
     """
     from ..scenarios import scenario_config
 
@@ -126,6 +130,11 @@ def make_spec(
     if (grid is None) == (sample is None):
         raise ParameterError("give exactly one of `grid` and `sample`.")
     if grid is not None:
+        if n is not None:
+            raise ParameterError(
+                f"`n` = {n!r} is the number of points of a `sample`; a `grid` has as many points as "
+                "its values make (leave `n` out)."
+            )
         names, points = grid_points(grid)
     else:
         if n is None:
@@ -142,7 +151,7 @@ def make_spec(
     known = set(parameter_names(config))
     defaults = [(name, _default(config, name) if name in known else None) for name in names]
     apply_overrides(config, defaults)  # unknown names: ParameterError with close matches
-    return SweepSpec(
+    spec = SweepSpec(
         task=task,
         scenario=scenario,
         controller=controller,
@@ -151,6 +160,40 @@ def make_spec(
         points=_typed_points(names, points, config),
         fixed=fixed_items,
     )
+    _check_points(spec)
+    return spec
+
+
+def _check_points(spec: SweepSpec) -> None:
+    """Configure every point as ``phmassage run --set`` does (:func:`~phmassage.tasks.scenarios.configure`:
+    the records' validation, the preload, the plausibility rules), before any point runs.
+
+    The warnings are left to each point's run (its ``warnings`` column).
+
+    Raises
+    ------
+    ParameterError
+        For the first point refused, naming the point and its swept values.
+    """
+    import warnings
+
+    from ...errors import PHMassageWarning
+    from ..scenarios import configure
+
+    for i, values in enumerate(spec.points):
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", PHMassageWarning)
+                configure(
+                    spec.scenario,
+                    spec.task,
+                    controller=spec.controller,
+                    overrides=spec.overrides(i),
+                    duration=spec.duration,
+                )
+        except ParameterError as exc:
+            at = ", ".join(f"`{n}` = {v!r}" for n, v in zip(spec.parameters, values))
+            raise ParameterError(f"point {i} ({at}) is refused: {exc}") from None
 
 
 def _default(config, name: str):
@@ -163,7 +206,7 @@ def _typed_points(names, points, config) -> tuple[tuple, ...]:
 
     A value that does not parse as its parameter (a word for a number, 0.4 for a boolean, three
     entries for a four-joint vector) is refused here, before any point runs; a value that parses
-    but that its record refuses (a negative stiffness) still fails only its own point. A number
+    but that its record refuses (a negative stiffness) is refused by :func:`_check_points`. A number
     for a vector parameter stays one number (every entry takes it).
     """
     typed: dict[tuple[int, str], object] = {}

@@ -19,13 +19,14 @@ DURATION = 0.6  # s per run: into contact (first touch near 0.3 s), short enough
 
 @pytest.fixture(scope="module")
 def spec():
-    """24 points: 4 tissue stiffnesses (one refused on purpose) × 3 dampings × 2 frequencies."""
+    """24 points: 4 joint gains (one refused on purpose by the controller's contraction check at
+    the build) × 3 dampings × 2 frequencies."""
     return make_spec(
         "pressing",
         "lying",
         duration=DURATION,
         grid={
-            "tissue.stiffness": [-1.0, 3e3, 5e3, 8e3],
+            "controller.stiffness": [250.0, 100.0, 120.0, 150.0],
             "controller.damping": [4.0, 8.0, 12.0],
             "motion.frequency": [0.5, 1.0],
         },
@@ -42,7 +43,7 @@ def test_dask_local_cluster_matches_serial(spec, serial, tmp_path):
     assert spec.n_points == 24
     res = run_sweep(spec, tmp_path, backend="dask", dask_local=2, progress=False)
     assert [r["point"] for r in res.rows] == list(range(24))
-    assert sum(1 for r in res.rows if r["error"]) == 6  # the tissue.stiffness = -1 column
+    assert sum(1 for r in res.rows if r["error"]) == 6  # the controller.stiffness = 250 column
     assert all(r["contact_fraction"] > 0.0 for r in res.rows if not r["error"])
     assert comparable(res.rows) == comparable(serial.rows)
     assert comparable(read_table(tmp_path)) == comparable(read_table(serial.folder))
@@ -69,7 +70,7 @@ def test_process_pool_matches_serial_and_resumes(spec, serial, tmp_path):
 def test_running_scheduler_by_address(tmp_path):
     from distributed import LocalCluster
 
-    few = make_spec("pressing", "lying", duration=DURATION, grid={"tissue.stiffness": [-1.0, 5e3]})
+    few = make_spec("pressing", "lying", duration=DURATION, grid={"controller.stiffness": [250.0, 150.0]})
     local = dict(n_workers=1, processes=True, threads_per_worker=1, dashboard_address="127.0.0.1:0")
     with LocalCluster(**local) as cluster:
         res = run_sweep(

@@ -109,8 +109,9 @@ def test_bad_run_arguments_are_refused_before_anything_is_written(tmp_path):
 
 @pytest.fixture(scope="module")
 def failing_sweep(tmp_path_factory):
-    """Three points, the first made to fail on purpose (negative tissue stiffness)."""
-    spec = make_spec(grid={"tissue.stiffness": [-1.0, 4e3, 6e3]}, duration=DURATION)
+    """Three points, the first made to fail on purpose at its build (joint gains K_q = 250 N·m/rad
+    that the controller's contraction check refuses: a value configure accepts)."""
+    spec = make_spec(grid={"controller.stiffness": [250.0, 100.0, 120.0]}, duration=DURATION)
     out = tmp_path_factory.mktemp("failing")
     return run_sweep(spec, out, backend="serial", progress=False)
 
@@ -118,7 +119,7 @@ def failing_sweep(tmp_path_factory):
 def test_failing_point_is_recorded_and_the_others_complete(failing_sweep):
     rows = failing_sweep.rows
     assert [r["point"] for r in rows] == [0, 1, 2]
-    assert "`tissue.stiffness`" in rows[0]["error"] and "ParameterError" in rows[0]["error"]
+    assert "`controller.stiffness`" in rows[0]["error"] and "ParameterError" in rows[0]["error"]
     assert rows[0]["peak_normal_force_N"] is None and rows[0]["coupled_stable"] is None
     for r in rows[1:]:
         assert r["error"] == "" and r["solver_status"] == 0
@@ -129,14 +130,14 @@ def test_failing_point_is_recorded_and_the_others_complete(failing_sweep):
 
 def test_table_columns_and_files_agree(failing_sweep):
     res = failing_sweep
-    assert res.columns == ["point", "tissue.stiffness", *METRIC_COLUMNS]
+    assert res.columns == ["point", "controller.stiffness", *METRIC_COLUMNS]
     assert read_table(res.folder) == res.rows  # the Parquet round trip is exact
     with res.csv_path.open(newline="") as fh:
         lines = list(csv.reader(fh))
     assert lines[0] == res.columns and len(lines) == 4
     assert float(lines[2][res.columns.index("peak_normal_force_N")]) == res.rows[1]["peak_normal_force_N"]
     spec = json.loads((res.folder / "sweep.json").read_text())
-    assert spec["parameters"] == ["tissue.stiffness"] and spec["points"] == [[-1.0], [4000.0], [6000.0]]
+    assert spec["parameters"] == ["controller.stiffness"] and spec["points"] == [[250.0], [100.0], [120.0]]
     assert all(set(r) == set(res.columns) - set(TIMING_COLUMNS) for r in comparable(res.rows))
 
 
@@ -156,7 +157,7 @@ def test_interrupted_sweep_resumes_with_every_point_once(tmp_path, failing_sweep
     with (tmp_path / JOURNAL).open() as fh:
         assert len(fh.readlines()) == 1 + 2
     with (tmp_path / JOURNAL).open("a") as fh:
-        fh.write("2,6000.0,pressing,ly")  # a line torn by a kill mid-write
+        fh.write("2,120.0,pressing,ly")  # a line torn by a kill mid-write
     ran = []
     res = run_sweep(spec, tmp_path, backend="serial", progress=False, on_row=lambda r: ran.append(r["point"]))
     assert ran == [2] and res.n_resumed == 2
@@ -171,13 +172,13 @@ def test_interrupted_sweep_resumes_with_every_point_once(tmp_path, failing_sweep
 def test_journal_of_another_sweep_is_refused(tmp_path, failing_sweep):
     (tmp_path / JOURNAL).write_text((failing_sweep.folder / JOURNAL).read_text())
     (tmp_path / "sweep.json").write_text((failing_sweep.folder / "sweep.json").read_text())
-    other = make_spec(grid={"tissue.stiffness": [-2.0]}, duration=DURATION)
+    other = make_spec(grid={"controller.stiffness": [260.0]}, duration=DURATION)
     with pytest.raises(ParameterError, match="different sweep"):
         run_sweep(other, tmp_path, backend="serial", progress=False)
 
 
 def test_progress_lines(tmp_path, capsys):
-    spec = make_spec(grid={"tissue.stiffness": [-1.0]}, duration=DURATION)
+    spec = make_spec(grid={"controller.stiffness": [250.0]}, duration=DURATION)
     run_sweep(spec, tmp_path, backend="serial", progress=True)
     assert "[1/1] point 0: error: ParameterError" in capsys.readouterr().err
 
@@ -188,7 +189,8 @@ def test_progress_lines(tmp_path, capsys):
 def test_cli_smoke(tmp_path, capsys):
     out = tmp_path / "sw"
     rc = main(
-        ["sweep", "--duration", str(DURATION), "--grid", "tissue.stiffness=-1,5e3", "--backend", "serial"]
+        ["sweep", "--duration", str(DURATION), "--grid", "controller.stiffness=250,100", "--backend"]
+        + ["serial"]
         + ["--out", str(out), "--quiet"]
     )
     assert rc == 3  # a point failed: EXIT_CODES["run_failed"], after the table is written

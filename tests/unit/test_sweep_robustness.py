@@ -73,7 +73,9 @@ def test_parquet_keeps_its_types_whatever_the_cells():
 
 def test_failed_points_keep_typed_columns_and_csv_equals_parquet(tmp_path):
     spec = make_spec(
-        grid={"tissue.stiffness": [-1.0, 5e3], "site.compensate": [True, False]}, duration=0.05, fixed=SHORT
+        grid={"controller.stiffness": [250.0, 100.0], "site.compensate": [True, False]},
+        duration=0.05,
+        fixed=SHORT,
     )
     res = run_sweep(spec, tmp_path, backend="serial", progress=False)
     assert res.n_failed == 2
@@ -92,7 +94,7 @@ def test_csv_is_written_when_parquet_fails(tmp_path, monkeypatch):
         raise OSError("disk quota exceeded")
 
     monkeypatch.setattr(pq, "write_table", broken)
-    spec = make_spec(grid={"tissue.stiffness": [-1.0]}, duration=0.05, fixed=SHORT)
+    spec = make_spec(grid={"controller.stiffness": [250.0]}, duration=0.05, fixed=SHORT)
     with pytest.raises(ResourceError, match=r"sweep.parquet.*disk quota exceeded.*same table is in"):
         run_sweep(spec, tmp_path, backend="serial", progress=False)
     assert (tmp_path / "sweep.csv").is_file() and not (tmp_path / "sweep.parquet").exists()
@@ -114,12 +116,20 @@ def test_missing_extra_is_one_line_before_any_work(tmp_path, monkeypatch, capsys
 
 
 def test_garbage_specification_is_a_file_format_error(tmp_path, capsys):
-    spec = make_spec(grid={"tissue.stiffness": [-1.0]}, duration=0.05, fixed=SHORT)
+    spec = make_spec(grid={"controller.stiffness": [250.0]}, duration=0.05, fixed=SHORT)
     (tmp_path / "sweep.journal.csv").write_text("point\n")
     (tmp_path / "sweep.json").write_bytes(b"\x00\xffnot json")
     with pytest.raises(FileFormatError, match="is not a sweep specification"):
         run_sweep(spec, tmp_path, backend="serial", progress=False)
-    argv = ["sweep", "--grid", "tissue.stiffness=-1", "--duration", "0.05", "--set", "sim.save_dt=0.0025"]
+    argv = [
+        "sweep",
+        "--grid",
+        "controller.stiffness=250",
+        "--duration",
+        "0.05",
+        "--set",
+        "sim.save_dt=0.0025",
+    ]
     assert main([*argv, "--out", str(tmp_path), "--quiet", "--backend", "serial"]) == EXIT_CODES["io"]
     assert "sweep.json` is not a sweep specification" in capsys.readouterr().err
 
@@ -139,7 +149,7 @@ def test_unreachable_scheduler(tmp_path, monkeypatch):
 @pytest.mark.parametrize("backend", ["serial", "processes"])
 def test_point_timeout_fails_only_its_point(tmp_path, backend):
     """Point 0 simulates 90 s (~6 s of computing here); a 1.5 s limit stops it, the rest run."""
-    spec = make_spec(grid={"sim.duration": [90.0, 0.05, 0.05]}, fixed=SHORT)
+    spec = make_spec(grid={"sim.duration": [90.0, 0.05, 0.06]}, fixed=SHORT)
     res = run_sweep(spec, tmp_path, backend=backend, workers=1, progress=False, point_timeout=1.5)
     assert res.rows[0]["error"].startswith("PointTimeout: point 0 ran longer than `point_timeout` = 1.5 s")
     assert [r["error"] for r in res.rows[1:]] == ["", ""]
@@ -160,7 +170,7 @@ def _sweep_workers():
 def test_killed_worker_fails_its_point_and_the_pool_goes_on(tmp_path):
     """SIGKILL of the worker running point 0 (a 90 s simulation): that point fails, the rest complete."""
     pytest.importorskip("psutil")
-    spec = make_spec(grid={"sim.duration": [90.0, 0.05, 0.05, 0.05]}, fixed=SHORT)
+    spec = make_spec(grid={"sim.duration": [90.0, 0.05, 0.06, 0.07]}, fixed=SHORT)
     killed = []
 
     def killer():
@@ -204,3 +214,26 @@ def test_local_dask_cluster_listens_on_loopback_only(dashboard, capsys):
         assert "127.0.0.1" in link and f"dashboard at {link}" in err
     else:
         assert "dashboard" not in err
+
+
+def test_values_run_would_refuse_are_refused_before_any_point(tmp_path, capsys):
+    """Oracle: ``phmassage run --set tissue.stiffness=nan`` (and =-1) exits 2 with nothing written;
+    a sweep over those values must do the same, naming the point, whatever the other values."""
+    for grid, match in (
+        ({"tissue.stiffness": [5e3, float("nan")]}, r"point 1 \(`tissue.stiffness` = nan\).*must be finite"),
+        ({"tissue.stiffness": [-1.0, 5e3]}, r"point 0 .*`tissue.stiffness`.*positive"),
+        ({"sim.save_dt": [0.0025, 1.0]}, r"point 1 .*`sim.save_dt`.*at least 20"),  # a plausibility error
+    ):
+        with pytest.raises(ParameterError, match=match):
+            make_spec(grid=grid, duration=0.05, fixed=[] if "sim.save_dt" in grid else SHORT)
+    for argv in (
+        ["--grid", "tissue.stiffness=nan,-1"],
+        ["--sample", "tissue.stiffness=-2:-1", "--n", "2"],
+        ["--grid", "tissue.stiffness=3e3,3000"],  # one value twice
+        ["--grid", "tissue.stiffness=3e3,4e3", "--n", "3"],  # --n means nothing with a grid
+    ):
+        out = tmp_path / "x"
+        rc = main(["sweep", *argv, "--duration", "0.05", "--set", "sim.save_dt=0.0025", "--out", str(out)])
+        assert rc == EXIT_CODES["bad_input"] and not out.exists(), argv
+    err = capsys.readouterr().err
+    assert "gives the value 3000.0 twice" in err and "`n` = 3 is the number of points of a `sample`" in err

@@ -87,3 +87,35 @@ def test_malformed_overrides_are_refused_naming_them(overrides, fragment):
     with pytest.raises(ParameterError, match="overrides") as info:
         configure("lying", "pressing", overrides=overrides)
     assert fragment in str(info.value)
+
+
+def test_an_error_names_only_the_parameters_at_fault():
+    """Oracle: each override replaced alone. `sim.duration` = 2 is valid, so the refusal of
+    `sim.rtol` = -1 or `sim.driver` = 'bogus' beside it names that one only; a pair refused only
+    together (a tank's initial energy below its new minimum) names both."""
+    from phmassage.tasks.scenarios import build_scenario, scenario_config
+
+    for bad, value in (("sim.rtol", -1.0), ("sim.driver", "bogus")):
+        with pytest.raises(ParameterError, match=rf"^invalid value for `{bad}`: ") as info:
+            build_scenario("lying", "pressing", duration=2.0, overrides=[(bad, value)])
+        assert "`sim.duration`" not in str(info.value)
+    config = scenario_config("lying", "pressing")
+    with pytest.raises(ParameterError, match=r"^invalid value for `tank.initial_energy`, `tank.min_energy`: "):
+        apply_overrides(config, {"tank.initial_energy": 1.0, "tank.min_energy": 2.0, "tank.enabled": True})
+
+
+@pytest.mark.parametrize(
+    ("override", "match"),
+    [
+        (("arm.head_frame", "abc"), r"^invalid value for `arm.head_frame`: `head_frame` 'abc' is not a frame"),
+        (("controller.stiffness", 250.0), r"^invalid value for `controller.stiffness`: .*cannot guarantee"),
+        (("human.surface", float("inf")), r"^invalid value for `human.surface`: .*not a known surface"),
+    ],
+)
+def test_build_errors_of_an_override_name_the_dotted_parameter(override, match):
+    """Oracle: the message form of apply_overrides (``invalid value for `section.field`: …``) for the
+    errors a component raises at build (head frame, contraction check) and a surface that is none."""
+    from phmassage.tasks.scenarios import build_scenario
+
+    with pytest.raises(ParameterError, match=match):
+        build_scenario("lying", "pressing", duration=0.5, overrides=[override])

@@ -264,17 +264,24 @@ def apply_overrides(config: Mapping[str, object], overrides: Iterable[tuple[str,
 
 
 def _at_fault(record, changes: dict) -> list[str]:
-    """The fields of `changes` the record refuses on their own (each replaced alone), or all of
-    them when only their combination is refused (``tank.min_energy`` above ``tank.max_energy``)."""
+    """The fields of `changes` the record refuses: those refused on their own (each replaced
+    alone); else, when only a combination is refused (``tank.initial_energy`` below a new
+    ``tank.min_energy``), those without which the others pass; else all of them."""
+
+    def refused(fields) -> bool:
+        try:
+            dataclasses.replace(record, **{f: changes[f] for f in fields})
+        except (TypeError, ValueError):
+            return True
+        return False
+
     if len(changes) == 1:
         return list(changes)
-    alone = []
-    for field, value in changes.items():
-        try:
-            dataclasses.replace(record, **{field: value})
-        except (TypeError, ValueError):
-            alone.append(field)
-    return alone or list(changes)
+    alone = [f for f in changes if refused([f])]
+    if alone:
+        return alone
+    needed = [f for f in changes if not refused([g for g in changes if g != f])]
+    return needed or list(changes)
 
 
 @contextlib.contextmanager

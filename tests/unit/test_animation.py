@@ -29,7 +29,7 @@ from phmassage.animation.mesh import TriangleMesh, box, capsule, cylinder, slab,
 from phmassage.animation.page import force_scale
 from phmassage.cli import main
 from phmassage.contact.surfaces import Capsule, Ellipsoid, Plane, Sphere
-from phmassage.errors import ParameterError
+from phmassage.errors import ParameterError, ResourceError
 from phmassage.tasks.run import run_task
 
 CHROMIUM = next(
@@ -206,7 +206,7 @@ def test_scene_errors_name_the_argument(loaded, tmp_path):
         build_scene(scenario, result, max_frames=1)
     with pytest.raises(ParameterError, match="`out` is required"):
         write_animation((scenario, result))
-    with pytest.raises(ParameterError, match="`result_dir`"):
+    with pytest.raises(ResourceError, match="`result_dir`"):
         load_run(tmp_path)
     with pytest.raises(ParameterError, match="`source`"):
         write_animation(42, out=tmp_path)
@@ -307,8 +307,12 @@ def test_cli_animate_writes_the_files(default_run, tmp_path, capsys):
 
 
 def test_cli_animate_refuses_a_folder_that_is_not_a_run(tmp_path, capsys):
-    assert main(["animate", str(tmp_path)]) == 2
-    assert "`result_dir`" in capsys.readouterr().err
+    """Oracle: the exit codes of phmassage.cli: 4 for a file that cannot be read or is not what it
+    should be (a folder without result.npz, a folder that does not exist)."""
+    assert main(["animate", str(tmp_path)]) == 4
+    assert main(["animate", str(tmp_path / "missing")]) == 4
+    err = capsys.readouterr().err
+    assert "`result_dir`" in err and "no such folder" in err
 
 
 @pytest.mark.slow
@@ -319,3 +323,45 @@ def test_cli_run_animates_only_when_asked(tmp_path):
     assert not list(plain.glob("animation.*"))
     assert main(["run", "--duration", "0.6", "--no-plots", "--animate", "--out", str(animated)]) == 0
     assert (animated / "animation.html").is_file() and (animated / "animation.gif").is_file()
+
+
+def test_a_rolling_run_is_animated_with_its_ball_as_the_head(tmp_path):
+    """Oracle: the ball head (BallContactInterface) is the run's contact interface; the scene draws
+    it as the head sphere of the ball's radius (``head.radius``), and the run's data are written."""
+    folder = tmp_path / "rolling"
+    analysis = run_task("rolling", duration=0.1, plots=False, animate=True, out=folder, save_dt=0.005)
+    assert (folder / "animation.html").is_file() and (folder / "animation.gif").is_file()
+    scenario, result = load_run(folder)
+    scene = build_scene(scenario, result, analysis=analysis)
+    head = next(m for m in scene.meshes if m.name == "head")
+    radius = scenario.config["head"].radius
+    assert_close(np.max(np.linalg.norm(head.mesh.vertices, axis=1)), radius, rtol=1e-12)
+
+
+def test_a_network_the_animation_cannot_draw_is_refused_before_the_simulation(tmp_path, monkeypatch):
+    """Oracle: run_task's contract: an animation that cannot be drawn is refused (ParameterError)
+    before simulating, so nothing is lost; an animation that fails after the simulation leaves the
+    run's data written and says so."""
+    import phmassage.animation as animation
+    import phmassage.animation.scene as scene_module
+    import phmassage.tasks.run as run_module
+
+    def no_arm(network):
+        raise ParameterError("the run's network must hold exactly one FlexibleJointArm to animate")
+
+    simulated = []
+    monkeypatch.setattr(scene_module, "animated_components", no_arm)
+    real = run_module.simulate_scenario
+    monkeypatch.setattr(run_module, "simulate_scenario", lambda *a, **k: simulated.append(1) or real(*a, **k))
+    with pytest.raises(ParameterError, match="to animate"):
+        run_task(duration=0.1, plots=False, animate=True, out=tmp_path / "a", save_dt=0.005)
+    assert simulated == [] and not (tmp_path / "a").exists()
+    monkeypatch.undo()
+
+    def broken(*args, **kwargs):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(animation, "write_animation", broken)
+    with pytest.raises(ResourceError, match="the run is written into .*could not be: disk full"):
+        run_task(duration=0.1, plots=False, animate=True, out=tmp_path / "b", save_dt=0.005)
+    assert (tmp_path / "b" / "result.npz").is_file() and (tmp_path / "b" / "report.json").is_file()

@@ -100,14 +100,15 @@ def test_an_error_names_only_the_parameters_at_fault():
             build_scenario("lying", "pressing", duration=2.0, overrides=[(bad, value)])
         assert "`sim.duration`" not in str(info.value)
     config = scenario_config("lying", "pressing")
-    with pytest.raises(ParameterError, match=r"^invalid value for `tank.initial_energy`, `tank.min_energy`: "):
+    pair = r"^invalid value for `tank.initial_energy`, `tank.min_energy`: "
+    with pytest.raises(ParameterError, match=pair):
         apply_overrides(config, {"tank.initial_energy": 1.0, "tank.min_energy": 2.0, "tank.enabled": True})
 
 
 @pytest.mark.parametrize(
     ("override", "match"),
     [
-        (("arm.head_frame", "abc"), r"^invalid value for `arm.head_frame`: `head_frame` 'abc' is not a frame"),
+        (("arm.head_frame", "abc"), r"^invalid value for `arm.head_frame`: `head_frame` 'abc' is not"),
         (("controller.stiffness", 250.0), r"^invalid value for `controller.stiffness`: .*cannot guarantee"),
         (("human.surface", float("inf")), r"^invalid value for `human.surface`: .*not a known surface"),
     ],

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from phmassage.contact.surfaces import Sphere
-from phmassage.errors import ParameterError, PHMassageWarning
+from phmassage.errors import ParameterError, PHMassageWarning, ResourceError
 from phmassage.tasks.record import RunRecord, read_run_record, scenario_of_run
 
 
@@ -75,7 +75,7 @@ def test_old_report_without_record_warns_and_uses_defaults(tmp_path):
 
 
 def test_errors_name_the_folder_or_the_key(tmp_path):
-    with pytest.raises(ParameterError, match="`folder`"):
+    with pytest.raises(ResourceError, match="`folder`"):  # a file that cannot be read (exit code 4)
         read_run_record(tmp_path)
     with pytest.raises(ParameterError, match="names no task"):
         read_run_record(_folder(tmp_path, {"task": "pressing"}))

@@ -25,7 +25,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import ParameterError, ResourceError
 from .mesh import TriangleMesh, shape_mesh, sphere, surface_mesh
 
 __all__ = [
@@ -129,17 +129,21 @@ def load_run(folder) -> LoadedRun:
 
     Raises
     ------
+    ResourceError
+        No such folder, or no ``result.npz`` or ``report.json`` in it (``phmassage animate``
+        exits with 4, input/output).
     ParameterError
-        No ``result.npz`` or ``report.json``, or the rebuilt scenario's state layout is not the
-        saved one.
+        The rebuilt scenario's state layout is not the saved one.
     """
     from ..simulate import SimulationResult
     from ..tasks.record import scenario_of_run
 
     folder = Path(folder)
     npz = folder / "result.npz"
+    if not folder.is_dir():
+        raise ResourceError(f"`result_dir` {str(folder)!r} cannot be read: no such folder.")
     if not npz.is_file():
-        raise ParameterError(
+        raise ResourceError(
             f"`result_dir` {str(folder)!r} holds no result.npz: not the output folder of `phmassage run`."
         )
     scenario = scenario_of_run(folder)

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ParameterError, PHMassageWarning
+from ..errors import ParameterError, PHMassageWarning, ResourceError
 
 __all__ = ["RUN_KEY", "RunRecord", "read_run_record", "scenario_of_run"]
 
@@ -105,12 +105,14 @@ def read_run_record(folder) -> RunRecord:
 
     Raises
     ------
+    ResourceError
+        The folder has no ``report.json`` (a file that cannot be read).
     ParameterError
-        The folder has no ``report.json``, or it names no task and scenario.
+        Its record names no task and scenario.
     """
     path = Path(folder) / "report.json"
     if not path.is_file():
-        raise ParameterError(
+        raise ResourceError(
             f"`folder` {str(folder)!r} holds no report.json: not the output folder of `phmassage run`."
         )
     report = json.loads(path.read_text())
@@ -132,8 +134,10 @@ def scenario_of_run(folder):
 
     Raises
     ------
+    ResourceError
+        No ``report.json``.
     ParameterError
-        No ``report.json``, a malformed record, or an override that cannot be rebuilt.
+        A malformed record, or an override that cannot be rebuilt.
     """
     from .scenarios import build_scenario
 

@@ -109,7 +109,9 @@ def build_parser() -> argparse.ArgumentParser:
         set_help="override a parameter by dotted name, e.g. tissue.stiffness=6e3 (repeatable)",
         out_default="results/<task>-<scenario>",
     )
-    _add_time_limit(run, "--timeout", "a simulation", "past it the run fails, exit code 3")
+    _add_time_limit(
+        run, "--timeout", "the simulation (not the build before it)", "past it the run fails, exit code 3"
+    )
     run.add_argument("--all", action="store_true", help="run all 5 tasks × 2 scenarios and a summary")
     run.add_argument(
         "--animate", action="store_true", help="also write animation.html and animation.gif (3-D)"
@@ -124,10 +126,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _add_common_arguments(parser, *, duration_help: str, set_help: str, out_default: str) -> None:
     """The arguments `run` and `sweep` share: what to run, its overrides, where and how to write."""
-    parser.add_argument(
-        "--task", choices=TASKS, default="pressing", help="massage motion (default: pressing)"
-    )
-    parser.add_argument("--scenario", choices=SCENARIOS, default="lying", help="set-up (default: lying)")
+    parser.add_argument("--task", choices=TASKS, default=None, help="massage motion (default: pressing)")
+    parser.add_argument("--scenario", choices=SCENARIOS, default=None, help="set-up (default: lying)")
     parser.add_argument(
         "--controller", choices=CONTROLLERS, default="A", help="impedance controller variant (default: A)"
     )
@@ -163,6 +163,7 @@ def _add_time_limit(parser, flag: str, what: str, past: str) -> None:
 def _add_animate_parser(sub) -> None:
     animate = sub.add_parser(
         "animate",
+        parents=[_debug_parent()],
         help="write the 3-D animation of a run folder (animation.html, animation.gif)",
         description="Rebuild the scenario of a folder written by `phmassage run` (report.json) and "
         "write animation.html (a self-contained page that plays offline) and animation.gif into it.",
@@ -389,6 +390,57 @@ def _note_first_compile(overrides) -> None:
         )
 
 
+#: the library's names of what a command's options set, as the messages should name them
+_OPTION_NAMES = {
+    "run": {"`timeout_s`": "`--timeout`"},
+    "sweep": {"`point_timeout`": "`--point-timeout`"},
+}
+
+
+def _cli_names(command: str, text: str) -> str:
+    """`text` with the library's argument names replaced by the options of `command` that set them."""
+    for name, option in _OPTION_NAMES.get(command, {}).items():
+        text = text.replace(name, option)
+    return text
+
+
+def _resolve_run_options(args) -> None:
+    """The task and scenario (``--all`` takes neither), and the flags that are overrides too.
+
+    ``--allow-implausible`` is ``--set sim.allow_implausible=true`` and ``--kernels KIND`` is
+    ``--set sim.kernels=KIND``: given both ways with the same value they are one setting;
+    with different values they are refused, naming both.
+    """
+    from .errors import ParameterError
+
+    if getattr(args, "all", False) and (args.task is not None or args.scenario is not None):
+        given = " ".join(f"--{k} {getattr(args, k)}" for k in ("task", "scenario") if getattr(args, k))
+        raise ParameterError(
+            f"`--all` runs every task in every scenario; it takes no `--task` or `--scenario` (got {given})."
+        )
+    args.task = "pressing" if args.task is None else args.task
+    args.scenario = "lying" if args.scenario is None else args.scenario
+    flags = []
+    if args.allow_implausible:
+        flags.append(("--allow-implausible", "sim.allow_implausible", True))
+    if args.kernels is not None:
+        flags.append((f"--kernels {args.kernels}", "sim.kernels", args.kernels))
+    if flags:  # numpy only then: a plain run starts its figure process before it imports numpy
+        from .tasks.config import coerce_value, parse_assignment
+    for flag, name, value in flags:
+        same = [parse_assignment(o)[1] for o in args.overrides if o.split("=", 1)[0].strip() == name]
+        if not same:
+            args.overrides = [*args.overrides, f"{name}={value}"]
+            continue
+        for given in same:  # a name given twice by --set is refused by the overrides themselves
+            if coerce_value(name, given, value) != value:
+                shown, meant = (str(v).lower() if isinstance(v, bool) else v for v in (given, value))
+                raise ParameterError(
+                    f"`{flag}` and `--set {name}={shown}` disagree; give one of them (`{flag}` is the "
+                    f"same as `--set {name}={meant}`)."
+                )
+
+
 def _exit_code(exc: BaseException) -> int:
     if isinstance(exc, SimulationError | EnergyBalanceError):
         return EXIT_CODES["run_failed"]
@@ -437,10 +489,6 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 0
     debug = bool(getattr(args, "debug", False))
-    if getattr(args, "allow_implausible", False):
-        args.overrides = [*args.overrides, "sim.allow_implausible=true"]
-    if getattr(args, "kernels", None) is not None:
-        args.overrides = [*args.overrides, f"sim.kernels={args.kernels}"]
     previous = None
     with contextlib.suppress(ValueError):  # not the main thread: leave SIGTERM alone
         previous = signal.signal(signal.SIGTERM, _on_sigterm)
@@ -448,6 +496,8 @@ def main(argv: list[str] | None = None) -> int:
         with warnings.catch_warnings():
             warnings.showwarning = _show_warning
             warnings.simplefilter("default", PHMassageWarning)  # shown once each, never raised
+            if args.command in ("run", "sweep"):
+                _resolve_run_options(args)
             if args.command == "run":
                 return _run(args)
             if args.command == "sweep":
@@ -478,7 +528,7 @@ def main(argv: list[str] | None = None) -> int:
             hint = "" if debug else " (run with --debug for the traceback, and please report it)"
             print(f"phmassage: {text}{hint}", file=sys.stderr)
         else:
-            print(f"phmassage: error: {_one_line(exc)}", file=sys.stderr)
+            print(f"phmassage: error: {_cli_names(args.command, _one_line(exc))}", file=sys.stderr)
         return code
     finally:
         if previous is not None:

@@ -49,6 +49,14 @@ def _one_line(stderr: str) -> str:
         (["--duration", "abc"], BAD, "argument --duration: invalid float value"),
         (["--set", "site.offset_x=0.5"], BAD, "out of the arm's reach.*`site.offset_x` = 0.5 m"),
         (["--out", "/proc/phmassage-cli"], IO, "cannot write into '/proc'"),
+        (["--all", "--task", "kneading"], BAD, r"`--all` runs every task.*\(got --task kneading\)"),
+        (["--all", "--scenario", "sitting"], BAD, r"takes no `--task` or `--scenario`"),
+        (
+            ["--allow-implausible", "--set", "sim.allow_implausible=off"],
+            BAD,
+            r"`--allow-implausible` and `--set sim.allow_implausible=false` disagree",
+        ),
+        (["--kernels", "python", "--set", "sim.kernels=numba"], BAD, r"`--kernels python` and `--set"),
     ],
 )
 def test_bad_input_is_one_line_with_its_code(tmp_path, monkeypatch, capsys, args, code, match):
@@ -79,16 +87,26 @@ def test_the_installed_entry_point_prints_one_line(tmp_path):
 def test_out_under_a_file_and_a_folder_named_like_a_result(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "afile").write_text("x")
-    assert main(["run", "--out", "afile/run", "--duration", "0.3"]) == IO
+    short = ["--duration", "0.3", "--set", "site.ramp_time=0.1"]  # 21 samples after the ramp: no warning
+    assert main(["run", "--out", "afile/run", *short]) == IO
     assert "lies under the file" in _one_line(capsys.readouterr().err)
     (tmp_path / "run" / "result.npz").mkdir(parents=True)
-    assert main(["run", "--out", "run", "--duration", "0.3"]) == IO
+    assert main(["run", "--out", "run", *short]) == IO
     assert "holds a folder 'result.npz'" in _one_line(capsys.readouterr().err)
     assert [p.name for p in (tmp_path / "run").iterdir()] == ["result.npz"]
 
 
 def test_warning_is_one_line_and_the_flag_silences_it(tmp_path, capsys):
-    argv = ["run", "--set", "human.mass=500", "--duration", "0.3", "--no-plots"]
+    argv = [
+        "run",
+        "--set",
+        "human.mass=500",
+        "--duration",
+        "0.3",
+        "--set",
+        "site.ramp_time=0.1",
+        "--no-plots",
+    ]
     assert main([*argv, "--out", str(tmp_path / "a")]) == 0
     err = capsys.readouterr().err
     assert err.startswith("phmassage: warning: `human.mass` = 500 kg") and err.count("\n") == 1
@@ -177,3 +195,33 @@ def test_a_signal_during_an_extension_import_is_reported_as_the_signal():
         except ImportError as exc:
             assert cli._stopped_by_signal(exc) == (word, word)
     assert cli._stopped_by_signal(ImportError("no module named x")) is None
+
+
+def test_a_flag_and_its_override_given_alike_are_one_setting(tmp_path, monkeypatch):
+    """Oracle: --help: `--allow-implausible` is `--set sim.allow_implausible=true`, `--kernels K` is
+    `--set sim.kernels=K`; the same value both ways reaches the run once (no "set twice")."""
+    seen = []
+    monkeypatch.setattr(run_module, "run_task", lambda *a, **k: seen.append(k["overrides"]) or _Done())
+    argv = ["run", "--no-plots", "--allow-implausible", "--set", "sim.allow_implausible=true"]
+    assert main([*argv, "--kernels", "python", "--set", "sim.kernels=python"]) == 0
+    assert seen == [["sim.allow_implausible=true", "sim.kernels=python"]]
+
+
+class _Done:
+    def summary_text(self):
+        return "done"
+
+
+def test_cli_messages_name_the_option_and_animate_takes_debug(monkeypatch, capsys, tmp_path):
+    """Oracle: the options of --help. A timeout names `--timeout` (the library's `timeout_s`);
+    `animate --debug` is accepted as `run --debug` is (a traceback, then the one line)."""
+
+    def slow(*args, **kwargs):
+        raise SimulationError("stopped by `timeout_s` = 2 s. Hint: raise `timeout_s` or shorten the run.")
+
+    monkeypatch.setattr(run_module, "run_task", slow)
+    assert main(["run", "--timeout", "2", "--no-plots", "--out", str(tmp_path / "x")]) == FAILED
+    line = _one_line(capsys.readouterr().err)
+    assert "`--timeout` = 2 s" in line and "raise `--timeout`" in line and "timeout_s" not in line
+    assert main(["animate", "--debug", str(tmp_path / "missing")]) == IO
+    assert "Traceback (most recent call last)" in capsys.readouterr().err

@@ -89,7 +89,9 @@ def test_analyze_writes_the_figures_and_the_report(ur5_run, tmp_path):
     assert report["controller"] == "A" and report["evidence"]
     ev = {e["check"]: e for e in a.evidence}
     assert ev["ledger_residual_vs_energy_moved"]["passed"] and ev["min_dissipation_step_J"]["passed"]
-    assert ev["robot_passivity_margin_J"]["value"] > 0.0  # robot = arm + ctrl, found through the wiring
+    # the check's value is the margin's minimum over t (0 at t0 for a passive robot)
+    margin = ev["robot_passivity_margin_J"]
+    assert margin["passed"] and -1e-6 <= margin["value"] <= 0.0 and "minimum over t" in margin["criterion"]
 
 
 def test_forces_match_the_interface_state(ur5_run):

@@ -45,9 +45,26 @@ def test_stale_figures_go_and_other_files_stay(tmp_path, previous):
     (out / "notes.txt").write_text("mine")
     run_task(duration=DURATION, out=out, plots=True)
     assert sorted(p.name for p in out.iterdir()) == sorted({*RESULT_FILES, "notes.txt"})
+    assert "Figures: `forces.png`, `energy.png`, `contact.png`." in (out / "report.md").read_text()
     run_task(duration=DURATION, out=out, plots=False)
     assert not (out / "forces.png").exists() and (out / "notes.txt").read_text() == "mine"
+    assert "Figures: none (plots were off)." in (out / "report.md").read_text()  # lists what is there
     assert _siblings(out) == ["run"]  # no temporary folder left
+
+
+def test_list_parameters_shows_the_preload_a_run_uses():
+    """Oracle: the preload of the configuration a run is built from (scenarios.configure), which
+    site.target_force sets unless motion.preload is given; the other values are the defaults."""
+    from phmassage.tasks.run import list_parameters
+    from phmassage.tasks.scenarios import configure, scenario_config
+
+    for task in ("pressing", "kneading", "rolling"):
+        lines = dict(line.split(" = ", 1) for line in list_parameters("lying", task).splitlines())
+        used = configure("lying", task)["motion"].preload
+        assert lines["motion.preload"].startswith(f"{used!r}  (from site.target_force unless set")
+        assert used != scenario_config("lying", task)["motion"].preload
+        assert lines["site.target_force"] == repr(scenario_config("lying", task)["site"].target_force)
+    assert "motion.preload" not in list_parameters("lying", "tapping")  # a stroke from above: none
 
 
 def test_result_name_taken_by_a_folder_is_refused_before_the_run(tmp_path, monkeypatch):

@@ -25,7 +25,8 @@ def test_untouched_run_is_coupled_stable(run):
     sc, res = run
     a = analyze(sc, res)
     assert a.coupled_stable
-    assert _check(a, "robot_passivity_margin_J")["value"] > 0.0  # the robot dissipated energy
+    # the value the check reads: the margin's minimum over t, 0 at t0 for a robot that dissipates
+    assert _check(a, "robot_passivity_margin_J")["value"] == pytest.approx(0.0, abs=1e-9)
 
 
 def test_negative_dissipation_and_robot_generation_are_caught(run):

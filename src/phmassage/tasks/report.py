@@ -543,9 +543,9 @@ def _evidence(result, metrics, robot) -> list:
     evidence.append(
         _check(
             "robot_passivity_margin_J",
-            float(margin[-1]) if margin.size else 0.0,
+            margin_min,
             margin_min >= tol["passivity_floor_J"],
-            "final value; its minimum over t must be ≥ -1e-6 J: ΔH_c ≤ ∫P_interaction + ∫∂H_c/∂t",
+            "minimum over t ≥ -1e-6 J: ΔH_c ≤ ∫P_interaction + ∫∂H_c/∂t",
         )
     )
     # storage bound: H(t) − H(0) ≤ ∫∂H/∂t + ∫P_nonpassive + ∫P_supplied (the network is passive)

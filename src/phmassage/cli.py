@@ -202,7 +202,8 @@ def _add_sweep_parser(sub) -> None:
         help="run a task over a grid or sample of parameters; write a table and maps",
         description="Run one task at many points of parameter space (any dotted name of "
         "--list-parameters); write sweep.csv, sweep.parquet and heat maps or line plots into DIR. "
-        "An interrupted sweep, run again with the same arguments, resumes from its journal.",
+        "An interrupted sweep, run again with the same arguments, resumes from its journal and "
+        "retries the points that failed.",
     )
     _add_common_arguments(
         sweep,

@@ -61,7 +61,7 @@ def test_process_pool_matches_serial_and_resumes(spec, serial, tmp_path):
     with pytest.raises(KeyboardInterrupt):
         run_sweep(spec, tmp_path, backend="processes", workers=2, progress=False, on_row=stop_after_five)
     res = run_sweep(spec, tmp_path, backend="processes", workers=2, progress=False)
-    assert res.n_resumed == 5
+    assert res.n_resumed + res.n_retried == 5  # the failed points among the five run again
     assert [r["point"] for r in res.rows] == list(range(24))
     assert comparable(res.rows) == comparable(serial.rows)
 

@@ -142,7 +142,8 @@ def test_table_columns_and_files_agree(failing_sweep):
 
 
 def test_interrupted_sweep_resumes_with_every_point_once(tmp_path, failing_sweep):
-    """Oracle: the uninterrupted run of the same points (``failing_sweep``)."""
+    """Oracle: the uninterrupted run of the same points (``failing_sweep``); the failed point 0 is
+    retried on every resume (it fails again: a build error), the finished point 1 never."""
     spec = failing_sweep.spec
     seen = []
 
@@ -160,13 +161,16 @@ def test_interrupted_sweep_resumes_with_every_point_once(tmp_path, failing_sweep
         fh.write("2,120.0,pressing,ly")  # a line torn by a kill mid-write
     ran = []
     res = run_sweep(spec, tmp_path, backend="serial", progress=False, on_row=lambda r: ran.append(r["point"]))
-    assert ran == [2] and res.n_resumed == 2
+    assert ran == [0, 2] and res.n_resumed == 1 and res.n_retried == 1
+    assert "(1 resumed, 1 failed points retried, 1 failed" in res.summary_text()
     assert [r["point"] for r in res.rows] == [0, 1, 2]
     assert comparable(res.rows) == comparable(failing_sweep.rows)
     with (tmp_path / JOURNAL).open() as fh:
         assert len(fh.readlines()) == 1 + 3
-    again = run_sweep(spec, tmp_path, backend="serial", progress=False, on_row=lambda r: ran.append(r))
-    assert ran == [2] and again.n_resumed == 3  # nothing left to run
+    again = run_sweep(
+        spec, tmp_path, backend="serial", progress=False, on_row=lambda r: ran.append(r["point"])
+    )
+    assert ran == [0, 2, 0] and again.n_resumed == 2 and again.n_retried == 1  # only the failed one
 
 
 def test_journal_of_another_sweep_is_refused(tmp_path, failing_sweep):
@@ -291,7 +295,7 @@ def test_a_journal_written_before_a_result_column_existed_resumes(tmp_path, fail
     (tmp_path / "sweep.json").write_text((failing_sweep.folder / "sweep.json").read_text())
     ran = []
     res = run_sweep(spec, tmp_path, backend="serial", progress=False, on_row=lambda r: ran.append(r["point"]))
-    assert ran == [2] and res.n_resumed == 2
+    assert ran == [0, 2] and res.n_resumed == 1  # the failed point 0 is retried
     assert [r["books_close"] for r in res.rows] == [None, None, failing_sweep.rows[2]["books_close"]]
     assert comparable([{**r, "books_close": None} for r in res.rows[:2]]) == comparable(
         [{**r, "books_close": None} for r in failing_sweep.rows[:2]]

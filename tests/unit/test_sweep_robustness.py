@@ -237,3 +237,19 @@ def test_values_run_would_refuse_are_refused_before_any_point(tmp_path, capsys):
         assert rc == EXIT_CODES["bad_input"] and not out.exists(), argv
     err = capsys.readouterr().err
     assert "gives the value 3000.0 twice" in err and "`n` = 3 is the number of points of a `sample`" in err
+
+
+def test_a_resumed_sweep_retries_its_timed_out_points(tmp_path):
+    """Oracle: run_sweep's docstring: a point the journal holds as failed runs again on resume.
+    Point 0 times out under a 0.05-s limit; the same sweep without the limit finishes it, and
+    takes point 1 from the journal."""
+    spec = make_spec(grid={"controller.damping": [4.0, 8.0]}, duration=0.3, fixed=SHORT)
+    first = run_sweep(spec, tmp_path, backend="serial", progress=False, point_timeout=1e-3)
+    assert first.n_failed >= 1 and first.rows[0]["error"].startswith("PointTimeout")
+    ran = []
+    again = run_sweep(
+        spec, tmp_path, backend="serial", progress=False, on_row=lambda r: ran.append(r["point"])
+    )
+    failed_before = [r["point"] for r in first.rows if r["error"]]
+    assert ran == failed_before and again.n_retried == len(failed_before) and again.n_failed == 0
+    assert f"{len(failed_before)} failed points retried, 0 failed" in again.summary_text()

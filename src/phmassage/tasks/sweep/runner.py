@@ -34,6 +34,7 @@ class SweepResult:
     csv_path: Path
     parquet_path: Path
     n_resumed: int = 0  # rows taken from the journal of an earlier, interrupted sweep
+    n_retried: int = 0  # points that had failed in that journal, run again
     wall_time_s: float = 0.0
     figures: list[Path] = field(default_factory=list)
 
@@ -52,8 +53,9 @@ class SweepResult:
         # a run whose books did not close certifies nothing either way (TaskAnalysis.books_close)
         open_books = sum(1 for r in self.rows if r["coupled_stable"] is False and r["books_close"] is False)
         uncertified = f", {open_books} not certified: their books did not close" if open_books else ""
+        retried = f", {self.n_retried} failed points retried" if self.n_retried else ""
         return (
-            f"sweep of {len(self.rows)} points ({self.n_resumed} resumed, {self.n_failed} failed, "
+            f"sweep of {len(self.rows)} points ({self.n_resumed} resumed{retried}, {self.n_failed} failed, "
             f"{stable} coupled stable{uncertified}) in {self.wall_time_s:.1f} s; table: "
             f"{self.csv_path}, {self.parquet_path}"
         )
@@ -133,6 +135,9 @@ def run_sweep(
 ) -> SweepResult:
     """Run every point of `spec` not yet in the journal of `out`; write the table; return it.
 
+    A point the journal holds as failed (its error, a timeout, a worker that died) is run again:
+    a resumed sweep retries its failed points (``n_retried``; the summary says how many).
+
     Parameters
     ----------
     spec : SweepSpec
@@ -200,6 +205,9 @@ def run_sweep(
     types = column_types(spec)
     columns = spec.columns()
     done = finished_rows(folder, spec, types)
+    retried = sorted(i for i, row in done.items() if row["error"])  # failed (timed out, died): again
+    for i in retried:
+        del done[i]
     n_resumed = len(done)
     todo = [i for i in range(spec.n_points) if i not in done]
     wall0 = time.perf_counter()
@@ -237,5 +245,6 @@ def run_sweep(
         csv_path=paths.csv,
         parquet_path=paths.parquet,
         n_resumed=n_resumed,
+        n_retried=len(retried),
         wall_time_s=time.perf_counter() - wall0,
     )

@@ -29,8 +29,11 @@ Three severities:
 
 ``"warning"`` (:class:`~phmassage.errors.PHMassageWarning`; silent with ``sim.allow_implausible``)
     A value outside the physical range of :data:`RANGES` (wide: about ten times the spread of
-    published values), or between :data:`MIN_PER_PERIOD` and :data:`GOOD_PER_PERIOD` samples per
-    motion period (the peak force read up to 5 % low). A researcher may mean it.
+    published values), between :data:`MIN_PER_PERIOD` and :data:`GOOD_PER_PERIOD` samples per
+    motion period (the peak force read up to 5 % low), or fewer than :data:`MIN_SAMPLES` saved
+    samples after the ramp (``site.ramp_time``): the report's force statistics then cover those
+    few (or the whole run, if it ends before the ramp) and it does not assess the force targets.
+    A researcher may mean it (a short test run).
 
 ``sim.allow_implausible=true`` (command line: ``--allow-implausible``) is the flag: the warnings
 are silenced and the limits become warnings; the errors stay.

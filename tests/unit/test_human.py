@@ -142,8 +142,10 @@ def test_surface_attribute_default_plane():
     surfaces = pytest.importorskip("phmassage.contact.surfaces")
     body = HumanBody(HumanParams.lying())
     assert isinstance(body.surface, surfaces.Plane)
-    marker = object()
+    marker = surfaces.Sphere(0.1)
     assert HumanBody(HumanParams.lying(surface=marker)).surface is marker
+    with pytest.raises(ParameterError, match="`surface` must be None .* not a known surface"):
+        HumanParams.lying(surface=float("inf"))  # `--set human.surface=inf`
 
 
 @pytest.mark.parametrize(

@@ -67,10 +67,11 @@ def test_run_timeout_is_a_failed_run_with_nothing_written(tmp_path, capsys):
     out = tmp_path / "run"
     assert main(["run", "--timeout", "0.3", "--no-plots", "--out", str(out)]) == EXIT_CODES["run_failed"]
     err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0 and "stopped by `timeout_s` = 0.3 s" in err and "Hint:" in err
+    # the command line names its option, `--timeout`, where the library says `timeout_s`
+    assert err.count("\n") == 0 and "stopped by `--timeout` = 0.3 s" in err and "Hint:" in err
     assert list(tmp_path.iterdir()) == []
     assert main(["run", "--timeout", "-1", "--out", str(out)]) == EXIT_CODES["bad_input"]
-    assert "`timeout_s`" in capsys.readouterr().err
+    assert "`--timeout` must be positive" in capsys.readouterr().err
 
 
 class _Overflowing(Oscillator):

@@ -152,4 +152,5 @@ def test_console_script_skips_the_teardown_after_run_only(tmp_path):
     assert "coupled stable" in p.stdout and "teardown" not in p.stdout
     assert list(json.loads((out / "report.json").read_text())["timing"]) == KEYS
     p = _console(tmp_path, "animate", str(tmp_path / "none"))
-    assert p.returncode == 2 and "teardown" in p.stdout, (p.returncode, p.stdout, p.stderr)
+    # exit code 4: a folder that cannot be read
+    assert p.returncode == 4 and "teardown" in p.stdout, (p.returncode, p.stdout, p.stderr)

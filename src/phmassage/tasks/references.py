@@ -17,13 +17,13 @@ Motions (defaults of docs/physics.md §9.5):
   f = 1 Hz, d0 = 12 mm.
 * plucking (bo fa): ``x = (S/2) sin 2πft`` across the fibres at preload d0; S = 30 mm, f = 0.5 Hz,
   d0 = 15 mm.
+* tapping and rolling (the paper's future work): :mod:`phmassage.tasks.tapping` and
+  :mod:`phmassage.tasks.rolling`; their strokes begin after the ramp-in.
 
 These d0 are the records' defaults. A scenario run replaces them unless ``motion.preload`` is
 set: :func:`~phmassage.tasks.scenarios.configure` derives the preload from ``site.target_force``
 (the depth where the elastic tissue force reaches it, less half the pressing amplitude), e.g.
 20.2 mm for pressing and 25.2 mm for kneading and plucking on the lying person's tissue.
-* tapping and rolling (the paper's future work): :mod:`phmassage.tasks.tapping` and
-  :mod:`phmassage.tasks.rolling`; their strokes begin after the ramp-in.
 """
 
 from __future__ import annotations

@@ -29,8 +29,11 @@ Three severities:
 
 ``"warning"`` (:class:`~phmassage.errors.PHMassageWarning`; silent with ``sim.allow_implausible``)
     A value outside the physical range of :data:`RANGES` (wide: about ten times the spread of
-    published values), or between :data:`MIN_PER_PERIOD` and :data:`GOOD_PER_PERIOD` samples per
-    motion period (the peak force read up to 5 % low). A researcher may mean it.
+    published values), between :data:`MIN_PER_PERIOD` and :data:`GOOD_PER_PERIOD` samples per
+    motion period (the peak force read up to 5 % low), or fewer than :data:`MIN_SAMPLES` saved
+    samples after the ramp (``site.ramp_time``): the report's force statistics then cover those
+    few (or the whole run, if it ends before the ramp) and it does not assess the force targets.
+    A researcher may mean it (a short test run).
 
 ``sim.allow_implausible=true`` (command line: ``--allow-implausible``) is the flag: the warnings
 are silenced and the limits become warnings; the errors stay.
@@ -184,6 +187,21 @@ def _sampling(config, controller: str, out: list[Finding]) -> None:
                 f"`sim.duration` = {duration:g} s; the report's statistics (contact fraction, mean and "
                 f"peak force) need at least {MIN_SAMPLES}: use `sim.save_dt` ≤ "
                 f"{duration / MIN_SAMPLES:.3g} s.",
+            )
+        )
+    ramp = float(site.ramp_time)
+    n_after = math.floor((duration - ramp) / save_dt + 1e-9) + 1 if duration >= ramp else 0
+    if n_samples >= MIN_SAMPLES and n_after < MIN_SAMPLES:
+        out.append(
+            Finding(
+                ("sim.duration", "site.ramp_time"),
+                "warning",
+                f"`sim.duration` = {duration:g} s leaves {n_after} saved sample{'' if n_after == 1 else 's'} "
+                f"after the `site.ramp_time` = {ramp:g} s ramp (every `sim.save_dt` = {save_dt:g} s), "
+                f"fewer than the {MIN_SAMPLES} the force statistics need: they cover "
+                + ("the whole run" if n_after == 0 else "only those")
+                + " and the report does not assess the force targets; use `sim.duration` ≥ "
+                f"{ramp + (MIN_SAMPLES - 1) * save_dt:.3g} s.",
             )
         )
     # (parameter, its interval in s, what it samples, how it reads, the fix at GOOD_PER_PERIOD)

@@ -436,3 +436,33 @@ def test_slider_and_friction_kernels_compile_and_equal_the_plain_ones(rng):
         _slider_and_friction.py(q, xi, fn, tuple(c.tolist()), a)
         _slider_and_friction.jit(q, xi, fn, c, b)
         assert_close(b, a, rtol=1e-12, atol=1e-15, what="slider and friction kernels")
+
+
+def steady_sliding_force(Y: float, v: float, eps_v: float, eps_f: float) -> float:
+    """|w| at which the slider slips at speed v under yield force Y: the exact root of
+    v = ε_v|w|/√D, D = smoothmax(Y² − |w|², 0; ε_f²), i.e. with r = v²/(v² + ε_v²)
+    |w|² = ½ r (Y² + √(Y⁴ + ε_f⁴ (v² + ε_v²)/ε_v²))."""
+    r = v * v / (v * v + eps_v * eps_v)
+    return math.sqrt(0.5 * r * (Y * Y + math.sqrt(Y**4 + eps_f**4 * (v * v + eps_v * eps_v) / eps_v**2)))
+
+
+@pytest.mark.parametrize("mu", [0.0, 0.01, 0.4])
+@pytest.mark.parametrize("v", [0.01, 0.05, 0.11])
+def test_steady_sliding_force_is_the_closed_form_of_the_regularized_law(mu, v):
+    """Oracle: the closed form above (solved by hand from the law in the class docstring). It is
+    the bound the docstrings state: the Coulomb value Y v/√(v² + ε_v²) when Y ≫ ε_f, and
+    ε_f √(v/(2ε_v)) (not ~ε_f) when Y → 0: μ = 0 still leaves 0.25 N at 0.05 m/s."""
+    params = TangentialTissueParams(friction_coefficient=mu)
+    el = TangentialSpringSlider(params)
+    fn = 20.0
+    Y = mu * fn
+    w = steady_sliding_force(Y, v, params.velocity_regularization, params.force_regularization)
+    eta = el.slip_rate(np.array([w / params.tangential_stiffness, 0.0, 0.0]), fn)
+    assert eta[0] == pytest.approx(v, rel=1e-9) and abs(eta[1]) < 1e-15
+    coulomb = Y * v / math.hypot(v, params.velocity_regularization)
+    if mu == 0.4:
+        assert w == pytest.approx(coulomb, rel=1e-5)  # at Y = 8 N ≫ ε_f the excess is ≤ 2e-5 N
+    if mu == 0.0:
+        eps_f, eps_v = params.force_regularization, params.velocity_regularization
+        assert w == pytest.approx(eps_f * math.sqrt(v / (2 * eps_v)), rel=1e-2)  # its asymptote
+        assert w > 2 * eps_f  # the old docstring's "up to ~ε_f" was wrong

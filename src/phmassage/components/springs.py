@@ -328,9 +328,10 @@ class TangentialTissueParams:
         ε_ω > 0, rad/s; ``ε_v / r_c`` if None.
     force_regularization : float
         ε_f > 0, N: width of the smooth yield surface; it keeps the slip rate finite when the
-        spring force reaches or exceeds μ f_n (also at f_n = 0). Sliding faster than about
-        ``ε_v μ f_n/ε_f`` (0.16 m/s at the defaults and f_n = 20 N) lets the force exceed
-        μ f_n by about ε_f.
+        spring force reaches or exceeds μ f_n (also at f_n = 0). It leaves a residual force
+        where μ f_n is small: sliding at v, the force tends to ``ε_f √(v/(2ε_v))`` as
+        μ f_n → 0 (0.25 N at 0.05 m/s with the defaults, also with μ = 0); where μ f_n ≫ ε_f
+        the force is the Coulomb value to ~1e-5 N (:class:`TangentialSpringSlider`, "Bounds").
     torque_regularization : float or None
         ε_τ > 0, N·m; ``ε_f r_c`` if None.
     """
@@ -585,10 +586,17 @@ class TangentialSpringSlider(AbstractPHSystem):
     ``C = diag(ε_v/√D_t, ε_v/√D_t, ε_ω/√D_φ) ≻ 0``; hence ``Ṗ = w_Rᵀξ − P_slip`` with the
     explicit slider dissipation ``P_slip = w_Lᵀη = (ε_v|w_t|²/√D_t + ε_ω τ²/√D_φ) ≥ 0``.
 
-    **Bounds.** While sliding at speed v the force settles at ``|w_t| = Y v/√(v² + ε_v²) < Y``
-    (the Coulomb value), so ``k_t|(x, y)| ≤ μ f_n`` and ``P ≤ (μ f_n)²/(2k_t) + (μ r_c f_n)²/(2k_φ)``
-    (up to ~ε_f when sliding faster than ``ε_v Y/ε_f`` or when f_n drops faster than the slider
-    can unload).
+    **Bounds.** Sliding steadily at speed v, the force settles at the root of ``v = ε_v|w_t|/√D_t``::
+
+        |w_t|² = ½ r (Y² + √(Y⁴ + ε_f⁴ (v² + ε_v²)/ε_v²)),    r = v²/(v² + ε_v²).
+
+    For ``Y ≫ ε_f`` that is the Coulomb value ``Y v/√(v² + ε_v²) < Y`` (it exceeds it by about
+    ``(v ε_f²/2ε_v)²/(2Y³)``: 2e-5 N at Y = 8 N and 0.11 m/s with the defaults), so
+    ``k_t|(x, y)| ≤ μ f_n`` and ``P ≤ (μ f_n)²/(2k_t) + (μ r_c f_n)²/(2k_φ)`` up to that excess (and
+    while f_n drops faster than the slider can unload).  As ``Y → 0`` (light contact, unloading,
+    or μ = 0) it tends to the viscoplastic residual ``ε_f √(v/(2ε_v))``: 0.25 N at 0.05 m/s with
+    the defaults, so a contact with μ = 0 is not frictionless; the residual scales with
+    ``force_regularization`` ε_f (a smaller one makes the slider stiffer to integrate).
 
     As a PH element: port ``contact`` (3, effort_out: ξ = (v_x, v_y, ω_z) in, w_R out), signal
     input ``normal_force`` (1, N). The contact interface calls the kernel :func:`spring_slider`.

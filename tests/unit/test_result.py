@@ -7,7 +7,7 @@ import csv
 import numpy as np
 import pytest
 
-from phmassage.errors import ParameterError
+from phmassage.errors import ParameterError, ResourceError
 from phmassage.simulate import SimulationResult, simulate
 from phmassage.simulate.toys import Oscillator, PressedMass
 
@@ -235,3 +235,16 @@ def test_repr_and_stats(run):
     # every switch starts a dwell window that ends the next segment at t_e + min_dwell
     assert run.stats.segments == 2 * len(run.events) + 1
     assert run.stats.rhs_calls >= run.stats.nfev > 0 and run.stats.wall_time > 0
+
+
+def test_to_csv_creates_folders_and_refuses_unwritable_paths(run, tmp_path):
+    """Oracle: `to_csv` follows `save`'s rule (one helper): a missing folder is created and the
+    path returned; a parent that is a file is a ResourceError naming the path (before: raw
+    FileNotFoundError / NotADirectoryError from numpy)."""
+    written = run.to_csv(tmp_path / "new" / "deeper" / "run.csv")
+    assert written == tmp_path / "new" / "deeper" / "run.csv" and written.is_file()
+    (tmp_path / "plain").write_text("a file, not a folder")
+    with pytest.raises(ResourceError, match=r"cannot write the table `.*plain/run\.csv`"):
+        run.to_csv(tmp_path / "plain" / "run.csv")
+    with pytest.raises(ResourceError, match=r"cannot write the result `.*plain/run\.npz`"):
+        run.save(tmp_path / "plain" / "run.npz")

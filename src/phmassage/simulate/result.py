@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import FileFormatError, ParameterError, ResourceError
+from ..errors import FileFormatError, ParameterError
 from ..system import StateLayout
 from .ledger import EnergyLedger
-from .resultfile import read_result, result_path
+from .resultfile import read_result, result_path, writing
 
 __all__ = ["SimulationResult", "Event", "SimulationStats"]
 
@@ -310,20 +310,16 @@ class SimulationResult:
             "method": self.method,
             "ledger_lines": names,
         }
-        try:
-            target.parent.mkdir(parents=True, exist_ok=True)
-            with open(target, "wb") as fh:  # exactly this file (savez would add .npz to a name)
-                np.savez(
-                    fh,
-                    t=self.t,
-                    x=self.x,
-                    mode=self.mode,
-                    ledger=arr,
-                    residual=self.ledger.residual,
-                    meta=np.array(json.dumps(meta)),
-                )
-        except OSError as exc:
-            raise ResourceError(f"cannot write the result `{target}`: {exc}") from exc
+        with writing(target, "result"), open(target, "wb") as fh:  # exactly this file (savez would add .npz)
+            np.savez(
+                fh,
+                t=self.t,
+                x=self.x,
+                mode=self.mode,
+                ledger=arr,
+                residual=self.ledger.residual,
+                meta=np.array(json.dumps(meta)),
+            )
         return target
 
     @classmethod
@@ -366,10 +362,17 @@ class SimulationResult:
             method=meta["method"],
         )
 
-    def to_csv(self, path) -> None:
-        """Write a tidy table: one row per sample; columns ``t``, ``mode.<c>`` (the mode index: 1
-        in contact, 0 separated for a contact), every state entry, every ledger line and
-        ``residual`` (SI units, J for energies)."""
+    def to_csv(self, path) -> Path:
+        """Write a tidy table to `path`: one row per sample; columns ``t``, ``mode.<c>`` (the mode
+        index: 1 in contact, 0 separated for a contact), every state entry, every ledger line and
+        ``residual`` (SI units, J for energies).  Missing parent folders are created, as
+        :meth:`save` does.  Returns the path written.
+
+        Raises
+        ------
+        ResourceError
+            If the file or its folder cannot be written.
+        """
         cols = ["t"] + [f"mode.{c}" for c in self.switched_components]
         for name, size in self.layout:
             cols += [name] if size == 1 else [f"{name}[{k}]" for k in range(size)]
@@ -377,7 +380,9 @@ class SimulationResult:
         cols += [f"ledger.{n}" for n in names] + ["residual"]
         table = np.column_stack([self.t, self.mode, self.x, arr, self.ledger.residual])
         fmt = ["%.17g"] + ["%d"] * self.mode.shape[1] + ["%.17g"] * (table.shape[1] - 1 - self.mode.shape[1])
-        np.savetxt(path, table, delimiter=",", header=",".join(cols), comments="", fmt=fmt)
+        with writing(path, "table") as target:
+            np.savetxt(target, table, delimiter=",", header=",".join(cols), comments="", fmt=fmt)
+        return target
 
     def __repr__(self) -> str:
         return (

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import zipfile
+from contextlib import contextmanager
 from pathlib import Path
 from typing import NamedTuple
 
@@ -27,7 +28,7 @@ import numpy as np
 from ..errors import FileFormatError, ParameterError, ResourceError
 from .ledger import LINE_SIGNS
 
-__all__ = ["ResultArrays", "read_result", "result_path", "RESIDUAL_TOLERANCE"]
+__all__ = ["ResultArrays", "read_result", "result_path", "writing", "RESIDUAL_TOLERANCE"]
 
 #: the recomputed residual must match the stored one to this, relative to the energy moved
 #: (both come from the same lines by the same sums: in practice they agree to round-off)
@@ -82,6 +83,23 @@ def result_path(path) -> Path:
         f"`path` must end in .npz (or have no suffix, then .npz is added); got {str(path)!r}. "
         "Hint: `to_csv` writes a CSV table."
     )
+
+
+@contextmanager
+def writing(path, what: str):
+    """Around the writing of the file `path` (the ``what``, e.g. ``"result"``): its missing parent
+    folders are created first (as the CLI's ``--out`` does), and an ``OSError`` (a parent that is a
+    file, no permission, `path` a folder, a full disk) becomes a
+    :class:`~phmassage.errors.ResourceError` naming `path`.  Yields `path` as a ``Path``.
+    """
+    path = Path(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        yield path
+    except ResourceError:
+        raise
+    except OSError as exc:
+        raise ResourceError(f"cannot write the {what} `{path}`: {exc}") from exc
 
 
 def _bad(path, what: str) -> FileFormatError:

@@ -161,6 +161,10 @@ def test_a_structure_bad_only_near_the_initial_state_is_refused():
 
 
 def test_failures_at_perturbed_samples_are_skipped_but_not_at_the_initial_state():
+    """Oracle: a member that raises only away from x = 0 passes the build; one that raises at the
+    initial state is a ParameterError naming the component and its member, the exception chained
+    (before: the bare RuntimeError)."""
+
     def only_at_zero(x):
         if x[0] != 0.0:
             raise RuntimeError("outside my domain")
@@ -172,8 +176,13 @@ def test_failures_at_perturbed_samples_are_skipped_but_not_at_the_initial_state(
     def never(x):
         raise RuntimeError("cannot evaluate")
 
-    with pytest.raises(RuntimeError, match="cannot evaluate"):
+    with pytest.raises(
+        ParameterError,
+        match=r"component `broken` \(_Linear1\.structure, test_network_contract\.py:\d+\) raised "
+        r"RuntimeError \(cannot evaluate\) at the network's initial state",
+    ) as info:
         _with("broken", _Linear1(R=never)).build()
+    assert isinstance(info.value.__cause__, RuntimeError)
 
 
 def test_check_structures_at_one_state():

@@ -447,6 +447,37 @@ def test_a_switched_element_reads_its_signals():
     assert "gear: switched Dirac structure, modes forward/back" in net.describe()
 
 
+def test_a_switching_function_that_raises_at_the_initial_state_is_named():
+    """Oracle: a gear whose switching function divides by zero at t = 0 fails the build with a
+    ParameterError naming the element, its switching function and the initial state, the
+    ZeroDivisionError chained (before: the bare ZeroDivisionError from `initial_mode`); a
+    library error raised there (a ParameterError of the user's) passes as it is."""
+
+    def builder(switching_function):
+        b = NetworkBuilder()
+        b.add("mass", Mass(1.0, ports=("p",)))
+        b.add("spring", Spring(10.0, ports=("p",)))
+        gear = SwitchedDirac({"forward": transformer_dirac(2.0), "back": transformer_dirac(0.5)})
+        b.interconnect("gear", gear, switching_function=switching_function)
+        b.connect("mass.p", "gear.0")
+        b.connect("gear.1", "spring.p")
+        return b
+
+    with pytest.raises(
+        ParameterError,
+        match=r"the switching function of `gear` \(<lambda>, test_network_elements\.py:\d+\) raised "
+        r"ZeroDivisionError \(.*\) at the network's initial state .*computing the initial mode",
+    ) as info:
+        builder(lambda t, s: 1.0 / t).build()
+    assert isinstance(info.value.__cause__, ZeroDivisionError)
+
+    def refuses(t, s):
+        raise ParameterError("`gear` refuses")
+
+    with pytest.raises(ParameterError, match="^`gear` refuses$"):
+        builder(refuses).build()
+
+
 def test_a_feedthrough_chain_through_two_transformers_is_accepted():
     """Oracle: a damper c behind a lever of 2 and a gear of 1.5 acts on the mass as c·3² (the
     chain is a transformer of +3, docs/conventions.md): ṗ = −9c·p/m; no loop, the damper is

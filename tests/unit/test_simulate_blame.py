@@ -1,5 +1,5 @@
 """A callback of the network that raises or returns NaN during a run is reported as a
-SimulationError naming it (phmassage.simulate.blame, run.py's failure handling)."""
+SimulationError naming it (phmassage.network.blame, run.py's failure handling)."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ from tests.helpers import clutch_network
 from phmassage.components.linear import Damper, Mass, Spring
 from phmassage.errors import SimulationError
 from phmassage.network import NetworkBuilder
+from phmassage.network.blame import find_culprit, probe_sources
 from phmassage.simulate import simulate
-from phmassage.simulate.blame import find_culprit, probe_sources
 from phmassage.system import AbstractPHSystem
 
 

@@ -22,6 +22,7 @@ The package, by idea:
 * :mod:`.general` — the inputs of a network by its causal plans (elements, resistive loops);
 * :mod:`.declaration` — what a network is declared of (a network used as a component is flattened);
 * :mod:`.checks` — the component contract and the structure and loop checks at sample states;
+* :mod:`.blame` — which user callback (source, switching function, component member) raised;
 * :mod:`.network` — :class:`Network` (right-hand side, ledger powers, named evaluation, switching);
 * :mod:`.evaluation` — :class:`NetworkEvaluation`, the checked evaluation of a state by name;
 * :mod:`.plan` — the per-mode evaluation plans: the hot paths as generated functions;

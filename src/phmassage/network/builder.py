@@ -467,7 +467,9 @@ class NetworkBuilder:
             A component whose members are not a port-Hamiltonian system at one of the sample
             states: H, ∂H/∂x, J, R, g, S or P of the wrong shape (expected against actual) or not
             finite, J or S not skew, R or P not symmetric ⪰ 0 (the matrix's eigenvalue), naming
-            the component (:func:`phmassage.system.check_structure`).
+            the component (:func:`phmassage.system.check_structure`); or a user callback (a
+            component's member, an element's switching function) that raised at the initial
+            state, naming it, with its exception as ``__cause__``.
         """
         kind = resolve_kind(kernels)
         if not self._components:

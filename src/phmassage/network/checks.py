@@ -5,16 +5,19 @@
   declared, no ``has_feedthrough`` flag);
 * :func:`check_samples` — every component's structure is port-Hamiltonian, and every algebraic
   loop is affine and uniquely solvable, at the network's initial state (initial mode, every mode
-  of its switched elements) and two seeded perturbations of it.
+  of its switched elements) and two seeded perturbations of it.  A user callback (a component's
+  member, an element's switching function) that raises at the initial state is reported as a
+  :class:`~phmassage.errors.ParameterError` naming it (:mod:`.blame`), its exception chained.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..errors import ParameterError, PortError
+from ..errors import ParameterError, PHMassageError, PortError
 from ..ports import PowerPort, SignalPort
 from ..system import AbstractPHSystem, StateLayout
+from .blame import find_culprit
 
 __all__ = ["check_contract", "check_samples"]
 
@@ -91,11 +94,14 @@ def check_samples(network) -> None:
     The samples are evaluated through the network's contexts, so that signal inputs hold their
     values there.
     A loop whose check fails at the initial state is refused there (:class:`PortError`).
+    A user callback that raises at the initial state is a :class:`ParameterError` naming it
+    (the component and its member, or the element whose switching function it is), with the
+    exception as ``__cause__``; the library's own errors pass as they are.
     """
-    x0 = network.initial_state()
-    mode = network.initial_mode(x0)
-    network.check_structures(0.0, x0, mode)
-    network.check_loops(0.0, x0, mode)
+    x0 = _at_initial_state(network, "the initial state", network.initial_state)
+    mode = _at_initial_state(network, "the initial mode", network.initial_mode, x0)
+    _at_initial_state(network, "the structure check", network.check_structures, 0.0, x0, mode)
+    _at_initial_state(network, "the loop check", network.check_loops, 0.0, x0, mode)
     rng = np.random.default_rng(SAMPLE_SEED)
     for _ in range(2):
         x = x0 + SAMPLE_PERTURBATION * (1.0 + np.abs(x0)) * rng.standard_normal(x0.size)
@@ -110,3 +116,21 @@ def check_samples(network) -> None:
             # Only the verdict of `check_structure` (a ParameterError) says something about the
             # structure; any other failure says nothing about it, so that sample is skipped.
             continue
+
+
+def _at_initial_state(network, step: str, call, *args):
+    """``call(*args)``, one of the build's steps at the initial state (`step`, e.g. "the initial
+    mode"); the exception of a user callback becomes a ParameterError naming the callback."""
+    try:
+        return call(*args)
+    except PHMassageError:
+        raise
+    except Exception as err:
+        culprit = find_culprit(network, err)
+        if culprit is None:  # raised by the library's own code: a bug, reported as it is
+            raise
+        raise ParameterError(
+            f"{culprit.what} raised {type(err).__name__} ({err}) at the network's initial state "
+            f"(t = 0, each component's `default_state()`), computing {step} in `build()`; it must "
+            "be defined there."
+        ) from err

@@ -48,8 +48,8 @@ from typing import NamedTuple, final
 import numpy as np
 
 from ..errors import ParameterError, PHMassageError, SimulationError
+from ..network.blame import find_culprit, probe_sources
 from .assemble import Samples, assemble_result
-from .blame import find_culprit, probe_sources
 from .guards import Guard, NonFiniteSwitching, SegmentEvents, mode_for_value, mode_label, network_guards
 from .integrate import integrate_segment
 from .plant import LimitReached, NonFiniteRHS, Plant, RaisedRHS, make_jacobian

@@ -34,7 +34,7 @@ import numpy as np
 
 from .._validation import require_finite_entries
 from ..errors import ParameterError, PHMassageError, SimulationError
-from .blame import find_culprit
+from ..network.blame import find_culprit
 from .guards import mode_for_value, mode_label, mode_names
 from .policies import METHODS, EventPolicy, LimitPolicy, SavePolicy, SolverPolicy
 from .progress import Progress

@@ -1,12 +1,13 @@
-"""Which of a network's callbacks made a run fail: the diagnosis behind a failure message.
+"""Which of a network's callbacks made a run or a build fail: the diagnosis behind a failure message.
 
-A run fails at the simulate boundary (:mod:`.run`) when a call into the network raises or returns
-NaN.  The error a user sees should say *which* callback did it (an exported port's source, a
-component's method, an element's switching function, a user guard), at what time, with the
-original exception chained; nothing of this is paid on the hot path: it is worked out once, after
-the failure, from the exception's traceback and, when the traceback shows no user code (a
-source's value of the wrong shape fails in the network's own assignment), by calling each
-source once more at the failure time.
+A run fails at the simulate boundary (:mod:`phmassage.simulate.run`) when a call into the network
+raises or returns NaN; a build fails when a user callback raises at the initial state of the
+sample checks (:mod:`.checks`).  The error a user sees should say *which* callback did it (an
+exported port's source, a component's method, an element's switching function, a user guard), at
+what time, with the original exception chained; nothing of this is paid on the hot path: it is
+worked out once, after the failure, from the exception's traceback and, when the traceback shows
+no user code (a source's value of the wrong shape fails in the network's own assignment), by
+calling each source once more at the failure time.
 
 * :func:`find_culprit` reads the traceback: the innermost frame that runs a source, a switching
   function or a user guard (by code object), or a method of one of ``network.components`` (by
@@ -16,9 +17,10 @@ source once more at the failure time.
   not finite).
 
 Both read the network only through public members, looked up with ``getattr`` (a
-:class:`~phmassage.network.Network` has them; another :class:`~.protocol.SimulableNetwork` may
-not, and then gets the generic message): ``components``, ``declaration.exports`` (port →
-source), ``elements`` (name → element with ``switching_function``) and ``port_slice(port)``.
+:class:`~phmassage.network.Network` has them; another
+:class:`~phmassage.simulate.protocol.SimulableNetwork` may not, and then gets the generic
+message): ``components``, ``declaration.exports`` (port → source), ``elements`` (name → element
+with ``switching_function``) and ``port_slice(port)``.
 """
 
 from __future__ import annotations

@@ -358,7 +358,7 @@ def _run_with(args, figures) -> int:
         animate=args.animate,
     )
     if args.all:
-        grid = run_grid(**options)
+        grid = run_grid(**options, rename_options=lambda text: _cli_names("run", text))
         print(grid.table)
         if grid.n_failed:
             print(

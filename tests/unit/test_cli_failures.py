@@ -154,6 +154,22 @@ def test_run_all_exit_codes(tmp_path, monkeypatch, capsys):
     assert (tmp_path / "b" / "summary.json").is_file()
 
 
+def test_run_all_rows_name_the_timeout_option(tmp_path, monkeypatch, capsys):
+    """Oracle: the options of --help. A row of `run --all` names `--timeout`, as a single run's
+    message does, in the printed table and in summary.md / summary.json (before: `timeout_s`)."""
+
+    def slow(task, scenario, **kwargs):
+        raise SimulationError("stopped by `timeout_s` = 2 s. Hint: raise `timeout_s` or shorten the run.")
+
+    monkeypatch.setattr(run_module, "run_task", slow)
+    assert main(["run", "--all", "--timeout", "2", "--out", str(tmp_path / "b")]) == FAILED
+    out = capsys.readouterr().out
+    assert "error: stopped by `--timeout` = 2 s. Hint: raise `--timeout`" in out and "timeout_s" not in out
+    for name in ("summary.md", "summary.json"):
+        text = (tmp_path / "b" / name).read_text()
+        assert "`--timeout` = 2 s" in text and "timeout_s" not in text
+
+
 def _start(tmp_path, *argv):
     """A CLI process that prints 'ready' once main() runs (signals before it would hit the imports)."""
     code = f"import sys, phmassage.cli as c; print('ready', flush=True); sys.exit(c.main({list(argv)!r}))"

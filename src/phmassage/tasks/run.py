@@ -14,6 +14,7 @@ import shutil
 import tempfile
 import time
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -386,12 +387,15 @@ def run_grid(
     save_dt: float | None = None,
     timeout_s: float | None = None,
     animate: bool = False,
+    rename_options: Callable[[str], str] | None = None,
 ) -> GridResult:
     """Run the 5 × 2 task × scenario grid; write ``summary.md`` and ``summary.json``.
 
     The overrides are checked against all ten configurations before the first run (a bad value
     fails at once, not six times); a run that fails later is a row with its error, and the grid
-    goes on.
+    goes on.  `rename_options`, if given, rewrites each row's error message before it is
+    tabled and written: the CLI names its options there (``--timeout`` for `timeout_s`), as it
+    does in the message of a single run.
 
     Raises
     ------
@@ -430,9 +434,10 @@ def run_grid(
                 )
                 rows.append({**a.report_dict(), "error": None, "error_type": None})
             except PHMassageError as exc:
+                error = str(exc) if rename_options is None else rename_options(str(exc))
                 rows.append(
                     {"task": task, "scenario": scenario, "controller": controller}
-                    | {"error": str(exc), "error_type": type(exc).__name__}
+                    | {"error": error, "error_type": type(exc).__name__}
                 )
     header = (
         "| task | scenario | peak f_n (N) | mean f_n (N) | contact | dissipated (J) | ledger rel | "

@@ -360,6 +360,19 @@ def test_cli_animate_refuses_a_folder_that_is_not_a_run(tmp_path, capsys):
     assert "`result_dir`" in err and "no such folder" in err
 
 
+def test_cli_animate_exits_4_for_a_malformed_report(tmp_path, capsys):
+    """Oracle: the exit codes of phmassage.cli (docs): 4 for a file that is not what it should be,
+    here a report.json whose `run` record lacks its fields, or that is not JSON (before: exit 2,
+    a ParameterError, and exit 1, an internal error, for the bad JSON)."""
+    (tmp_path / "result.npz").write_bytes(b"")  # never read: the record is read first
+    (tmp_path / "report.json").write_text(json.dumps({"run": {"task": "pressing"}}))
+    assert main(["animate", str(tmp_path)]) == 4
+    assert "the key `run` is malformed" in capsys.readouterr().err
+    (tmp_path / "report.json").write_text("{not json")
+    assert main(["animate", str(tmp_path)]) == 4
+    assert "is not a phmassage report: not JSON" in capsys.readouterr().err
+
+
 @pytest.mark.slow
 def test_cli_run_animates_only_when_asked(tmp_path):
     """`phmassage run` is unchanged (no animation); `--animate` adds the page and the GIF."""

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from phmassage.contact.surfaces import Sphere
-from phmassage.errors import ParameterError, PHMassageWarning, ResourceError
+from phmassage.errors import FileFormatError, ParameterError, PHMassageWarning, ResourceError
 from phmassage.tasks.record import RunRecord, read_run_record, scenario_of_run
 
 
@@ -77,7 +77,12 @@ def test_old_report_without_record_warns_and_uses_defaults(tmp_path):
 def test_errors_name_the_folder_or_the_key(tmp_path):
     with pytest.raises(ResourceError, match="`folder`"):  # a file that cannot be read (exit code 4)
         read_run_record(tmp_path)
-    with pytest.raises(ParameterError, match="names no task"):
+    with pytest.raises(FileFormatError, match="names no task"):  # a file not what it should be (4)
         read_run_record(_folder(tmp_path, {"task": "pressing"}))
-    with pytest.raises(ParameterError, match="`run` is malformed"):
+    with pytest.raises(FileFormatError, match="report.json'?: the key `run` is malformed"):
         read_run_record(_folder(tmp_path, {"run": {"task": "pressing"}}))
+    with pytest.raises(FileFormatError, match="not a JSON object"):
+        read_run_record(_folder(tmp_path, ["run"]))
+    (tmp_path / "report.json").write_text("{not json")
+    with pytest.raises(FileFormatError, match="not JSON"):
+        read_run_record(tmp_path)

@@ -132,6 +132,8 @@ def load_run(folder) -> LoadedRun:
     ResourceError
         No such folder, or no ``result.npz`` or ``report.json`` in it (``phmassage animate``
         exits with 4, input/output).
+    FileFormatError
+        A ``report.json`` or ``result.npz`` that is not what it should be (exit 4 as well).
     ParameterError
         The rebuilt scenario's state layout is not the saved one.
     """

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ParameterError, PHMassageWarning, ResourceError
+from ..errors import FileFormatError, ParameterError, PHMassageWarning, ResourceError
 
 __all__ = ["RUN_KEY", "RunRecord", "read_run_record", "scenario_of_run"]
 
@@ -78,8 +78,14 @@ class RunRecord:
         }
 
     @classmethod
-    def from_json(cls, d: dict) -> RunRecord:
-        """Read the object written by :meth:`to_json`."""
+    def from_json(cls, d: dict, *, source: str = "report.json") -> RunRecord:
+        """Read the object written by :meth:`to_json` (from the file `source`, named in the error).
+
+        Raises
+        ------
+        FileFormatError
+            A field missing or of the wrong type.
+        """
         try:
             return cls(
                 task=str(d["task"]),
@@ -89,8 +95,8 @@ class RunRecord:
                 save_dt=None if d.get("save_dt") is None else float(d["save_dt"]),
                 overrides=tuple((str(n), v) for n, v in d.get("overrides", ())),
             )
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ParameterError(f"report.json key `{RUN_KEY}` is malformed: {exc!r}.") from exc
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise FileFormatError(f"{source!r}: the key `{RUN_KEY}` is malformed: {exc!r}.") from exc
 
     def write_into(self, report_path) -> None:
         """Add this record under ``"run"`` to the ``report.json`` at `report_path`."""
@@ -106,27 +112,36 @@ def read_run_record(folder) -> RunRecord:
     Raises
     ------
     ResourceError
-        The folder has no ``report.json`` (a file that cannot be read).
-    ParameterError
-        Its record names no task and scenario.
+        The folder has no ``report.json``, or it cannot be read.
+    FileFormatError
+        A ``report.json`` that is not a JSON object, a malformed record, or (without a record) one
+        that names no task, scenario, controller and duration.
     """
     path = Path(folder) / "report.json"
     if not path.is_file():
         raise ResourceError(
             f"`folder` {str(folder)!r} holds no report.json: not the output folder of `phmassage run`."
         )
-    report = json.loads(path.read_text())
+    try:
+        report = json.loads(path.read_text())
+    except OSError as exc:
+        raise ResourceError(f"cannot read {str(path)!r}: {exc}") from exc
+    except ValueError as exc:  # not JSON, or not UTF-8
+        raise FileFormatError(f"{str(path)!r} is not a phmassage report: not JSON ({exc}).") from exc
+    if not isinstance(report, dict):
+        raise FileFormatError(f"{str(path)!r} is not a phmassage report: not a JSON object.")
     if RUN_KEY in report:
-        return RunRecord.from_json(report[RUN_KEY])
+        return RunRecord.from_json(report[RUN_KEY], source=str(path))
     if not {"task", "scenario", "controller", "duration_s"} <= report.keys():
-        raise ParameterError(f"{str(path)!r} names no task, scenario, controller and duration.")
+        raise FileFormatError(f"{str(path)!r} names no task, scenario, controller and duration.")
     warnings.warn(
         f"{str(path)!r} has no `{RUN_KEY}` record (written before it existed): the scenario is "
         "rebuilt with its default parameters, which may differ from the run's overrides.",
         PHMassageWarning,
         stacklevel=2,
     )
-    return RunRecord(report["task"], report["scenario"], report["controller"], float(report["duration_s"]))
+    old = {k: report[k] for k in ("task", "scenario", "controller")} | {"duration": report["duration_s"]}
+    return RunRecord.from_json(old, source=str(path))
 
 
 def scenario_of_run(folder):
@@ -136,8 +151,10 @@ def scenario_of_run(folder):
     ------
     ResourceError
         No ``report.json``.
+    FileFormatError
+        A malformed ``report.json`` or record (:func:`read_run_record`).
     ParameterError
-        A malformed record, or an override that cannot be rebuilt.
+        An override that cannot be rebuilt.
     """
     from .scenarios import build_scenario
 

@@ -103,6 +103,19 @@ def test_as_reference():
         as_reference("reference", lambda t: [t], 1)
 
 
+def test_scalar_parameters_refuse_arrays(arm):
+    """Oracle: the docstrings (`size` an int; T(0), T_min, T_max and the transition floats, J;
+    `tol` a float): an array, even of one entry, is refused naming the parameter (before: each
+    passed the positivity check as an array)."""
+    with pytest.raises(ParameterError, match="`size` must be a number; got"):
+        as_reference("reference", [1.0, 2.0], [2])
+    for name in ("initial_energy", "min_energy", "max_energy", "transition"):
+        with pytest.raises(ParameterError, match=f"`{name}` must be a number; got"):
+            TankParams(**{name: [getattr(TankParams(), name)]})
+    with pytest.raises(ParameterError, match="`tol` must be a number; got"):
+        ImpedanceController(arm, stiffness=KQ, damping=D_THETA, reference=Q_D, tol=[1e-10])
+
+
 # ---------------------------------------------------------------------------------- construction
 def test_declaration(arm, ctrl_a):
     assert ctrl_a.state_layout == ()

@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 from tests.helpers import assert_close
 
+from phmassage.contact.surfaces import Capsule, Sphere
 from phmassage.errors import ParameterError
 from phmassage.tasks.references import TASKS, MassageMotion, PressingParams, smoothstep
+from phmassage.tasks.scenarios import SimulationParams, SiteParams
 
 
 def _motion(task, ramp=0.7):
@@ -53,3 +55,22 @@ def test_bad_input():
         MassageMotion("stroking", T_ws=np.eye(4), head_radius=0.02, start=[0, 0, 0])
     with pytest.raises(ParameterError, match="`params`"):
         MassageMotion("kneading", PressingParams(), T_ws=np.eye(4), head_radius=0.02, start=[0, 0, 0])
+
+
+@pytest.mark.parametrize(
+    "make, name",
+    [
+        (lambda v: PressingParams(frequency=v), "frequency"),
+        (lambda v: PressingParams(preload=v), "preload"),
+        (lambda v: SimulationParams(rtol=v), "rtol"),
+        (lambda v: SiteParams(target_force=v), "target_force"),
+        (lambda v: Sphere(v), "radius"),
+        (lambda v: Capsule(0.1, v), "half_length"),
+    ],
+)
+def test_scalar_parameters_refuse_one_entry_arrays(make, name):
+    """Oracle: the fields' docs (a float each: Hz, m, a tolerance, N): a one-entry list is refused
+    naming the field, while the number it holds is accepted (before: the list passed the check)."""
+    make(0.5)
+    with pytest.raises(ParameterError, match=f"`{name}` must be a number; got"):
+        make([0.5])

@@ -125,7 +125,7 @@ class HumanParams:
     rotational_damping: np.ndarray | None = None  # D_r diagonal on ω_b, N·m·s/rad, (3,); None = ζ 0.3
 
     def __post_init__(self):
-        m = require_positive("mass", self.mass)
+        m = require_positive("mass", self.mass, scalar=True)
         K = as_diagonal("stiffness", self.stiffness, 3).copy()
         require_positive("stiffness", K)
         D = as_diagonal("damping", self.damping, 3).copy()

@@ -338,7 +338,7 @@ def as_reference(name: str, value, size: int) -> AbstractReference:
     >>> as_reference("reference", [0.0, 0.5], 2)
     ConstantReference([0.0, 0.5])
     """
-    require_positive("size", size)
+    require_positive("size", size, scalar=True)
     if isinstance(value, AbstractReference):
         ref = value
     elif callable(value):

@@ -282,8 +282,8 @@ class HuntCrossleyParams:
     @classmethod
     def from_alpha(cls, *, stiffness: float, exponent: float, alpha: float) -> HuntCrossleyParams:
         """Build from ``α = λ/k`` (s/m) instead of λ."""
-        stiffness = require_positive("stiffness", stiffness)
-        alpha = require_nonnegative("alpha", alpha)
+        stiffness = require_positive("stiffness", stiffness, scalar=True)
+        alpha = require_nonnegative("alpha", alpha, scalar=True)
         return cls(stiffness=stiffness, exponent=exponent, damping=alpha * stiffness)
 
     @classmethod
@@ -332,8 +332,8 @@ class HuntCrossleyParams:
         3.0
         """
         e = _check_restitution(restitution)
-        v = require_positive("impact_velocity", impact_velocity)
-        k = require_positive("stiffness", stiffness)
+        v = require_positive("impact_velocity", impact_velocity, scalar=True)
+        k = require_positive("stiffness", stiffness, scalar=True)
         if relation not in RESTITUTION_RELATIONS:
             import difflib
 
@@ -379,7 +379,7 @@ class KelvinVoigtParams:
 
     def damping_ratio(self, mass: float) -> float:
         """``ζ = c/(2√(k m))`` for a mass `mass` (kg)."""
-        return self.damping / (2.0 * math.sqrt(self.stiffness * require_positive("mass", mass)))
+        return self.damping / (2.0 * math.sqrt(self.stiffness * require_positive("mass", mass, scalar=True)))
 
     def restitution(self, mass: float) -> float:
         """Unclamped free-impact restitution ``exp(−πζ/√(1 − ζ²))`` (docs/physics.md §4); 0 if ζ ≥ 1."""

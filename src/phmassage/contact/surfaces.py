@@ -236,7 +236,7 @@ class AbstractSurface(ABC):
         """
         self._require_chart()
         p = as_vector("p", p, 3)
-        tol = require_positive("tol", tol)
+        tol = require_positive("tol", tol, scalar=True)
         distance = self._closest_point(p).distance
         if not abs(distance) <= tol:
             raise ParameterError(
@@ -395,7 +395,7 @@ class Sphere(AbstractSurface):
     radius: float  # r, m
 
     def __post_init__(self):
-        object.__setattr__(self, "radius", require_positive("radius", self.radius))
+        object.__setattr__(self, "radius", require_positive("radius", self.radius, scalar=True))
 
     def _closest_point(self, x):
         norm = math.sqrt(float(x @ x))
@@ -552,8 +552,9 @@ class Capsule(AbstractSurface):
     half_length: float  # h, half the length of the axis segment, m
 
     def __post_init__(self):
-        object.__setattr__(self, "radius", require_positive("radius", self.radius))
-        object.__setattr__(self, "half_length", require_positive("half_length", self.half_length))
+        object.__setattr__(self, "radius", require_positive("radius", self.radius, scalar=True))
+        half_length = require_positive("half_length", self.half_length, scalar=True)
+        object.__setattr__(self, "half_length", half_length)
 
     def _axis_point(self, x):
         return np.array([0.0, 0.0, min(self.half_length, max(-self.half_length, float(x[2])))])

@@ -204,8 +204,8 @@ class EnergyLedger:
             and the line that moved most over that interval.
         """
         if tol is not None:
-            tol = require_nonnegative("tol", tol)
-        rel = require_nonnegative("rel", rel)
+            tol = require_nonnegative("tol", tol, scalar=True)
+        rel = require_nonnegative("rel", rel, scalar=True)
         r = self.residual
         if r.size == 0:
             return 0.0

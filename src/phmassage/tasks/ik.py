@@ -61,7 +61,7 @@ class _Constants:
 
 
 def _constants(n: int, posture_weight, damping, tol, max_iterations) -> _Constants:
-    require_positive("damping", damping)
+    require_positive("damping", damping, scalar=True)
     return _Constants(float(damping) ** 2 * np.eye(3), np.eye(n), posture_weight, tol, max_iterations)
 
 

@@ -61,9 +61,9 @@ class PressingParams:
     frequency: float = 0.5  # f, Hz
 
     def __post_init__(self):
-        require_nonnegative("preload", self.preload)
-        require_nonnegative("amplitude", self.amplitude)
-        require_positive("frequency", self.frequency)
+        require_nonnegative("preload", self.preload, scalar=True)
+        require_nonnegative("amplitude", self.amplitude, scalar=True)
+        require_positive("frequency", self.frequency, scalar=True)
 
 
 @dataclass(frozen=True)
@@ -75,9 +75,9 @@ class KneadingParams:
     frequency: float = 1.0  # f, Hz
 
     def __post_init__(self):
-        require_nonnegative("preload", self.preload)
-        require_nonnegative("radius", self.radius)
-        require_positive("frequency", self.frequency)
+        require_nonnegative("preload", self.preload, scalar=True)
+        require_nonnegative("radius", self.radius, scalar=True)
+        require_positive("frequency", self.frequency, scalar=True)
 
 
 @dataclass(frozen=True)
@@ -89,9 +89,9 @@ class PluckingParams:
     frequency: float = 0.5  # f, Hz
 
     def __post_init__(self):
-        require_nonnegative("preload", self.preload)
-        require_nonnegative("stroke", self.stroke)
-        require_positive("frequency", self.frequency)
+        require_nonnegative("preload", self.preload, scalar=True)
+        require_nonnegative("stroke", self.stroke, scalar=True)
+        require_positive("frequency", self.frequency, scalar=True)
 
 
 def default_motion_params(task: str):
@@ -151,9 +151,9 @@ class MassageMotion:
 
             raise ParameterError(f"`params` for task {task!r} must be {expected.__name__}; got {params!r}.")
         self.T_ws = as_pose("T_ws", T_ws)
-        self.head_radius = float(require_positive("head_radius", head_radius))
+        self.head_radius = float(require_positive("head_radius", head_radius, scalar=True))
         self.start = as_vector("start", start, 3)
-        self.ramp_time = float(require_positive("ramp_time", ramp_time))
+        self.ramp_time = float(require_positive("ramp_time", ramp_time, scalar=True))
         self._R = self.T_ws[:3, :3].copy()
         self._RT = self._R.T.copy()
         self._p = self.T_ws[:3, 3].copy()

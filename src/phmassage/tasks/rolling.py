@@ -40,9 +40,9 @@ class RollingParams:
     frequency: float = 0.5  # f, Hz: out-and-back strokes per second
 
     def __post_init__(self):
-        require_nonnegative("preload", self.preload)
-        require_nonnegative("stroke", self.stroke)
-        require_positive("frequency", self.frequency)
+        require_nonnegative("preload", self.preload, scalar=True)
+        require_nonnegative("stroke", self.stroke, scalar=True)
+        require_positive("frequency", self.frequency, scalar=True)
 
 
 def rolling_local(params: RollingParams, tau: float, head_radius: float):

@@ -94,9 +94,9 @@ class ControllerParams:
         object.__setattr__(self, "damping", np.array(require_nonnegative("damping", self.damping), float))
         if not require_finite("inertia_ratio", self.inertia_ratio) > 1.0:
             raise ParameterError(f"`inertia_ratio` B/B_θ must be > 1; got {self.inertia_ratio!r}.")
-        require_positive("cartesian_stiffness", self.cartesian_stiffness)
-        require_nonnegative("cartesian_damping", self.cartesian_damping)
-        require_nonnegative("posture_stiffness", self.posture_stiffness)
+        require_positive("cartesian_stiffness", self.cartesian_stiffness, scalar=True)
+        require_nonnegative("cartesian_damping", self.cartesian_damping, scalar=True)
+        require_nonnegative("posture_stiffness", self.posture_stiffness, scalar=True)
 
 
 @dataclass(frozen=True)
@@ -138,10 +138,10 @@ class SiteParams:
         require_finite("offset_x", self.offset_x)
         require_finite("offset_y", self.offset_y)
         object.__setattr__(self, "compensate", require_bool("compensate", self.compensate))
-        require_nonnegative("start_gap", self.start_gap)
-        require_positive("target_force", self.target_force)
-        require_positive("ramp_time", self.ramp_time)
-        require_positive("reference_rate", self.reference_rate)
+        require_nonnegative("start_gap", self.start_gap, scalar=True)
+        require_positive("target_force", self.target_force, scalar=True)
+        require_positive("ramp_time", self.ramp_time, scalar=True)
+        require_positive("reference_rate", self.reference_rate, scalar=True)
 
 
 @dataclass(frozen=True)
@@ -167,17 +167,17 @@ class SimulationParams:
     kernels: str = "auto"
 
     def __post_init__(self):
-        require_positive("duration", self.duration)
+        require_positive("duration", self.duration, scalar=True)
         require_choice("method", self.method, ("RK45", "DOP853", "Radau", "BDF", "LSODA", "CVODE"))
         if self.method == "CVODE":  # SUNDIALS (scikit-sundae): refused here if not installed
             from ..simulate.cvode import require_sksundae
 
             require_sksundae()
-        require_positive("rtol", self.rtol)
-        require_positive("atol", self.atol)
-        require_positive("max_step", self.max_step)
+        require_positive("rtol", self.rtol, scalar=True)
+        require_positive("atol", self.atol, scalar=True)
+        require_positive("max_step", self.max_step, scalar=True)
         require_choice("jacobian", self.jacobian, ("network", "fd", "solver"))
-        require_positive("save_dt", self.save_dt)
+        require_positive("save_dt", self.save_dt, scalar=True)
         require_choice("kernels", self.kernels, KINDS)
         require_choice("driver", self.driver, ("lean", "solve_ivp"))
         object.__setattr__(
@@ -280,7 +280,7 @@ def configure(
             raise ParameterError(
                 f"the duration is given twice: `duration` = {duration!r} and `sim.duration`; give one."
             )
-        items.append(("sim.duration", require_positive("duration", duration)))
+        items.append(("sim.duration", require_positive("duration", duration, scalar=True)))
     if kernels is not None:
         if "sim.kernels" in given:
             raise ParameterError(

@@ -61,7 +61,7 @@ class TappingParams:
 
     def __post_init__(self):
         for name in ("height", "depth", "impact_speed", "rate", "lift_time"):
-            require_positive(name, getattr(self, name))
+            require_positive(name, getattr(self, name), scalar=True)
         object.__setattr__(self, "_durations", self._stroke_durations())  # derived, not a field
         strike, hold, lift = self.durations()
         if hold < 0.0:

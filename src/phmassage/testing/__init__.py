@@ -668,7 +668,8 @@ def assert_ledger_closes(result, rtol: float = 1e-6, atol: float = 0.0) -> None:
         raise ParameterError(
             f"`result` must be a SimulationResult or an EnergyLedger; got {type(result).__name__}."
         )
-    rtol, atol = require_nonnegative("rtol", rtol), require_nonnegative("atol", atol)
+    rtol = require_nonnegative("rtol", rtol, scalar=True)
+    atol = require_nonnegative("atol", atol, scalar=True)
     scale = ledger.energy_dissipated
     if scale <= 0:
         scale = ledger.energy_moved

@@ -84,7 +84,7 @@ class ArmParams:
         require_nonnegative("motor_friction", Dm)
         if not isinstance(self.head_frame, str) or not self.head_frame:
             raise ParameterError(f"`head_frame` must be a non-empty frame name; got {self.head_frame!r}.")
-        r = require_positive("head_radius", self.head_radius)
+        r = require_positive("head_radius", self.head_radius, scalar=True)
         object.__setattr__(self, "stiffness", K)
         object.__setattr__(self, "rotor_inertia", B)
         object.__setattr__(self, "joint_damping", Dj)

@@ -206,7 +206,7 @@ class ImpedanceController(AbstractPHSystem):
     ):
         require_choice("variant", variant, VARIANTS)
         require_choice("method", method, ("newton", "fixed_point"))
-        require_positive("tol", tol)
+        require_positive("tol", tol, scalar=True)
         loop_class = OUTER_LOOPS[variant]
         if tank is not None and not isinstance(tank, TankParams):
             raise ParameterError(f"`tank` must be a TankParams or None; got {tank!r}.")

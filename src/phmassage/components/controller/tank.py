@@ -28,7 +28,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..._records import new_record
-from ..._validation import as_vector, require_nonnegative, require_positive
+from ..._validation import as_vector, require_finite, require_nonnegative, require_positive
 from ...errors import ParameterError
 from .laws import tank_gate
 
@@ -74,9 +74,10 @@ class TankParams:
     transition: float = 0.01  # ramp width of σ and h, J
 
     def __post_init__(self):
-        require_positive("min_energy", self.min_energy)
-        require_positive("max_energy", self.max_energy)
-        require_nonnegative("transition", self.transition)
+        require_positive("min_energy", self.min_energy, scalar=True)
+        require_positive("max_energy", self.max_energy, scalar=True)
+        require_nonnegative("transition", self.transition, scalar=True)
+        require_finite("initial_energy", self.initial_energy)
         if not self.min_energy < self.max_energy:
             raise ParameterError(
                 f"`min_energy` must be below `max_energy`; got {self.min_energy!r} and {self.max_energy!r}."

@@ -208,7 +208,7 @@ def run_sweep(
             "`dashboard` is the dashboard of a local Dask cluster: backend 'dask', no `scheduler`."
         )
     if point_timeout is not None:
-        point_timeout = require_positive("point_timeout", point_timeout)
+        point_timeout = require_positive("point_timeout", point_timeout, scalar=True)
     require_extra("pyarrow.parquet", "sweep", "a sweep (its table sweep.parquet)")
     folder = Path(out)
     check_output_folder(folder, (TABLE_CSV, TABLE_PARQUET, SPEC_JSON, JOURNAL))

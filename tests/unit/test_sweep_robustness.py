@@ -253,3 +253,33 @@ def test_a_resumed_sweep_retries_its_timed_out_points(tmp_path):
     failed_before = [r["point"] for r in first.rows if r["error"]]
     assert ran == failed_before and again.n_retried == len(failed_before) and again.n_failed == 0
     assert f"{len(failed_before)} failed points retried, 0 failed" in again.summary_text()
+
+
+def test_a_script_without_the_main_guard_is_refused_with_the_guard_named(tmp_path):
+    """A script calling ``run_sweep`` (processes back end) at its top level, with no
+    ``if __name__ == "__main__":``: each forkserver/spawn worker imports it again as ``__mp_main__``.
+
+    Oracle: multiprocessing's "Safe importing of main module" rule and run_sweep's docstring — the
+    worker's own call raises at once naming the guard, the caller raises ResourceError naming it
+    (not rows of WorkerDied), and the `out` folder, new, is not created.
+    """
+    import os
+    import subprocess
+
+    script = tmp_path / "unguarded.py"
+    out = tmp_path / "out"
+    script.write_text(
+        "from phmassage.tasks.sweep import make_spec, run_sweep\n"
+        "spec = make_spec(grid={'controller.stiffness': [100.0, 120.0]}, duration=0.05,\n"
+        "                 fixed=[('sim.save_dt', 0.0025)])\n"
+        f"run_sweep(spec, {str(out)!r}, backend='processes', workers=2, progress=False)\n"
+        "print('RETURNED')\n"
+    )
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, env=env, timeout=120)
+    assert proc.returncode == 1
+    assert "RETURNED" not in proc.stdout
+    assert "ResourceError: `run_sweep` was called while a worker process" in proc.stderr  # the worker's
+    assert "ResourceError: the sweep's worker processes cannot start" in proc.stderr  # the caller's
+    assert 'if __name__ == "__main__":' in proc.stderr.splitlines()[-1]
+    assert not out.exists()

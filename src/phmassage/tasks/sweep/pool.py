@@ -11,6 +11,10 @@ point killed it. Here the parent knows which point each worker runs, so:
   has its worker killed and replaced, and is a failed row;
 * shutting down (the end, an exception, Ctrl-C, SIGTERM) terminates every worker (SIGTERM, then
   SIGKILL after :data:`STOP_GRACE`) and waits for them;
+* a worker that exits with an error before it is ready (it sends :data:`READY` first) stops the
+  run with a :class:`~phmassage.errors.ResourceError`: it failed while Python started it, most
+  often re-importing the main module (a script calling the sweep at its top level, without
+  ``if __name__ == "__main__":``), and every other worker would fail the same way;
 * a worker whose parent disappears (SIGKILL of the sweep) exits on its own: it holds the read
   end of a *lifeline* pipe whose only write end is the parent's, and a thread of the worker
   exits the process when that pipe reaches end of file.
@@ -31,12 +35,16 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from multiprocessing.connection import wait
 
-__all__ = ["ProcessPool", "TIMEOUT_GRACE", "STOP_GRACE", "worker_main"]
+from ...errors import ResourceError
+
+__all__ = ["ProcessPool", "READY", "TIMEOUT_GRACE", "STOP_GRACE", "worker_main"]
 
 #: seconds a worker gets beyond ``point_timeout`` before it is killed
 TIMEOUT_GRACE = 5.0
 #: seconds between SIGTERM and SIGKILL at shutdown
 STOP_GRACE = 1.0
+#: the first message of a worker: it started (Python's start-up, the main module's import, passed)
+READY = "phmassage-worker-ready"
 
 
 def _watch_lifeline(lifeline) -> None:
@@ -50,11 +58,12 @@ def _watch_lifeline(lifeline) -> None:
 def worker_main(tasks, lifeline, function) -> None:
     """A worker: run ``function(*args)`` for each ``args`` received on `tasks`, send back the result.
 
-    Top-level (picklable for forkserver and spawn). Ends on ``None``, on end of file of `tasks`
-    or of `lifeline` (the parent is gone).
+    Top-level (picklable for forkserver and spawn). Sends :data:`READY` first. Ends on ``None``,
+    on end of file of `tasks` or of `lifeline` (the parent is gone).
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     threading.Thread(target=_watch_lifeline, args=(lifeline,), daemon=True).start()
+    tasks.send(READY)
     while True:
         try:
             job = tasks.recv()
@@ -72,6 +81,7 @@ class _Worker:
     lifeline: object  # the parent's (only) write end of the lifeline
     point: int | None = None
     started: float = 0.0
+    ready: bool = False  # it sent READY
 
 
 class ProcessPool:
@@ -198,8 +208,13 @@ class ProcessPool:
                         row = w.tasks.recv()
                     except (EOFError, OSError):
                         row = None
+                if row == READY:
+                    w.ready = True
+                    continue
                 if row is None:  # the worker died on this point
                     w.process.join(1.0)
+                    if not w.ready and w.process.exitcode is not None and w.process.exitcode > 0:
+                        raise ResourceError(_startup_text(w.process.exitcode))
                     row = self.failed_row(point, _death_text(w.process.exitcode))
                     self._stop(w, kill=True)
                     self.n_replaced += 1
@@ -225,6 +240,15 @@ class ProcessPool:
             if rows:
                 self._dispatch(pending, running)
             yield from rows
+
+
+def _startup_text(exitcode) -> str:
+    return (
+        f"the sweep's worker processes cannot start: one exited with code {exitcode} before running "
+        "any point (its traceback is on stderr). Each worker imports the main module again: a script "
+        'that calls `run_sweep` must call it under `if __name__ == "__main__":`, and its top level '
+        "must import without error."
+    )
 
 
 def _death_text(exitcode) -> str:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import inspect
 import signal
 import sys
 import threading
@@ -12,7 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..._validation import require_choice, require_positive
-from ...errors import ParameterError
+from ...errors import ParameterError, ResourceError
 from ..run import check_output_folder
 from .backends import BACKENDS, RUNNERS, require_extra
 from .journal import JOURNAL, Journal, finished_rows
@@ -111,6 +112,31 @@ class _Progress:
             self._bar.close()
 
 
+def _remove(paths: list[Path]) -> None:
+    """Remove the files and the (then empty) folder a sweep that did not start created."""
+    for path in paths:
+        with contextlib.suppress(OSError):
+            path.rmdir() if path.is_dir() else path.unlink()
+
+
+def _refuse_in_worker_import() -> None:
+    """ResourceError if this call runs in a worker process importing the main module again.
+
+    The ``forkserver`` and ``spawn`` start methods run the main script of the parent again in each
+    worker, as module ``__mp_main__`` (:mod:`multiprocessing`, "Safe importing of main module"):
+    a top-level ``run_sweep`` call would start a sweep inside every worker.
+    """
+    frame = inspect.currentframe()
+    while frame is not None:
+        if frame.f_code.co_name == "<module>" and frame.f_globals.get("__name__") == "__mp_main__":
+            raise ResourceError(
+                "`run_sweep` was called while a worker process of the 'processes' back end imports "
+                "the main module again (as `__mp_main__`): call it under "
+                '`if __name__ == "__main__":` in your script.'
+            )
+        frame = frame.f_back
+
+
 @contextlib.contextmanager
 def _sigterm_as_interrupt():
     """SIGTERM raises KeyboardInterrupt here (if nobody else handles it), so the sweep shuts down cleanly."""
@@ -192,9 +218,13 @@ def run_sweep(
         For a missing optional dependency (pyarrow; distributed for ``dask``: the message names
         the extra), an `out` that cannot be written, an unreachable scheduler; nothing runs.
         Also when ``sweep.parquet`` cannot be written, after ``sweep.csv`` is.
+        Also when the workers of the ``processes`` back end fail at start-up (a script calling
+        ``run_sweep`` at its top level, without the ``__main__`` guard); no table is written, and
+        an `out` that held no journal is left as it was.
     FileFormatError
         For an `out` folder whose ``sweep.json`` or journal is not one.
     """
+    _refuse_in_worker_import()
     require_choice("backend", backend, BACKENDS)
     for name, value in (("workers", workers), ("dask_local", dask_local)):
         if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
@@ -212,6 +242,7 @@ def run_sweep(
     require_extra("pyarrow.parquet", "sweep", "a sweep (its table sweep.parquet)")
     folder = Path(out)
     check_output_folder(folder, (TABLE_CSV, TABLE_PARQUET, SPEC_JSON, JOURNAL))
+    created = [p for p in (folder / SPEC_JSON, folder / JOURNAL, folder) if not p.exists()]
     folder.mkdir(parents=True, exist_ok=True)
     types = column_types(spec)
     columns = spec.columns()
@@ -234,14 +265,21 @@ def run_sweep(
             journal = Journal(folder / JOURNAL, columns, [done[i] for i in sorted(done)])
             bar = _Progress(spec.n_points, n_resumed, progress)
             rows = runner.rows(todo)
+            n_new = 0
             try:
                 for raw in rows:
                     row = normalise_row(raw, spec, types)
                     done[row["point"]] = row
                     journal.append(row)
+                    n_new += 1
                     bar.update(row)
                     if on_row is not None:
                         on_row(row)
+            except ResourceError:
+                if not n_new and folder / JOURNAL in created:  # workers that could not start
+                    journal.close()
+                    _remove(created)
+                raise
             finally:
                 rows.close()
                 journal.close()

@@ -158,3 +158,22 @@ def test_publish_removes_the_parents_it_made_on_failure(tmp_path):
     assert list(tmp_path.iterdir()) == []
     check_output_folder(tmp_path / "new" / "run")  # a folder that does not exist yet is fine
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("method", ["RK45", "DOP853", "Radau"])
+def test_a_method_given_to_simulate_scenario_takes_its_own_default_jacobian(monkeypatch, method):
+    """``simulate_scenario(sc, method=...)`` without `jacobian`: the scenario's jacobian goes with an
+    implicit method only. Oracle: simulate's rule (`jacobian` has no effect with an explicit method,
+    refused), so an explicit method gets None, an implicit one the scenario's ``sim.jacobian``;
+    a `jacobian` given with it is passed as given."""
+    from phmassage.simulate.policies import IMPLICIT
+    from phmassage.tasks.scenarios import build_scenario
+
+    seen = []
+    monkeypatch.setattr(run_module, "simulate", lambda *a, **options: seen.append(options))
+    sc = build_scenario("lying", "pressing", duration=DURATION)
+    run_module.simulate_scenario(sc, method=method)
+    assert seen[-1]["method"] == method
+    assert seen[-1]["jacobian"] == (sc.sim.jacobian if method in IMPLICIT else None)
+    run_module.simulate_scenario(sc, method=method, jacobian="fd")
+    assert seen[-1]["jacobian"] == "fd"

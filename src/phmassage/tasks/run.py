@@ -93,10 +93,12 @@ def simulate_scenario(scenario, *, save_dt: float | None = None, progress=None, 
     """Simulate a built :class:`~phmassage.tasks.scenarios.Scenario` with its own settings.
 
     The settings come from the scenario's ``sim`` section (method, rtol, atol, max_step,
-    jacobian, save_dt, driver); keyword arguments override them (``simulate``'s names).
+    jacobian, save_dt, driver); keyword arguments override them (``simulate``'s names). The
+    scenario's jacobian goes with an implicit method only: a `method` given here without a
+    `jacobian` takes it if implicit, and none if explicit (``RK45``, ``DOP853``).
     """
     sim = scenario.sim
-    implicit = sim.method in IMPLICIT
+    method = solver_options.get("method", sim.method)
     options = {
         "method": sim.method,
         "rtol": sim.rtol,
@@ -104,7 +106,7 @@ def simulate_scenario(scenario, *, save_dt: float | None = None, progress=None, 
         "max_step": sim.max_step,
         "save_dt": sim.save_dt if save_dt is None else save_dt,
         "progress": progress,
-        "jacobian": sim.jacobian if implicit else None,
+        "jacobian": sim.jacobian if method in IMPLICIT else None,
         "driver": sim.driver,
     }
     options.update(solver_options)

@@ -155,7 +155,7 @@ def test_x0_shape_message_names_the_components(net):
         ({"t_eval": [0.0, 5.0]}, "`t_eval` must lie within"),
         ({"n_points": 5, "save_dt": 0.1}, "at most one of"),
         ({"jacobian": "analytic", "method": "Radau"}, "`jacobian`"),
-        ({"jacobian": "fd", "method": "RK45"}, "no effect with method 'RK45'"),
+        ({"jacobian": "fd", "method": "RK45"}, "no effect with `method` = 'RK45'"),
         ({"mode0": (1,)}, "`mode0` is inconsistent"),
         ({"mode0": (0, 0)}, "`mode0` must have 1 entries"),
     ],

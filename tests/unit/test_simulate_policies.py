@@ -55,7 +55,7 @@ def test_solver_policy_defaults_and_tolerances():
         (lambda: SolverPolicy(atol=[1e-9, -1.0]), "`atol`"),
         (lambda: SolverPolicy(energy_atol=-1.0), "`energy_atol`"),
         (lambda: SolverPolicy(jacobian="exact", method="BDF"), "`jacobian` must be None"),
-        (lambda: SolverPolicy(jacobian="fd", method="DOP853"), "no effect with method 'DOP853'"),
+        (lambda: SolverPolicy(jacobian="fd", method="DOP853"), "no effect with `method` = 'DOP853'"),
         (lambda: SavePolicy(n_points=10, save_dt=0.1), "at most one of `t_eval`, `n_points`, `save_dt`"),
         (lambda: SavePolicy(n_points=2.5), "`n_points`"),
         (lambda: SavePolicy(n_points="ten"), "`n_points`"),

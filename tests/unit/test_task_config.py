@@ -120,3 +120,30 @@ def test_build_errors_of_an_override_name_the_dotted_parameter(override, match):
 
     with pytest.raises(ParameterError, match=match):
         build_scenario("lying", "pressing", duration=0.5, overrides=[override])
+
+
+@pytest.mark.parametrize(
+    "overrides, names",
+    [
+        ([("sim.method", "RK45"), ("sim.jacobian", "fd")], ("`sim.jacobian`", "`sim.method` = 'RK45'")),
+        ([("sim.method", "DOP853"), ("sim.jacobian", "network")], ("`sim.jacobian`", "`sim.method`")),
+        ([("sim.method", "CVODE"), ("sim.driver", "solve_ivp")], ("`sim.driver`", "`sim.method` = 'CVODE'")),
+    ],
+)
+def test_sim_overrides_the_method_would_ignore_are_refused_naming_both(overrides, names):
+    """Oracle: simulate's own rule (SolverPolicy refuses a jacobian with an explicit method, the
+    solve_ivp driver with CVODE): a run or sweep point setting them is refused, naming both; the
+    defaults (no jacobian or driver given) go with every method."""
+    from phmassage.simulate.policies import SolverPolicy
+    from phmassage.tasks.scenarios import scenario_config
+
+    config = scenario_config("lying", "pressing")
+    if "CVODE" in dict(overrides).values():
+        pytest.importorskip("sksundae")
+    with pytest.raises(ParameterError) as info:
+        apply_overrides(config, overrides)
+    assert all(name in str(info.value) for name in names)
+    apply_overrides(config, overrides[:1])  # the method alone, defaults for the rest: accepted
+    method, (field, value) = overrides[0][1], (overrides[1][0].split(".")[1], overrides[1][1])
+    with pytest.raises(ParameterError, match="has no effect with `method`"):
+        SolverPolicy(method=method, **{field: value})

@@ -37,6 +37,7 @@ __all__ = [
     "IMPLICIT",
     "JACOBIANS",
     "DRIVERS",
+    "check_method_options",
 ]
 
 #: Solvers by name (scipy.integrate.solve_ivp; "CVODE": SUNDIALS, :mod:`.cvode`); implicit ones
@@ -49,6 +50,28 @@ JACOBIANS = ("network", "fd", "solver")
 #: How scipy's solvers are driven over a segment (:mod:`.integrate`): the lean driver (default) or
 #: ``solve_ivp``; both give the same results bit for bit.
 DRIVERS = ("lean", "solve_ivp")
+
+
+def check_method_options(method: str, jacobian, driver: str, *, prefix: str = "") -> None:
+    """ParameterError for an option `method` would ignore: a `jacobian` with an explicit method,
+    `driver` ``"solve_ivp"`` with ``"CVODE"`` (SUNDIALS has its own loop). The one rule of
+    :class:`SolverPolicy` and of a scenario's ``sim`` overrides; `prefix` (``"sim."``) names them.
+
+    >>> check_method_options("RK45", "fd", "lean", prefix="sim.")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    phmassage.errors.ParameterError: `sim.jacobian` has no effect with `sim.method` = 'RK45'; ...
+    """
+    if jacobian is not None and method not in IMPLICIT:
+        raise ParameterError(
+            f"`{prefix}jacobian` has no effect with `{prefix}method` = '{method}'; "
+            f"use one of {', '.join(IMPLICIT)}."
+        )
+    if driver == "solve_ivp" and method == "CVODE":
+        raise ParameterError(
+            f"`{prefix}driver` = 'solve_ivp' has no effect with `{prefix}method` = 'CVODE' "
+            "(SUNDIALS runs its own loop); drive a scipy method, or leave the driver out."
+        )
 
 
 def positive(name: str, value, *, allow_inf: bool = False) -> float:
@@ -96,7 +119,8 @@ class SolverPolicy:
     ------
     ParameterError
         An unknown method or driver ("CVODE" without scikit-sundae included), a non-positive
-        tolerance or step, or a Jacobian option that an explicit method would ignore.
+        tolerance or step, or a Jacobian option that an explicit method would ignore
+        (:func:`check_method_options`; also driver ``"solve_ivp"`` with ``"CVODE"``).
 
     Examples
     --------
@@ -132,10 +156,7 @@ class SolverPolicy:
             raise ParameterError(
                 f"`jacobian` must be None, one of {choices} or a callable; got {jacobian!r}."
             )
-        if jacobian is not None and method not in IMPLICIT:
-            raise ParameterError(
-                f"`jacobian` has no effect with method '{method}'; use one of {', '.join(IMPLICIT)}."
-            )
+        check_method_options(method, jacobian, self.driver)
 
     @property
     def is_implicit(self) -> bool:

@@ -234,7 +234,8 @@ def apply_overrides(config: Mapping[str, object], overrides: Iterable[tuple[str,
     ------
     ParameterError
         For an unknown name (listing close matches) or a value the record refuses (naming the
-        dotted parameter).
+        dotted parameter); an override the record's other values make void (its
+        ``check_overrides(given, section)``: ``sim.jacobian`` with an explicit ``sim.method``).
     """
     items = override_items(overrides)
     known = parameter_names(config)
@@ -260,6 +261,9 @@ def apply_overrides(config: Mapping[str, object], overrides: Iterable[tuple[str,
         except (TypeError, ValueError) as exc:  # ParameterError is a ValueError
             names = ", ".join(f"`{section}.{f}`" for f in _at_fault(record, changes))
             raise ParameterError(f"invalid value for {names}: {exc}") from exc
+        check = getattr(out[section], "check_overrides", None)
+        if check is not None:  # a setting the record holds but its other values make void
+            check(set(changes), section)
     return out
 
 

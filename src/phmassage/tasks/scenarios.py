@@ -184,6 +184,20 @@ class SimulationParams:
             self, "allow_implausible", require_bool("allow_implausible", self.allow_implausible)
         )
 
+    def check_overrides(self, given: set[str], section: str = "sim") -> None:
+        """ParameterError if an override in `given` has no effect with this method (simulate's
+        rule, :func:`~phmassage.simulate.policies.check_method_options`): a ``jacobian`` given
+        with an explicit method, a ``driver`` ``"solve_ivp"`` given with ``"CVODE"``. The
+        defaults (jacobian ``"network"``, driver ``"lean"``) go with every method."""
+        from ..simulate.policies import check_method_options
+
+        check_method_options(
+            self.method,
+            self.jacobian if "jacobian" in given else None,
+            self.driver if "driver" in given else "lean",
+            prefix=f"{section}.",
+        )
+
 
 def scenario_config(scenario: str, task: str) -> dict[str, object]:
     """Default configuration sections of a scenario and task (each a frozen parameter record)."""

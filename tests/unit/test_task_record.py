@@ -81,3 +81,19 @@ def test_errors_name_the_folder_or_the_key(tmp_path):
         read_run_record(_folder(tmp_path, {"task": "pressing"}))
     with pytest.raises(ParameterError, match="`run` is malformed"):
         read_run_record(_folder(tmp_path, {"run": {"task": "pressing"}}))
+
+
+@pytest.mark.parametrize("env", ["numba", "python"])
+def test_the_kernel_kind_the_environment_chose_is_recorded(tmp_path, monkeypatch, env):
+    """``PHMASSAGE_KERNELS`` picks the kernels without an override: report.json["run"]["kernels"]
+    still says which. Oracle: phmassage.kernels.resolve_kind("auto") under that environment."""
+    from phmassage.kernels import numba_available
+    from phmassage.tasks.run import run_task
+
+    if env == "numba" and not numba_available():
+        pytest.skip("numba not installed")
+    monkeypatch.setenv("PHMASSAGE_KERNELS", env)
+    run_task(duration=0.3, out=tmp_path / "run", plots=False)
+    run = json.loads((tmp_path / "run" / "report.json").read_text())["run"]
+    assert run["overrides"] == [] and run["kernels"] == env
+    assert read_run_record(tmp_path / "run").kernels == env

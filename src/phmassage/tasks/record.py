@@ -3,9 +3,11 @@
 :func:`~phmassage.tasks.run.run_task` stores under the key ``"run"`` of ``report.json``::
 
     "run": {"task": "pressing", "scenario": "lying", "controller": "A", "duration": 10.0,
-            "save_dt": 0.01, "overrides": [["tissue.stiffness", 6000.0], ...]}
+            "save_dt": 0.01, "overrides": [["tissue.stiffness", 6000.0], ...], "kernels": "python"}
 
-(the overrides as given, values in JSON: numbers, booleans, strings, lists for vectors).
+(the overrides as given, values in JSON: numbers, booleans, strings, lists for vectors;
+``kernels`` the kind of law kernels the run used, ``sim.kernels`` resolved: ``"numba"`` or
+``"python"``, also when ``PHMASSAGE_KERNELS`` chose it; absent in folders written before).
 :func:`scenario_of_run` rebuilds the :class:`~phmassage.tasks.scenarios.Scenario` of a folder
 from it, so that ``SimulationResult.load(folder / "result.npz")`` can be evaluated again (forces,
 poses: ``phmassage animate``).  A folder written before the key existed is rebuilt from the
@@ -65,6 +67,7 @@ class RunRecord:
     duration: float
     save_dt: float | None = None
     overrides: tuple = ()  # ((dotted name, value), ...), values as given
+    kernels: str | None = None  # the kernel kind the run used (phmassage.kernels.resolve_kind)
 
     def to_json(self) -> dict:
         """The JSON object stored under ``report.json["run"]``."""
@@ -75,6 +78,7 @@ class RunRecord:
             "duration": float(self.duration),
             "save_dt": None if self.save_dt is None else float(self.save_dt),
             "overrides": [[str(n), _to_json(v)] for n, v in self.overrides],
+            "kernels": self.kernels,
         }
 
     @classmethod
@@ -88,6 +92,7 @@ class RunRecord:
                 duration=float(d["duration"]),
                 save_dt=None if d.get("save_dt") is None else float(d["save_dt"]),
                 overrides=tuple((str(n), v) for n, v in d.get("overrides", ())),
+                kernels=None if d.get("kernels") is None else str(d["kernels"]),
             )
         except (KeyError, TypeError, ValueError) as exc:
             raise ParameterError(f"report.json key `{RUN_KEY}` is malformed: {exc!r}.") from exc

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import PHMassageError, PHMassageWarning, ResourceError
+from ..kernels import resolve_kind
 from ..simulate import LimitPolicy, simulate
 from ..simulate.policies import IMPLICIT
 from .config import parameter_names, parse_assignment
@@ -229,9 +230,10 @@ def run_task(
                 figures.close()
         analysis.timing = clock.timing()
         analysis.write(tmp)
-        RunRecord(task, scenario, controller, built.sim.duration, built.sim.save_dt, tuple(items)).write_into(
-            tmp / "report.json"
-        )
+        kind = resolve_kind(built.sim.kernels)  # "auto" as $PHMASSAGE_KERNELS resolved it for the build
+        sim = built.sim
+        record = RunRecord(task, scenario, controller, sim.duration, sim.save_dt, tuple(items), kind)
+        record.write_into(tmp / "report.json")
 
     publish(folder, write, RESULT_FILES + ANIMATION_FILES)
     analysis.output = folder

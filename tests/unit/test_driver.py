@@ -43,7 +43,8 @@ def both(net, t_span, **kwargs):
     return ref, lean
 
 
-@pytest.mark.parametrize("method", METHODS)
+# CVODE runs its own loop: a driver is refused with it (policies.check_method_options)
+@pytest.mark.parametrize("method", [m for m in METHODS if m != "CVODE"])
 @pytest.mark.parametrize("save", [{}, {"save_dt": 0.01}, {"t_eval": np.linspace(0.0, 1.5, 37)}])
 def test_every_method_and_save_policy_matches_solve_ivp(method, save):
     """Contact make and break events, every-step saving, save_dt and t_eval, each scipy method."""

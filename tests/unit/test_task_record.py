@@ -86,3 +86,19 @@ def test_errors_name_the_folder_or_the_key(tmp_path):
     (tmp_path / "report.json").write_text("{not json")
     with pytest.raises(FileFormatError, match="not JSON"):
         read_run_record(tmp_path)
+
+
+@pytest.mark.parametrize("env", ["numba", "python"])
+def test_the_kernel_kind_the_environment_chose_is_recorded(tmp_path, monkeypatch, env):
+    """``PHMASSAGE_KERNELS`` picks the kernels without an override: report.json["run"]["kernels"]
+    still says which. Oracle: phmassage.kernels.resolve_kind("auto") under that environment."""
+    from phmassage.kernels import numba_available
+    from phmassage.tasks.run import run_task
+
+    if env == "numba" and not numba_available():
+        pytest.skip("numba not installed")
+    monkeypatch.setenv("PHMASSAGE_KERNELS", env)
+    run_task(duration=0.3, out=tmp_path / "run", plots=False)
+    run = json.loads((tmp_path / "run" / "report.json").read_text())["run"]
+    assert run["overrides"] == [] and run["kernels"] == env
+    assert read_run_record(tmp_path / "run").kernels == env

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import PHMassageError, PHMassageWarning, ResourceError
+from ..kernels import resolve_kind
 from ..simulate import LimitPolicy, simulate
 from ..simulate.policies import IMPLICIT
 from .config import parameter_names, parse_assignment
@@ -94,10 +95,12 @@ def simulate_scenario(scenario, *, save_dt: float | None = None, progress=None, 
     """Simulate a built :class:`~phmassage.tasks.scenarios.Scenario` with its own settings.
 
     The settings come from the scenario's ``sim`` section (method, rtol, atol, max_step,
-    jacobian, save_dt, driver); keyword arguments override them (``simulate``'s names).
+    jacobian, save_dt, driver); keyword arguments override them (``simulate``'s names). The
+    scenario's jacobian goes with an implicit method only: a `method` given here without a
+    `jacobian` takes it if implicit, and none if explicit (``RK45``, ``DOP853``).
     """
     sim = scenario.sim
-    implicit = sim.method in IMPLICIT
+    method = solver_options.get("method", sim.method)
     options = {
         "method": sim.method,
         "rtol": sim.rtol,
@@ -105,7 +108,7 @@ def simulate_scenario(scenario, *, save_dt: float | None = None, progress=None, 
         "max_step": sim.max_step,
         "save_dt": sim.save_dt if save_dt is None else save_dt,
         "progress": progress,
-        "jacobian": sim.jacobian if implicit else None,
+        "jacobian": sim.jacobian if method in IMPLICIT else None,
         "driver": sim.driver,
     }
     options.update(solver_options)
@@ -228,9 +231,10 @@ def run_task(
                 figures.close()
         analysis.timing = clock.timing()
         analysis.write(tmp)
-        RunRecord(task, scenario, controller, built.sim.duration, built.sim.save_dt, tuple(items)).write_into(
-            tmp / "report.json"
-        )
+        kind = resolve_kind(built.sim.kernels)  # "auto" as $PHMASSAGE_KERNELS resolved it for the build
+        sim = built.sim
+        record = RunRecord(task, scenario, controller, sim.duration, sim.save_dt, tuple(items), kind)
+        record.write_into(tmp / "report.json")
 
     publish(folder, write, RESULT_FILES + ANIMATION_FILES)
     analysis.output = folder

@@ -352,7 +352,13 @@ def main(argv=None) -> int:
     rows = [_row_settings(spec, sim) for spec in args.solvers.split(",")]
     # warm-up (not timed): the first run of a process imports scipy.integrate (~0.4 s) and
     # compiles the plans' generated code; no row should carry that
-    warm = build_scenario(args.scenario, args.task, controller=args.controller, duration=0.2)
+    warm = build_scenario(
+        args.scenario,
+        args.task,
+        controller=args.controller,
+        duration=0.2,
+        overrides=[("sim.allow_implausible", True)],  # a short run on purpose: no warning
+    )
     mode0 = warm.network.initial_mode(warm.x0, warm.t_span[0])
     simulate(warm.network, warm.t_span, warm.x0, mode0=mode0, method=sim.method, progress=False, throw=False)
     best: dict[int, tuple] = {}

@@ -42,6 +42,7 @@ __all__ = [
     "is_contact",
     "mode_names",
     "NonFiniteSwitching",
+    "NAN_SWITCHING_HINT",
 ]
 
 
@@ -59,6 +60,15 @@ def _refuse_nan(t, x, values) -> None:
     for i, v in enumerate(values):
         if v != v:
             raise NonFiniteSwitching(t, x, i)
+
+
+#: what a NaN switching function is told (at the start of a run, :mod:`.solve`, and during it, :mod:`.run`)
+NAN_SWITCHING_HINT = "a switching function must return a number whose sign selects the mode."
+
+
+def _component(network, name: str):
+    """Component `name` of `network`, or None for a network without a ``components`` mapping."""
+    return network.components.get(name) if hasattr(network.components, "get") else None
 
 
 @dataclass(frozen=True)
@@ -125,7 +135,7 @@ def mode_names(network, name: str) -> tuple[str, ...]:
     >>> mode_names(PressedMass(), "tissue")
     ('separated', 'contact')
     """
-    comp = network.components.get(name) if hasattr(network.components, "get") else None
+    comp = _component(network, name)
     return tuple(getattr(comp, "modes", ()) or ("separated", "contact"))
 
 
@@ -143,7 +153,7 @@ def is_contact(network, name: str) -> bool:
     >>> is_contact(PressedMass(), "tissue"), is_contact(PressedMass(), "body")
     (True, False)
     """
-    comp = network.components.get(name) if hasattr(network.components, "get") else None
+    comp = _component(network, name)
     return getattr(comp, "is_contact", False) is True
 
 
@@ -177,7 +187,7 @@ def mode_region_sign(network, name: str, mode_index: int) -> int:
     Uses the component's ``mode_for(value)`` when it has one; otherwise the contact convention of
     docs/physics.md §1 (mode 0 = separated ⇔ Δ > 0, mode 1 = contact ⇔ Δ ≤ 0).
     """
-    comp = network.components.get(name) if hasattr(network.components, "get") else None
+    comp = _component(network, name)
     mode_for = getattr(comp, "mode_for", None)
     if mode_for is not None:
         try:
@@ -202,7 +212,7 @@ def mode_for_value(network, name: str, value: float) -> int:
     >>> mode_for_value(PressedMass(), "tissue", -1e-3)
     1
     """
-    comp = network.components.get(name) if hasattr(network.components, "get") else None
+    comp = _component(network, name)
     mode_for = getattr(comp, "mode_for", None)
     if mode_for is not None:
         try:

@@ -50,7 +50,15 @@ import numpy as np
 from ..errors import ParameterError, PHMassageError, SimulationError
 from ..network.blame import find_culprit, probe_sources
 from .assemble import Samples, assemble_result
-from .guards import Guard, NonFiniteSwitching, SegmentEvents, mode_for_value, mode_label, network_guards
+from .guards import (
+    NAN_SWITCHING_HINT,
+    Guard,
+    NonFiniteSwitching,
+    SegmentEvents,
+    mode_for_value,
+    mode_label,
+    network_guards,
+)
 from .integrate import integrate_segment
 from .plant import LimitReached, NonFiniteRHS, Plant, RaisedRHS, make_jacobian
 from .policies import EventPolicy, LimitPolicy, SavePolicy, SolverPolicy
@@ -479,7 +487,7 @@ class SimulationRun:
     def _fail_nan_switching(self, exc: NonFiniteSwitching) -> None:
         name = self.switched[exc.index]
         reason = f"the switching function of `{name}` returned nan"
-        hint = "a switching function must return a number whose sign selects the mode."
+        hint = NAN_SWITCHING_HINT
         self._fail(self._failure_message(float(exc.t), exc.x, reason, hint), float(exc.t), exc.x)
 
     def _fail_limit(self, exc: LimitReached) -> None:

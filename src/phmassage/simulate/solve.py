@@ -35,7 +35,7 @@ import numpy as np
 from .._validation import require_finite_entries
 from ..errors import ParameterError, PHMassageError, SimulationError
 from ..network.blame import find_culprit
-from .guards import mode_for_value, mode_label, mode_names
+from .guards import NAN_SWITCHING_HINT, mode_for_value, mode_label, mode_names
 from .policies import METHODS, EventPolicy, LimitPolicy, SavePolicy, SolverPolicy
 from .progress import Progress
 from .protocol import missing_members
@@ -133,14 +133,14 @@ def _switching_at_start(network, t0: float, x0: np.ndarray, mode: tuple) -> np.n
         culprit = find_culprit(network, exc)
         if culprit is None:
             raise
+        hint = "fix that callback (its exception is chained to this error)."
         raise SimulationError(
-            f"{culprit.what} raised {type(exc).__name__} ({exc}) {where}. Hint: fix that callback "
-            "(its exception is chained to this error).",
-            t=t0, x=x0.copy(), mode=mode, hint="fix that callback (its exception is chained to this error).",
+            f"{culprit.what} raised {type(exc).__name__} ({exc}) {where}. Hint: {hint}",
+            t=t0, x=x0.copy(), mode=mode, hint=hint,
         ) from exc  # fmt: skip
     for i, name in enumerate(network.switched_components):
         if s0[i] != s0[i]:
-            hint = "a switching function must return a number whose sign selects the mode."
+            hint = NAN_SWITCHING_HINT
             raise SimulationError(
                 f"the switching function of `{name}` returned nan {where}. Hint: {hint}",
                 t=t0, x=x0.copy(), mode=mode, hint=hint,
